@@ -1,0 +1,23 @@
+cmake_minimum_required(VERSION 3.8)
+project(hiro_interfaces)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(sensor_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/JointStep.msg"
+  "srv/ForwardKinematics.srv"
+  "srv/InverseKinematics.srv"
+  "srv/SetMode.srv"
+  "srv/SelectTask.srv"
+  "srv/GetTaskStatus.srv"
+  "srv/StartEpisode.srv"
+  "srv/StopEpisode.srv"
+  DEPENDENCIES std_msgs sensor_msgs geometry_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

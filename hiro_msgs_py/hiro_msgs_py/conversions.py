@@ -1,0 +1,142 @@
+"""Message <-> numpy conversions (imports message packages, not rclpy itself).
+
+* ``sensor_msgs/JointState`` <-> ``(15,)`` arrays in canonical order;
+* ``sensor_msgs/Image`` <-> image arrays (no cv_bridge);
+* ``hiro_interfaces/JointStep`` <-> ``(15,)`` bool arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from builtin_interfaces.msg import Time
+from hiro_interfaces.msg import JointStep
+from sensor_msgs.msg import Image, JointState
+
+from hiro_msgs_py import image_codec
+from hiro_msgs_py.errors import JointValueError
+from hiro_msgs_py.joint_order import canonical_indices, require_shape, to_canonical
+from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
+
+
+@dataclass(frozen=True)
+class JointArrays:
+    """A JointState in canonical order: ``(15,)`` float64 arrays, NaN where not given.
+
+    ``present`` marks the joints the message named.  ``velocity``/``effort`` are None when
+    the message carried none.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray | None
+    effort: np.ndarray | None
+    present: np.ndarray
+    stamp_ns: int
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """Integer nanoseconds -> builtin_interfaces/Time."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def joint_state_to_arrays(msg: JointState, *, allow_subset: bool = False) -> JointArrays:
+    """Read a JointState into canonical order.
+
+    Raises JointNameError for unknown or duplicated names (and missing ones unless
+    ``allow_subset``), JointValueError when a field's length does not match the names.
+    Empty velocity/effort fields are allowed (REP: "may be empty").
+    """
+    names = list(msg.name)
+    position, present = to_canonical(names, msg.position, allow_subset=allow_subset)
+    velocity = effort = None
+    if len(msg.velocity):
+        velocity, _ = to_canonical(names, msg.velocity, allow_subset=allow_subset, field="velocity")
+    if len(msg.effort):
+        effort, _ = to_canonical(names, msg.effort, allow_subset=allow_subset, field="effort")
+    return JointArrays(position, velocity, effort, present, stamp_to_ns(msg.header.stamp))
+
+
+def joint_positions(msg: JointState) -> np.ndarray:
+    """The ``(15,)`` positions of a complete JointState, canonical order, radians."""
+    return joint_state_to_arrays(msg).position
+
+
+def arrays_to_joint_state(
+    position: npt.ArrayLike,
+    velocity: npt.ArrayLike | None = None,
+    effort: npt.ArrayLike | None = None,
+    *,
+    stamp_ns: int = 0,
+    frame_id: str = "",
+) -> JointState:
+    """Build a JointState of all 15 joints in canonical order."""
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.name = list(JOINT_NAMES)
+    msg.position = require_shape(position, field="position").tolist()
+    if velocity is not None:
+        msg.velocity = require_shape(velocity, field="velocity").tolist()
+    if effort is not None:
+        msg.effort = require_shape(effort, field="effort").tolist()
+    return msg
+
+
+def joint_step_to_array(msg: JointStep) -> np.ndarray:
+    """A complete JointStep -> ``(15,)`` bool array in canonical order."""
+    if len(msg.step) != len(msg.name):
+        raise JointValueError(f"JointStep has {len(msg.step)} steps for {len(msg.name)} names")
+    idx = canonical_indices(list(msg.name))
+    out = np.zeros(NUM_JOINTS, dtype=bool)
+    out[idx] = np.asarray(msg.step, dtype=bool)
+    return out
+
+
+def array_to_joint_step(steps: npt.ArrayLike, *, stamp_ns: int = 0, frame_id: str = "") -> JointStep:
+    """``(15,)`` bool/0-1 array -> JointStep with all names in canonical order."""
+    arr = np.asarray(steps)
+    if arr.shape != (NUM_JOINTS,):
+        raise JointValueError(f"joint step must have shape ({NUM_JOINTS},), got {arr.shape}")
+    if not np.isin(arr, (0, 1)).all():
+        raise JointValueError(f"joint steps must be 0/1 or bool, got {arr.tolist()}")
+    msg = JointStep()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.name = list(JOINT_NAMES)
+    msg.step = [bool(v) for v in arr]
+    return msg
+
+
+def image_to_array(msg: Image) -> np.ndarray:
+    """sensor_msgs/Image -> ``(H, W, 3)`` or ``(H, W)`` uint8 view (rgb8, bgr8, mono8)."""
+    return image_codec.decode(
+        bytes(msg.data) if not isinstance(msg.data, (bytes, bytearray, memoryview)) else msg.data,
+        int(msg.height),
+        int(msg.width),
+        msg.encoding,
+        int(msg.step),
+        is_bigendian=int(msg.is_bigendian),
+    )
+
+
+def array_to_image(
+    image: np.ndarray, encoding: str = "rgb8", *, stamp_ns: int = 0, frame_id: str = ""
+) -> Image:
+    """Image array -> sensor_msgs/Image.  Assigns ``bytes`` (fast; a numpy array is ~1000x slower)."""
+    data, height, width, step = image_codec.encode(image, encoding)
+    msg = Image()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.height, msg.width, msg.step = height, width, step
+    msg.encoding = encoding
+    msg.is_bigendian = 0
+    msg.data = data
+    return msg
