@@ -11,7 +11,7 @@ SETUP_STAMP := .venv/.hiro-setup
 BUILD_STAMP := install/.hiro-build
 PACKAGE_FILES := $(shell find hiro_* -type f -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 
-.PHONY: help setup build test test-fast demo bench clean
+.PHONY: help setup build test test-fast demo bench lint clean
 
 help:
 	@echo "make test   - set up if needed, build, run the whole test suite"
@@ -44,3 +44,6 @@ bench: $(BUILD_STAMP)
 
 clean:
 	rm -rf build install log
+
+lint: $(SETUP_STAMP)
+	.venv/bin/ruff check hiro_* tests bench tools conftest.py

@@ -14,74 +14,35 @@ from __future__ import annotations
 
 import os
 import re
-import signal
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-
-def executable_path(package: str, exe: str) -> Path:
-    """Resolve ``ros2 run <package> <exe>``: ``<prefix>/lib/<package>/<exe>``."""
-    from ament_index_python.packages import get_package_prefix
-
-    path = Path(get_package_prefix(package)) / "lib" / package / exe
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist: is {package} built (`make build`)?")
-    return path
+from hiro_msgs_py import launch
 
 
-@dataclass
-class RunningProcess:
-    """A started executable: its Popen, the file its output goes to, and helpers."""
-
-    name: str
-    popen: subprocess.Popen[bytes]
-    log_path: Path
-    _offset: int = field(default=0)
-
-    def output(self) -> str:
-        return self.log_path.read_text(errors="replace")
+class RunningProcess(launch.Process):
+    """A started executable (see hiro_msgs_py.launch.Process) whose failures fail the test."""
 
     def wait_for_output(self, pattern: str, timeout: float = 20.0) -> re.Match[str]:
         """Wait until ``pattern`` (a regex) appears in the output; fail with the output if not."""
-        regex = re.compile(pattern)
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            match = regex.search(self.output())
-            if match:
-                return match
-            if self.popen.poll() is not None:
-                pytest.fail(f"{self.name} exited with {self.popen.returncode} before "
-                            f"printing {pattern!r}; output:\n{self.output()[-4000:]}")
-            time.sleep(0.05)
-        pytest.fail(f"{self.name} did not print {pattern!r} within {timeout} s; "
-                    f"output:\n{self.output()[-4000:]}")
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int | None:
-        """Send ``sig`` to the process group, escalate to SIGTERM then SIGKILL; return the code."""
-        if self.popen.poll() is None:
-            for s, wait in ((sig, timeout), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
-                try:
-                    os.killpg(self.popen.pid, s)
-                except ProcessLookupError:
-                    break
-                try:
-                    self.popen.wait(wait)
-                    break
-                except subprocess.TimeoutExpired:
-                    continue
-        # the group may hold children (the ROS wheels re-exec python once): end them all
         try:
-            os.killpg(self.popen.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        return self.popen.returncode
+            self.wait_until(pattern, timeout)
+        except launch.LaunchError as err:
+            pytest.fail(str(err))
+        match = re.search(pattern, self.output())
+        assert match is not None
+        return match
+
+
+def executable_path(package: str, exe: str) -> Path:
+    """Resolve ``ros2 run <package> <exe>``: ``<prefix>/lib/<package>/<exe>``."""
+    return launch.executable_path(package, exe)
 
 
 @pytest.fixture
@@ -98,31 +59,19 @@ def start_exe(tmp_path: Path) -> Iterator[Callable[..., RunningProcess]]:
         timeout: float = 30.0,
         env: dict[str, str] | None = None,
     ) -> RunningProcess:
-        path = executable_path(package, exe)
         log_path = tmp_path / f"{package}.{exe}.{len(started)}.log"
-        log = open(log_path, "wb")  # noqa: SIM115 - closed by the OS when the child ends
-        full_env = {**os.environ, "PYTHONUNBUFFERED": "1", "RCUTILS_LOGGING_BUFFERED_STREAM": "0",
-                    **(env or {})}
-        popen = subprocess.Popen(
-            [str(path), *args], stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            env=full_env, start_new_session=True,
-        )
-        log.close()
-        proc = RunningProcess(f"{package}/{exe}", popen, log_path)
-        started.append(proc)
-        if isinstance(ready, str):
-            proc.wait_for_output(ready, timeout)
-        elif callable(ready):
-            deadline = time.monotonic() + timeout
-            while not ready():
-                if popen.poll() is not None:
-                    pytest.fail(f"{proc.name} exited with {popen.returncode}; "
-                                f"output:\n{proc.output()[-4000:]}")
-                if time.monotonic() > deadline:
-                    pytest.fail(f"{proc.name} not ready within {timeout} s; "
-                                f"output:\n{proc.output()[-4000:]}")
-                time.sleep(0.05)
-        return proc
+        try:
+            proc = launch.start(package, exe, args, log_path=log_path, env=env)
+        except launch.LaunchError as err:
+            pytest.fail(str(err))
+        running = RunningProcess(proc.name, proc.popen, proc.log_path)
+        started.append(running)
+        if ready is not None:
+            try:
+                running.wait_until(ready, timeout)
+            except launch.LaunchError as err:
+                pytest.fail(str(err))
+        return running
 
     try:
         yield start

@@ -16,6 +16,8 @@ import os
 import sys
 from pathlib import Path
 
+from hiro_msgs_py.launch import LaunchError, executable_path
+
 PACKAGE_PREFIX = "hiro_"
 
 
@@ -35,20 +37,6 @@ def executables() -> dict[str, list[str]]:
     return found
 
 
-def resolve(package: str, exe: str) -> Path:
-    """``<prefix of package>/lib/<package>/<exe>``, or LookupError."""
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
-
-    try:
-        prefix = Path(get_package_prefix(package))
-    except PackageNotFoundError:
-        raise LookupError(f"package {package!r} not found (did you `source env.sh`?)") from None
-    path = prefix / "lib" / package / exe
-    if not (path.is_file() and os.access(path, os.X_OK)):
-        raise LookupError(f"no executable {exe!r} in package {package!r}")
-    return path
-
-
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     table = executables()
@@ -60,15 +48,15 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         if argv[0] in table and len(argv) > 1:
-            path, rest = resolve(argv[0], argv[1]), argv[2:]
+            path, rest = executable_path(argv[0], argv[1]), argv[2:]
         else:
             owners = [pkg for pkg, exes in table.items() if argv[0] in exes]
             if not owners:
-                raise LookupError(f"no hiro executable {argv[0]!r}; `hiro list` shows them")
+                raise LaunchError(f"no hiro executable {argv[0]!r}; `hiro list` shows them")
             if len(owners) > 1:
-                raise LookupError(f"{argv[0]!r} is in {owners}: say `hiro <package> {argv[0]}`")
-            path, rest = resolve(owners[0], argv[0]), argv[1:]
-    except LookupError as err:
+                raise LaunchError(f"{argv[0]!r} is in {owners}: say `hiro <package> {argv[0]}`")
+            path, rest = executable_path(owners[0], argv[0]), argv[1:]
+    except LaunchError as err:
         print(f"hiro: {err}", file=sys.stderr)
         return 2
     os.execv(str(path), [str(path), *rest])

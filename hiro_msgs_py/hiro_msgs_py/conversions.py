@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 from builtin_interfaces.msg import Time
-from hiro_interfaces.msg import JointStep
 from sensor_msgs.msg import Image, JointState
 
+from hiro_interfaces.msg import JointStep
 from hiro_msgs_py import image_codec
 from hiro_msgs_py.errors import JointValueError
 from hiro_msgs_py.joint_order import canonical_indices, require_shape, to_canonical

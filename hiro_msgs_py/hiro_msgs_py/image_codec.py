@@ -69,9 +69,8 @@ def encode(image: np.ndarray, encoding: str) -> tuple[bytes, int, int, int]:
         image = image[:, :, 0]
     expected_ndim = 3 if ch > 1 else 2
     if image.ndim != expected_ndim or (ch > 1 and image.shape[2] != ch):
-        raise ImageFormatError(
-            f"{encoding} needs an array of shape (H, W{', %d' % ch if ch > 1 else ''}), got {image.shape}"
-        )
+        want = f"(H, W, {ch})" if ch > 1 else "(H, W)"
+        raise ImageFormatError(f"{encoding} needs an array of shape {want}, got {image.shape}")
     height, width = int(image.shape[0]), int(image.shape[1])
     if height == 0 or width == 0:
         raise ImageFormatError(f"image size must be positive, got {height}x{width}")

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hiro_msgs_py.errors import ImageFormatError, JointNameError, JointValueError
+from hiro_msgs_py.joints import JOINT_NAMES
 from hypothesis import given
 from hypothesis import strategies as st
 from sensor_msgs.msg import Image, JointState
 
 from hiro_msgs_py import conversions, image_codec
-from hiro_msgs_py.errors import ImageFormatError, JointNameError, JointValueError
-from hiro_msgs_py.joints import JOINT_NAMES
 
 
 def test_joint_state_round_trip_with_stamp():
