@@ -1,0 +1,6 @@
+"""hiro_bc: behaviour cloning for the HIRO Hand (paper, Sec. "Visual Imitation Learning").
+
+Pure modules (no rclpy): ``preprocessing`` (the one image pipeline), ``episode_reader``,
+``labels``, ``dataset``, ``model``, ``checkpoint``, ``metrics``, ``training``, ``policy_core``,
+``closed_loop``, ``synthetic``.  ``policy_node`` is the ROS glue of ``ros2 run hiro_bc policy``.
+"""

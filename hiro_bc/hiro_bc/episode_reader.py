@@ -1,0 +1,154 @@
+"""Read recorded episodes (rosbag2 directories written by hiro_teach) for the dataset (pure).
+
+Layout (hiro_teach): ``<dir>/<session>/episode_0000/`` is one rosbag2 bag (MCAP or sqlite3)
+with ``camera/image_raw`` (sensor_msgs/Image, rgb8, 160x320), ``joint_states``
+(sensor_msgs/JointState, 15 joints) and bag custom_data ``hiro.task``, ``hiro.success``
+("true"/"false"/"unknown"), ``hiro.episode_index``, ``hiro.operator``.  Topics may be stored
+relative (``camera/image_raw``) or fully qualified (``/camera/image_raw``, what the recorder
+writes); a namespaced hand's ``/left/camera/image_raw`` is found too.
+
+Bags are opened through ``hiro_teach.bag_io`` (the recorder's own reader: typestore with
+hiro_interfaces, killed-bag detection); its errors become ``EpisodeError``.  Times are integer
+nanoseconds: the message header stamp, or the bag's receive time where the stamp is zero.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from hiro_msgs_py.errors import HiroError
+from hiro_teach.errors import BagError, NeedsRecoveryError
+
+from hiro_bc.errors import EpisodeError
+from hiro_msgs_py import image_codec, topics
+from hiro_teach import bag_io
+
+
+@dataclass(frozen=True)
+class EpisodeInfo:
+    """Where an episode lies and what its bag's custom_data says about it."""
+
+    path: Path
+    key: str  # "<session>/<episode>", stable across machines; used to record splits
+    task: str
+    success: str  # "true" | "false" | "unknown"
+    episode_index: int
+    operator: str
+    custom_data: dict[str, str] = field(default_factory=dict)
+
+
+def is_episode_dir(path: Path) -> bool:
+    return (path / "metadata.yaml").is_file()
+
+
+def find_episodes(roots: list[Path] | tuple[Path, ...]) -> list[Path]:
+    """Every finalised bag directory under ``roots`` (an episode, a session, or a folder of
+    sessions), sorted.  A killed, unrecovered bag raises EpisodeError naming ``recover``."""
+    found: set[Path] = set()
+    for root in roots:
+        root = Path(root)
+        if not root.exists():
+            raise EpisodeError(f"{root}: no such file or directory")
+        candidates = [root] if root.is_dir() else []
+        candidates += [p for p in root.rglob("*") if p.is_dir()] if root.is_dir() else []
+        for path in candidates:
+            if is_episode_dir(path):
+                found.add(path.resolve())
+            elif bag_io.needs_recovery(path):
+                raise EpisodeError(f"{path}: not finalised (recorder killed?): run "
+                                   f"`ros2 run hiro_teach recover {path}` first")
+    return sorted(found)
+
+
+def read_episode_info(path: Path) -> EpisodeInfo:
+    """Read the bag's ``metadata.yaml`` custom_data (without opening its storage)."""
+    path = Path(path)
+    try:
+        custom = bag_io.read_custom_data(path)
+        meta = bag_io.EpisodeMetadata.from_custom_data(custom)
+    except (BagError, ValueError) as err:
+        raise EpisodeError(f"{path}: not a readable rosbag2 bag ({err})") from err
+    success = custom.get("hiro.success", "unknown").lower()
+    if success not in bag_io.SUCCESS_VALUES:
+        raise EpisodeError(f"{path}: hiro.success must be one of {bag_io.SUCCESS_VALUES}, "
+                           f"got {success!r}")
+    return EpisodeInfo(path=path, key=f"{path.parent.name}/{path.name}", task=meta.task,
+                       success=success, episode_index=meta.episode_index,
+                       operator=meta.operator, custom_data=custom)
+
+
+@contextmanager
+def _open(path: Path) -> Iterator[bag_io.Episode]:
+    try:
+        episode = bag_io.open_episode(path)
+    except NeedsRecoveryError as err:
+        raise EpisodeError(str(err)) from err
+    except BagError as err:
+        raise EpisodeError(f"cannot open bag: {err}") from err
+    try:
+        yield episode
+    except BagError as err:
+        raise EpisodeError(str(err)) from err
+    finally:
+        episode.close()
+
+
+def _require_topic(episode: bag_io.Episode, topic: str, path: Path) -> str:
+    resolved = episode.resolve_topic(topic)
+    if resolved is None:
+        raise EpisodeError(f"{path}: no topic {topic!r} in bag (topics: {sorted(episode.topics)})")
+    return resolved
+
+
+def _stamp_ns(msg: object, log_ns: int) -> int:
+    stamp = msg.header.stamp  # type: ignore[attr-defined]
+    ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    return ns if ns > 0 else int(log_ns)
+
+
+def read_joint_states(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """``(stamps_ns (M,) int64, positions (M, 15) float64 radians)``, sorted by time.
+
+    Messages that do not name all 15 joints or carry non-finite positions are skipped.
+    """
+    with _open(path) as episode:
+        topic = _require_topic(episode, topics.JOINT_STATES, path)
+        traj = episode.joint_trajectory(topic)
+    stamps = np.where(traj.stamp_ns > 0, traj.stamp_ns, traj.log_time_ns)
+    keep = np.isfinite(traj.position).all(axis=1)
+    if not keep.any():
+        raise EpisodeError(f"{path}: no complete joint_states message")
+    stamps, position = stamps[keep], traj.position[keep]
+    order = np.argsort(stamps, kind="stable")
+    return stamps[order].astype(np.int64), position[order]
+
+
+def iter_images(path: Path) -> Iterator[tuple[int, np.ndarray]]:
+    """Yield ``(stamp_ns, rgb (H, W, 3) uint8)`` of every camera image, in bag order.
+
+    bgr8 is converted to RGB and mono8 repeated to three channels; other encodings raise.
+    """
+    with _open(path) as episode:
+        topic = _require_topic(episode, topics.CAMERA_IMAGE, path)
+        for m in episode.messages([topic]):
+            msg = m.msg
+            try:
+                img = image_codec.decode(np.asarray(msg.data, dtype=np.uint8), int(msg.height),
+                                         int(msg.width), msg.encoding, int(msg.step))
+            except HiroError as err:
+                raise EpisodeError(f"{path}: bad camera image at {m.log_time_ns} ns: {err}") from err
+            if msg.encoding == "bgr8":
+                img = img[:, :, ::-1]
+            elif msg.encoding == "mono8":
+                img = np.repeat(img[:, :, None], 3, axis=2)
+            yield _stamp_ns(msg, m.log_time_ns), np.ascontiguousarray(img)
+
+
+def count_images(path: Path) -> int:
+    """Number of camera messages in the bag (from its index, without decoding)."""
+    with _open(path) as episode:
+        return episode.topics[_require_topic(episode, topics.CAMERA_IMAGE, path)].count
