@@ -1,0 +1,100 @@
+# The HIRO Hand description: the single source of truth for its geometry.
+#
+# Read by hiro_kinematics.hand_model.load_hand_model() (kinematics, URDF export) and by
+# hiro_sim (the MuJoCo model).  Lengths in metres, masses in kilograms, angles in DEGREES
+# (every angle key ends in _deg; the loader converts to radians).
+#
+# Palm frame "hiro_palm" (right hand): origin at the centre of the palm box,
+#   +x toward the fingers (distal), +y toward the thumb side (radial), +z out of the BACK of
+#   the hand (dorsal); the palmar surface faces -z and fingers flex toward -z.
+# Finger base frame (D-H frame 0) = the MCP roll joint: z0 = roll axis, x0 along the
+#   extended finger.  D-H rows are standard (distal) Denavit-Hartenberg:
+#   T_i = Rz(theta_i) Tz(d) Tx(a) Rx(alpha), theta_i = q_i + theta_offset.
+#   Rows, in order: mcp_roll, mcp_pitch, pip, dip (the thumb has no dip row).
+# Zero pose: all joints 0 = fully extended, open hand; positive pitch / pip / dip = flexion.
+# Index..little are mounted on the palm's distal edge at its palmar face (z = -0.010), where
+# the MCP joints of a human hand sit; fully curled (pitch = pip = 90 deg) their tips come back
+# ~7 mm inside that edge and touch the palmar face, as a human fist does.
+# mount.rpy_deg is URDF-style fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll).
+schema_version: 1
+
+palm:
+  size: [0.090, 0.080, 0.020]   # x, y, z extent of the palm box centred at the origin
+  mass: 0.250
+
+# Coupling geometry of paper Fig. 4(a) (Eq. 1); gamma is derived so that lambda(0) = 0.
+#   r: |G1 C| (PIP pulley radius), l1: |B E| (wire from B to the DIP turning point at rest),
+#   l3: |E G2|, s: |B G2|.
+defaults:
+  coupling: &coupling {r: 0.0035, l1: 0.010, l3: 0.004, s: 0.008}
+  roll_limit_deg: &roll [-20.0, 20.0]    # 40 deg of differential MCP roll (paper Fig. 4b)
+  flex_limit_deg: &flex [0.0, 90.0]      # MCP pitch, PIP, DIP: 0-90 deg
+
+fingers:
+  thumb:
+    mount: {xyz: [0.000, 0.040, -0.010], rpy_deg: [135.0, 0.0, 45.0]}
+    dh:   # [a, alpha_deg, d, theta_offset_deg]
+      - [0.013, 90.0, 0.0, 0.0]      # mcp_roll
+      - [0.020, 0.0, 0.0, 0.0]       # mcp_pitch (proximal phalanx)
+      - [0.018, 0.0, 0.0, 0.0]       # pip = interphalangeal joint (distal phalanx)
+    limits_deg: [*roll, *flex, *flex]
+    links:   # [radius, mass] per D-H row: knuckle, proximal, distal
+      - [0.0085, 0.008]
+      - [0.0085, 0.009]
+      - [0.0080, 0.007]
+  index:
+    mount: {xyz: [0.045, 0.027, -0.010], rpy_deg: [180.0, 0.0, 4.0]}
+    dh:
+      - [0.013, 90.0, 0.0, 0.0]
+      - [0.017, 0.0, 0.0, 0.0]
+      - [0.016, 0.0, 0.0, 0.0]
+      - [0.016, 0.0, 0.0, 0.0]
+    limits_deg: [*roll, *flex, *flex, *flex]
+    coupling: *coupling
+    links:   # knuckle, proximal, intermediate, distal
+      - [0.0080, 0.006]
+      - [0.0075, 0.007]
+      - [0.0070, 0.006]
+      - [0.0065, 0.005]
+  middle:   # paper Table 2: a = 13, 18, 17.5, 18 mm; alpha1 = pi/2, the rest 0
+    mount: {xyz: [0.045, 0.009, -0.010], rpy_deg: [180.0, 0.0, 0.0]}
+    dh:
+      - [0.013, 90.0, 0.0, 0.0]
+      - [0.018, 0.0, 0.0, 0.0]
+      - [0.0175, 0.0, 0.0, 0.0]
+      - [0.018, 0.0, 0.0, 0.0]
+    limits_deg: [*roll, *flex, *flex, *flex]
+    coupling: *coupling
+    links:
+      - [0.0080, 0.006]
+      - [0.0075, 0.008]
+      - [0.0070, 0.006]
+      - [0.0065, 0.005]
+  ring:
+    mount: {xyz: [0.045, -0.009, -0.010], rpy_deg: [180.0, 0.0, -4.0]}
+    dh:
+      - [0.013, 90.0, 0.0, 0.0]
+      - [0.017, 0.0, 0.0, 0.0]
+      - [0.0165, 0.0, 0.0, 0.0]
+      - [0.017, 0.0, 0.0, 0.0]
+    limits_deg: [*roll, *flex, *flex, *flex]
+    coupling: *coupling
+    links:
+      - [0.0080, 0.006]
+      - [0.0075, 0.007]
+      - [0.0070, 0.006]
+      - [0.0065, 0.005]
+  little:
+    mount: {xyz: [0.045, -0.027, -0.010], rpy_deg: [180.0, 0.0, -8.0]}
+    dh:
+      - [0.013, 90.0, 0.0, 0.0]
+      - [0.014, 0.0, 0.0, 0.0]
+      - [0.013, 0.0, 0.0, 0.0]
+      - [0.014, 0.0, 0.0, 0.0]
+    limits_deg: [*roll, *flex, *flex, *flex]
+    coupling: *coupling
+    links:
+      - [0.0070, 0.005]
+      - [0.0065, 0.006]
+      - [0.0060, 0.005]
+      - [0.0055, 0.004]
