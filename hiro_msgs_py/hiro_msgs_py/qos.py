@@ -26,10 +26,12 @@ class QosSpec:
             raise ValueError(f"QoS depth must be >= 1, got {self.depth}")
 
 
-STATE_QOS: Final = QosSpec(depth=10, reliability="reliable", durability="volatile")
-"""joint_states, rail/state, fingertip_poses: reliable so recorders lose nothing."""
+STATE_QOS: Final = QosSpec(depth=100, reliability="reliable", durability="volatile")
+"""joint_states, rail/state, fingertip_poses: reliable so recorders lose nothing.  Depth 100
+is 0.5 s at 200 Hz: a subscriber starved of CPU for that long (a loaded 2-core machine) still
+gets every message; depth 10 lost 0.2 % in a 10-minute recording under load."""
 
-COMMAND_QOS: Final = QosSpec(depth=10, reliability="reliable", durability="volatile")
+COMMAND_QOS: Final = QosSpec(depth=100, reliability="reliable", durability="volatile")
 """joint_command, joint_step, pwm_command, rail/command."""
 
 IMAGE_QOS: Final = QosSpec(depth=5, reliability="best_effort", durability="volatile")

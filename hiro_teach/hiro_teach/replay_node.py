@@ -1,0 +1,174 @@
+"""``ros2 run hiro_teach replay --ros-args -p bag:=<episode>``: the paper's first method.
+
+Switches the hand to POSITION (``set_mode``), holds the first recorded pose for ``lead_in_s``,
+streams the episode's recorded joint positions as ``joint_command`` targets with the original
+timing (``rate`` x speed; a sender thread keeps the executor free), listens to the replayed
+``joint_states`` and prints the per-joint tracking error (and writes it to ``output`` as YAML).
+
+Parameters: bag (str, required), topic (recorded JointState topic, "joint_states"),
+rate (float, 1.0), lead_in_s (float, 1.0), settle_s (float, 0.5), set_mode (bool, true),
+wait_s (float, 20: for the driver/simulator to appear), output (str, "" = no file).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import rclpy
+import yaml
+from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
+from hiro_msgs_py.node_utils import declare_config
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from hiro_interfaces.srv import SetMode
+from hiro_msgs_py import qos as Q
+from hiro_msgs_py import topics as T
+from hiro_teach import bag_io
+from hiro_teach.errors import TeachError
+from hiro_teach.replay import schedule_s, tracking_error
+
+
+@dataclass(frozen=True)
+class ReplayConfig:
+    bag: str = ""
+    topic: str = T.JOINT_STATES
+    rate: float = 1.0
+    lead_in_s: float = 1.0
+    settle_s: float = 0.5
+    set_mode: bool = True
+    wait_s: float = 20.0
+    output: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.bag:
+            raise ValueError("parameter 'bag' (an episode bag directory) is required")
+        if not self.rate > 0:
+            raise ValueError(f"rate must be > 0, got {self.rate}")
+        if self.lead_in_s < 0 or self.settle_s < 0 or self.wait_s <= 0:
+            raise ValueError(f"lead_in_s/settle_s must be >= 0 and wait_s > 0, got "
+                             f"{self.lead_in_s}/{self.settle_s}/{self.wait_s}")
+        if self.output and Path(self.output).exists():
+            raise ValueError(f"output {self.output!r} exists already, not overwriting")
+
+
+class ReplayNode(Node):
+    def __init__(self) -> None:
+        super().__init__("replay")
+        self.config = declare_config(self, ReplayConfig, "hiro_teach", "replay.yaml")
+        with bag_io.open_episode(self.config.bag) as ep:
+            traj = ep.joint_trajectory(self.config.topic)
+        if len(traj) < 2:
+            raise TeachError(f"{self.config.bag}: fewer than 2 {self.config.topic} messages")
+        keep = ~np.isnan(traj.position).any(axis=1)
+        self.rec_q = traj.position[keep]
+        self.rec_t = schedule_s(traj.log_time_ns[keep], self.config.rate)
+        self.pub = self.create_publisher(JointState, T.JOINT_COMMAND, Q.to_rclpy(Q.COMMAND_QOS))
+        self.create_subscription(JointState, T.JOINT_STATES, self._on_state,
+                                 Q.to_rclpy(Q.STATE_QOS))
+        self.mode_cli = self.create_client(SetMode, T.SET_MODE)
+        self.t0: float | None = None  # monotonic time of sample 0's send
+        self.rep_t: list[float] = []
+        self.rep_q: list[np.ndarray] = []
+        self.finished = threading.Event()
+        self.error_text = ""
+        self.get_logger().info(f"replaying {len(self.rec_t)} samples "
+                               f"({self.rec_t[-1]:.2f} s at rate {self.config.rate})")
+
+    def _on_state(self, msg: JointState) -> None:
+        if self.t0 is None:
+            return
+        try:
+            q = joint_state_to_arrays(msg).position
+        except ValueError:
+            return
+        self.rep_t.append(time.monotonic() - self.t0)
+        self.rep_q.append(q)
+
+    def send_all(self) -> None:
+        """Sender thread: lead-in hold, then the recorded targets on schedule."""
+        first = arrays_to_joint_state(self.rec_q[0])
+        end = time.monotonic() + self.config.lead_in_s
+        while time.monotonic() < end:
+            first.header.stamp = self.get_clock().now().to_msg()
+            self.pub.publish(first)
+            time.sleep(0.02)
+        self.t0 = time.monotonic()
+        for t, q in zip(self.rec_t, self.rec_q, strict=True):
+            delay = self.t0 + t - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            msg = arrays_to_joint_state(q)
+            msg.header.stamp = self.get_clock().now().to_msg()
+            self.pub.publish(msg)
+        time.sleep(self.config.settle_s)
+        self.finished.set()
+
+    def report(self) -> str:
+        err = tracking_error(self.rec_t, self.rec_q, np.asarray(self.rep_t),
+                             np.asarray(self.rep_q).reshape(-1, self.rec_q.shape[1]))
+        if self.config.output:
+            Path(self.config.output).write_text(yaml.safe_dump(
+                {"bag": self.config.bag, "rate": self.config.rate, **err.as_dict()}))
+        return err.table()
+
+
+def _wait(executor: SingleThreadedExecutor, predicate, timeout: float) -> bool:  # noqa: ANN001
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.02)
+    return True
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        try:
+            node = ReplayNode()
+        except (ValueError, OSError, TeachError) as err:
+            rclpy.logging.get_logger("replay").fatal(f"cannot start: {err}")
+            return 1
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        cfg = node.config
+        if not _wait(executor, lambda: node.count_publishers(T.JOINT_STATES) > 0, cfg.wait_s):
+            node.get_logger().fatal(f"no {T.JOINT_STATES} publisher within {cfg.wait_s} s "
+                                    "(start the driver or the simulator)")
+            return 1
+        if cfg.set_mode:
+            if not _wait(executor, node.mode_cli.service_is_ready, cfg.wait_s):
+                node.get_logger().fatal(f"service {T.SET_MODE} not available")
+                return 1
+            future = node.mode_cli.call_async(SetMode.Request(mode=SetMode.Request.MODE_POSITION))
+            if not _wait(executor, future.done, cfg.wait_s) or not future.result().success:
+                msg = future.result().message if future.done() else "no answer"
+                node.get_logger().fatal(f"set_mode POSITION failed: {msg}")
+                return 1
+        sender = threading.Thread(target=node.send_all, daemon=True)
+        sender.start()
+        _wait(executor, node.finished.is_set, node.rec_t[-1] + cfg.lead_in_s + cfg.settle_s + 30)
+        try:
+            print(node.report(), flush=True)
+        except ValueError as err:
+            node.get_logger().fatal(f"no tracking error: {err}")
+            code = 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
