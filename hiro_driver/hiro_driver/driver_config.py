@@ -1,0 +1,89 @@
+"""Parameters of the ``driver`` node (pure).  Defaults live in ``config/driver.yaml``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from hiro_driver.controller import WATCHDOG_ACTIONS, ControllerConfig
+from hiro_driver.errors import ConfigError
+from hiro_driver.limits import JointLimits, default_limits
+from hiro_driver.link import LinkConfig
+from hiro_driver.pid import PidConfig, broadcast_gain
+
+
+@dataclass(frozen=True)
+class DriverConfig:
+    port: str = "/dev/ttyACM0"
+    baud: int = 1_000_000
+    link_timeout_s: float = 0.25
+    reconnect_initial_s: float = 0.1
+    reconnect_max_s: float = 2.0
+    firmware_watchdog_ms: int = 100
+    control_rate_hz: float = 400.0
+    publish_rate_hz: float = 200.0
+    diagnostics_rate_hz: float = 1.0
+    velocity_cutoff_hz: float = 15.0
+    calibration_file: str = ""
+    kp: list[float] = field(default_factory=lambda: [0.5])
+    ki: list[float] = field(default_factory=lambda: [0.1])
+    kd: list[float] = field(default_factory=lambda: [0.0])
+    integral_limit: float = 0.5
+    max_duty: float = 1.0
+    joint_lower: list[float] = field(default_factory=list)
+    joint_upper: list[float] = field(default_factory=list)
+    command_timeout_s: float = 0.05
+    position_watchdog_action: str = "hold"
+    pwm_watchdog_action: str = "zero"
+    frame_id: str = ""
+    thread_priority: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.port:
+            raise ConfigError("port must not be empty")
+        if self.baud <= 0:
+            raise ConfigError(f"baud must be > 0, got {self.baud}")
+        for name in ("link_timeout_s", "reconnect_initial_s", "reconnect_max_s",
+                     "control_rate_hz", "publish_rate_hz", "diagnostics_rate_hz",
+                     "velocity_cutoff_hz", "command_timeout_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"{name} must be finite and > 0, got {v!r}")
+        if self.publish_rate_hz > self.control_rate_hz:
+            raise ConfigError(f"publish_rate_hz ({self.publish_rate_hz}) must not exceed "
+                              f"control_rate_hz ({self.control_rate_hz})")
+        if not 10 <= self.firmware_watchdog_ms <= 60_000:
+            raise ConfigError(f"firmware_watchdog_ms must be in 10..60000, "
+                              f"got {self.firmware_watchdog_ms}")
+        if not 0 <= self.thread_priority <= 99:
+            raise ConfigError(f"thread_priority must be in 0..99, got {self.thread_priority}")
+        for name in ("kp", "ki", "kd"):
+            broadcast_gain(getattr(self, name), name)
+        if bool(self.joint_lower) != bool(self.joint_upper):
+            raise ConfigError("give both joint_lower and joint_upper, or neither")
+        for name in ("position_watchdog_action", "pwm_watchdog_action"):
+            if getattr(self, name) not in WATCHDOG_ACTIONS:
+                raise ConfigError(f"{name} must be one of {WATCHDOG_ACTIONS}, "
+                                  f"got {getattr(self, name)!r}")
+        self.controller_config()  # validates max_duty, integral_limit
+
+    def limits(self) -> JointLimits:
+        if self.joint_lower:
+            return JointLimits.from_sequences(self.joint_lower, self.joint_upper)
+        return default_limits()
+
+    def controller_config(self) -> ControllerConfig:
+        return ControllerConfig(
+            pid=PidConfig(list(self.kp), list(self.ki), list(self.kd), self.max_duty,
+                          self.integral_limit),
+            max_duty=self.max_duty, command_timeout_s=self.command_timeout_s,
+            position_watchdog_action=self.position_watchdog_action,
+            pwm_watchdog_action=self.pwm_watchdog_action)
+
+    def link_config(self) -> LinkConfig:
+        return LinkConfig(link_timeout_s=self.link_timeout_s,
+                          reconnect_initial_s=self.reconnect_initial_s,
+                          reconnect_max_s=self.reconnect_max_s,
+                          watchdog_ms=self.firmware_watchdog_ms,
+                          velocity_cutoff_hz=self.velocity_cutoff_hz,
+                          thread_priority=self.thread_priority)

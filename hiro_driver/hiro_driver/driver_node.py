@@ -1,0 +1,204 @@
+"""``driver``: the HIRO Hand's hardware driver node (ROS glue around ``driver_core``).
+
+Publishes ``joint_states`` (15 joints, calibrated rad, velocity estimate) and ``/diagnostics``;
+subscribes ``joint_command``, ``joint_step``, ``pwm_command``; serves ``set_mode``.  Serial I/O
+and the control loop run in their own threads (``HandDriver``); callbacks only hand commands
+over, so nothing blocks the executor.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
+from hiro_msgs_py.errors import JointNameError, JointValueError
+from hiro_msgs_py.joints import NUM_JOINTS
+from hiro_msgs_py.node_utils import declare_config, run_node
+from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, to_rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from hiro_driver.calibration import Calibration, default_calibration_path
+from hiro_driver.driver_config import DriverConfig
+from hiro_driver.driver_core import Event, HandDriver
+from hiro_driver.errors import CommandRejected
+from hiro_driver.link import JointReading
+from hiro_driver.protocol import Fault
+from hiro_driver.transport import SerialTransport
+from hiro_interfaces.msg import JointStep
+from hiro_interfaces.srv import SetMode
+from hiro_msgs_py import topics
+
+SWITCH_INTERVAL_S = 0.0005
+
+
+class DriverNode(Node):
+    def __init__(self) -> None:
+        super().__init__("driver")
+        self.config = declare_config(self, DriverConfig, "hiro_driver", "driver.yaml")
+        cal_path = self.config.calibration_file or str(default_calibration_path())
+        self.calibration = Calibration.load(cal_path)
+        self._logged_reasons: set[str] = set()
+        self.core = HandDriver(self.config, SerialTransport(self.config.port, self.config.baud),
+                               self.calibration, on_state=self._publish_state,
+                               on_event=self._on_event)
+        self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES,
+                                               to_rclpy(STATE_QOS))
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                              to_rclpy(DIAGNOSTICS_QOS))
+        self.create_subscription(JointState, topics.JOINT_COMMAND, self._on_joint_command,
+                                 to_rclpy(COMMAND_QOS))
+        self.create_subscription(JointStep, topics.JOINT_STEP, self._on_joint_step,
+                                 to_rclpy(COMMAND_QOS))
+        self.create_subscription(Float64MultiArray, topics.PWM_COMMAND, self._on_pwm,
+                                 to_rclpy(COMMAND_QOS))
+        self.create_service(SetMode, topics.SET_MODE, self._on_set_mode)
+        self.create_timer(1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics)
+        self.core.start()
+        self.get_logger().info(
+            f"driver on {self.config.port} @ {self.config.baud} baud, calibration {cal_path}, "
+            f"limits from {self.core.controller.limits.source}; DISARMED")
+
+    # ----------------------------------------------------------- publishing
+    def _publish_state(self, reading: JointReading) -> None:
+        """Called from the control thread at publish_rate_hz."""
+        age_ns = int((time.monotonic() - reading.host_time) * 1e9)
+        stamp = self.get_clock().now().nanoseconds - age_ns
+        msg = arrays_to_joint_state(reading.position, reading.velocity, stamp_ns=stamp,
+                                    frame_id=self.config.frame_id)
+        try:
+            self.state_pub.publish(msg)
+        except Exception:  # noqa: BLE001 - the context may be shutting down under us
+            pass
+
+    def _on_event(self, event: Event) -> None:
+        # one call site per severity: rclpy refuses a call site that changes severity
+        if event.level == "error":
+            self.get_logger().error(event.text)
+        elif event.level == "warn":
+            self.get_logger().warning(event.text)
+        else:
+            self.get_logger().info(event.text)
+
+    def _reject(self, err: Exception, reason: str) -> None:
+        if reason not in self._logged_reasons:  # log once per reason; diagnostics count all
+            self._logged_reasons.add(reason)
+            self.get_logger().warning(f"command rejected ({reason}): {err} "
+                                      "(further rejections are counted in diagnostics)")
+
+    # ------------------------------------------------------------ commands
+    def _on_joint_command(self, msg: JointState) -> None:
+        try:
+            arrays = joint_state_to_arrays(msg, allow_subset=True)
+            self.core.set_joint_targets(arrays.position, arrays.present)
+        except JointNameError as err:
+            self.core.controller.rejected["unknown_names"] += 1
+            self._reject(err, "unknown_names")
+        except JointValueError as err:
+            self.core.controller.rejected["wrong_shape"] += 1
+            self._reject(err, "wrong_shape")
+        except CommandRejected as err:
+            self._reject(err, err.reason)
+
+    def _on_joint_step(self, msg: JointStep) -> None:
+        from hiro_msgs_py.conversions import joint_step_to_array
+
+        try:
+            self.core.step(joint_step_to_array(msg))
+        except (JointNameError, JointValueError) as err:
+            self.core.controller.rejected["unknown_names"] += 1
+            self._reject(err, "unknown_names")
+        except CommandRejected as err:
+            self._reject(err, err.reason)
+
+    def _on_pwm(self, msg: Float64MultiArray) -> None:
+        try:
+            if len(msg.data) != NUM_JOINTS:
+                self.core.controller.rejected["wrong_shape"] += 1
+                raise CommandRejected("wrong_shape", f"pwm_command needs {NUM_JOINTS} duties, "
+                                                     f"got {len(msg.data)}")
+            self.core.set_pwm(np.asarray(msg.data, dtype=np.float64))
+        except CommandRejected as err:
+            self._reject(err, err.reason)
+
+    def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response
+                     ) -> SetMode.Response:
+        try:
+            self.core.set_mode(request.mode)
+            response.success = True
+            response.message = f"mode {self.core.mode.name}"
+        except CommandRejected as err:
+            response.success = False
+            response.message = str(err)
+            self.get_logger().warning(f"set_mode({request.mode}) refused: {err}")
+        response.mode = int(self.core.mode)
+        return response
+
+    # ---------------------------------------------------------- diagnostics
+    def _publish_diagnostics(self) -> None:
+        link = self.core.link
+        stats = link.stats
+        ctrl = self.core.controller
+        parser = link.parser.stats
+        reading = link.latest()
+        rt = np.array(stats.round_trip_s) * 1e3 if stats.round_trip_s else np.array([np.nan])
+        periods = np.array(self.core.periods) * 1e3 if self.core.periods else np.array([np.nan])
+        faults = 0 if reading is None else reading.faults
+        values: dict[str, object] = {
+            "port": self.config.port, "connected": link.connected, "mode": ctrl.mode.name,
+            "mode_reason": ctrl.mode_reason,
+            "board_mode": "-" if reading is None else reading.board_mode.name,
+            "board_faults": ",".join(f.name or "" for f in Fault if f and faults & f) or "none",
+            "frames_good": parser.frames, "state_frames": stats.state_frames,
+            "frames_bad_crc": parser.crc_errors, "frames_bad_length": parser.length_errors,
+            "bytes_skipped": parser.bytes_skipped, "frames_sent": stats.frames_sent,
+            "write_timeouts": stats.write_timeouts,
+            "reconnects": stats.reconnects, "link_losses": stats.losses,
+            "board_resets": stats.board_resets, "fault_reports": stats.fault_reports,
+            "last_fault": stats.last_fault_text, "last_loss_reason": stats.last_loss_reason,
+            "latency_p50_ms": round(float(np.percentile(rt, 50)), 3),
+            "latency_p99_ms": round(float(np.percentile(rt, 99)), 3),
+            "control_period_p99_ms": round(float(np.percentile(periods, 99)), 3),
+            "control_jitter_p99_ms": round(float(np.percentile(
+                np.abs(periods - 1e3 / self.config.control_rate_hz), 99)), 3),
+            "joint_states_published": self.core.published,
+            "watchdog_trips": ctrl.watchdog_trips, "watchdog_active": ctrl.watchdog_active,
+            "commands_rejected": sum(ctrl.rejected.values()),
+        }
+        for reason, n in sorted(ctrl.rejected.items()):
+            values[f"rejected_{reason}"] = n
+        status = DiagnosticStatus()
+        status.name = f"{self.get_name()}: board link"
+        status.hardware_id = self.config.port
+        if not link.connected:
+            status.level, status.message = DiagnosticStatus.ERROR, \
+                f"board not connected ({stats.last_loss_reason or 'connecting'})"
+        elif faults & ~int(Fault.RX_ERROR):
+            status.level, status.message = DiagnosticStatus.WARN, f"board faults {faults:#06x}"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, f"connected, {ctrl.mode.name}"
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [status]
+        self.diag_pub.publish(msg)
+
+    def destroy_node(self) -> None:
+        self.core.stop()  # zero PWM + disarm reach the wire before the port closes
+        super().destroy_node()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    # The reader, control and executor threads share the GIL; with the default 5 ms switch
+    # interval a waking control tick or serial read can wait a whole interval.
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
+    return run_node(DriverNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
