@@ -184,7 +184,7 @@ class Demo:
         if not table.is_file():
             raise DemoError(f"the evaluation wrote no success table at {table}")
         print(table.read_text(), flush=True)
-        for name in ("train/loss_curve.png", "evaluation/success.png"):
+        for name in ("train/loss.png", "evaluation/success.png"):
             path = self.out / name
             self.say(f"{'wrote' if path.is_file() else 'MISSING'} {path}")
         self.say(f"done in {time.monotonic() - self.t0:.0f} s")

@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     table = executables()
     if not argv or argv[0] in ("list", "-h", "--help"):
-        print(__doc__.strip().splitlines()[0])
+        print("HIRO executables (run one with `hiro [<package>] <exe> [args]`):")
         for package, exes in table.items():
             for exe in exes:
                 print(f"  {package} {exe}")

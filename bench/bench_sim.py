@@ -1,0 +1,185 @@
+"""Benchmark of hiro_sim: physics step rate, real-time factor, camera render time.
+
+    source env.sh && python bench/bench_sim.py [--quick]
+
+Figures (each against a baseline measured in this run, on this machine):
+1. physics step rate of the ROS-wrapped simulator (the ``sim`` executable, ``time_mode:=fast``,
+   camera off, state publishing at 10 Hz) against a bare ``mj_step`` loop on the same scene;
+   goal >= 80 %.  The pure core (HandSimRunner: controller + sensors + physics, no ROS) is
+   printed too, to show where the time goes.
+2. real-time factor with 500 Hz control: ``sim`` in fast mode, POSITION mode holding a target,
+   default publishing (joint_states 200 Hz, camera 15 Hz, /clock 100 Hz, all in simulated
+   time); goal >= 10x.  Also with the camera off.
+3. camera render time at 160 x 320 with the model's visual settings against MuJoCo's defaults
+   (shadows 4096, 4x multisampling); goal <= 11 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ["ROS_DOMAIN_ID"] = os.environ.get("HIRO_BENCH_DOMAIN_ID", str(150 + os.getpid() % 50))
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def bare_step_rate(seconds: float) -> float:
+    from hiro_sim.simulation import load_model
+
+    model = load_model("scene_cup.xml")
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_step(model, data, nstep=100)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        mujoco.mj_step(model, data, nstep=100)
+        n += 100
+    return n / (time.perf_counter() - t0)
+
+
+def runner_step_rate(seconds: float) -> float:
+    from hiro_driver.controller import Mode
+    from hiro_sim.sim_runner import HandSimRunner
+    from hiro_sim.simulation import Simulation
+
+    runner = HandSimRunner(Simulation("cup", 1))
+    runner.set_mode(Mode.POSITION)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for _ in range(50):
+            runner.tick()
+        n += 50 * runner.steps_per_tick
+    return n / (time.perf_counter() - t0)
+
+
+def node_rate(seconds: float, params: list[str], position: bool) -> tuple[float, float]:
+    """Run ``sim`` with ``params``; returns (simulated s per wall s, physics timestep)."""
+    import rclpy
+    from hiro_sim.simulation import load_model
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from hiro_interfaces.srv import SetMode
+    from hiro_msgs_py import topics
+    from tests.harness import executable_path
+
+    timestep = float(load_model("scene_cup.xml").opt.timestep)
+    args = [str(executable_path("hiro_sim", "sim")), "--ros-args", "-p", "time_mode:=fast"]
+    for p in params:
+        args += ["-p", p]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = Node("bench_sim", context=context)
+    from rclpy.executors import SingleThreadedExecutor
+
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    clocks: list[tuple[float, float]] = []
+    node.create_subscription(Clock, topics.CLOCK, lambda m: clocks.append(
+        (time.perf_counter(), m.clock.sec + m.clock.nanosec * 1e-9)), 10)
+    try:
+        deadline = time.monotonic() + 30
+        while not clocks and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        if not clocks:
+            raise RuntimeError("sim did not publish /clock within 30 s")
+        if position:
+            client = node.create_client(SetMode, topics.SET_MODE)
+            client.wait_for_service(timeout_sec=10)
+            future = client.call_async(SetMode.Request(mode=SetMode.Request.MODE_POSITION))
+            while not future.done():
+                ex.spin_once(timeout_sec=0.05)
+        t_end = time.perf_counter() + 1.0  # warm-up
+        while time.perf_counter() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        start = clocks[-1]
+        t_end = time.perf_counter() + seconds
+        while time.perf_counter() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        end = clocks[-1]
+        return (end[1] - start[1]) / (end[0] - start[0]), timestep
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        os.killpg(proc.pid, 2)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, 9)
+
+
+def render_times(frames: int) -> tuple[float, float]:
+    """Median render time (s) of the model's camera: (model settings, MuJoCo defaults)."""
+    from hiro_sim.model_builder import CAMERA_NAME
+    from hiro_sim.simulation import model_dir
+
+    text = (model_dir() / "scene_cup.xml").read_text()
+    default_text = text.replace('<quality shadowsize="0" offsamples="0" />',
+                                '<quality shadowsize="4096" offsamples="4" />') \
+                       .replace('castshadow="false"', 'castshadow="true"')
+    out = []
+    for xml in (text, default_text):
+        model = mujoco.MjModel.from_xml_string(xml)
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+        mujoco.mj_forward(model, data)
+        renderer = mujoco.Renderer(model, 160, 320)
+        times = []
+        for _ in range(frames):
+            mujoco.mj_step(model, data)
+            t0 = time.perf_counter()
+            renderer.update_scene(data, camera=CAMERA_NAME)
+            renderer.render()
+            times.append(time.perf_counter() - t0)
+        renderer.close()
+        out.append(float(np.median(times)))
+    return out[0], out[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="short run (~30 s)")
+    args = parser.parse_args(argv)
+    secs = 3.0 if args.quick else 10.0
+    print(f"bench_sim ({'quick' if args.quick else 'full'}), ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
+          f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+
+    bare = bare_step_rate(secs)
+    core = runner_step_rate(secs)
+    wrapped_rtf, dt = node_rate(secs, ["camera_rate_hz:=0.0", "publish_rate_hz:=10.0",
+                                       "clock_rate_hz:=10.0"], position=False)
+    wrapped = wrapped_rtf / dt
+    print(f"1. physics step rate (scene_cup, {dt * 1e3:g} ms steps, 500 Hz control = 1 step/tick)")
+    print(f"   bare mj_step loop:              {bare:9.0f} steps/s  (baseline)")
+    print(f"   pure core (controller+sensors): {core:9.0f} steps/s  = {core / bare:6.1%} of bare")
+    print(f"   ROS-wrapped `sim` node:         {wrapped:9.0f} steps/s  = {wrapped / bare:6.1%} of bare "
+          f"(goal >= 80 %), {wrapped / core:6.1%} of the pure core")
+
+    rtf, _ = node_rate(secs, [], position=True)
+    rtf_nocam, _ = node_rate(secs, ["camera_rate_hz:=0.0"], position=True)
+    print("2. real-time factor, `sim` fast mode, POSITION, 500 Hz control")
+    print(f"   default publishing + camera 15 Hz: {rtf:6.2f}x real time (goal >= 10x); "
+          f"bare-physics bound {bare * dt:6.1f}x -> {rtf / (bare * dt):6.1%} of it")
+    print(f"   camera off:                        {rtf_nocam:6.2f}x real time")
+
+    ours, default = render_times(60 if args.quick else 200)
+    print("3. camera render 160 x 320 (median)")
+    print(f"   MuJoCo default visuals:  {default * 1e3:7.2f} ms  (baseline)")
+    print(f"   model's visual settings: {ours * 1e3:7.2f} ms  = {ours / default:6.1%} of baseline "
+          f"(goal <= 11 ms)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+    sys.exit(main())

@@ -1,0 +1,27 @@
+# Parameter defaults of the `sim` node (hiro_sim.sim_config.SimConfig validates them).
+sim:
+  ros__parameters:
+    task: cup                     # one of hiro_sim.task_scenes.TASKS (select_task changes it)
+    seed: 1                       # object pose randomisation and sensor noise
+    time_mode: realtime           # realtime | fast | stepped (sim/step: N control periods)
+    real_time_factor: 1.0         # realtime mode: simulated seconds per wall second
+    control_rate_hz: 500.0        # controller + potentiometer sampling, simulated time
+    publish_rate_hz: 200.0        # joint_states (simulated time; the driver's rate)
+    aux_rate_hz: 50.0             # rail/state and task/object_pose (simulated time)
+    camera_rate_hz: 15.0          # camera/image_raw + camera_info; paper 15-30 Hz; 0 = off
+    clock_rate_hz: 100.0          # /clock
+    diagnostics_rate_hz: 1.0      # wall time
+    loop_period_s: 0.005          # wall period of the stepping timer
+    rail_max_speed_mps: 0.05      # stepper-driven carriage speed
+    sensor_noise_counts: 1.0      # potentiometer noise, ADC counts RMS (as the emulator)
+    calibration_file: ""          # pot mounting; empty = hiro_driver's installed calibration
+    # The controller: the driver's parameters, same defaults (a test keeps them equal).
+    kp: [0.5]
+    ki: [0.1]
+    kd: [0.0]
+    integral_limit: 0.5
+    max_duty: 1.0
+    command_timeout_s: 0.05
+    position_watchdog_action: hold
+    pwm_watchdog_action: zero
+    frame_id: ""

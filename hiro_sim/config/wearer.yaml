@@ -1,0 +1,14 @@
+# Parameter defaults of the `wearer` node (hiro_sim.wearer_node.WearerNodeConfig validates them).
+# The node runs on simulated time (use_sim_time is set to true unless given on the command line).
+wearer:
+  ros__parameters:
+    tasks: [foam_grasp, cup, wire_ball, foam_rotate, faucet]   # any of hiro_sim.task_scenes.TASKS
+    episodes_per_task: 3
+    seed: 1                       # episode seeds: seed * 1000 + 100 * task_number + k
+    record: true                  # call recorder/start_episode and recorder/stop_episode
+    operator_name: virtual_wearer
+    command_rate_hz: 50.0         # wearer/joint_targets + rail/command, simulated time
+    service_timeout_s: 10.0       # wall seconds for each service (and for the sim to appear)
+    episode_timeout_s: 120.0      # wall seconds for one episode (sim stalled -> fail)
+    settle_s: 0.3                 # simulated seconds after select_task before the episode
+    loop_rate_hz: 200.0           # wall rate of the node's state machine

@@ -1,0 +1,52 @@
+"""A scripted cup grasp through the driver's controller (pure; used by tests and the bench).
+
+The paper's approach: the hand starts ``APPROACH_HEIGHT_M`` above the object, the rail lowers
+it beside the cup, the fingers close (here a hook around the cup's handle: MCP pitch 0,
+PIP at its upper limit, so the coupled DIP curls too), then the rail lifts and holds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hiro_driver.controller import Mode
+from hiro_msgs_py.joints import FINGERS_WITH_DIP, JOINT_INDEX
+
+from hiro_sim.sim_runner import HandSimRunner
+from hiro_sim.success import DetectorStatus
+
+GRASP_GAP_M = 0.02
+"""Rail position for the grasp: the open hand's lowest point 20 mm above the table."""
+
+HOOK_PITCH_RAD = 0.0
+"""MCP pitch of the hook (the PIPs do the hooking)."""
+
+
+def hook_targets(runner: HandSimRunner, pitch: float = HOOK_PITCH_RAD) -> np.ndarray:
+    """``(15,)`` targets: the four fingers' PIPs at their upper limit, MCP pitch at
+    ``pitch`` (rad), all else at home."""
+    lim = runner.controller.limits
+    targets = np.clip(np.zeros(15), lim.lower, lim.upper)
+    for finger in FINGERS_WITH_DIP:
+        i = JOINT_INDEX[f"{finger}_pip"]
+        targets[i] = lim.upper[i]
+        j = JOINT_INDEX[f"{finger}_mcp_pitch"]
+        targets[j] = np.clip(pitch, lim.lower[j], lim.upper[j])
+    return targets
+
+
+def scripted_cup_grasp(runner: HandSimRunner, *, lift_m: float = 0.06, hold_s: float = 2.5,
+                       gap: float = GRASP_GAP_M, pitch: float = HOOK_PITCH_RAD
+                       ) -> tuple[DetectorStatus, float]:
+    """Run the grasp on the current episode; returns the detector's final status and the
+    cup's final height above its resting height (m)."""
+    sim = runner.sim
+    rest_z = float(sim.object_pose()[0][2])
+    runner.set_mode(Mode.POSITION)
+    start = sim.rail_state().position
+    sim.set_rail_target(gap)
+    runner.run_for(abs(start - gap) / sim.rail_max_speed + 0.5)
+    runner.controller.set_joint_targets(hook_targets(runner, pitch), sim.time)
+    runner.run_for(1.0)
+    sim.set_rail_target(gap + lift_m)
+    runner.run_for(lift_m / sim.rail_max_speed + hold_s)
+    return sim.task_status(), float(sim.object_pose()[0][2]) - rest_z

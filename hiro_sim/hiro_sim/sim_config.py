@@ -1,0 +1,93 @@
+"""Parameters of the ``sim`` node (pure).  Defaults live in ``config/sim.yaml``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Final
+
+from hiro_driver.controller import WATCHDOG_ACTIONS, ControllerConfig
+from hiro_driver.pid import PidConfig, broadcast_gain
+
+from hiro_sim.errors import SimConfigError
+from hiro_sim.task_scenes import TASKS
+
+TIME_MODES: Final[tuple[str, ...]] = ("realtime", "fast", "stepped")
+"""``realtime``: simulated time follows the wall clock (times ``real_time_factor``);
+``fast``: as fast as the CPU allows; ``stepped``: only when ``sim/step`` asks."""
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    task: str = "cup"
+    seed: int = 1
+    time_mode: str = "realtime"
+    real_time_factor: float = 1.0
+    control_rate_hz: float = 500.0
+    publish_rate_hz: float = 200.0
+    aux_rate_hz: float = 50.0
+    camera_rate_hz: float = 15.0
+    clock_rate_hz: float = 100.0
+    diagnostics_rate_hz: float = 1.0
+    loop_period_s: float = 0.005
+    rail_max_speed_mps: float = 0.05
+    sensor_noise_counts: float = 1.0
+    calibration_file: str = ""
+    # The controller: the driver's own parameters (same meaning, same defaults).
+    kp: list[float] = field(default_factory=lambda: [0.5])
+    ki: list[float] = field(default_factory=lambda: [0.1])
+    kd: list[float] = field(default_factory=lambda: [0.0])
+    integral_limit: float = 0.5
+    max_duty: float = 1.0
+    command_timeout_s: float = 0.05
+    position_watchdog_action: str = "hold"
+    pwm_watchdog_action: str = "zero"
+    frame_id: str = ""
+
+    def __post_init__(self) -> None:
+        if self.task not in TASKS:
+            raise SimConfigError(f"task must be one of {sorted(TASKS)}, got {self.task!r}")
+        if self.time_mode not in TIME_MODES:
+            raise SimConfigError(f"time_mode must be one of {TIME_MODES}, got {self.time_mode!r}")
+        if not 0 <= self.seed < 2**32:
+            raise SimConfigError(f"seed must be in [0, 2^32), got {self.seed}")
+        for name in ("real_time_factor", "control_rate_hz", "publish_rate_hz", "aux_rate_hz",
+                     "clock_rate_hz",
+                     "diagnostics_rate_hz", "loop_period_s", "rail_max_speed_mps",
+                     "command_timeout_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise SimConfigError(f"{name} must be finite and > 0, got {v!r}")
+        if self.camera_rate_hz != 0 and not 1.0 <= self.camera_rate_hz <= 60.0:
+            raise SimConfigError(f"camera_rate_hz must be 0 (off) or in [1, 60] "
+                                 f"(the paper: 15-30), got {self.camera_rate_hz}")
+        if self.publish_rate_hz > self.control_rate_hz:
+            raise SimConfigError(f"publish_rate_hz ({self.publish_rate_hz}) must not exceed "
+                                 f"control_rate_hz ({self.control_rate_hz})")
+        if self.sensor_noise_counts < 0:
+            raise SimConfigError(f"sensor_noise_counts must be >= 0, got {self.sensor_noise_counts}")
+        for name in ("kp", "ki", "kd"):
+            broadcast_gain(getattr(self, name), name)
+        for name in ("position_watchdog_action", "pwm_watchdog_action"):
+            if getattr(self, name) not in WATCHDOG_ACTIONS:
+                raise SimConfigError(f"{name} must be one of {WATCHDOG_ACTIONS}, "
+                                     f"got {getattr(self, name)!r}")
+        self.controller_config()
+
+    def controller_config(self) -> ControllerConfig:
+        """The driver's ControllerConfig built from these parameters."""
+        return ControllerConfig(
+            pid=PidConfig(list(self.kp), list(self.ki), list(self.kd), self.max_duty,
+                          self.integral_limit),
+            max_duty=self.max_duty, command_timeout_s=self.command_timeout_s,
+            position_watchdog_action=self.position_watchdog_action,
+            pwm_watchdog_action=self.pwm_watchdog_action)
+
+    def physics_steps_per_tick(self, timestep: float) -> int:
+        """Physics steps per control period (SimConfigError if not a whole number >= 1)."""
+        ratio = 1.0 / (self.control_rate_hz * timestep)
+        n = int(round(ratio))
+        if n < 1 or abs(ratio - n) > 1e-6:
+            raise SimConfigError(f"control period 1/{self.control_rate_hz} s must be a whole "
+                                 f"number of physics steps of {timestep} s")
+        return n

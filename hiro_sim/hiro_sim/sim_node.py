@@ -1,0 +1,357 @@
+"""``sim``: the HIRO Hand in MuJoCo behind exactly the driver's ROS interface.
+
+Driver interface (names and QoS from hiro_msgs_py, the same controller code as ``driver``):
+publishes ``joint_states`` and ``/diagnostics``; subscribes ``joint_command``, ``joint_step``,
+``pwm_command``; serves ``set_mode``.  Simulator extras: ``camera/image_raw`` (rgb8) and
+``camera/camera_info``, ``rail/command`` (std_msgs/Float64, m) and ``rail/state``,
+``/clock`` (simulated time), ``select_task`` and ``task_status`` services,
+``task/object_pose`` (world frame), ``wearer/joint_targets`` (TEACH), and ``sim/step``
+(std_msgs/UInt32: advance N control periods, ``time_mode: stepped``).
+
+Every message stamp is simulated time.  All callbacks and the stepping timer run on one
+single-threaded executor, so the physics is never touched concurrently.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from hiro_driver.calibration import Calibration, default_calibration_path
+from hiro_driver.errors import CommandRejected
+from hiro_msgs_py.conversions import (
+    array_to_image,
+    arrays_to_joint_state,
+    joint_state_to_arrays,
+    joint_step_to_array,
+    ns_to_stamp,
+)
+from hiro_msgs_py.errors import JointNameError, JointValueError
+from hiro_msgs_py.joints import NUM_JOINTS
+from hiro_msgs_py.node_utils import declare_config, run_node
+from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, IMAGE_QOS, STATE_QOS, to_rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Float64, Float64MultiArray, UInt32
+
+from hiro_interfaces.msg import JointStep
+from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
+from hiro_msgs_py import topics
+from hiro_sim.errors import SimError
+from hiro_sim.model_builder import CAMERA_FOVY_DEG
+from hiro_sim.sim_config import SimConfig
+from hiro_sim.sim_runner import HandSimRunner
+from hiro_sim.simulation import Simulation
+
+SIM_STEP: str = "sim/step"
+"""std_msgs/UInt32: advance N control periods (time_mode ``stepped``)."""
+
+FAST_BUDGET_FRACTION = 0.9
+"""Share of each loop period spent stepping in ``fast`` mode (the rest serves callbacks)."""
+
+
+def camera_info(height: int, width: int, fovy_deg: float) -> CameraInfo:
+    """Pinhole intrinsics of the hand camera (square pixels, no distortion)."""
+    fy = (height / 2.0) / math.tan(math.radians(fovy_deg) / 2.0)
+    cx, cy = (width - 1) / 2.0, (height - 1) / 2.0
+    msg = CameraInfo()
+    msg.height, msg.width = height, width
+    msg.distortion_model = "plumb_bob"
+    msg.d = [0.0] * 5
+    msg.k = [fy, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]
+    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg.p = [fy, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    msg.header.frame_id = topics.CAMERA_FRAME
+    return msg
+
+
+class SimNode(Node):
+    def __init__(self) -> None:
+        super().__init__("sim")
+        cfg = declare_config(self, SimConfig, "hiro_sim", "sim.yaml")
+        self.config = cfg
+        seed = cfg.seed
+        self.sim = Simulation(cfg.task, seed, rail_max_speed=cfg.rail_max_speed_mps)
+        cal = Calibration.load(cfg.calibration_file or str(default_calibration_path()))
+        self.runner = HandSimRunner(self.sim, cfg.controller_config(),
+                                    control_rate_hz=cfg.control_rate_hz, calibration=cal,
+                                    noise_counts=cfg.sensor_noise_counts, seed=seed)
+        self._rng = np.random.default_rng()
+        self._logged: set[str] = set()
+        self._pending_ticks = 0
+        self._next_pub = self._next_cam = self._next_clock = self._next_aux = self.sim.time
+        self._wall_start = time.monotonic()
+        self._sim_start = self.sim.time
+        self._published = 0
+        self._frames = 0
+        self._render_s: list[float] = []
+        self._camera_info = camera_info(*self.sim.camera_size, CAMERA_FOVY_DEG)
+
+        state_qos, cmd_qos = to_rclpy(STATE_QOS), to_rclpy(COMMAND_QOS)
+        self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, state_qos)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                              to_rclpy(DIAGNOSTICS_QOS))
+        self.image_pub = self.create_publisher(Image, topics.CAMERA_IMAGE, to_rclpy(IMAGE_QOS))
+        self.info_pub = self.create_publisher(CameraInfo, topics.CAMERA_INFO, to_rclpy(IMAGE_QOS))
+        self.rail_pub = self.create_publisher(JointState, topics.RAIL_STATE, state_qos)
+        self.pose_pub = self.create_publisher(PoseStamped, topics.TASK_OBJECT_POSE, state_qos)
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, QoSProfile(depth=10))
+        self.create_subscription(JointState, topics.JOINT_COMMAND, self._on_joint_command, cmd_qos)
+        self.create_subscription(JointStep, topics.JOINT_STEP, self._on_joint_step, cmd_qos)
+        self.create_subscription(Float64MultiArray, topics.PWM_COMMAND, self._on_pwm, cmd_qos)
+        self.create_subscription(Float64, topics.RAIL_COMMAND, self._on_rail, cmd_qos)
+        self.create_subscription(JointState, topics.WEARER_TARGETS, self._on_wearer, cmd_qos)
+        self.create_subscription(UInt32, SIM_STEP, self._on_step_request, cmd_qos)
+        self.create_service(SetMode, topics.SET_MODE, self._on_set_mode)
+        self.create_service(SelectTask, topics.SELECT_TASK, self._on_select_task)
+        self.create_service(GetTaskStatus, topics.TASK_STATUS, self._on_task_status)
+        self.create_timer(cfg.loop_period_s, self._loop)
+        self.create_timer(1.0 / cfg.diagnostics_rate_hz, self._publish_diagnostics)
+        self._publish_clock()
+        self.get_logger().info(
+            f"sim ready: task {cfg.task} (seed {seed}), {cfg.time_mode} time, control "
+            f"{cfg.control_rate_hz:g} Hz ({self.runner.steps_per_tick} x {self.sim.timestep:g} s "
+            f"physics), camera {cfg.camera_rate_hz:g} Hz; DISARMED")
+
+    # ------------------------------------------------------------------ stepping
+    def _loop(self) -> None:
+        cfg = self.config
+        if cfg.time_mode == "realtime":
+            target = self._sim_start + (time.monotonic() - self._wall_start) * cfg.real_time_factor
+            behind = target - self.sim.time
+            if behind > 0.25:  # fell far behind (CPU starved): resync instead of spiralling
+                self._wall_start = time.monotonic()
+                self._sim_start = self.sim.time
+                target = self.sim.time + self.runner.control_period
+            while self.sim.time + 0.5 * self.runner.control_period < target:
+                self._tick()
+        elif cfg.time_mode == "fast":
+            deadline = time.perf_counter() + FAST_BUDGET_FRACTION * cfg.loop_period_s
+            while time.perf_counter() < deadline:
+                self._tick()
+        else:
+            while self._pending_ticks > 0:
+                self._pending_ticks -= 1
+                self._tick()
+
+    def _tick(self) -> None:
+        self.runner.tick()
+        now = self.sim.time
+        cfg = self.config
+        if now >= self._next_pub - 1e-9:
+            self._next_pub += 1.0 / cfg.publish_rate_hz
+            self._publish_state()
+        if now >= self._next_aux - 1e-9:
+            self._next_aux += 1.0 / cfg.aux_rate_hz
+            self._publish_aux()
+        if cfg.camera_rate_hz > 0 and now >= self._next_cam - 1e-9:
+            self._next_cam += 1.0 / cfg.camera_rate_hz
+            self._publish_camera()
+        if now >= self._next_clock - 1e-9:
+            self._next_clock += 1.0 / cfg.clock_rate_hz
+            self._publish_clock()
+
+    def _stamp(self) -> int:
+        return int(round(self.sim.time * 1e9))
+
+    def _publish_clock(self) -> None:
+        msg = Clock()
+        msg.clock = ns_to_stamp(self._stamp())
+        self.clock_pub.publish(msg)
+
+    def _publish_state(self) -> None:
+        stamp = self._stamp()
+        r = self.runner
+        self.state_pub.publish(arrays_to_joint_state(
+            r.measured, self.sim.joint_velocities(), self.sim.joint_efforts(),
+            stamp_ns=stamp, frame_id=self.config.frame_id))
+        self._published += 1
+
+    def _publish_aux(self) -> None:
+        stamp = self._stamp()
+        rail = self.sim.rail_state()
+        msg = JointState()
+        msg.header.stamp = ns_to_stamp(stamp)
+        msg.name = [topics.RAIL_JOINT_NAME]
+        msg.position, msg.velocity = [rail.position], [rail.velocity]
+        self.rail_pub.publish(msg)
+        pos, quat = self.sim.object_pose()
+        pose = PoseStamped()
+        pose.header.stamp = ns_to_stamp(stamp)
+        pose.header.frame_id = topics.WORLD_FRAME
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in pos)
+        o = pose.pose.orientation
+        o.w, o.x, o.y, o.z = (float(v) for v in quat)
+        self.pose_pub.publish(pose)
+
+    def _publish_camera(self) -> None:
+        t0 = time.perf_counter()
+        image = self.sim.render()
+        self._render_s.append(time.perf_counter() - t0)
+        del self._render_s[:-200]
+        stamp = self._stamp()
+        self.image_pub.publish(array_to_image(image, "rgb8", stamp_ns=stamp,
+                                              frame_id=topics.CAMERA_FRAME))
+        self._camera_info.header.stamp = ns_to_stamp(stamp)
+        self.info_pub.publish(self._camera_info)
+        self._frames += 1
+
+    # ------------------------------------------------------------------ commands
+    def _reject(self, err: Exception, reason: str) -> None:
+        if reason not in self._logged:
+            self._logged.add(reason)
+            self.get_logger().warning(f"command rejected ({reason}): {err} "
+                                      "(further rejections are counted in diagnostics)")
+
+    def _on_joint_command(self, msg: JointState) -> None:
+        ctrl = self.runner.controller
+        try:
+            arrays = joint_state_to_arrays(msg, allow_subset=True)
+            ctrl.set_joint_targets(arrays.position, self.sim.time, arrays.present)
+        except JointNameError as err:
+            ctrl.rejected["unknown_names"] += 1
+            self._reject(err, "unknown_names")
+        except JointValueError as err:
+            ctrl.rejected["wrong_shape"] += 1
+            self._reject(err, "wrong_shape")
+        except CommandRejected as err:
+            self._reject(err, err.reason)
+
+    def _on_joint_step(self, msg: JointStep) -> None:
+        ctrl = self.runner.controller
+        try:
+            ctrl.step(joint_step_to_array(msg), self.sim.time)
+        except (JointNameError, JointValueError) as err:
+            ctrl.rejected["unknown_names"] += 1
+            self._reject(err, "unknown_names")
+        except CommandRejected as err:
+            self._reject(err, err.reason)
+
+    def _on_pwm(self, msg: Float64MultiArray) -> None:
+        ctrl = self.runner.controller
+        try:
+            if len(msg.data) != NUM_JOINTS:
+                ctrl.rejected["wrong_shape"] += 1
+                raise CommandRejected("wrong_shape", f"pwm_command needs {NUM_JOINTS} duties, "
+                                                     f"got {len(msg.data)}")
+            ctrl.set_pwm(np.asarray(msg.data, dtype=np.float64), self.sim.time)
+        except CommandRejected as err:
+            self._reject(err, err.reason)
+
+    def _on_rail(self, msg: Float64) -> None:
+        try:
+            self.sim.set_rail_target(msg.data)
+        except SimError as err:
+            self.runner.controller.rejected["rail_out_of_range"] += 1
+            self._reject(err, "rail_out_of_range")
+
+    def _on_wearer(self, msg: JointState) -> None:
+        try:
+            arrays = joint_state_to_arrays(msg, allow_subset=True)
+            self.runner.set_wearer_targets(np.where(arrays.present, arrays.position, np.nan))
+        except (JointNameError, JointValueError) as err:
+            self.runner.controller.rejected["bad_wearer_targets"] += 1
+            self._reject(err, "bad_wearer_targets")
+
+    def _on_step_request(self, msg: UInt32) -> None:
+        if self.config.time_mode != "stepped":
+            self._reject(SimError(f"sim/step needs time_mode 'stepped', running "
+                                  f"{self.config.time_mode!r}"), "step_not_stepped")
+            return
+        self._pending_ticks += int(msg.data)
+
+    # ------------------------------------------------------------------ services
+    def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response
+                     ) -> SetMode.Response:
+        try:
+            self.runner.set_mode(request.mode)
+            response.success = True
+            response.message = f"mode {self.runner.mode.name}"
+        except CommandRejected as err:
+            response.success = False
+            response.message = str(err)
+            self.get_logger().warning(f"set_mode({request.mode}) refused: {err}")
+        response.mode = int(self.runner.mode)
+        return response
+
+    def _on_select_task(self, request: SelectTask.Request, response: SelectTask.Response
+                        ) -> SelectTask.Response:
+        seed = int(request.seed) or int(self._rng.integers(1, 2**32))
+        try:
+            self.runner.reset(request.task or None, seed)
+        except SimError as err:
+            response.success, response.message = False, str(err)
+            return response
+        self._next_pub = self._next_cam = self._next_clock = self._next_aux = self.sim.time
+        self._wall_start, self._sim_start = time.monotonic(), self.sim.time
+        p = self.sim.pose
+        response.success = True
+        response.message = (f"task {self.sim.task.name}, seed {seed}: object offset "
+                            f"({p.dx * 1e3:.1f}, {p.dy * 1e3:.1f}) mm, yaw "
+                            f"{math.degrees(p.yaw):.1f} deg; mode {self.runner.mode.name}")
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_task_status(self, request: GetTaskStatus.Request, response: GetTaskStatus.Response
+                        ) -> GetTaskStatus.Response:
+        status = self.sim.task_status()
+        response.success = True
+        response.task = self.sim.task.name
+        response.task_success = bool(status.success)
+        response.elapsed = float(self.sim.elapsed)
+        response.detail = status.detail
+        response.message = "ok"
+        return response
+
+    # --------------------------------------------------------------- diagnostics
+    def _publish_diagnostics(self) -> None:
+        ctrl = self.runner.controller
+        wall = max(time.monotonic() - self._wall_start, 1e-9)
+        render = np.array(self._render_s) * 1e3 if self._render_s else np.array([np.nan])
+        warnings = self.sim.warnings()
+        values: dict[str, object] = {
+            "task": self.sim.task.name, "seed": self.sim.seed, "mode": ctrl.mode.name,
+            "mode_reason": ctrl.mode_reason, "time_mode": self.config.time_mode,
+            "sim_time_s": round(self.sim.time, 4),
+            "real_time_factor": round((self.sim.time - self._sim_start) / wall, 3),
+            "control_ticks": self.runner.ticks, "joint_states_published": self._published,
+            "camera_frames": self._frames,
+            "render_p50_ms": round(float(np.percentile(render, 50)), 3),
+            "task_success": self.sim.task_status().success,
+            "task_detail": self.sim.task_status().detail,
+            "watchdog_trips": ctrl.watchdog_trips, "watchdog_active": ctrl.watchdog_active,
+            "commands_rejected": sum(ctrl.rejected.values()),
+            "mujoco_warnings": ",".join(f"{k}={v}" for k, v in warnings.items()) or "none",
+        }
+        for reason, n in sorted(ctrl.rejected.items()):
+            values[f"rejected_{reason}"] = n
+        status = DiagnosticStatus()
+        status.name = f"{self.get_name()}: simulated hand"
+        status.hardware_id = "mujoco"
+        if warnings:
+            status.level, status.message = DiagnosticStatus.WARN, f"MuJoCo warnings: {warnings}"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, f"simulating, {ctrl.mode.name}"
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp = ns_to_stamp(self._stamp())
+        msg.status = [status]
+        self.diag_pub.publish(msg)
+
+    def destroy_node(self) -> None:
+        self.sim.close()
+        super().destroy_node()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node(SimNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,124 @@
+"""The simulated hand behind the driver's controller (pure: no ROS).
+
+``HandSimRunner`` is what the ``sim`` node drives: the physics (``Simulation``), the driver's
+own ``HandController`` (mode state machine, PID, watchdog) and the driver's potentiometer
+model (``PotentiometerModel`` + ``Calibration``).  One ``tick()`` is one control period:
+
+    measured = calibration.to_radians(pots.read(q_true))    # noise + 12-bit quantisation
+    duties   = controller.update(sim_time, measured)        # exactly what the driver runs
+    sim.step(duties, physics_steps_per_tick)
+
+In TEACH the controller outputs zero duties (motors passive) and the glove actuators pull
+the joints to the wearer's targets (``set_wearer_targets``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+from hiro_driver.calibration import Calibration, default_calibration_path
+from hiro_driver.controller import ControllerConfig, HandController, Mode
+from hiro_driver.limits import default_limits
+from hiro_driver.sensor_model import PotentiometerModel, SensorParams
+from hiro_msgs_py.joint_order import require_shape
+from hiro_msgs_py.joints import NUM_JOINTS
+
+from hiro_sim.simulation import Simulation
+
+KEEP_ALIVE_PERIOD_S = 0.01
+"""``run_for`` re-sends the command at 100 Hz (simulated), like a streaming client."""
+
+
+class HandSimRunner:
+    """Simulation + controller + sensors, advanced one control period at a time."""
+
+    def __init__(self, sim: Simulation, controller_config: ControllerConfig | None = None, *,
+                 control_rate_hz: float = 500.0, calibration: Calibration | None = None,
+                 noise_counts: float = 1.0, seed: int | None = 0) -> None:
+        self.sim = sim
+        self.controller = HandController(controller_config or ControllerConfig(), default_limits())
+        self.calibration = calibration or Calibration.load(default_calibration_path())
+        self.pots = PotentiometerModel(
+            self.calibration, SensorParams(noise_counts=noise_counts,
+                                           adc_bits=_adc_bits(self.calibration)), seed=seed)
+        ratio = 1.0 / (control_rate_hz * sim.timestep)
+        self.steps_per_tick = max(1, int(round(ratio)))
+        if abs(ratio - self.steps_per_tick) > 1e-6:
+            raise ValueError(f"control period 1/{control_rate_hz} s is not a whole number of "
+                             f"physics steps of {sim.timestep} s")
+        self.control_period = self.steps_per_tick * sim.timestep
+        self.wearer_targets = np.full(NUM_JOINTS, np.nan)
+        self.last_duties = np.zeros(NUM_JOINTS)
+        self.ticks = 0
+        self._measured = self._read()
+
+    # ---------------------------------------------------------------------- sensors
+    def _read(self) -> np.ndarray:
+        return self.calibration.to_radians(self.pots.read(self.sim.joint_positions()))
+
+    @property
+    def measured(self) -> np.ndarray:
+        """``(15,)`` the potentiometer reading of the last tick, calibrated, rad."""
+        return self._measured
+
+    # ------------------------------------------------------------------------- modes
+    @property
+    def mode(self) -> Mode:
+        return self.controller.mode
+
+    def set_mode(self, mode: int) -> None:
+        """Switch the controller's mode (raises CommandRejected like the driver).
+
+        Entering TEACH starts the glove at the current pose, so the fingers stay put until the
+        wearer moves them."""
+        self.controller.set_mode(mode, self.sim.time, self._measured)
+        if self.controller.mode is Mode.TEACH:
+            self.wearer_targets = self.sim.joint_positions()
+            self.sim.set_glove(True, self.wearer_targets)
+        else:
+            self.sim.set_glove(False)
+
+    def set_wearer_targets(self, targets: npt.ArrayLike) -> None:
+        """The wearer's finger angles, ``(15,)`` rad, NaN = keep; used only in TEACH."""
+        t = require_shape(targets, field="wearer targets")
+        lo, hi = self.controller.limits.lower, self.controller.limits.upper
+        t = np.where(np.isfinite(t), np.clip(t, lo, hi), np.nan)
+        self.wearer_targets = np.where(np.isfinite(t), t, self.wearer_targets)
+        if self.controller.mode is Mode.TEACH:
+            self.sim.set_glove(True, self.wearer_targets)
+
+    # -------------------------------------------------------------------------- time
+    def tick(self) -> None:
+        """Advance one control period."""
+        self._measured = self._read()
+        self.last_duties = self.controller.update(self.sim.time, self._measured)
+        self.sim.step(self.last_duties, self.steps_per_tick)
+        self.ticks += 1
+
+    def run_for(self, seconds: float, *, keep_alive: bool = True) -> None:
+        """Tick for ``seconds`` of simulated time.  ``keep_alive`` re-sends the current
+        target/duties at 100 Hz (what a streaming client does) so the watchdog stays quiet."""
+        end = self.sim.time + seconds - 1e-9
+        ctrl = self.controller
+        next_send = self.sim.time
+        while self.sim.time < end:
+            if keep_alive and self.sim.time >= next_send:
+                next_send += KEEP_ALIVE_PERIOD_S
+                if ctrl.mode is Mode.POSITION:
+                    ctrl.set_joint_targets(ctrl.targets, self.sim.time)
+                elif ctrl.mode is Mode.PWM:
+                    ctrl.set_pwm(ctrl.pwm, self.sim.time)
+            self.tick()
+
+    def reset(self, task: str | None = None, seed: int = 0) -> None:
+        """New episode; the controller keeps its mode, targets restart at the home pose."""
+        self.sim.reset(task, seed)
+        self._measured = self._read()
+        mode = self.controller.mode
+        self.controller.set_mode(Mode.DISARMED, self.sim.time, reason="reset")
+        self.set_mode(mode)
+
+
+def _adc_bits(cal: Calibration) -> int:
+    bits = getattr(cal, "adc_bits", 12)
+    return int(bits) if isinstance(bits, int) else 12

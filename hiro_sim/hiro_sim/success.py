@@ -1,0 +1,148 @@
+"""Per-task success detectors (pure, no MuJoCo, no ROS).
+
+Each detector is fed one observation per control tick (simulated time and the task
+object's state) and answers whether the task's success condition holds.  Thresholds are
+dataclass fields with documented defaults; ``hiro_sim/README.md`` lists them per task.
+
+* ``LiftDetector`` (foam_grasp, cup, wire_ball, tennis_ball, bottle_lift): the object's
+  centre is more than ``lift_m`` above its resting height (so it has left the table) and has
+  stayed there for ``hold_s`` seconds without interruption.  Success latches.
+* ``RotationDetector`` (foam_rotate): the object's orientation differs from its start
+  orientation by more than ``angle_rad`` (any axis) while it is still near its start
+  position (not thrown off the table).  Success latches.
+* ``JointAngleDetector`` (faucet): the faucet handle's hinge has turned by more than
+  ``angle_rad`` in the unscrewing direction (positive about +z).  Success latches.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ObjectObservation:
+    """What a detector sees of the task object at one instant.
+
+    ``position``: ``(3,)`` world frame, metres; ``quat``: ``(4,)`` (w, x, y, z) world frame;
+    ``hinge_angle``: the object's own joint (faucet handle), radians, 0 when it has none.
+    """
+
+    time: float
+    position: np.ndarray
+    quat: np.ndarray
+    hinge_angle: float = 0.0
+
+
+@dataclass(frozen=True)
+class DetectorStatus:
+    success: bool
+    detail: str
+
+
+class SuccessDetector(Protocol):
+    def reset(self, start: ObjectObservation) -> None: ...
+
+    def update(self, obs: ObjectObservation) -> DetectorStatus: ...
+
+
+def quat_angle(q1: np.ndarray, q2: np.ndarray) -> float:
+    """Rotation angle (radians, in [0, pi]) between two unit quaternions (w, x, y, z)."""
+    dot = abs(float(np.dot(q1, q2)) / (np.linalg.norm(q1) * np.linalg.norm(q2)))
+    return 2.0 * math.acos(min(1.0, dot))
+
+
+@dataclass
+class LiftDetector:
+    """Object lifted by more than ``lift_m`` and held for ``hold_s`` seconds."""
+
+    lift_m: float = 0.020
+    hold_s: float = 2.0
+    _rest_z: float = field(default=math.nan, init=False)
+    _above_since: float | None = field(default=None, init=False)
+    _done: bool = field(default=False, init=False)
+    _max_lift: float = field(default=0.0, init=False)
+
+    def __post_init__(self) -> None:
+        if not self.lift_m > 0 or not self.hold_s >= 0:
+            raise ValueError(f"lift_m must be > 0 and hold_s >= 0, got {self.lift_m}, {self.hold_s}")
+
+    def reset(self, start: ObjectObservation) -> None:
+        self._rest_z = float(start.position[2])
+        self._above_since, self._done, self._max_lift = None, False, 0.0
+
+    def update(self, obs: ObjectObservation) -> DetectorStatus:
+        lift = float(obs.position[2]) - self._rest_z
+        self._max_lift = max(self._max_lift, lift)
+        if lift > self.lift_m:
+            if self._above_since is None:
+                self._above_since = obs.time
+            if obs.time - self._above_since >= self.hold_s:
+                self._done = True
+        else:
+            self._above_since = None
+        held = 0.0 if self._above_since is None else obs.time - self._above_since
+        return DetectorStatus(
+            self._done,
+            f"lift {lift * 1e3:.1f} mm (max {self._max_lift * 1e3:.1f}, need > {self.lift_m * 1e3:.0f}), "
+            f"held {held:.2f} s (need {self.hold_s:.1f})",
+        )
+
+
+@dataclass
+class RotationDetector:
+    """Object turned by more than ``angle_rad`` and still within ``max_shift_m`` of its start."""
+
+    angle_rad: float = math.radians(30.0)
+    max_shift_m: float = 0.10
+    _start_quat: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]), init=False)
+    _start_pos: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False)
+    _done: bool = field(default=False, init=False)
+
+    def __post_init__(self) -> None:
+        if not 0 < self.angle_rad < math.pi:
+            raise ValueError(f"angle_rad must be in (0, pi), got {self.angle_rad}")
+
+    def reset(self, start: ObjectObservation) -> None:
+        self._start_quat = np.asarray(start.quat, dtype=float).copy()
+        self._start_pos = np.asarray(start.position, dtype=float).copy()
+        self._done = False
+
+    def update(self, obs: ObjectObservation) -> DetectorStatus:
+        angle = quat_angle(self._start_quat, np.asarray(obs.quat, dtype=float))
+        shift = float(np.linalg.norm(np.asarray(obs.position) - self._start_pos))
+        if angle > self.angle_rad and shift < self.max_shift_m:
+            self._done = True
+        return DetectorStatus(
+            self._done,
+            f"rotated {math.degrees(angle):.1f} deg (need > {math.degrees(self.angle_rad):.0f}), "
+            f"moved {shift * 1e3:.0f} mm (limit {self.max_shift_m * 1e3:.0f})",
+        )
+
+
+@dataclass
+class JointAngleDetector:
+    """The object's hinge turned by more than ``angle_rad`` (positive direction)."""
+
+    angle_rad: float = math.radians(45.0)
+    _start: float = field(default=0.0, init=False)
+    _done: bool = field(default=False, init=False)
+
+    def __post_init__(self) -> None:
+        if not self.angle_rad > 0:
+            raise ValueError(f"angle_rad must be > 0, got {self.angle_rad}")
+
+    def reset(self, start: ObjectObservation) -> None:
+        self._start, self._done = float(start.hinge_angle), False
+
+    def update(self, obs: ObjectObservation) -> DetectorStatus:
+        turned = float(obs.hinge_angle) - self._start
+        if turned > self.angle_rad:
+            self._done = True
+        return DetectorStatus(
+            self._done,
+            f"handle turned {math.degrees(turned):.1f} deg (need > {math.degrees(self.angle_rad):.0f})",
+        )

@@ -1,0 +1,413 @@
+"""The virtual wearer: a scripted operator who wears the hand and performs the paper's tasks (pure).
+
+In TEACH mode the motors are passive and the wearer's fingers, inside the glove, move the
+hand's joints (the simulator's glove actuators pull each joint to the wearer's target).  This
+module decides those targets, ``(15,)`` radians in canonical order, and the rail target, as a
+function of the time since the episode started, the hand's measured joints and the object's
+observed pose, the way a person would:
+
+* **approach** (rail ``settle`` / ``descend``, see ``hiro_sim.rail_profile``): hand open in the
+  task's pre-shape;
+* **close** when the rail reaches the grasp height: each finger flexes toward the task's grasp
+  shape (a joint-space synergy), finger by finger with a short human lag; a joint whose
+  measured angle lags its target by more than ``contact_lag_rad`` is blocked by the object, so
+  the wearer stops advancing it and only squeezes ``squeeze_rad`` beyond where it stopped
+  (contact is felt, not scripted);
+* **manipulate** (foam_rotate: ring and little push the block's far end round in repeated
+  sweeps; faucet: index and middle regrasp-and-sweep cycles that turn the handle in the
+  unscrewing direction);
+* **lift / hold**: keep the grasp while the rail lifts and holds.
+
+Variation, seeded and documented: the rail profile (timing, speeds, grasp height, see
+``rail_profile``); the closing duration (``1 + U(-timing_jitter, +timing_jitter)``); each
+finger's start lag (``U(0, finger_lag_s)``); the grasp amplitude per joint
+(``1 + U(-amplitude_jitter, +amplitude_jitter)``).  The object's pose offset (given, observed
+like a human sees it) adapts the grasp: the MCP rolls lean toward the object's lateral offset
+(``roll_per_m`` rad per metre, clipped to +-0.15 rad); its reach and yaw are reported but do not
+change the script (the hand cannot move sideways on the rail).  Every target is clipped into
+hiro_kinematics' joint limits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+from hiro_kinematics.hand_model import HandModel, load_hand_model
+from hiro_msgs_py.joints import JOINT_INDEX, NUM_FINGERS, NUM_JOINTS
+
+from hiro_sim.errors import SimConfigError, TaskError
+from hiro_sim.rail_profile import RailProfile, make_rail_profile
+from hiro_sim.task_scenes import TASKS
+
+
+def _shape(**fingers: tuple[float, float, float]) -> np.ndarray:
+    """A hand shape from per-finger ``(roll, pitch, pip)`` in DEGREES -> ``(15,)`` radians."""
+    q = np.zeros(NUM_JOINTS)
+    for finger, (roll, pitch, pip) in fingers.items():
+        base = JOINT_INDEX[f"{finger}_mcp_roll"]
+        q[base: base + 3] = np.radians((roll, pitch, pip))
+    return q
+
+
+@dataclass(frozen=True)
+class Synergy:
+    """A task's grasp in joint space: ``open`` (approach pre-shape) and ``close`` (the grasp the
+    wearer closes toward), each ``(15,)`` rad, canonical order."""
+
+    open: np.ndarray
+    close: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("open", "close"):
+            arr = np.asarray(getattr(self, name), dtype=np.float64)
+            if arr.shape != (NUM_JOINTS,) or not np.all(np.isfinite(arr)):
+                raise SimConfigError(f"synergy {name} must be 15 finite angles, got {arr}")
+
+
+_WRAP = dict(thumb=(0, 55, 50), index=(0, 60, 75), middle=(0, 60, 75), ring=(0, 60, 75),
+             little=(0, 60, 75))
+_OPEN = dict(thumb=(0, 10, 5), index=(0, 5, 5), middle=(0, 5, 5), ring=(0, 5, 5), little=(0, 5, 5))
+
+TASK_SYNERGIES: Final[dict[str, Synergy]] = {
+    # Power wraps around the object beside the palm.
+    "foam_grasp": Synergy(_shape(**_OPEN), _shape(**{**_WRAP, "thumb": (0, 60, 55)})),
+    # The mug: the four fingers hook its handle (MCP pitch ~0, PIP fully curled, the coupled
+    # DIP follows), the thumb stays out of the way -- the grasp scripted_grasp.py also uses.
+    "cup": Synergy(np.zeros(NUM_JOINTS), _shape(thumb=(0, 0, 0), index=(0, 0, 90), middle=(0, 0, 90),
+                                           ring=(0, 0, 90), little=(0, 0, 90))),
+    "wire_ball": Synergy(_shape(**_OPEN), _shape(**{**_WRAP, "thumb": (10, 60, 45)})),
+    "tennis_ball": Synergy(_shape(**_OPEN), _shape(**{**_WRAP, "thumb": (10, 65, 50)})),
+    # Three fingers (thumb, index, middle) for the 3 kg bottle, as in the paper's Fig. 6b.
+    "bottle_lift": Synergy(_shape(**_OPEN),
+                           _shape(thumb=(0, 60, 55), index=(0, 70, 80), middle=(0, 70, 80))),
+    # Ring and little (the lowest fingers, beside the foam's far end) push that end round;
+    # repeated sweeps ratchet the block about the vertical (see _manipulation).
+    "foam_rotate": Synergy(np.zeros(NUM_JOINTS), _shape(ring=(0, 60, 0), little=(0, 60, 0))),
+    # Index and middle hook a lever of the cross handle; sweeps do the turning.
+    "faucet": Synergy(_shape(**_OPEN), _shape(thumb=(0, 30, 20), index=(0, 45, 45),
+                                              middle=(0, 45, 45))),
+}
+"""The grasp synergy of every simulator task."""
+
+TASK_CLOSE_S: Final[dict[str, float]] = {"cup": 2.5, "bottle_lift": 2.0}
+"""Tasks the wearer closes more slowly than ``WearerConfig.close_s`` (a hook on the mug's
+handle is felt into place; a fast sweep pushes the mug away)."""
+
+SWEEP_FINGERS: Final[dict[str, tuple[str, ...]]] = {"faucet": ("index", "middle"),
+                                                     "foam_rotate": ("ring", "little")}
+"""The fingers that do the sweeps of a ``sweep`` manipulation."""
+
+GLOVE_LAG_S: Final[float] = 0.035
+"""How far (in time) the glove's finger trails a moving target in free air, s: the simulator's
+glove is a PD with kv/kp = the emulator's ``wearer_tau`` (0.03 s), plus margin."""
+
+MANIPULATION: Final[dict[str, str]] = {"foam_rotate": "rotating", "faucet": "unscrewing"}
+"""Tasks with a manipulation (regrasp-and-sweep cycles) during the dwell, and its phase name."""
+
+
+@dataclass(frozen=True)
+class WearerConfig:
+    """How the virtual wearer moves.
+
+    ``close_s``: nominal time to close from the pre-shape to the grasp, s.  ``contact_lag_rad``:
+    a joint whose measured angle trails its target by more than this is in contact.
+    ``squeeze_rad``: how far beyond the contact angle the wearer keeps pushing (the glove's
+    stiffness turns it into grip torque).  ``timing_jitter`` / ``amplitude_jitter``: relative
+    half-widths; ``finger_lag_s``: max start lag of a finger, s.  ``roll_per_m``: MCP roll lean
+    per metre of lateral object offset, rad/m.  ``manipulation_cycles``: regrasp/roll cycles
+    during the dwell.  ``manipulation_amplitude_rad``: the roll or sweep amplitude.
+    """
+
+    close_s: float = 1.2
+    contact_lag_rad: float = 0.03
+    squeeze_rad: float = 0.05
+    timing_jitter: float = 0.15
+    amplitude_jitter: float = 0.05
+    finger_lag_s: float = 0.15
+    roll_per_m: float = 4.0
+    manipulation_cycles: int = 3
+    manipulation_amplitude_rad: float = math.radians(18.0)
+
+    def __post_init__(self) -> None:
+        for name in ("close_s", "contact_lag_rad", "squeeze_rad"):
+            if not getattr(self, name) > 0:
+                raise SimConfigError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("timing_jitter", "amplitude_jitter"):
+            if not 0.0 <= getattr(self, name) < 1.0:
+                raise SimConfigError(f"{name} must be in [0, 1), got {getattr(self, name)}")
+        if self.finger_lag_s < 0 or self.roll_per_m < 0 or self.manipulation_cycles < 1:
+            raise SimConfigError(f"finger_lag_s, roll_per_m must be >= 0 and "
+                                 f"manipulation_cycles >= 1, got {self}")
+
+
+@dataclass(frozen=True)
+class ObjectOffset:
+    """Where the object is relative to its nominal pose, as the wearer sees it: ``lateral``
+    (m, toward the thumb side of the hand positive), ``reach`` (m, toward the fingertips),
+    ``yaw`` (rad about the vertical)."""
+
+    lateral: float = 0.0
+    reach: float = 0.0
+    yaw: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not all(math.isfinite(v) for v in (self.lateral, self.reach, self.yaw)):
+            raise SimConfigError(f"object offset must be finite, got {self}")
+
+
+@dataclass(frozen=True)
+class WearerCommand:
+    """One instant of the wearer's motion: ``joint_targets`` (15,) rad, ``rail_target`` m,
+    the ``phase`` name and ``contact`` (15,) bool (joints the wearer feels blocked)."""
+
+    joint_targets: np.ndarray
+    rail_target: float
+    phase: str
+    contact: np.ndarray = field(default_factory=lambda: np.zeros(NUM_JOINTS, dtype=bool))
+
+
+def _smooth(x: np.ndarray | float) -> np.ndarray:
+    """Minimum-jerk ramp 0 -> 1 over x in [0, 1] (clipped outside)."""
+    s = np.clip(x, 0.0, 1.0)
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+class VirtualWearer:
+    """The scripted operator for one episode of ``task`` (one owner; not thread-safe).
+
+    ``command(t, measured)`` gives the targets at ``t`` s after the episode start; pass the
+    hand's measured joints (``(15,)`` rad) to close on contact, or None for the open-loop plan
+    (which :meth:`planned_targets` returns).
+    """
+
+    def __init__(self, task: str, seed: int | None = 0, offset: ObjectOffset | None = None,
+                 config: WearerConfig | None = None, hand: HandModel | None = None) -> None:
+        if task not in TASKS:
+            raise TaskError(f"unknown task {task!r}; known tasks: {sorted(TASKS)}")
+        self.task = task
+        self.seed = seed
+        self.offset = offset or ObjectOffset()
+        self.config = config or WearerConfig()
+        hand = hand or load_hand_model()
+        self.lower, self.upper = hand.lower_limits, hand.upper_limits
+        self.rail: RailProfile = make_rail_profile(task, seed)
+        cfg = self.config
+        synergy = TASK_SYNERGIES[task]
+        if seed is None:
+            close_scale, lags, amp = 1.0, np.zeros(NUM_FINGERS), np.ones(NUM_JOINTS)
+        else:
+            rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 7, len(task)])
+            close_scale = 1.0 + rng.uniform(-cfg.timing_jitter, cfg.timing_jitter)
+            lags = rng.uniform(0.0, cfg.finger_lag_s, NUM_FINGERS)
+            amp = 1.0 + rng.uniform(-cfg.amplitude_jitter, cfg.amplitude_jitter, NUM_JOINTS)
+        self.close_s = TASK_CLOSE_S.get(task, cfg.close_s) * close_scale
+        self.finger_lags = np.repeat(lags, 3)  # (15,) per joint
+        lean = float(np.clip(cfg.roll_per_m * self.offset.lateral, -0.15, 0.15))
+        roll = np.zeros(NUM_JOINTS)
+        roll[0::3] = lean
+        self.open = self._clip(synergy.open)
+        self.close = self._clip(synergy.close * amp + roll)
+        self.close_start = self.rail.phase_start("dwell")
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget felt contacts (start the episode again)."""
+        self._frozen = np.full(NUM_JOINTS, np.nan)  # contact angle + squeeze, rad
+
+    def _clip(self, q: npt.ArrayLike) -> np.ndarray:
+        return np.clip(np.asarray(q, dtype=np.float64), self.lower, self.upper)
+
+    @property
+    def duration(self) -> float:
+        """Length of the episode, s (the rail profile's)."""
+        return self.rail.duration
+
+    # ------------------------------------------------------------------ open-loop plan
+    def closure(self, t: float) -> np.ndarray:
+        """``(15,)`` closing fraction in [0, 1] of each joint at ``t``."""
+        return _smooth((t - self.close_start - self.finger_lags) / self.close_s)
+
+    def planned_targets(self, t: float) -> np.ndarray:
+        """``(15,)`` rad: the wearer's plan at ``t`` when nothing blocks the fingers."""
+        a = self.closure(t)
+        q = self.open + a * (self.close - self.open)
+        return self._clip(q + self._manipulation(t))
+
+    def _manipulation(self, t: float) -> np.ndarray:
+        """Offset added to the grasp during the dwell's manipulation window, ``(15,)`` rad."""
+        kind = MANIPULATION.get(self.task)
+        out = np.zeros(NUM_JOINTS)
+        if kind is None:
+            return out
+        start = self.close_start + self.close_s + self.config.finger_lag_s
+        end = self.rail.phase_end("dwell")
+        if not start < t < end:
+            return out
+        cycles = self.config.manipulation_cycles
+        phase = (t - start) / (end - start) * cycles
+        frac = phase - math.floor(phase)  # 0 -> 1 inside one cycle
+        amp = self.config.manipulation_amplitude_rad
+        # Sweep: flex the sweeping fingers further (pushing the lever / the foam's end round),
+        # then release and reset for the next cycle: a ratchet that turns the object one way.
+        sweep = float(_smooth(frac / 0.6)) if frac < 0.6 else float(1 - _smooth((frac - 0.6) / 0.4))
+        for finger in SWEEP_FINGERS[self.task]:
+            out[JOINT_INDEX[f"{finger}_mcp_pitch"]] = 1.5 * amp * sweep
+            out[JOINT_INDEX[f"{finger}_pip"]] = amp * sweep
+        if self.task == "faucet":
+            out[JOINT_INDEX["thumb_mcp_pitch"]] = -amp * sweep
+        return out
+
+    def script(self, rate_hz: float = 50.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The open-loop plan sampled at ``rate_hz``: times ``(N,)`` s, joint targets
+        ``(N, 15)`` rad and rail targets ``(N,)`` m."""
+        times, rail = self.rail.sample(rate_hz)
+        joints = np.stack([self.planned_targets(float(t)) for t in times])
+        return times, joints, rail
+
+    # ---------------------------------------------------------------- closed loop
+    def command(self, t: float, measured: npt.ArrayLike | None = None) -> WearerCommand:
+        """Targets at ``t`` s since the episode start, closing on contact when ``measured``
+        (``(15,)`` rad, the hand's joint states) is given."""
+        plan = self.planned_targets(t)
+        closing = self.closure(t) > 0.0
+        if measured is not None and self.task not in MANIPULATION:
+            q = np.asarray(measured, dtype=np.float64).reshape(NUM_JOINTS)
+            # Flexing joints only: a blocked flexion is felt as contact.
+            # The glove trails a moving target by about speed * GLOVE_LAG_S even in free air;
+            # only lag beyond that is the object pushing back.
+            dt = 0.02
+            speed = np.abs(plan - self.planned_targets(max(0.0, t - dt))) / dt
+            lag = plan - q - speed * GLOVE_LAG_S
+            felt = closing & np.isnan(self._frozen) & (lag > self.config.contact_lag_rad)
+            felt &= np.arange(NUM_JOINTS) % 3 != 0
+            self._frozen[felt] = q[felt] + self.config.squeeze_rad
+        frozen = np.isfinite(self._frozen)
+        targets = np.where(frozen, np.minimum(plan, self._frozen), plan)
+        return WearerCommand(self._clip(targets), float(self.rail.target(t)), self.phase(t),
+                             frozen.copy())
+
+    def phase(self, t: float) -> str:
+        """Human-readable phase: approaching, grasping, rotating/unscrewing, lifting, holding."""
+        rail_phase = self.rail.phase(t)
+        if rail_phase in ("settle", "descend"):
+            return "approaching"
+        if rail_phase == "dwell":
+            kind = MANIPULATION.get(self.task)
+            if kind is not None and t > self.close_start + self.close_s:
+                return kind
+            return "grasping"
+        return "lifting" if rail_phase == "lift" else "holding"
+
+
+def offset_from_world(task: str, observed_xyz: npt.ArrayLike, observed_yaw: float,
+                      nominal_xyz: npt.ArrayLike, palm_rotation: npt.ArrayLike) -> ObjectOffset:
+    """The wearer's view of the object: world offset from its nominal place, expressed in the
+    hand's terms.  ``palm_rotation``: ``(3, 3)`` palm frame in world (columns = palm axes);
+    palm +y is the thumb side, +x the fingers' direction."""
+    if task not in TASKS:
+        raise TaskError(f"unknown task {task!r}; known tasks: {sorted(TASKS)}")
+    delta = np.asarray(observed_xyz, dtype=np.float64) - np.asarray(nominal_xyz, dtype=np.float64)
+    rot = np.asarray(palm_rotation, dtype=np.float64).reshape(3, 3)
+    in_palm = rot.T @ delta
+    return ObjectOffset(lateral=float(in_palm[1]), reach=float(in_palm[0]),
+                        yaw=float(observed_yaw))
+
+
+def yaw_of(quat_wxyz: npt.ArrayLike) -> float:
+    """Yaw (rad, about world z) of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = (float(v) for v in np.asarray(quat_wxyz).reshape(4))
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+__all__ = ["MANIPULATION", "TASK_SYNERGIES", "ObjectOffset", "Synergy",
+           "VirtualWearer", "WearerCommand", "WearerConfig", "offset_from_world", "yaw_of"]
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """Outcome of an in-process wearer episode: success, the detector's detail, the simulated
+    duration (s) and the number of wearer commands sent."""
+
+    task: str
+    seed: int | None
+    success: bool
+    detail: str
+    duration: float
+    commands: int
+
+
+def run_episode(runner: HandSimRunnerLike, wearer: VirtualWearer,
+                command_rate_hz: float = 100.0,
+                trace: list[tuple[float, np.ndarray, float]] | None = None) -> EpisodeResult:
+    """Drive ``runner`` (a ``hiro_sim.sim_runner.HandSimRunner`` reset to the wearer's task)
+    in TEACH mode with ``wearer`` in-process until the episode ends, like the ``wearer`` node
+    does over ROS: the wearer reads the potentiometer joints (``runner.measured``), sends
+    finger targets and the rail target at ``command_rate_hz`` (simulated time).
+    ``trace``, when given, receives ``(t, measured (15,), rail position)`` per command.
+    """
+    if not command_rate_hz > 0:
+        raise SimConfigError(f"command_rate_hz must be > 0, got {command_rate_hz}")
+    sim = runner.sim
+    runner.set_mode(1)  # TEACH (hiro_driver.controller.Mode.TEACH)
+    period = 1.0 / command_rate_hz
+    t0 = sim.time
+    commands = 0
+    wearer.reset()
+    while sim.time - t0 < wearer.duration:
+        t = sim.time - t0
+        measured = runner.measured
+        cmd = wearer.command(t, measured)
+        runner.set_wearer_targets(cmd.joint_targets)
+        sim.set_rail_target(cmd.rail_target)
+        runner.run_for(period, keep_alive=False)
+        commands += 1
+        if trace is not None:
+            trace.append((t, np.asarray(measured).copy(), sim.rail_state().position))
+    status = sim.task_status()
+    return EpisodeResult(wearer.task, wearer.seed, bool(status.success), status.detail,
+                         sim.time - t0, commands)
+
+
+class HandSimRunnerLike:  # pragma: no cover - typing aid only
+    """The part of ``hiro_sim.sim_runner.HandSimRunner`` that :func:`run_episode` uses."""
+
+    sim: Any
+    measured: np.ndarray
+
+    def set_mode(self, mode: int) -> None: ...
+    def set_wearer_targets(self, targets: npt.ArrayLike) -> None: ...
+    def run_for(self, seconds: float, *, keep_alive: bool = True) -> None: ...
+
+
+@dataclass(frozen=True)
+class PlannedEpisode:
+    """One episode the wearer will demonstrate: task, 1-based index within the task, count
+    of the task's episodes, and the seed of the object pose and of the wearer's variation."""
+
+    task: str
+    index: int
+    count: int
+    seed: int
+
+
+def episode_plan(tasks: list[str] | tuple[str, ...], episodes_per_task: int,
+                 seed: int) -> list[PlannedEpisode]:
+    """Every (task, episode) in order with its seed: ``seed * 1000 + 100 * task_number + k``
+    (never 0, which ``select_task`` reads as 'draw one')."""
+    unknown = [t for t in tasks if t not in TASKS]
+    if unknown:
+        raise TaskError(f"unknown tasks {unknown}; known tasks: {sorted(TASKS)}")
+    if episodes_per_task < 1:
+        raise SimConfigError(f"episodes_per_task must be >= 1, got {episodes_per_task}")
+    if seed < 0:
+        raise SimConfigError(f"seed must be >= 0, got {seed}")
+    plan = []
+    for t_index, task in enumerate(tasks):
+        for k in range(episodes_per_task):
+            s = (seed * 1000 + 100 * t_index + k + 1) & 0xFFFFFFFF
+            plan.append(PlannedEpisode(task, k + 1, episodes_per_task, s or 1))
+    return plan

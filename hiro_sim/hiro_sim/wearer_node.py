@@ -1,0 +1,363 @@
+"""``ros2 run hiro_sim wearer``: the virtual wearer demonstrates the paper's tasks to ``sim``.
+
+A ROS client of the ``sim`` node, thin glue around :class:`hiro_sim.wearer.VirtualWearer`.
+For every planned episode (``tasks`` x ``episodes_per_task``, seeds from ``seed``):
+
+1. ``select_task`` (hiro_interfaces/SelectTask: task, seed) resets the scene;
+2. ``set_mode`` TEACH (hiro_interfaces/SetMode): motors passive, the glove moves the fingers;
+3. if ``record``: ``recorder/start_episode`` (task, operator_name) -- the recorder records the
+   topics exactly as it does for a person wearing the real hand;
+4. waits for a fresh ``task/object_pose`` (PoseStamped, what a human sees) and streams
+   ``wearer/joint_targets`` (JointState) and ``rail/command`` (Float64) at ``command_rate_hz``
+   of simulated time, closing on contact from ``joint_states``;
+5. ``task_status`` (GetTaskStatus) and, if ``record``, ``recorder/stop_episode`` with
+   ``success_label = task_success``.
+
+Progress on stdout: ``[cup 2/3] grasping``, ... ``[cup 2/3] success (lift 60.2 mm ...)``.
+The node runs on simulated time (``use_sim_time`` true unless given), so it works with the sim
+at 1x or faster.  Service calls are asynchronous and polled from a steady-clock timer: the
+executor is never blocked.  Exit code 0 when every episode ran (whatever the task outcomes),
+1 when a service failed or timed out.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from hiro_kinematics.hand_model import load_hand_model
+from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
+from hiro_msgs_py.errors import HiroError
+from hiro_msgs_py.node_utils import declare_config
+from hiro_msgs_py.qos import COMMAND_QOS, STATE_QOS, to_rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode, StartEpisode, StopEpisode
+from hiro_msgs_py import topics
+from hiro_sim.errors import SimConfigError
+from hiro_sim.model_builder import PALM_MOUNT_ROT, SceneLayout
+from hiro_sim.task_scenes import TASKS, task_spec
+from hiro_sim.wearer import PlannedEpisode, VirtualWearer, episode_plan, offset_from_world, yaw_of
+
+TEACH = SetMode.Request.MODE_TEACH
+RETRY_S = 1.0
+"""Wall seconds after which an idempotent service request is sent again."""
+IDEMPOTENT = frozenset({"select", "mode", "status"})
+GRACE_S = 0.5
+"""Wall seconds between all services being discovered and the first call."""
+
+
+@dataclass(frozen=True)
+class WearerNodeConfig:
+    """Parameters of the ``wearer`` node (defaults in ``config/wearer.yaml``)."""
+
+    tasks: list[str] = field(default_factory=lambda: ["foam_grasp", "cup", "wire_ball",
+                                                      "foam_rotate", "faucet"])
+    episodes_per_task: int = 3
+    seed: int = 1
+    record: bool = True
+    operator_name: str = "virtual_wearer"
+    command_rate_hz: float = 50.0
+    service_timeout_s: float = 10.0
+    episode_timeout_s: float = 120.0
+    settle_s: float = 0.3
+    loop_rate_hz: float = 200.0
+
+    def __post_init__(self) -> None:
+        unknown = [t for t in self.tasks if t not in TASKS]
+        if not self.tasks or unknown:
+            raise SimConfigError(f"tasks must be a non-empty list of {sorted(TASKS)}, got "
+                                 f"{list(self.tasks)}")
+        if self.episodes_per_task < 1 or self.seed < 0:
+            raise SimConfigError(f"episodes_per_task must be >= 1 and seed >= 0, got "
+                                 f"{self.episodes_per_task}, {self.seed}")
+        for name in ("command_rate_hz", "service_timeout_s", "episode_timeout_s", "loop_rate_hz"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise SimConfigError(f"{name} must be finite and > 0, got {value}")
+        if not self.settle_s >= 0:
+            raise SimConfigError(f"settle_s must be >= 0, got {self.settle_s}")
+
+
+class WearerNode(Node):
+    """State machine: select -> teach -> start -> run -> status -> stop, per episode."""
+
+    def __init__(self) -> None:
+        super().__init__("wearer")
+        self.config = declare_config(self, WearerNodeConfig, "hiro_sim", "wearer.yaml")
+        cfg = self.config
+        self.plan: list[PlannedEpisode] = episode_plan(cfg.tasks, cfg.episodes_per_task, cfg.seed)
+        self.results: list[tuple[PlannedEpisode, bool, str]] = []
+        self.failed: str | None = None
+        self.done = False
+        self._hand = load_hand_model()
+        state_qos, cmd_qos = to_rclpy(STATE_QOS), to_rclpy(COMMAND_QOS)
+        self.target_pub = self.create_publisher(JointState, topics.WEARER_TARGETS, cmd_qos)
+        self.rail_pub = self.create_publisher(Float64, topics.RAIL_COMMAND, cmd_qos)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, state_qos)
+        self.create_subscription(PoseStamped, topics.TASK_OBJECT_POSE, self._on_pose, state_qos)
+        self.clients_: dict[str, Any] = {
+            "select": self.create_client(SelectTask, topics.SELECT_TASK),
+            "mode": self.create_client(SetMode, topics.SET_MODE),
+            "status": self.create_client(GetTaskStatus, topics.TASK_STATUS),
+        }
+        if cfg.record:
+            self.clients_["start"] = self.create_client(StartEpisode, topics.START_EPISODE)
+            self.clients_["stop"] = self.create_client(StopEpisode, topics.STOP_EPISODE)
+        self._measured: np.ndarray | None = None
+        self._pose: tuple[int, np.ndarray, float] | None = None  # stamp ns, xyz, yaw
+        self._episode = 0
+        self._state = "wait_services"
+        self._since = time.monotonic()
+        self._future: Any = None
+        self._request: tuple[str, Any, float] | None = None
+        self._ready_at: float | None = None
+        self._wearer: VirtualWearer | None = None
+        self._t0_ns = 0
+        self._select_ns = 0
+        self._next_cmd_ns = 0
+        self._last_phase = ""
+        # Steady clock: the state machine must run even while /clock has not started.
+        self.create_timer(1.0 / cfg.loop_rate_hz, self._loop, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        print(f"[wearer] {len(self.plan)} episodes: tasks {cfg.tasks} x {cfg.episodes_per_task}, "
+              f"record={cfg.record}", flush=True)
+
+    # ------------------------------------------------------------------ inputs
+    def _on_joints(self, msg: JointState) -> None:
+        try:
+            self._measured = joint_state_to_arrays(msg).position
+        except HiroError as err:
+            self.get_logger().warning(f"ignoring joint_states: {err}", throttle_duration_sec=5.0)
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        p, q = msg.pose.position, msg.pose.orientation
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._pose = (stamp, np.array([p.x, p.y, p.z]), yaw_of((q.w, q.x, q.y, q.z)))
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def episode(self) -> PlannedEpisode:
+        return self.plan[self._episode]
+
+    def _tag(self) -> str:
+        e = self.episode
+        return f"[{e.task} {e.index}/{e.count}]"
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _goto(self, state: str) -> None:
+        # Keeps self._future: states that call a service move on to wait for its response.
+        self._state, self._since = state, time.monotonic()
+
+    def _timed_out(self, limit: float) -> bool:
+        return time.monotonic() - self._since > limit
+
+    def _fail(self, why: str) -> None:
+        self.failed = f"{self._tag()} {why}"
+        print(f"{self.failed}", flush=True)
+        self.get_logger().error(self.failed)
+        self.done = True
+
+    def _call(self, name: str, request: Any) -> None:
+        self._future = self.clients_[name].call_async(request)
+        self._request = (name, request, time.monotonic())
+
+    def _response(self, what: str) -> Any | None:
+        """The finished future's response (None while pending); fails on timeout/error.
+
+        Idempotent requests are re-sent every ``RETRY_S``: a response can be lost while DDS
+        is still matching the client's reply reader right after discovery."""
+        if self._future is None or not self._future.done():
+            if self._timed_out(self.config.service_timeout_s):
+                self._fail(f"{what}: no response within {self.config.service_timeout_s} s")
+            elif self._request is not None and self._request[0] in IDEMPOTENT:
+                name, request, sent = self._request
+                if time.monotonic() - sent > RETRY_S:
+                    self._future = self.clients_[name].call_async(request)
+                    self._request = (name, request, time.monotonic())
+            return None
+        result = self._future.result()
+        if result is None:
+            self._fail(f"{what}: call failed ({self._future.exception()})")
+        return result
+
+    # ------------------------------------------------------------------ state machine
+    def _loop(self) -> None:  # noqa: C901 - one branch per state, kept flat on purpose
+        if self.done:
+            return
+        cfg = self.config
+        state = self._state
+        if state == "wait_services":
+            missing = [n for n, c in self.clients_.items() if not c.service_is_ready()]
+            if not missing:
+                self._ready_at = self._ready_at or time.monotonic()
+                if time.monotonic() - self._ready_at >= GRACE_S:
+                    self._goto("select")
+            elif self._timed_out(cfg.service_timeout_s):
+                self._fail(f"services not available: {missing}")
+        elif state == "select":
+            req = SelectTask.Request()
+            req.task, req.seed = self.episode.task, self.episode.seed
+            self._call("select", req)
+            self._goto("selecting")
+        elif state == "selecting":
+            res = self._response("select_task")
+            if res is not None:
+                if not res.success:
+                    return self._fail(f"select_task refused: {res.message}")
+                self._select_ns = self._now_ns()
+                req = SetMode.Request()
+                req.mode = TEACH
+                self._call("mode", req)
+                self._goto("teaching")
+        elif state == "teaching":
+            res = self._response("set_mode")
+            if res is not None:
+                if not res.success or res.mode != TEACH:
+                    return self._fail(f"set_mode TEACH refused: {res.message}")
+                if cfg.record:
+                    req = StartEpisode.Request()
+                    req.task, req.operator_name = self.episode.task, cfg.operator_name
+                    req.notes = f"virtual wearer, seed {self.episode.seed}"
+                    self._call("start", req)
+                    self._goto("starting")
+                else:
+                    self._goto("wait_pose")
+        elif state == "starting":
+            res = self._response("recorder/start_episode")
+            if res is not None:
+                if not res.success:
+                    return self._fail(f"recorder/start_episode refused: {res.message}")
+                print(f"{self._tag()} recording {res.bag_path}", flush=True)
+                self._goto("wait_pose")
+        elif state == "wait_pose":
+            settled = self._now_ns() - self._select_ns >= cfg.settle_s * 1e9
+            fresh = self._pose is not None and self._pose[0] >= self._select_ns
+            if settled and fresh and self._measured is not None:
+                self._begin_episode()
+            elif self._timed_out(cfg.service_timeout_s):
+                self._fail("no fresh task/object_pose and joint_states from the sim")
+        elif state == "running":
+            self._run_episode()
+        elif state == "status":
+            self._call("status", GetTaskStatus.Request())
+            self._goto("statusing")
+        elif state == "statusing":
+            res = self._response("task_status")
+            if res is not None:
+                ok = bool(res.task_success)
+                self.results.append((self.episode, ok, res.detail))
+                print(f"{self._tag()} {'success' if ok else 'failure'} ({res.detail})", flush=True)
+                if cfg.record:
+                    req = StopEpisode.Request()
+                    req.success_label = ok
+                    req.notes = res.detail
+                    self._call("stop", req)
+                    self._goto("stopping")
+                else:
+                    self._next_episode()
+        elif state == "stopping":
+            res = self._response("recorder/stop_episode")
+            if res is not None:
+                if not res.success:
+                    return self._fail(f"recorder/stop_episode refused: {res.message}")
+                print(f"{self._tag()} saved {res.bag_path} ({res.message_count} messages, "
+                      f"{res.dropped_count} dropped)", flush=True)
+                self._next_episode()
+
+    def _begin_episode(self) -> None:
+        e = self.episode
+        assert self._pose is not None
+        layout = SceneLayout.for_task(self._hand, task_spec(e.task))
+        _, xyz, yaw = self._pose
+        offset = offset_from_world(e.task, xyz, yaw, layout.object_pos, PALM_MOUNT_ROT)
+        self._wearer = VirtualWearer(e.task, e.seed, offset, hand=self._hand)
+        self._t0_ns = self._now_ns()
+        self._next_cmd_ns = self._t0_ns
+        self._last_phase = ""
+        print(f"{self._tag()} seed {e.seed}: object seen at offset "
+              f"({offset.reach * 1e3:.1f} reach, {offset.lateral * 1e3:.1f} lateral) mm, yaw "
+              f"{math.degrees(offset.yaw):.1f} deg; episode {self._wearer.duration:.1f} s",
+              flush=True)
+        self._goto("running")
+
+    def _run_episode(self) -> None:
+        wearer = self._wearer
+        assert wearer is not None
+        now = self._now_ns()
+        t = (now - self._t0_ns) / 1e9
+        if t >= wearer.duration:
+            self._goto("status")
+            return
+        if self._timed_out(self.config.episode_timeout_s):
+            self._fail(f"episode did not finish within {self.config.episode_timeout_s} s "
+                       f"(simulated time {t:.1f} of {wearer.duration:.1f} s): is the sim running?")
+            return
+        if now < self._next_cmd_ns:
+            return
+        self._next_cmd_ns = now + int(1e9 / self.config.command_rate_hz)
+        cmd = wearer.command(t, self._measured)
+        self.target_pub.publish(arrays_to_joint_state(cmd.joint_targets, stamp_ns=now))
+        self.rail_pub.publish(Float64(data=float(cmd.rail_target)))
+        if cmd.phase != self._last_phase:
+            self._last_phase = cmd.phase
+            print(f"{self._tag()} {cmd.phase} ...", flush=True)
+
+    def _next_episode(self) -> None:
+        self._episode += 1
+        if self._episode >= len(self.plan):
+            self.done = True
+            self._summary()
+        else:
+            self._goto("select")
+
+    def _summary(self) -> None:
+        by_task: dict[str, list[bool]] = {}
+        for e, ok, _ in self.results:
+            by_task.setdefault(e.task, []).append(ok)
+        parts = [f"{t} {sum(v)}/{len(v)}" for t, v in by_task.items()]
+        print(f"[wearer] done: {', '.join(parts)}", flush=True)
+
+
+def _with_sim_time(args: Sequence[str]) -> list[str]:
+    """The node runs on simulated time unless the command line says otherwise."""
+    out = list(args)
+    if not any("use_sim_time" in a for a in out):
+        out += ["--ros-args", "-p", "use_sim_time:=true"]
+    return out
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    rclpy.init(args=_with_sim_time(sys.argv if args is None else args))
+    node = None
+    try:
+        try:
+            node = WearerNode()
+        except (ValueError, OSError, RuntimeError) as err:
+            rclpy.logging.get_logger("wearer").fatal(f"cannot start: {err}")
+            return 1
+        while rclpy.ok() and not node.done:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        return 1 if node.failed else 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,173 @@
+"""The generated model: regeneration, compilation, geometry against hiro_kinematics, actuation."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from hiro_kinematics.coupling import coupling_angle
+from hiro_kinematics.fk import fingertip_positions
+from hiro_kinematics.hand_model import load_hand_model
+from hiro_msgs_py.joints import FINGER_NAMES, FINGERS_WITH_DIP, JOINT_INDEX, JOINT_NAMES
+from hiro_sim.actuation import MOTOR_NAMES, RATED_TORQUE_NM, joint_torques, mix_duties
+from hiro_sim.simulation import load_model, warning_counts
+from hiro_sim.task_scenes import TASKS
+
+from hiro_sim import model_builder as mb
+
+HAND = load_hand_model()
+
+
+def test_committed_model_files_match_a_fresh_generation() -> None:
+    assert mb.stale_files(mb.source_model_dir()) == [], \
+        "run `python -m hiro_sim.model_builder` after changing the hand description"
+
+
+def test_check_mode_reports_stale_files(tmp_path) -> None:
+    assert mb.main(["--out", str(tmp_path), "--check"]) == 1
+    assert mb.main(["--out", str(tmp_path)]) == 0
+    assert mb.main(["--out", str(tmp_path), "--check"]) == 0
+    (tmp_path / "scene_cup.xml").write_text("<mujoco/>")
+    assert mb.stale_files(tmp_path) == ["scene_cup.xml"]
+
+
+@pytest.mark.parametrize("file_name", ["hiro_hand.xml", *[f"scene_{t}.xml" for t in TASKS]])
+def test_every_model_compiles_and_steps_without_warnings(file_name: str) -> None:
+    model = load_model(file_name)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home"))
+    rng = np.random.default_rng(0)
+    motors = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in MOTOR_NAMES]
+    for _ in range(10):  # 0.5 s of random duties on all motors
+        data.ctrl[motors] = rng.uniform(-1, 1, len(motors))
+        mujoco.mj_step(model, data, nstep=int(0.05 / model.opt.timestep))
+    assert warning_counts(data) == {}
+    assert np.all(np.isfinite(data.qpos))
+
+
+def _qpos_for(model: mujoco.MjModel, q15: np.ndarray, dip: str) -> np.ndarray:
+    qpos = np.zeros(model.nq)
+    for name, value in zip(JOINT_NAMES, q15, strict=True):
+        qpos[model.joint(name).qposadr[0]] = value
+    for finger in HAND.fingers:
+        if finger.coupling is None:
+            continue
+        pip = q15[JOINT_INDEX[f"{finger.name}_pip"]]
+        if dip == "exact":
+            value = coupling_angle(finger.coupling, np.array([pip]))[0]
+        else:  # what the model's equality constraint enforces
+            coefs = model.eq(f"{finger.name}_coupling").data[:5]
+            value = np.polynomial.polynomial.polyval(pip, coefs)
+        qpos[model.joint(f"{finger.name}_dip").qposadr[0]] = value
+    return qpos
+
+
+def _random_configs(n: int, seed: int = 7) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return rng.uniform(HAND.lower_limits, HAND.upper_limits, size=(n, 15))
+
+
+@pytest.mark.parametrize("dip, tol_m", [("exact", 1e-9), ("polynomial", 0.5e-3)])
+def test_fingertips_match_hiro_kinematics_fk(dip: str, tol_m: float) -> None:
+    """MuJoCo fingertip sites vs hiro_kinematics.fk in the palm frame, 200 random poses."""
+    model = load_model("hiro_hand.xml")
+    data = mujoco.MjData(model)
+    tips = [model.site(mb.FINGERTIP_SITE.format(finger=f)).id for f in FINGER_NAMES]
+    configs = _random_configs(200)
+    expected = fingertip_positions(HAND, configs)
+    worst = 0.0
+    for q, want in zip(configs, expected, strict=True):
+        data.qpos[:] = _qpos_for(model, q, dip)
+        mujoco.mj_kinematics(model, data)
+        worst = max(worst, float(np.abs(data.site_xpos[tips] - want).max()))
+    assert worst < tol_m, f"worst fingertip error {worst * 1e3:.4f} mm ({dip} DIP)"
+
+
+def test_scene_palm_frame_fingertips_match_fk_on_the_rail() -> None:
+    """In a scene (palm mounted on the rail, rotated), the palm-frame tips still match FK."""
+    from hiro_sim.simulation import Simulation
+
+    sim = Simulation("cup", 1)
+    q = _random_configs(1, seed=3)[0]
+    full = _qpos_for(load_model("hiro_hand.xml"), q, "exact")
+    hand_model = load_model("hiro_hand.xml")
+    for name in (*JOINT_NAMES, *[f"{f}_dip" for f in FINGERS_WITH_DIP]):
+        sim.data.qpos[sim.model.joint(name).qposadr[0]] = full[hand_model.joint(name).qposadr[0]]
+    mujoco.mj_kinematics(sim.model, sim.data)
+    np.testing.assert_allclose(sim.fingertips_palm(), fingertip_positions(HAND, q), atol=1e-9)
+
+
+def test_coupling_polynomial_error_is_small_and_measured() -> None:
+    for finger in HAND.fingers:
+        if finger.coupling is None:
+            continue
+        pip = finger.limits[2]
+        fit = mb.coupling_fit(finger.coupling, pip.lower, pip.upper)
+        assert fit.coefs[0] == 0.0  # lambda(0) = 0 exactly
+        assert fit.max_error_rad < math.radians(0.2), fit.max_error_rad
+        grid = np.linspace(pip.lower, pip.upper, 50)
+        err = np.polynomial.polynomial.polyval(grid, fit.coefs) - coupling_angle(finger.coupling, grid)
+        assert np.abs(err).max() <= fit.max_error_rad + 1e-12
+
+
+def test_physics_keeps_dip_on_the_coupling_under_motion() -> None:
+    """Driving the PIPs, the equality constraint keeps DIP within 1 deg of lambda(PIP)."""
+    model = load_model("hiro_hand.xml")
+    data = mujoco.MjData(model)
+    data.ctrl[[model.actuator(f"{f}_pip_motor").id for f in FINGER_NAMES]] = 0.6
+    worst = 0.0
+    for _ in range(100):
+        mujoco.mj_step(model, data, nstep=5)
+        for finger in HAND.fingers:
+            if finger.coupling is None:
+                continue
+            pip = data.qpos[model.joint(f"{finger.name}_pip").qposadr[0]]
+            dip = data.qpos[model.joint(f"{finger.name}_dip").qposadr[0]]
+            lam = coupling_angle(finger.coupling, np.array([np.clip(pip, 0, None)]))[0]
+            worst = max(worst, abs(dip - lam))
+    assert worst < math.radians(1.0), math.degrees(worst)
+
+
+def test_mixing_is_common_pull_and_difference() -> None:
+    u = np.zeros(15)
+    u[JOINT_INDEX["index_mcp_pitch"]] = 0.4
+    u[JOINT_INDEX["index_mcp_roll"]] = 0.1
+    u[JOINT_INDEX["thumb_pip"]] = -0.7
+    m = mix_duties(u)
+    left, right = MOTOR_NAMES.index("index_mcp_left_motor"), MOTOR_NAMES.index("index_mcp_right_motor")
+    assert m[left] == pytest.approx(0.5) and m[right] == pytest.approx(0.3)
+    assert m[MOTOR_NAMES.index("thumb_pip_motor")] == pytest.approx(-0.7)
+    np.testing.assert_allclose(joint_torques(m), u * RATED_TORQUE_NM, atol=1e-12)
+    # saturation: the shared motors clip together
+    sat = mix_duties(np.tile([0.6, 0.8, 0.0], 5))
+    assert sat.max() == 1.0
+
+
+def test_mujoco_joint_torques_equal_duty_times_rated_torque() -> None:
+    model = load_model("hiro_hand.xml")
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(1)
+    u = rng.uniform(-0.45, 0.45, 15)  # unsaturated: |pitch| + |roll| < 1
+    data.ctrl[[model.actuator(n).id for n in MOTOR_NAMES]] = mix_duties(u)
+    mujoco.mj_forward(model, data)
+    dofs = [model.joint(n).dofadr[0] for n in JOINT_NAMES]
+    np.testing.assert_allclose(data.qfrc_actuator[dofs], u * RATED_TORQUE_NM, atol=1e-9)
+
+
+def test_glove_group_is_disabled_by_default() -> None:
+    model = load_model("scene_cup.xml")
+    assert model.opt.disableactuator & (1 << mb.GLOVE_GROUP)
+
+
+def test_motor_constants_come_from_the_emulator_plant() -> None:
+    from hiro_driver.plant import PlantParams
+
+    p = PlantParams()
+    phys = mb.SimPhysics()
+    assert phys.motor_damping == pytest.approx(RATED_TORQUE_NM / p.v_max)
+    assert phys.motor_armature / phys.motor_damping == pytest.approx(p.tau_m)
+    assert phys.spring_stiffness / RATED_TORQUE_NM == pytest.approx(p.k_spring)
+    model = load_model("hiro_hand.xml")
+    assert model.jnt_stiffness[model.joint("index_pip").id] == pytest.approx(phys.spring_stiffness)

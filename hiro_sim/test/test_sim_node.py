@@ -1,0 +1,90 @@
+"""End-to-end: the installed ``sim`` executable as a separate process, over real DDS."""
+
+from __future__ import annotations
+
+import pytest
+
+pytestmark = pytest.mark.e2e
+
+
+def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from hiro_msgs_py.conversions import image_to_array, joint_positions
+    from hiro_msgs_py.joints import JOINT_INDEX
+    from hiro_msgs_py.qos import COMMAND_QOS, IMAGE_QOS, STATE_QOS, to_rclpy
+    from hiro_msgs_py.tasks import CAMERA_HEIGHT_PX, CAMERA_WIDTH_PX
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import CameraInfo, Image, JointState
+    from std_msgs.msg import Float64, UInt32
+
+    from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
+    from hiro_msgs_py import topics
+
+    start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=stepped", "-p", "task:=cup",
+                                  "-p", "camera_rate_hz:=30.0"], ready=r"sim ready")
+    node = ros_node.node
+    got: dict[str, list] = {k: [] for k in ("clock", "state", "image", "info", "rail", "pose",
+                                            "diag")}
+    sub = node.create_subscription
+    sub(Clock, topics.CLOCK, got["clock"].append, 10)
+    sub(JointState, topics.JOINT_STATES, got["state"].append, to_rclpy(STATE_QOS))
+    sub(Image, topics.CAMERA_IMAGE, got["image"].append, to_rclpy(IMAGE_QOS))
+    sub(CameraInfo, topics.CAMERA_INFO, got["info"].append, to_rclpy(IMAGE_QOS))
+    sub(JointState, topics.RAIL_STATE, got["rail"].append, to_rclpy(STATE_QOS))
+    sub(PoseStamped, topics.TASK_OBJECT_POSE, got["pose"].append, to_rclpy(STATE_QOS))
+    sub(DiagnosticArray, topics.DIAGNOSTICS, got["diag"].append, 10)
+    step_pub = node.create_publisher(UInt32, "sim/step", to_rclpy(COMMAND_QOS))
+    rail_pub = node.create_publisher(Float64, topics.RAIL_COMMAND, to_rclpy(COMMAND_QOS))
+    wearer_pub = node.create_publisher(JointState, topics.WEARER_TARGETS, to_rclpy(COMMAND_QOS))
+    set_mode = node.create_client(SetMode, topics.SET_MODE)
+    select = node.create_client(SelectTask, topics.SELECT_TASK)
+    status = node.create_client(GetTaskStatus, topics.TASK_STATUS)
+    assert ros_node.spin_until(lambda: step_pub.get_subscription_count() > 0, 10.0)
+
+    def clock_s() -> float:
+        c = got["clock"][-1].clock
+        return c.sec + c.nanosec * 1e-9
+
+    # stepped: nothing moves until asked; 250 control periods = 0.5 s simulated
+    ros_node.spin_for(0.3)
+    assert not got["state"]
+    step_pub.publish(UInt32(data=250))
+    assert ros_node.spin_until(lambda: got["clock"] and clock_s() >= 0.5 - 1e-6, 10.0)
+    assert ros_node.spin_until(lambda: len(got["image"]) >= 10, 10.0)
+    image = image_to_array(got["image"][-1])
+    assert image.shape == (CAMERA_HEIGHT_PX, CAMERA_WIDTH_PX, 3)
+    assert got["image"][-1].encoding == "rgb8" and got["info"][-1].k[0] > 0
+    assert got["pose"][-1].header.frame_id == topics.WORLD_FRAME
+    assert list(got["rail"][-1].name) == [topics.RAIL_JOINT_NAME]
+    assert len(got["state"][-1].name) == 15
+
+    # the rail follows rail/command at its speed
+    rail_pub.publish(Float64(data=0.10))
+    ros_node.spin_for(0.2)
+    step_pub.publish(UInt32(data=1000))  # 2 s
+    assert ros_node.spin_until(lambda: clock_s() >= 2.5 - 1e-6, 20.0)
+    ros_node.spin_for(0.2)
+    assert abs(got["rail"][-1].position[0] - 0.10) < 0.003
+
+    # TEACH: the wearer's targets move the fingers
+    assert ros_node.call(set_mode, SetMode.Request(mode=SetMode.Request.MODE_TEACH)).success
+    wearer_pub.publish(JointState(name=["index_pip"], position=[0.8]))
+    ros_node.spin_for(0.2)
+    step_pub.publish(UInt32(data=300))
+    assert ros_node.spin_until(lambda: clock_s() >= 3.1 - 1e-6, 20.0)
+    ros_node.spin_for(0.2)
+    q = joint_positions(got["state"][-1])
+    assert abs(q[JOINT_INDEX["index_pip"]] - 0.8) < 0.05, q
+
+    # tasks: select + reset, status, and a clear refusal of an unknown task
+    response = ros_node.call(select, SelectTask.Request(task="faucet", seed=5))
+    assert response.success, response.message
+    st = ros_node.call(status, GetTaskStatus.Request())
+    assert st.success and st.task == "faucet" and not st.task_success and "handle" in st.detail
+    bad = ros_node.call(select, SelectTask.Request(task="juggling", seed=1))
+    assert not bad.success and "unknown task" in bad.message
+    assert ros_node.call(status, GetTaskStatus.Request()).task == "faucet"
+
+    assert ros_node.spin_until(lambda: bool(got["diag"]), 5.0)
+    assert got["diag"][-1].status[0].name.startswith("sim")
