@@ -11,6 +11,21 @@ from hiro_driver.limits import JointLimits, default_limits
 from hiro_driver.link import LinkConfig
 from hiro_driver.pid import PidConfig, broadcast_gain
 
+CONTROLLER_PARAMETERS: tuple[str, ...] = (
+    "kp", "ki", "kd", "integral_limit", "max_duty", "command_timeout_s",
+    "position_watchdog_action", "pwm_watchdog_action",
+)
+"""The driver's parameters that configure the HandController; hiro_sim's ``sim`` node takes
+the same parameters with the same defaults, read from the driver's installed YAML."""
+
+
+def installed_controller_defaults() -> dict[str, object]:
+    """The controller parameters' defaults from the installed ``share/hiro_driver/config/driver.yaml``."""
+    from hiro_msgs_py.node_utils import load_defaults
+
+    params = load_defaults("hiro_driver", "driver.yaml", "driver")
+    return {name: params[name] for name in CONTROLLER_PARAMETERS}
+
 
 @dataclass(frozen=True)
 class DriverConfig:

@@ -50,11 +50,20 @@ def _coerce_default(hint: Any, value: Any) -> Any:
     return value
 
 
-def declare_config(node: Any, cls: Callable[..., T], package: str, file_name: str) -> T:
+def declare_config(
+    node: Any,
+    cls: Callable[..., T],
+    package: str,
+    file_name: str,
+    *,
+    extra_defaults: dict[str, Any] | None = None,
+) -> T:
     """Declare one ROS parameter per field of dataclass ``cls`` and build the validated config.
 
-    Defaults come from ``share/<package>/config/<file_name>`` (section ``node.get_name()``);
-    a field missing there falls back to the dataclass default.  Overrides given with
+    Defaults come from ``share/<package>/config/<file_name>`` (section ``node.get_name()``),
+    then from ``extra_defaults`` (defaults another package owns, e.g. the simulator takes the
+    driver's controller defaults from the driver's YAML); a field missing in both falls back
+    to the dataclass default.  Overrides given with
     ``--ros-args -p name:=value`` or a ``--params-file`` win as usual.  Validation errors of
     ``cls.__post_init__`` propagate as ValueError with the offending value.
     """
@@ -66,6 +75,7 @@ def declare_config(node: Any, cls: Callable[..., T], package: str, file_name: st
     unknown = set(defaults) - {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     if unknown:
         raise ValueError(f"{file_name}: unknown parameters {sorted(unknown)} for {cls.__name__}")
+    defaults = {**(extra_defaults or {}), **defaults}
     for field in dataclasses.fields(cls):  # type: ignore[arg-type]
         if field.name in defaults:
             default = _coerce_default(hints[field.name], defaults[field.name])

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Final
 
 from hiro_driver.controller import WATCHDOG_ACTIONS, ControllerConfig
+from hiro_driver.driver_config import DriverConfig
 from hiro_driver.pid import PidConfig, broadcast_gain
 
 from hiro_sim.errors import SimConfigError
@@ -15,6 +16,9 @@ from hiro_sim.task_scenes import TASKS
 TIME_MODES: Final[tuple[str, ...]] = ("realtime", "fast", "stepped")
 """``realtime``: simulated time follows the wall clock (times ``real_time_factor``);
 ``fast``: as fast as the CPU allows; ``stepped``: only when ``sim/step`` asks."""
+
+
+_DRIVER: Final = DriverConfig()
 
 
 @dataclass(frozen=True)
@@ -33,15 +37,15 @@ class SimConfig:
     rail_max_speed_mps: float = 0.05
     sensor_noise_counts: float = 1.0
     calibration_file: str = ""
-    # The controller: the driver's own parameters (same meaning, same defaults).
-    kp: list[float] = field(default_factory=lambda: [0.5])
-    ki: list[float] = field(default_factory=lambda: [0.1])
-    kd: list[float] = field(default_factory=lambda: [0.0])
-    integral_limit: float = 0.5
-    max_duty: float = 1.0
-    command_timeout_s: float = 0.05
-    position_watchdog_action: str = "hold"
-    pwm_watchdog_action: str = "zero"
+    # The controller: the driver's own parameters (same meaning, the driver's defaults).
+    kp: list[float] = field(default_factory=lambda: list(_DRIVER.kp))
+    ki: list[float] = field(default_factory=lambda: list(_DRIVER.ki))
+    kd: list[float] = field(default_factory=lambda: list(_DRIVER.kd))
+    integral_limit: float = _DRIVER.integral_limit
+    max_duty: float = _DRIVER.max_duty
+    command_timeout_s: float = _DRIVER.command_timeout_s
+    position_watchdog_action: str = _DRIVER.position_watchdog_action
+    pwm_watchdog_action: str = _DRIVER.pwm_watchdog_action
     frame_id: str = ""
 
     def __post_init__(self) -> None:

@@ -22,6 +22,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from hiro_driver.calibration import Calibration, default_calibration_path
+from hiro_driver.driver_config import installed_controller_defaults
 from hiro_driver.errors import CommandRejected
 from hiro_msgs_py.conversions import (
     array_to_image,
@@ -74,7 +75,8 @@ def camera_info(height: int, width: int, fovy_deg: float) -> CameraInfo:
 class SimNode(Node):
     def __init__(self) -> None:
         super().__init__("sim")
-        cfg = declare_config(self, SimConfig, "hiro_sim", "sim.yaml")
+        cfg = declare_config(self, SimConfig, "hiro_sim", "sim.yaml",
+                             extra_defaults=installed_controller_defaults())
         self.config = cfg
         seed = cfg.seed
         self.sim = Simulation(cfg.task, seed, rail_max_speed=cfg.rail_max_speed_mps)

@@ -6,12 +6,11 @@ from pathlib import Path
 
 import pytest
 import yaml
+from hiro_driver.driver_config import CONTROLLER_PARAMETERS, DriverConfig
 from hiro_sim.errors import SimConfigError
 from hiro_sim.sim_config import SimConfig
 
 ROOT = Path(__file__).resolve().parents[2]
-CONTROLLER_KEYS = ("kp", "ki", "kd", "integral_limit", "max_duty", "command_timeout_s",
-                   "position_watchdog_action", "pwm_watchdog_action")
 
 
 def _params(path: Path, node: str) -> dict:
@@ -19,15 +18,20 @@ def _params(path: Path, node: str) -> dict:
 
 
 def test_yaml_defaults_are_valid_and_complete() -> None:
+    """sim.yaml + the driver's controller defaults give every field, and nothing twice."""
     params = _params(ROOT / "hiro_sim/config/sim.yaml", "sim")
-    assert SimConfig(**params) == SimConfig(**params)
-    assert set(params) == set(SimConfig.__dataclass_fields__)
-
-
-def test_controller_defaults_equal_the_drivers() -> None:
-    sim = _params(ROOT / "hiro_sim/config/sim.yaml", "sim")
     driver = _params(ROOT / "hiro_driver/config/driver.yaml", "driver")
-    assert {k: sim[k] for k in CONTROLLER_KEYS} == {k: driver[k] for k in CONTROLLER_KEYS}
+    assert not set(params) & set(CONTROLLER_PARAMETERS), "controller defaults belong to the driver"
+    merged = {**{k: driver[k] for k in CONTROLLER_PARAMETERS}, **params}
+    assert set(merged) == set(SimConfig.__dataclass_fields__)
+    assert SimConfig(**merged) == SimConfig(**merged)
+
+
+def test_controller_defaults_are_the_drivers() -> None:
+    sim, driver = SimConfig(), DriverConfig()
+    for name in CONTROLLER_PARAMETERS:
+        assert getattr(sim, name) == getattr(driver, name), name
+    assert sim.controller_config() == driver.controller_config()
 
 
 @pytest.mark.parametrize("bad, match", [
