@@ -25,6 +25,7 @@ setup(
             "driver = hiro_driver.driver_node:main",
             "mcu_emulator = hiro_driver.emulator:main",
             "calibrate = hiro_driver.calibrate:main",
+            "set_mode = hiro_driver.set_mode_cli:main",
         ],
     },
 )
