@@ -105,9 +105,10 @@ stop() {  # stop NAME: SIGINT (the nodes' clean shutdown), wait, report the exit
   say "stopped $name (exit code $code)"
 }
 
-# set_mode N: the driver's set_mode service without ros2cli (docs/real_hand.md, "Switching modes").
+# set_mode N: the driver's set_mode service without ros2cli (`hiro_driver set_mode`).
 set_mode() {
-  python3 -c "import rclpy,sys; from hiro_interfaces.srv import SetMode; rclpy.init(); n=rclpy.create_node('set_mode_cli'); c=n.create_client(SetMode,'set_mode'); c.wait_for_service(timeout_sec=10.0) or sys.exit('set_mode: no service (is the driver running?)'); f=c.call_async(SetMode.Request(mode=int(sys.argv[1]))); rclpy.spin_until_future_complete(n,f,timeout_sec=10.0); r=f.result(); print(f'set_mode: success={r.success} mode={r.mode} {r.message}' if r else 'set_mode: no answer'); sys.exit(0 if r and r.success else 1)" "$1"
+  local names=(disarmed teach position pwm)
+  hiro set_mode "${names[$1]}" --timeout 10
 }
 
 # ctl JSON: one control request to the emulator (a stand-in for the wearer's hand, faults, status)
