@@ -3,10 +3,13 @@
     source env.sh && python bench/bench_bc.py [--quick] [--threads N]
 
 1. Preprocessing + inference latency of ``BcPolicy.infer`` (the exact code the policy node runs
-   per image; pilotnet, 1 torch thread by default) on a 160x320 rgb8 frame, p50/p99, first on an
-   idle machine (the baseline), then while a CPU-busy process runs on the other core.  The
-   simulator does not exist yet: the busy process is a stand-in, a single-threaded numpy
-   matrix-multiply loop pinned to the other core.  Goal: p99 <= 11 ms (a third of 30 Hz).
+   per image; pilotnet, 1 torch thread by default) on a 160x320 rgb8 frame, p50/p99, with the
+   simulator stopped (the baseline) and while it runs on the other core.  ``--with-sim`` (the
+   default when hiro_sim is installed): the real ``hiro_sim sim`` node (MuJoCo physics at
+   500 Hz, camera rendered and published at 15 Hz, realtime), every thread of its process group
+   pinned to the other core; ``--no-sim``: a stand-in, a single-threaded numpy matrix-multiply
+   loop pinned there.  Blocks of 20 frames alternate with the load SIGSTOPped and SIGCONTed, so
+   both conditions share the machine's background load.  Goal: p99 <= 11 ms (a third of 30 Hz).
 2. Training samples/s of the real pipeline (``training.train``: memmapped cache of frames
    decoded from real MCAP bags, per-batch brightness augmentation and preprocessing, Adam step)
    against a synthetic in-memory loop with the same model, batch size and threads (random
@@ -52,14 +55,70 @@ while True:
 """
 
 
-def busy_process(core: int) -> subprocess.Popen:
+class Load:
+    """The load on the other core: a process group that can be paused, resumed and stopped."""
+
+    def __init__(self, name: str, popen: subprocess.Popen, stop=None) -> None:
+        self.name, self.popen, self._stop = name, popen, stop
+
+    def signal(self, sig: int) -> None:
+        try:
+            os.killpg(self.popen.pid, sig)
+        except ProcessLookupError:
+            pass
+
+    def running(self) -> bool:
+        return self.popen.poll() is None
+
+    def stop(self) -> None:
+        self.signal(signal.SIGCONT)
+        if self._stop is not None:
+            self._stop()
+        else:
+            self.popen.kill()
+        self.popen.wait()
+
+
+def busy_process(core: int) -> Load:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    return subprocess.Popen([sys.executable, "-c", BUSY % core], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    popen = subprocess.Popen([sys.executable, "-c", BUSY % core], env=env, start_new_session=True,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return Load("busy numpy loop (stand-in)", popen)
 
 
-def latency_interleaved(policy: BcPolicy, n: int, busy: subprocess.Popen, block: int = 20):
-    """Alternate blocks of ``block`` frames with the busy process stopped (baseline) and running,
+def pin_group(pgid: int, core: int) -> int:
+    """Pin every thread of every process in process group ``pgid`` to ``core``; returns the
+    number of threads pinned."""
+    pinned = 0
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            if os.getpgid(int(proc.name)) != pgid:
+                continue
+            for task in (proc / "task").iterdir():
+                os.sched_setaffinity(int(task.name), {core})
+                pinned += 1
+        except (ProcessLookupError, PermissionError, FileNotFoundError, OSError):
+            continue
+    return pinned
+
+
+def sim_process(core: int, log: Path) -> Load:
+    """The real ``hiro_sim sim`` node, realtime, camera at 15 Hz, pinned to ``core``."""
+    from hiro_msgs_py import launch
+
+    proc = launch.start("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=realtime",
+                                            "-p", "task:=cup", "-p", "camera_rate_hz:=15.0"],
+                        log_path=log, ready=r"sim ready", timeout=120.0)
+    time.sleep(1.0)  # let its threads start before pinning them
+    threads = pin_group(proc.popen.pid, core)
+    load = Load(f"hiro_sim sim (realtime, camera 15 Hz, {threads} threads)", proc.popen, proc.stop)
+    return load
+
+
+def latency_interleaved(policy: BcPolicy, n: int, load: Load, block: int = 20):
+    """Alternate blocks of ``block`` frames with the load stopped (baseline) and running,
     so both conditions share the machine's background load.  Returns (idle, busy) arrays of
     (preprocess_ms, total_ms) per frame."""
     frames = [synthetic.synthetic_image(p) for p in np.linspace(0, 1, 16)]
@@ -70,14 +129,26 @@ def latency_interleaved(policy: BcPolicy, n: int, busy: subprocess.Popen, block:
     running = True
     while min(len(v) for v in out.values()) < n:
         running = not running
-        busy.send_signal(signal.SIGCONT if running else signal.SIGSTOP)
-        time.sleep(0.05)
+        load.signal(signal.SIGCONT if running else signal.SIGSTOP)
+        time.sleep(0.15 if running else 0.05)  # the sim catches up after a pause
         for _ in range(block):
             r = policy.infer(frames[i % len(frames)])
             out[running].append((r.preprocess_ms, r.latency_ms))
             i += 1
-    busy.send_signal(signal.SIGCONT)
+    load.signal(signal.SIGCONT)
+    if not load.running():
+        raise RuntimeError(f"{load.name} exited during the measurement")
     return np.asarray(out[False]), np.asarray(out[True])
+
+
+def sim_installed() -> bool:
+    try:
+        from hiro_msgs_py import launch
+
+        launch.executable_path("hiro_sim", "sim")
+        return True
+    except Exception:  # noqa: BLE001 - not built / not sourced: fall back to the stand-in
+        return False
 
 
 def throughput_interleaved(data, model_cfg: ModelConfig, cfg: TrainConfig, steps: int):
@@ -114,7 +185,14 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="fewer frames and steps (~1 minute)")
     ap.add_argument("--threads", type=int, default=1, help="torch threads for inference")
     ap.add_argument("--train-threads", type=int, default=2, help="torch threads for training")
+    sim = ap.add_mutually_exclusive_group()
+    sim.add_argument("--with-sim", dest="with_sim", action="store_true", default=None,
+                     help="load the other core with the real hiro_sim sim node (default when installed)")
+    sim.add_argument("--no-sim", dest="with_sim", action="store_false",
+                     help="load it with a busy numpy loop instead")
     args = ap.parse_args()
+    if args.with_sim is None:
+        args.with_sim = sim_installed()
     n_frames = 100 if args.quick else 300
     steps = 4 if args.quick else 8
     batch = 75
@@ -132,34 +210,36 @@ def main() -> int:
             checkpoint.make_meta(model_cfg, LabelRule(), "bench", epoch=0))
         policy = BcPolicy(ckpt, threads=args.threads)
 
-        # 1. latency: this process on core 0, the busy stand-in on the last core
+        # 1. latency: this process on core 0, the simulator (or the busy stand-in) on the last core
         can_pin = hasattr(os, "sched_setaffinity") and cores > 1
         saved = os.sched_getaffinity(0) if can_pin else None
         if can_pin:
             os.sched_setaffinity(0, {0})
-        busy = busy_process(core=cores - 1)
+        other = cores - 1
+        load = sim_process(other, tmpdir / "sim.log") if args.with_sim else busy_process(other)
         try:
             time.sleep(0.5)
-            idle_rows, busy_rows = latency_interleaved(policy, n_frames, busy)
+            idle_rows, busy_rows = latency_interleaved(policy, n_frames, load)
         finally:
-            busy.kill()
-            busy.wait()
+            load.stop()
             if saved is not None:
                 os.sched_setaffinity(0, saved)
         pre_idle, idle = idle_rows[:, 0], idle_rows[:, 1]
         pre_busy, loaded = busy_rows[:, 0], busy_rows[:, 1]
         p = lambda a, q: float(np.percentile(a, q))  # noqa: E731
-        pinned = f"pinned to core 0, busy loop on core {cores - 1}" if can_pin else "not pinned"
+        pinned = f"pinned to core 0, load on core {other}" if can_pin else "not pinned"
         print(f"\n1. preprocessing + inference latency at 160x320 (BcPolicy.infer, ms; "
               f"{len(idle)} + {len(loaded)} frames, {pinned})")
+        print(f"   load: {load.name}")
         print(f"   {'condition':<34}{'p50':>8}{'p99':>8}{'max':>8}{'prep p50':>10}")
-        print(f"   {'busy loop stopped (baseline)':<34}{p(idle, 50):>8.2f}{p(idle, 99):>8.2f}"
+        what = "simulator" if args.with_sim else "busy loop"
+        print(f"   {what + ' stopped (baseline)':<34}{p(idle, 50):>8.2f}{p(idle, 99):>8.2f}"
               f"{idle.max():>8.2f}{p(pre_idle, 50):>10.2f}")
-        print(f"   {'busy numpy loop on other core':<34}{p(loaded, 50):>8.2f}{p(loaded, 99):>8.2f}"
+        print(f"   {what + ' running on other core':<34}{p(loaded, 50):>8.2f}{p(loaded, 99):>8.2f}"
               f"{loaded.max():>8.2f}{p(pre_busy, 50):>10.2f}")
-        print(f"   busy/baseline ratio: p50 {p(loaded, 50) / p(idle, 50):.2f}x, "
+        print(f"   loaded/baseline ratio: p50 {p(loaded, 50) / p(idle, 50):.2f}x, "
               f"p99 {p(loaded, 99) / p(idle, 99):.2f}x; "
-              f"goal p99 <= 11 ms with the busy loop: {'met' if p(loaded, 99) <= 11.0 else 'NOT met'} "
+              f"goal p99 <= 11 ms with the {what}: {'met' if p(loaded, 99) <= 11.0 else 'NOT met'} "
               f"(p99 = {p(loaded, 99) / 11.0:.2f} of the budget)")
 
         # 2. training throughput: real pipeline vs synthetic in-memory loop

@@ -2,16 +2,19 @@
 
 Pure: no ROS, no simulator.  The simulator side plugs in through one hook, an
 ``EpisodeRunner``: a callable that takes an ``EpisodeSpec`` and plays that episode, then
-returns an ``EpisodeResult``.  For each paper task the runner is expected to
+returns an ``EpisodeResult``.  ``hiro_bc.closed_loop_node`` (``ros2 run hiro_bc closed_loop``)
+is the runner against the ``hiro_sim sim`` node.  For each paper task the runner is expected to
 
 1. select the task in the simulator (``select_task``) and reset it with ``spec.seed``;
-2. put the rail at ``spec.approach_height_m`` (100 mm) above the object, hand open;
-3. start the policy under test (``spec.policy``: a checkpoint driving ``hiro_bc policy``,
-   or the ``never_step`` baseline that publishes nothing) and let it drive the hand from the
-   camera at ``spec.camera_rate_hz``, while the rail descends at ``spec.descent_speed_m_s``
-   until contact or the bottom of travel, as in the paper;
-4. after ``spec.hold_s`` (the lift/hold phase), ask the simulator's success detector
-   (``task_status``) and return success, or failure when ``spec.max_duration_s`` passes.
+   the hand starts open, 100 mm above the object (the scene's start height);
+2. start the policy under test (``spec.policy``: a checkpoint driving ``hiro_bc policy``,
+   or the ``never_step`` baseline that publishes nothing) and let it drive the fingers from
+   the camera, while it streams the rail target ``spec.rail.target(t)``: the rail motion
+   comes from ``hiro_sim.rail_profile`` (the same profile the virtual wearer follows when it
+   records the demonstrations: settle, descend until the object is between the fingers, dwell,
+   lift, hold), never from a second profile written here;
+3. at the end of the profile ask the simulator's success detector (``task_status``) and return
+   its verdict.
 
 ``evaluate`` runs the specs, ``success_table`` aggregates them beside the paper's rates
 (``hiro_msgs_py.tasks.PAPER_BC_SUCCESS``), and ``to_markdown``/``to_csv``/``plot_success``
@@ -25,35 +28,68 @@ import io
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
-from hiro_msgs_py.tasks import APPROACH_HEIGHT_M, BC_TASKS, CAMERA_RATE_HZ, PAPER_BC_SUCCESS
+from hiro_msgs_py.tasks import BC_TASKS, CAMERA_RATE_HZ, PAPER_BC_SUCCESS
 
 NEVER_STEP = "never_step"
 """The baseline policy: publishes no step, so the hand never closes."""
 
 
+class RailMotion(Protocol):
+    """What the evaluation needs of a rail profile (``hiro_sim.rail_profile.RailProfile``)."""
+
+    @property
+    def duration(self) -> float:
+        """Length of the episode, s."""
+
+    @property
+    def start_height(self) -> float:
+        """Rail target at t = 0, m."""
+
+    def target(self, t: float) -> float:
+        """Rail target at ``t`` s since the episode start, m."""
+
+
+RailSource = Callable[[str, int], RailMotion]
+"""``(task, seed) -> rail profile``: ``hiro_sim.rail_profile.make_rail_profile``."""
+
+
+class EvaluationAborted(Exception):
+    """Raised by a runner when no further episode can run (the simulator is gone); ``evaluate``
+    lets it through instead of scoring a failed episode."""
+
+
 @dataclass(frozen=True)
 class EpisodeSpec:
+    """One episode: ``task`` (a paper task), ``episode`` (0-based within the task), ``seed``
+    (object pose and rail variation; the same for every policy), ``policy`` (a checkpoint path
+    or NEVER_STEP), ``rail`` (the rail motion, from ``hiro_sim.rail_profile``) and the camera
+    rate the policy runs at, Hz."""
+
     task: str
     episode: int
     seed: int
     policy: str  # a checkpoint path, or NEVER_STEP
-    approach_height_m: float = APPROACH_HEIGHT_M
-    descent_speed_m_s: float = 0.02
+    rail: RailMotion
     camera_rate_hz: float = CAMERA_RATE_HZ
-    hold_s: float = 2.0
-    max_duration_s: float = 20.0
 
     def __post_init__(self) -> None:
         if self.task not in PAPER_BC_SUCCESS:
             raise ValueError(f"unknown task {self.task!r}; expected one of {BC_TASKS}")
-        if not 0.0 < self.approach_height_m <= 0.45:
-            raise ValueError(f"approach_height_m must be in (0, 0.45] m, got {self.approach_height_m}")
-        if not self.descent_speed_m_s > 0 or not self.camera_rate_hz > 0:
-            raise ValueError("descent_speed_m_s and camera_rate_hz must be > 0, got "
-                             f"{self.descent_speed_m_s}, {self.camera_rate_hz}")
-        if not self.max_duration_s > self.hold_s >= 0:
-            raise ValueError(f"need max_duration_s > hold_s >= 0, got {self.max_duration_s}, {self.hold_s}")
+        if not self.seed > 0:
+            raise ValueError(f"seed must be > 0 (0 makes the simulator draw one), got {self.seed}")
+        if not self.policy:
+            raise ValueError("policy must be a checkpoint path or NEVER_STEP, got ''")
+        if not self.rail.duration > 0:
+            raise ValueError(f"the rail motion must last > 0 s, got {self.rail.duration}")
+        if not self.camera_rate_hz > 0:
+            raise ValueError(f"camera_rate_hz must be > 0, got {self.camera_rate_hz}")
+
+    @property
+    def duration_s(self) -> float:
+        """Simulated length of the episode, s (the rail profile's)."""
+        return float(self.rail.duration)
 
 
 @dataclass(frozen=True)
@@ -70,25 +106,37 @@ EpisodeRunner = Callable[[EpisodeSpec], EpisodeResult]
 
 
 def episode_specs(
-    policies: dict[str, str], tasks: Sequence[str] = BC_TASKS, episodes_per_task: int = 10,
-    seed: int = 0, **overrides: float,
+    policies: dict[str, str], rail: RailSource, tasks: Sequence[str] = BC_TASKS,
+    episodes_per_task: int = 10, seed: int = 1, camera_rate_hz: float = CAMERA_RATE_HZ,
 ) -> list[EpisodeSpec]:
-    """Specs for every (policy label -> policy) x task x episode; episode e of a task uses the
-    same seed for every policy, so policies are compared on the same scenes."""
+    """Specs for every (policy label -> policy) x task x episode, policy by policy.  Episode e
+    of task number i gets seed ``seed * 10000 + 100 * i + e + 1`` (uint32) for every policy, so
+    policies are compared on the same scenes and the same rail motion ``rail(task, seed)``."""
     if episodes_per_task < 1:
         raise ValueError(f"episodes_per_task must be >= 1, got {episodes_per_task}")
-    return [EpisodeSpec(task=t, episode=e, seed=seed * 10_000 + i * 100 + e, policy=p, **overrides)
-            for p in policies.values() for i, t in enumerate(tasks)
-            for e in range(episodes_per_task)]
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
+    unknown = [t for t in tasks if t not in PAPER_BC_SUCCESS]
+    if not tasks or unknown:
+        raise ValueError(f"tasks must be a non-empty list of {list(BC_TASKS)}, got {list(tasks)}")
+    seeds = {(t, e): ((seed * 10_000 + 100 * i + e + 1) & 0xFFFFFFFF) or 1
+             for i, t in enumerate(tasks) for e in range(episodes_per_task)}
+    motions = {key: rail(key[0], s) for key, s in seeds.items()}
+    return [EpisodeSpec(task=t, episode=e, seed=seeds[t, e], policy=p, rail=motions[t, e],
+                        camera_rate_hz=camera_rate_hz)
+            for p in policies.values() for t in tasks for e in range(episodes_per_task)]
 
 
 def evaluate(specs: Sequence[EpisodeSpec], runner: EpisodeRunner,
              progress: Callable[[EpisodeResult], None] | None = None) -> list[EpisodeResult]:
-    """Run every spec; a runner error counts as a failed episode with the error as its note."""
+    """Run every spec; a runner error counts as a failed episode with the error as its note
+    (``EvaluationAborted`` stops the run)."""
     results = []
     for spec in specs:
         try:
             result = runner(spec)
+        except EvaluationAborted:
+            raise
         except Exception as err:  # one broken episode must not lose the others' results
             result = EpisodeResult(spec, False, 0.0, note=f"error: {type(err).__name__}: {err}")
         results.append(result)
@@ -130,26 +178,29 @@ def _mean(values: list[float]) -> float:
 
 
 def to_markdown(rows: Sequence[TaskRow]) -> str:
+    """Columns: task, ``successes/N (rate)`` per policy label, the paper's rate; a mean row."""
     labels = list(rows[0].counts) if rows else []
-    out = ["| task | paper | " + " | ".join(labels) + " |",
-           "|---|---:|" + "---:|" * len(labels)]
+    out = ["| task | " + " | ".join(f"{label} successes/N" for label in labels) + " | paper rate |",
+           "|---|" + "---:|" * len(labels) + "---:|"]
     for row in rows:
         cells = [f"{row.counts[label][0]}/{row.counts[label][1]} ({row.rate(label):.2f})"
                  for label in labels]
-        out.append(f"| {row.task} | {row.paper:.2f} | " + " | ".join(cells) + " |")
+        out.append(f"| {row.task} | " + " | ".join(cells) + f" | {row.paper:.2f} |")
     means = [f"{_mean([r.rate(label) for r in rows]):.3f}" for label in labels]
-    out.append(f"| **mean** | {_mean([r.paper for r in rows]):.3f} | " + " | ".join(means) + " |")
+    out.append("| **mean** | " + " | ".join(means) + f" | {_mean([r.paper for r in rows]):.3f} |")
     return "\n".join(out) + "\n"
 
 
 def to_csv(rows: Sequence[TaskRow]) -> str:
+    """Columns: task, ``<label>_successes``, ``<label>_episodes``, ``<label>_rate`` per label, paper."""
     labels = list(rows[0].counts) if rows else []
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(["task", "paper"] + [f"{x}_{k}" for x in labels for k in ("successes", "episodes", "rate")])
+    w.writerow(["task"] + [f"{x}_{k}" for x in labels for k in ("successes", "episodes", "rate")]
+               + ["paper"])
     for row in rows:
-        w.writerow([row.task, row.paper] + [v for label in labels for v in
-                                           (*row.counts[label], round(row.rate(label), 4))])
+        w.writerow([row.task] + [v for label in labels for v in
+                                 (*row.counts[label], round(row.rate(label), 4))] + [row.paper])
     return buf.getvalue()
 
 

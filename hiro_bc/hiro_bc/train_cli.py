@@ -42,6 +42,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=d.seed)
     p.add_argument("--val-fraction", type=float, default=d.val_fraction)
     p.add_argument("--augment-probability", type=float, default=d.augment_probability)
+    p.add_argument("--no-prior-bias", dest="prior_bias", action="store_false",
+                   help="start the output bias at 0 instead of the labels' per-joint log-odds")
     p.add_argument("--arch", choices=("pilotnet", "paper"), default="pilotnet")
     p.add_argument("--loss", choices=("bce", "mse"), default="bce")
     p.add_argument("--device", choices=("cpu", "cuda"), default=d.device)
@@ -61,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
                           batch_size=args.batch_size, lr=args.lr, seed=args.seed,
                           val_fraction=args.val_fraction,
                           augment_probability=args.augment_probability, device=args.device,
-                          threads=args.threads)
+                          threads=args.threads, prior_bias=args.prior_bias)
         model_cfg = ModelConfig(arch=args.arch, loss=args.loss)
         rule = LabelRule(kind=args.label_rule, horizon_s=args.horizon_s)
         success = ("true", "unknown") if args.include_unknown else ("true",)

@@ -42,6 +42,7 @@ class TrainConfig:
     device: str = "cpu"
     threads: int = 0  # 0: leave torch's default
     val_batch_size: int = 75
+    prior_bias: bool = True  # output bias from the training labels' per-joint rates (see below)
 
     def __post_init__(self) -> None:
         for name in ("epochs", "steps_per_epoch", "batch_size", "val_batch_size"):
@@ -163,6 +164,28 @@ def save_history(history: list[EpochRecord], out_dir: Path) -> None:
     plt.close(fig)
 
 
+PRIOR_RATE_CLIP = 1e-3
+"""Per-joint label rates are clipped into [PRIOR_RATE_CLIP, 1 - PRIOR_RATE_CLIP] for the prior."""
+
+
+def set_prior_bias(model: torch.nn.Module, labels: np.ndarray, loss: str) -> np.ndarray:
+    """Start the output layer at the training labels' per-joint rates: bias = logit(rate) for
+    BCE (sigmoid(bias) = rate), bias = rate for MSE.  ``labels``: ``(N, 15)`` 0/1.  Returns the
+    ``(15,)`` clipped rates.
+
+    Why: a joint that never steps in the demonstrations (say the MCP pitches of a hook grasp)
+    otherwise starts at probability 0.5 and needs many steps to fall below the threshold; a short
+    schedule leaves it stepping falsely in closed loop, which bends the grasp out of shape.
+    """
+    rates = np.clip(np.asarray(labels, dtype=np.float64).mean(axis=0), PRIOR_RATE_CLIP,
+                    1.0 - PRIOR_RATE_CLIP)
+    last = [m for m in model.modules() if isinstance(m, torch.nn.Linear)][-1]
+    value = np.log(rates / (1.0 - rates)) if loss == "bce" else rates
+    with torch.no_grad():
+        last.bias.copy_(torch.as_tensor(value, dtype=last.bias.dtype))
+    return rates
+
+
 def train(
     dataset: FrameDataset,
     train_keys: list[str],
@@ -189,7 +212,10 @@ def train(
         raise DatasetError(f"no training frames (train episodes: {train_keys})")
 
     seed_epoch(cfg.seed, 0)
-    model = build_model(model_cfg).to(cfg.device)
+    model = build_model(model_cfg)
+    if cfg.prior_bias:
+        set_prior_bias(model, dataset.labels[train_idx], model_cfg.loss)
+    model = model.to(cfg.device)
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     loss_fn = loss_function(model_cfg.loss)
     result = TrainResult()

@@ -4,12 +4,38 @@ from __future__ import annotations
 
 import csv
 import io
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 from hiro_msgs_py.tasks import BC_TASKS, PAPER_BC_SUCCESS
 
 from hiro_bc import closed_loop as cl
+
+
+@dataclass(frozen=True)
+class FakeRail:
+    """A stand-in for hiro_sim.rail_profile.RailProfile (this test needs no simulator)."""
+
+    task: str
+    seed: int
+    duration: float = 12.0
+    start_height: float = 0.18
+
+    def target(self, t: float) -> float:
+        return self.start_height
+
+
+def test_specs_take_the_rail_motion_from_the_rail_source() -> None:
+    """The real source: hiro_sim.rail_profile (the profile the wearer's demonstrations follow)."""
+    rail_profile = pytest.importorskip("hiro_sim.rail_profile")
+    specs = cl.episode_specs({"bc": "x.pt"}, rail_profile.make_rail_profile, tasks=["cup"],
+                             episodes_per_task=2, seed=1001)
+    for spec in specs:
+        expected = rail_profile.make_rail_profile("cup", spec.seed)
+        assert spec.rail == expected and spec.duration_s == pytest.approx(expected.duration)
+        assert spec.rail.start_height == pytest.approx(expected.start_height)
+    assert specs[0].seed != specs[1].seed
 
 
 def scripted_runner(spec: cl.EpisodeSpec) -> cl.EpisodeResult:
@@ -22,12 +48,13 @@ def scripted_runner(spec: cl.EpisodeSpec) -> cl.EpisodeResult:
 
 def test_specs_table_and_outputs(tmp_path: Path) -> None:
     labels = {"bc": "/runs/cup/best.pt", "never_step": cl.NEVER_STEP}
-    specs = cl.episode_specs(labels, episodes_per_task=4, seed=7)
+    specs = cl.episode_specs(labels, FakeRail, episodes_per_task=4, seed=7)
     assert len(specs) == 2 * len(BC_TASKS) * 4
     # both policies see the same scenes
     assert [s.seed for s in specs if s.policy == cl.NEVER_STEP] == \
         [s.seed for s in specs if s.policy == labels["bc"]]
-    assert specs[0].approach_height_m == pytest.approx(0.100)
+    assert all(s.rail == FakeRail(s.task, s.seed) for s in specs)
+    assert len({s.seed for s in specs}) == len(BC_TASKS) * 4 and min(s.seed for s in specs) > 0
     seen = []
     results = cl.evaluate(specs, scripted_runner, progress=seen.append)
     assert len(seen) == len(specs)
@@ -38,10 +65,13 @@ def test_specs_table_and_outputs(tmp_path: Path) -> None:
     cup = next(r for r in rows if r.task == "cup")
     assert cup.counts == {"bc": (2, 4), "never_step": (0, 4)} and cup.paper == PAPER_BC_SUCCESS["cup"]
     md = cl.to_markdown(rows)
-    assert "| cup | 0.67 | 2/4 (0.50) | 0/4 (0.00) |" in md
-    assert "| **mean** | 0.754 |" in md  # the mean of the paper's five rates (its text says 0.722)
+    assert md.startswith("| task | bc successes/N | never_step successes/N | paper rate |")
+    assert "| cup | 2/4 (0.50) | 0/4 (0.00) | 0.67 |" in md
+    assert md.rstrip().endswith("| 0.754 |")  # the mean of the paper's five rates (its text says 0.722)
     table = list(csv.reader(io.StringIO(cl.to_csv(rows))))
-    assert table[0][:5] == ["task", "paper", "bc_successes", "bc_episodes", "bc_rate"]
+    assert table[0] == ["task", "bc_successes", "bc_episodes", "bc_rate", "never_step_successes",
+                        "never_step_episodes", "never_step_rate", "paper"]
+    assert table[2][:4] == ["cup", "2", "4", "0.5"]
     png = cl.plot_success(rows, tmp_path / "success.png")
     assert png.read_bytes()[:4] == b"\x89PNG"
     md_path, csv_path, png_path = cl.write_report(rows, tmp_path / "report")
@@ -49,7 +79,23 @@ def test_specs_table_and_outputs(tmp_path: Path) -> None:
 
 
 def test_spec_validation() -> None:
+    rail = FakeRail("cup", 1)
     with pytest.raises(ValueError, match="'juggling'"):
-        cl.EpisodeSpec(task="juggling", episode=0, seed=0, policy=cl.NEVER_STEP)
-    with pytest.raises(ValueError, match="approach_height_m"):
-        cl.EpisodeSpec(task="cup", episode=0, seed=0, policy=cl.NEVER_STEP, approach_height_m=2.0)
+        cl.EpisodeSpec(task="juggling", episode=0, seed=1, policy=cl.NEVER_STEP, rail=rail)
+    with pytest.raises(ValueError, match="seed must be > 0"):
+        cl.EpisodeSpec(task="cup", episode=0, seed=0, policy=cl.NEVER_STEP, rail=rail)
+    with pytest.raises(ValueError, match="last > 0 s, got 0.0"):
+        cl.EpisodeSpec(task="cup", episode=0, seed=1, policy=cl.NEVER_STEP,
+                       rail=FakeRail("cup", 1, duration=0.0))
+    with pytest.raises(ValueError, match="'juggling'"):
+        cl.episode_specs({"bc": "x.pt"}, FakeRail, tasks=["juggling"])
+
+
+def test_an_aborted_run_is_not_scored_as_failures() -> None:
+    specs = cl.episode_specs({"bc": "x.pt"}, FakeRail, tasks=["cup"], episodes_per_task=2)
+
+    def gone(spec: cl.EpisodeSpec) -> cl.EpisodeResult:
+        raise cl.EvaluationAborted("the simulator is gone")
+
+    with pytest.raises(cl.EvaluationAborted, match="gone"):
+        cl.evaluate(specs, gone)

@@ -90,3 +90,21 @@ def test_train_and_evaluate_executables(recordings: Path, tmp_path: Path, capsys
     # bad input: a clear one-line error and exit code 1
     assert train_cli.main(["--data", str(tmp_path / "none"), "--out", str(out)]) == 1
     assert "no such file" in capsys.readouterr().err
+
+
+def test_prior_bias_starts_each_joint_at_its_label_rate() -> None:
+    import numpy as np
+    import torch
+    from hiro_bc.model import ModelConfig, build_model
+    from hiro_bc.training import PRIOR_RATE_CLIP, set_prior_bias
+
+    labels = np.zeros((200, 15), dtype=np.uint8)
+    labels[:80, 5] = 1  # index_pip steps in 40 % of the frames; the other joints never
+    labels[:, 7] = 1    # middle_mcp_pitch always
+    for loss in ("bce", "mse"):
+        model = build_model(ModelConfig(loss=loss)).eval()
+        rates = set_prior_bias(model, labels, loss)
+        assert rates[5] == 0.4 and rates[0] == PRIOR_RATE_CLIP and rates[7] == 1 - PRIOR_RATE_CLIP
+        last = [m for m in model.modules() if isinstance(m, torch.nn.Linear)][-1]
+        start = torch.sigmoid(last.bias) if loss == "bce" else last.bias
+        assert np.allclose(start.detach().numpy(), rates, atol=1e-6)

@@ -1,0 +1,17 @@
+# Defaults of `ros2 run hiro_bc closed_loop` (hiro_bc.closed_loop_node.ClosedLoopConfig validates them).
+# Runs on simulated time (use_sim_time is set true unless given). Start the sim in realtime mode.
+closed_loop:
+  ros__parameters:
+    checkpoint: ""                 # a checkpoint written by `train` (required)
+    tasks: [foam_grasp, cup, wire_ball, foam_rotate, faucet]   # the paper's BC tasks
+    episodes_per_task: 3           # N episodes per task (and per policy)
+    seed: 1001                     # episode seeds: seed * 10000 + 100 * task_number + episode + 1
+    output_dir: "closed_loop_results"  # success.md / .csv / .png, episodes.csv, policy.log
+    baseline: true                 # also score the never-step baseline on the same seeds
+    threshold: 0.5                 # passed to the policy node
+    num_threads: 1                 # passed to the policy node (torch threads)
+    command_rate_hz: 50.0          # rail/command per simulated second (from hiro_sim.rail_profile)
+    settle_s: 0.3                  # simulated seconds after select_task before the episode starts
+    service_timeout_s: 10.0        # wall seconds for the sim to answer (and to appear)
+    policy_start_timeout_s: 90.0   # wall seconds for the policy node to load its checkpoint
+    episode_timeout_s: 120.0       # wall seconds for one episode (sim stalled -> abort)

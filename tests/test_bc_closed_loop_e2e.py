@@ -1,0 +1,111 @@
+"""End to end, as the issue's "Done when": simulator demonstrations recorded with the recorder ->
+``train`` -> ``policy`` in the simulator grasps the cup more often than a policy that never steps.
+
+Every step is an installed executable in its own process, over real DDS:
+
+1. ``hiro_sim sim`` (fast mode) + ``hiro_teach recorder``; ``hiro_sim wearer`` demonstrates the
+   cup DEMOS times in TEACH mode and the recorder writes one MCAP bag per episode;
+2. ``hiro_bc train`` on the successful demonstrations (a tiny schedule, 2 threads);
+3. ``hiro_sim sim`` (realtime: the policy must keep up with the camera) and
+   ``hiro_bc closed_loop`` for the cup with the never-step baseline on the same seeds.
+
+The counts are printed (``pytest -s`` shows them) and the policy's cup successes must exceed
+the baseline's.  Sized for <= 6 minutes on a loaded 2-core machine.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from hiro_msgs_py import launch
+
+DEMOS = 4
+EVAL_EPISODES = 2
+TRAIN = ["--epochs", "4", "--steps-per-epoch", "8", "--batch-size", "32", "--threads", "2",
+         "--val-fraction", "0", "--no-progress", "--seed", "0"]
+
+
+def run_exe(package: str, exe: str, args: list[str], timeout: float, log: Path) -> str:
+    """Run an installed executable to completion; fail the test with its output if it fails."""
+    path = launch.executable_path(package, exe)
+    try:
+        proc = subprocess.run([str(path), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              stdin=subprocess.DEVNULL, text=True, timeout=timeout,
+                              start_new_session=True)
+    except subprocess.TimeoutExpired as err:
+        out = err.stdout if isinstance(err.stdout, str) else (err.stdout or b"").decode(errors="replace")
+        pytest.fail(f"{package} {exe} took longer than {timeout:.0f} s; output:\n{out[-4000:]}")
+    log.write_text(proc.stdout)
+    if proc.returncode != 0:
+        pytest.fail(f"{package} {exe} exited {proc.returncode}; output:\n{proc.stdout[-4000:]}")
+    return proc.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(480)
+def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path) -> None:
+    t0 = time.monotonic()
+    bags = tmp_path / "bags"
+    # 1. teach and record
+    sim = start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=fast", "-p", "task:=cup"],
+                    ready=r"sim ready", timeout=120.0)
+    recorder = start_exe("hiro_teach", "recorder", [
+        "--ros-args", "-p", f"output_dir:={bags}", "-p", "session_name:=demos"],
+        ready=r"recorder ready", timeout=60.0)
+    wearer = start_exe("hiro_sim", "wearer", [
+        "--ros-args", "-p", "tasks:=[cup]", "-p", f"episodes_per_task:={DEMOS}", "-p", "seed:=1",
+        "-p", "record:=true", "-p", "service_timeout_s:=30.0"])
+    done = wearer.wait_for_output(r"\[wearer\] done: cup (\d+)/(\d+)", timeout=200.0)
+    demo_ok = int(done.group(1))
+    assert wearer.popen.wait(10.0) == 0, wearer.tail()
+    assert recorder.stop() == 0, recorder.tail()
+    sim.stop()
+    saved = re.findall(r"saved (\S+episode_\d+) \((\d+) messages", wearer.output())
+    assert len(saved) == DEMOS and all(int(n) > 0 for _, n in saved), wearer.tail()
+    print(f"\n[e2e] {DEMOS} demonstrations recorded, {demo_ok} successful "
+          f"({time.monotonic() - t0:.0f} s)")
+    if demo_ok == 0:
+        pytest.xfail(f"the virtual wearer lifted the cup in 0/{DEMOS} demonstrations, so there is "
+                     "nothing to learn from (train uses successful episodes only); hiro_sim's cup "
+                     "grasp is in progress (its test_in_process_wearer_lifts_the_cup is xfail)")
+
+    # 2. train
+    run_dir = tmp_path / "run"
+    out = run_exe("hiro_bc", "train", ["--data", str(bags / "demos"), "--out", str(run_dir),
+                                       "--task", "cup", "--cache-dir", str(tmp_path / "cache"), *TRAIN],
+                  timeout=200.0, log=tmp_path / "train.log")
+    checkpoint = run_dir / "best.pt"
+    assert checkpoint.is_file() and (run_dir / "loss.png").is_file(), out[-2000:]
+    print(f"[e2e] trained ({time.monotonic() - t0:.0f} s): "
+          f"{[line for line in out.splitlines() if line.startswith('epoch')][-1]}")
+
+    # 3. evaluate in the simulator (realtime)
+    start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=realtime", "-p", "task:=cup"],
+              ready=r"sim ready", timeout=120.0)
+    eval_dir = tmp_path / "eval"
+    out = run_exe("hiro_bc", "closed_loop", [
+        "--ros-args", "-p", f"checkpoint:={checkpoint}", "-p", "tasks:=[cup]",
+        "-p", f"episodes_per_task:={EVAL_EPISODES}", "-p", "seed:=1001",
+        "-p", f"output_dir:={eval_dir}", "-p", "baseline:=true"],
+        timeout=240.0, log=tmp_path / "closed_loop.log")
+    for k in range(1, EVAL_EPISODES + 1):
+        assert re.search(rf"\[cup {k}/{EVAL_EPISODES}\] policy: (success|failure)", out), out
+        assert re.search(rf"\[cup {k}/{EVAL_EPISODES}\] baseline: (success|failure)", out), out
+    for name in ("success.md", "success.csv", "success.png", "episodes.csv"):
+        assert (eval_dir / name).is_file(), name
+    row = next(r for r in csv.DictReader(io.StringIO((eval_dir / "success.csv").read_text())) if r["task"] == "cup")
+    policy, baseline = int(row["policy_successes"]), int(row["baseline_successes"])
+    episodes = list(csv.DictReader(io.StringIO((eval_dir / "episodes.csv").read_text())))
+    assert all(int(e["joint_steps"]) == 0 for e in episodes if e["label"] == "baseline")
+    print(f"[e2e] cup: policy {policy}/{EVAL_EPISODES}, never-step baseline "
+          f"{baseline}/{EVAL_EPISODES} (demonstrations {demo_ok}/{DEMOS} successful; "
+          f"{time.monotonic() - t0:.0f} s in all)")
+    print((eval_dir / "success.md").read_text())
+    assert policy > baseline, (eval_dir / "episodes.csv").read_text()
