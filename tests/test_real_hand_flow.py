@@ -59,7 +59,7 @@ def test_every_step_ran_in_order(flow):
     _, stdout = flow
     steps = [line for line in stdout.splitlines() if line.startswith("==== step")]
     assert [s.split()[2] for s in steps] == [f"{i}:" for i in range(1, 11)], stdout
-    assert "set_mode: success=True mode=1" in stdout
+    assert "set_mode: ok: mode now teach" in stdout
     assert "calibrate: wrote" in stdout
     assert "The emulator has no camera" in stdout  # says why train/policy need other bags
 
@@ -68,7 +68,7 @@ def test_every_step_ran_in_order(flow):
 def test_train_and_policy_on_bags_with_camera_frames(flow):
     out, stdout = flow
     assert (out / "train" / "best.pt").is_file()
-    assert "set_mode: success=True mode=2" in stdout  # POSITION for the policy
+    assert "set_mode: ok: mode now position" in stdout  # POSITION for the policy
     line = next(x for x in stdout.splitlines() if "policy for 4 s without a camera" in x)
     assert "0 joint_step messages" in line and "images_received 0" in line, line
 
