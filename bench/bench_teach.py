@@ -318,8 +318,8 @@ def main() -> int:
     parser.add_argument("--publisher", type=float, default=None, help=argparse.SUPPRESS)
     parser.add_argument("--counter", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--publisher-depth", type=int, default=0,
-                        help="history depth of the test publishers (0 = the HIRO QoS: 10 for "
-                        "state/command topics, 5 for the camera)")
+                        help="history depth of the test publishers (0 = the HIRO QoS: "
+                        "hiro_msgs_py.qos STATE_QOS/COMMAND_QOS, IMAGE_QOS for the camera)")
     args = parser.parse_args()
     if args.publisher is not None:
         run_publisher(args.publisher, args.publisher_depth)

@@ -38,7 +38,7 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 60))
 from hiro_msgs_py import launch  # noqa: E402  (after the discovery settings)
 from hiro_msgs_py.tasks import BC_TASKS  # noqa: E402
 
-REDUCED_EPOCHS, REDUCED_STEPS = 8, 15
+REDUCED_EPOCHS, REDUCED_STEPS = 6, 15
 """The reduced training schedule (a 2-core CPU); the paper's is 45 epochs x 45 steps."""
 PAPER_EPOCHS, PAPER_STEPS = 45, 45
 
@@ -195,7 +195,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=ROOT / "output" / "demo", help="output folder (replaced)")
     p.add_argument("--tasks", nargs="+", default=list(BC_TASKS), choices=BC_TASKS)
     p.add_argument("--demos", type=int, default=3, help="demonstrations per task")
-    p.add_argument("--eval-episodes", type=int, default=3, help="closed-loop episodes per task")
+    p.add_argument("--eval-episodes", type=int, default=2, help="closed-loop episodes per task")
     p.add_argument("--epochs", type=int, default=REDUCED_EPOCHS)
     p.add_argument("--steps", type=int, default=REDUCED_STEPS, help="training steps per epoch")
     p.add_argument("--full-schedule", action="store_true", help="the paper's 45 epochs x 45 steps")
