@@ -89,6 +89,13 @@ PALM_MOUNT_ROT: Final[np.ndarray] = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0],
 The pitch axes are vertical, so the fingers close around upright objects (cup, bottle)
 standing beside the palm as the hand comes down the rail."""
 
+MUG_ARM_Z: Final[float] = 0.9
+"""Height of the mug handle's two arms above / below the mug's centre, as a fraction of its
+half height: 0.9 puts them (4 mm and 76 mm above the table for the 80 mm mug) outside the
+three lower fingers, so the curling fingers close inside the handle and the lower arm catches
+the little finger as the rail lifts (at 0.6 the upper arm met the middle finger, which tipped
+the mug off the hook in 1 of 10 seeds)."""
+
 OBJECT_PALM_GAP: Final[float] = 0.003
 """Gap between the palmar surface and the object's nearest side at the nominal pose, m."""
 
@@ -340,8 +347,11 @@ def _hand_actuation(root: ET.Element, hand: HandModel, physics: SimPhysics) -> l
         names.append(motor)
     lower, upper = hand.lower_limits, hand.upper_limits
     for j, joint in enumerate(JOINT_NAMES):
+        # The wearer's finger is force-limited to the motors' rated torque, so whatever the
+        # glove demonstrates the motors can reproduce (0.784 N*m per joint).
         _sub(actuator, "position", name=f"{joint}_glove", joint=joint, kp=physics.glove_kp,
-             kv=physics.glove_kv, ctrlrange=(lower[j], upper[j]), group=str(GLOVE_GROUP))
+             kv=physics.glove_kv, ctrlrange=(lower[j], upper[j]), forcelimited="true",
+             forcerange=(-RATED_TORQUE_NM, RATED_TORQUE_NM), group=str(GLOVE_GROUP))
         names.append(f"{joint}_glove")
     return names
 
@@ -491,9 +501,9 @@ def _object(world: ET.Element, obj: ObjectSpec, pos: Sequence[float]) -> None:
         _sub(body, "geom", name=f"{obj.name}_geom", type="cylinder", size=(radius, half_h),
              pos=(0, cy, 0), mass=0.8 * obj.mass, rgba=obj.rgba, **geom_common)
         _sub(body, "geom", name=f"{obj.name}_handle", type="capsule", size=(bar_r,),
-             fromto=(0, 0, -0.6 * half_h, 0, 0, 0.6 * half_h), mass=0.1 * obj.mass,
+             fromto=(0, 0, -MUG_ARM_Z * half_h, 0, 0, MUG_ARM_Z * half_h), mass=0.1 * obj.mass,
              rgba=obj.rgba, **geom_common)
-        for k, z in enumerate((-0.6 * half_h, 0.6 * half_h)):
+        for k, z in enumerate((-MUG_ARM_Z * half_h, MUG_ARM_Z * half_h)):
             _sub(body, "geom", name=f"{obj.name}_handle_arm{k}", type="box",
                  size=(bar_r, (gap + bar_r) / 2 + 0.002, bar_r), pos=(0, (gap + bar_r) / 2, z),
                  mass=0.05 * obj.mass, rgba=obj.rgba, **geom_common)

@@ -43,7 +43,8 @@ class ObjectSpec:
     ``size``: MuJoCo geom size (box: half extents; cylinder: radius, half height; sphere:
     radius; faucet: handle lever half length, lever half width, base radius, base half
     height).  ``offset_xy``: nominal centre relative to the hand's grasp point on the table,
-    metres; ``yaw``: nominal yaw about +z, radians.  ``jitter_xy`` / ``jitter_yaw``: half-widths of the uniform pose randomisation.
+    metres; ``yaw``: nominal yaw about +z, radians.  ``jitter_xy`` / ``jitter_yaw``:
+    half-widths of the uniform pose randomisation.
     ``solref``: MuJoCo (timeconst, dampratio) of the object's contacts (softer for foam and
     the tennis ball).
     """
@@ -93,8 +94,14 @@ class TaskSpec:
 
 FOAM = ObjectSpec("foam", "box", (0.040, 0.025, 0.025), 0.030, (0.93, 0.85, 0.55, 1.0),
                   friction=1.2, solref=(0.02, 1.0), jitter_yaw=math.radians(15.0))
-CUP = ObjectSpec("cup", "mug", (0.030, 0.040, 0.004, 0.020), 0.080, (0.95, 0.95, 0.92, 1.0),
-                 friction=1.0, yaw=0.30, jitter_xy=0.0015, jitter_yaw=0.03)
+CUP = ObjectSpec("cup", "mug", (0.030, 0.040, 0.002, 0.020), 0.080, (0.95, 0.95, 0.92, 1.0),
+                 friction=1.0, offset_xy=(0.002, -0.003), yaw=0.30, jitter_xy=0.0015,
+                 jitter_yaw=0.03)
+"""A mug with a thin (4 mm, wire-like) handle bar: the curled fingers' hook between the
+proximal and distal phalanges (thick links: ~3.5 mm of room) holds a 4 mm bar, not an 8 mm
+one.  Placed 2 mm toward the fingertips and 3 mm toward the palm of the grasp point, so the bar
+sits inside that hook when the PIPs curl instead of in the distal phalanges' sweep (which
+pushed an 8 mm bar off the fingertips)."""
 WIRE_BALL = ObjectSpec("wire_ball", "sphere", (0.040,), 0.030, (0.6, 0.6, 0.65, 1.0), friction=1.0)
 TENNIS_BALL = ObjectSpec("tennis_ball", "sphere", (0.0335,), 0.058, (0.80, 0.95, 0.20, 1.0),
                          friction=1.0, solref=(0.01, 0.8))

@@ -30,6 +30,7 @@ hiro_kinematics' joint limits.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from typing import Any, Final
@@ -104,6 +105,19 @@ SWEEP_FINGERS: Final[dict[str, tuple[str, ...]]] = {"faucet": ("index", "middle"
 GLOVE_LAG_S: Final[float] = 0.035
 """How far (in time) the glove's finger trails a moving target in free air, s: the simulator's
 glove is a PD with kv/kp = the emulator's ``wearer_tau`` (0.03 s), plus margin."""
+
+STOPPED_FRACTION: Final[float] = 0.3
+"""A lagging joint is felt as blocked only while it moves slower than this fraction of the
+planned speed (it has stopped against the object)."""
+
+HOOK_TASKS: Final[frozenset[str]] = frozenset({"cup"})
+"""Tasks whose grasp is a hook closed to the joint limits whatever is felt (the mug's handle
+sits inside the curled fingers): the glove's force limit (the motors' 0.784 N*m) bounds the
+squeeze, so the wearer does not stop on contact."""
+
+MAX_READING_AGE_S: Final[float] = 0.1
+"""A joint reading older than this (s of episode time; a starved node on a loaded machine, a
+sim far faster than real time) is not used to feel contact: the wearer keeps to the plan."""
 
 MANIPULATION: Final[dict[str, str]] = {"foam_rotate": "rotating", "faucet": "unscrewing"}
 """Tasks with a manipulation (regrasp-and-sweep cycles) during the dwell, and its phase name."""
@@ -217,6 +231,8 @@ class VirtualWearer:
     def reset(self) -> None:
         """Forget felt contacts (start the episode again)."""
         self._frozen = np.full(NUM_JOINTS, np.nan)  # contact angle + squeeze, rad
+        self._sent: list[tuple[float, np.ndarray]] = []  # (t, targets sent), t increasing
+        self._last_reading: tuple[float, np.ndarray] | None = None  # (t, measured (15,))
 
     def _clip(self, q: npt.ArrayLike) -> np.ndarray:
         return np.clip(np.asarray(q, dtype=np.float64), self.lower, self.upper)
@@ -269,26 +285,52 @@ class VirtualWearer:
         return times, joints, rail
 
     # ---------------------------------------------------------------- closed loop
-    def command(self, t: float, measured: npt.ArrayLike | None = None) -> WearerCommand:
+    def command(self, t: float, measured: npt.ArrayLike | None = None,
+                measured_t: float | None = None) -> WearerCommand:
         """Targets at ``t`` s since the episode start, closing on contact when ``measured``
-        (``(15,)`` rad, the hand's joint states) is given."""
+        (``(15,)`` rad, the hand's joint states) is given.  ``measured_t``: when ``measured``
+        was sampled, s since the episode start (default ``t``); the felt lag is taken against
+        the plan at that instant, so a late reading (DDS latency, a sim running faster than
+        real time) is not mistaken for contact."""
         plan = self.planned_targets(t)
         closing = self.closure(t) > 0.0
-        if measured is not None and self.task not in MANIPULATION:
+        tm = t if measured_t is None else min(float(measured_t), t)
+        feels = self.task not in MANIPULATION and self.task not in HOOK_TASKS
+        if measured is not None and feels and t - tm <= MAX_READING_AGE_S:
             q = np.asarray(measured, dtype=np.float64).reshape(NUM_JOINTS)
+            plan_m = self.planned_targets(tm)
             # Flexing joints only: a blocked flexion is felt as contact.
             # The glove trails a moving target by about speed * GLOVE_LAG_S even in free air;
             # only lag beyond that is the object pushing back.
+            # Compare with what the glove was actually asked GLOVE_LAG_S before the reading
+            # (the targets sent, which trail the plan when commands are sparse), else the plan.
             dt = 0.02
-            speed = np.abs(plan - self.planned_targets(max(0.0, t - dt))) / dt
-            lag = plan - q - speed * GLOVE_LAG_S
-            felt = closing & np.isnan(self._frozen) & (lag > self.config.contact_lag_rad)
+            speed = np.abs(plan_m - self.planned_targets(max(0.0, tm - dt))) / dt
+            sent = self._sent_target(tm - GLOVE_LAG_S)
+            lag = sent - q if sent is not None else plan_m - q - speed * GLOVE_LAG_S
+            # A blocked finger also stops: a reading that lags only because it is late (the
+            # finger still moves at about the planned speed) is not contact.
+            moving = np.zeros(NUM_JOINTS, dtype=bool)
+            if self._last_reading is not None and tm - self._last_reading[0] > 1e-4:
+                v = (q - self._last_reading[1]) / (tm - self._last_reading[0])
+                moving = v > STOPPED_FRACTION * speed
+            if self._last_reading is None or tm > self._last_reading[0]:
+                self._last_reading = (tm, q.copy())
+            felt = (closing & np.isnan(self._frozen) & (lag > self.config.contact_lag_rad)
+                    & ~moving)
             felt &= np.arange(NUM_JOINTS) % 3 != 0
             self._frozen[felt] = q[felt] + self.config.squeeze_rad
         frozen = np.isfinite(self._frozen)
-        targets = np.where(frozen, np.minimum(plan, self._frozen), plan)
-        return WearerCommand(self._clip(targets), float(self.rail.target(t)), self.phase(t),
-                             frozen.copy())
+        targets = self._clip(np.where(frozen, np.minimum(plan, self._frozen), plan))
+        if not self._sent or t > self._sent[-1][0]:
+            self._sent.append((t, targets))
+        return WearerCommand(targets, float(self.rail.target(t)), self.phase(t), frozen.copy())
+
+    def _sent_target(self, t: float) -> np.ndarray | None:
+        """The last targets this wearer sent at or before ``t`` (s), None before the first."""
+        times = [s[0] for s in self._sent]
+        i = bisect.bisect_right(times, t)
+        return self._sent[i - 1][1] if i > 0 else None
 
     def phase(self, t: float) -> str:
         """Human-readable phase: approaching, grasping, rotating/unscrewing, lifting, holding."""

@@ -116,6 +116,7 @@ class WearerNode(Node):
             self.clients_["start"] = self.create_client(StartEpisode, topics.START_EPISODE)
             self.clients_["stop"] = self.create_client(StopEpisode, topics.STOP_EPISODE)
         self._measured: np.ndarray | None = None
+        self._measured_ns = 0  # stamp of the last joint_states (simulated time)
         self._pose: tuple[int, np.ndarray, float] | None = None  # stamp ns, xyz, yaw
         self._episode = 0
         self._state = "wait_services"
@@ -136,7 +137,8 @@ class WearerNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_joints(self, msg: JointState) -> None:
         try:
-            self._measured = joint_state_to_arrays(msg).position
+            arrays = joint_state_to_arrays(msg)
+            self._measured, self._measured_ns = arrays.position, arrays.stamp_ns
         except HiroError as err:
             self.get_logger().warning(f"ignoring joint_states: {err}", throttle_duration_sec=5.0)
 
@@ -308,7 +310,8 @@ class WearerNode(Node):
         if now < self._next_cmd_ns:
             return
         self._next_cmd_ns = now + int(1e9 / self.config.command_rate_hz)
-        cmd = wearer.command(t, self._measured)
+        measured_t = (self._measured_ns - self._t0_ns) / 1e9 if self._measured_ns else None
+        cmd = wearer.command(t, self._measured, measured_t)
         self.target_pub.publish(arrays_to_joint_state(cmd.joint_targets, stamp_ns=now))
         self.rail_pub.publish(Float64(data=float(cmd.rail_target)))
         if cmd.phase != self._last_phase:

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 from hiro_kinematics.hand_model import load_hand_model
+from hiro_msgs_py.joints import JOINT_INDEX
 from hiro_msgs_py.tasks import APPROACH_HEIGHT_M, BC_TASKS
 from hiro_sim.errors import SimConfigError, TaskError
 from hiro_sim.rail_profile import PHASES, TASK_TIMING, RailTiming, make_rail_profile
@@ -117,6 +118,35 @@ def test_contact_freezes_a_blocked_joint_at_a_bounded_squeeze() -> None:
     free = w.command(t, plan)
     assert not free.contact.any()
     np.testing.assert_allclose(free.joint_targets, plan)
+
+
+def test_late_or_stale_readings_are_not_felt_as_contact() -> None:
+    w = VirtualWearer("wire_ball", 4)
+    t = w.close_start + 0.6 * w.close_s
+    # Commands every 10 ms up to t; the hand follows the plan 80 ms late (a slow node), still
+    # moving at the planned speed: no contact although it trails the targets.
+    for k in range(60, 0, -1):
+        tk = t - 0.01 * k
+        cmd = w.command(tk, w.planned_targets(tk - 0.08), measured_t=tk - 0.005)
+    assert not cmd.contact.any()
+    # A reading 0.5 s old is not used at all, even if it shows the fingers at the pre-shape.
+    stale = w.command(t, w.open, measured_t=t - 0.5)
+    assert not stale.contact.any()
+    # The same, fresh and stopped, is contact.
+    w.command(t + 0.01, w.open, measured_t=t + 0.005)
+    felt = w.command(t + 0.02, w.open, measured_t=t + 0.015)
+    assert felt.contact.any()
+
+
+def test_the_cup_hook_closes_to_the_limits_whatever_is_felt() -> None:
+    w = VirtualWearer("cup", 4)
+    t = w.close_start + w.close_s + 0.5
+    for k in range(3):
+        cmd = w.command(t + 0.01 * k, w.open)
+    assert not cmd.contact.any()
+    np.testing.assert_allclose(cmd.joint_targets, w.planned_targets(t + 0.02))
+    pip = [JOINT_INDEX[f"{f}_pip"] for f in ("index", "middle", "ring", "little")]
+    assert np.degrees(cmd.joint_targets[pip]).min() > 85.0
 
 
 def test_object_offset_leans_the_rolls_and_is_clipped() -> None:

@@ -32,15 +32,16 @@ def test_in_process_wearer_episode_moves_hand_and_rail_in_teach() -> None:
     assert runner.controller.update(runner.sim.time, runner.measured).tolist() == [0.0] * 15
 
 
-@pytest.mark.xfail(reason="needs a cup scene the hook grasp can lift (sim core, in progress); "
-                          "passes as soon as it does", strict=False)
 def test_in_process_wearer_lifts_the_cup() -> None:
+    """The glove (force-limited to the motors' 0.784 N*m) hooks the mug's handle and the rail
+    lifts it: the task's own detector (> 20 mm, held 2 s) says success for each seed."""
     runner = HandSimRunner(Simulation("cup", seed=3))
-    ok = 0
-    for seed in (3, 4):
+    details = []
+    for seed in (3, 4, 5):
         runner.reset("cup", seed)
-        ok += run_episode(runner, VirtualWearer("cup", seed)).success
-    assert ok >= 1
+        result = run_episode(runner, VirtualWearer("cup", seed))
+        details.append((seed, result.success, result.detail))
+    assert all(ok for _, ok, _ in details), details
 
 
 @pytest.mark.e2e

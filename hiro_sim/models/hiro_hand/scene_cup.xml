@@ -32,7 +32,7 @@
   <worldbody>
     <light name="top" pos="0.3 -0.3 1.6" dir="-0.2 0.2 -1" castshadow="false" diffuse="0.6 0.6 0.6" />
     <geom name="floor" type="plane" size="2 2 0.05" material="floor" class="world" />
-    <geom name="table" type="box" size="0.3 0.3 0.02" pos="0.066175154 0.0255 0.38" material="table" class="world" />
+    <geom name="table" type="box" size="0.3 0.3 0.02" pos="0.066175154 0.0235 0.38" material="table" class="world" />
     <geom name="linear_guide" type="box" size="0.02 0.03 0.31500767" pos="-0.09 0 0.71500767" material="rail" contype="0" conaffinity="0" group="1" />
     <body name="rail_carriage" pos="0 0 0.48001535">
       <joint name="rail" type="slide" axis="0 0 1" range="0 0.45" damping="1" />
@@ -125,12 +125,12 @@
         </body>
       </body>
     </body>
-    <body name="cup" pos="0.066175154 0.0255 0.44" euler="0 0 0.3">
+    <body name="cup" pos="0.068175154 0.0205 0.44" euler="0 0 0.3">
       <freejoint name="cup_free" />
-      <geom name="cup_geom" type="cylinder" size="0.03 0.04" pos="0 0.054 0" mass="0.064" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_handle" type="capsule" size="0.004" fromto="0 0 -0.024 0 0 0.024" mass="0.008" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_handle_arm0" type="box" size="0.004 0.014 0.004" pos="0 0.012 -0.024" mass="0.004" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_handle_arm1" type="box" size="0.004 0.014 0.004" pos="0 0.012 0.024" mass="0.004" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_geom" type="cylinder" size="0.03 0.04" pos="0 0.052 0" mass="0.064" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_handle" type="capsule" size="0.002" fromto="0 0 -0.036 0 0 0.036" mass="0.008" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_handle_arm0" type="box" size="0.002 0.013 0.002" pos="0 0.011 -0.036" mass="0.004" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_handle_arm1" type="box" size="0.002 0.013 0.002" pos="0 0.011 0.036" mass="0.004" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
     </body>
   </worldbody>
   <tendon>
@@ -197,24 +197,24 @@
     <motor name="little_mcp_left_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="little_mcp_left" />
     <motor name="little_mcp_right_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="little_mcp_right" />
     <motor name="little_pip_motor" gear="0.784" ctrlrange="-1 1" group="0" joint="little_pip" />
-    <position name="thumb_mcp_roll_glove" joint="thumb_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" group="3" />
-    <position name="thumb_mcp_pitch_glove" joint="thumb_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="thumb_pip_glove" joint="thumb_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="index_mcp_roll_glove" joint="index_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" group="3" />
-    <position name="index_mcp_pitch_glove" joint="index_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="index_pip_glove" joint="index_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="middle_mcp_roll_glove" joint="middle_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" group="3" />
-    <position name="middle_mcp_pitch_glove" joint="middle_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="middle_pip_glove" joint="middle_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="ring_mcp_roll_glove" joint="ring_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" group="3" />
-    <position name="ring_mcp_pitch_glove" joint="ring_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="ring_pip_glove" joint="ring_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="little_mcp_roll_glove" joint="little_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" group="3" />
-    <position name="little_mcp_pitch_glove" joint="little_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="little_pip_glove" joint="little_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
+    <position name="thumb_mcp_roll_glove" joint="thumb_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="thumb_mcp_pitch_glove" joint="thumb_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="thumb_pip_glove" joint="thumb_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="index_mcp_roll_glove" joint="index_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="index_mcp_pitch_glove" joint="index_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="index_pip_glove" joint="index_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="middle_mcp_roll_glove" joint="middle_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="middle_mcp_pitch_glove" joint="middle_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="middle_pip_glove" joint="middle_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="ring_mcp_roll_glove" joint="ring_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="ring_mcp_pitch_glove" joint="ring_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="ring_pip_glove" joint="ring_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="little_mcp_roll_glove" joint="little_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="little_mcp_pitch_glove" joint="little_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="little_pip_glove" joint="little_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
     <position name="rail_stepper" joint="rail" kp="30000" kv="600" ctrlrange="0 0.45" group="1" />
   </actuator>
   <keyframe>
-    <key name="home" qpos="0.18 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.066175154 0.0255 0.44 0.98877108 0 0 0.14943813" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.18" />
+    <key name="home" qpos="0.18 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.068175154 0.0205 0.44 0.98877108 0 0 0.14943813" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.18" />
   </keyframe>
 </mujoco>

@@ -194,21 +194,21 @@
     <motor name="little_mcp_left_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="little_mcp_left" />
     <motor name="little_mcp_right_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="little_mcp_right" />
     <motor name="little_pip_motor" gear="0.784" ctrlrange="-1 1" group="0" joint="little_pip" />
-    <position name="thumb_mcp_roll_glove" joint="thumb_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" group="3" />
-    <position name="thumb_mcp_pitch_glove" joint="thumb_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="thumb_pip_glove" joint="thumb_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="index_mcp_roll_glove" joint="index_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" group="3" />
-    <position name="index_mcp_pitch_glove" joint="index_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="index_pip_glove" joint="index_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="middle_mcp_roll_glove" joint="middle_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" group="3" />
-    <position name="middle_mcp_pitch_glove" joint="middle_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="middle_pip_glove" joint="middle_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="ring_mcp_roll_glove" joint="ring_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" group="3" />
-    <position name="ring_mcp_pitch_glove" joint="ring_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="ring_pip_glove" joint="ring_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="little_mcp_roll_glove" joint="little_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" group="3" />
-    <position name="little_mcp_pitch_glove" joint="little_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
-    <position name="little_pip_glove" joint="little_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" group="3" />
+    <position name="thumb_mcp_roll_glove" joint="thumb_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="thumb_mcp_pitch_glove" joint="thumb_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="thumb_pip_glove" joint="thumb_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="index_mcp_roll_glove" joint="index_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="index_mcp_pitch_glove" joint="index_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="index_pip_glove" joint="index_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="middle_mcp_roll_glove" joint="middle_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="middle_mcp_pitch_glove" joint="middle_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="middle_pip_glove" joint="middle_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="ring_mcp_roll_glove" joint="ring_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="ring_mcp_pitch_glove" joint="ring_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="ring_pip_glove" joint="ring_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="little_mcp_roll_glove" joint="little_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="little_mcp_pitch_glove" joint="little_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
+    <position name="little_pip_glove" joint="little_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
     <position name="rail_stepper" joint="rail" kp="30000" kv="600" ctrlrange="0 0.45" group="1" />
   </actuator>
   <keyframe>
