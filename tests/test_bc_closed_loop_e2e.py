@@ -54,7 +54,8 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
     t0 = time.monotonic()
     bags = tmp_path / "bags"
     # 1. teach and record
-    sim = start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=fast", "-p", "task:=cup"],
+    # realtime: in fast mode the wearer node lags the simulator on a loaded 2-core machine
+    sim = start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=realtime", "-p", "task:=cup"],
                     ready=r"sim ready", timeout=120.0)
     recorder = start_exe("hiro_teach", "recorder", [
         "--ros-args", "-p", f"output_dir:={bags}", "-p", "session_name:=demos"],
@@ -71,10 +72,8 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
     assert len(saved) == DEMOS and all(int(n) > 0 for _, n in saved), wearer.tail()
     print(f"\n[e2e] {DEMOS} demonstrations recorded, {demo_ok} successful "
           f"({time.monotonic() - t0:.0f} s)")
-    if demo_ok == 0:
-        pytest.xfail(f"the virtual wearer lifted the cup in 0/{DEMOS} demonstrations, so there is "
-                     "nothing to learn from (train uses successful episodes only); hiro_sim's cup "
-                     "grasp is in progress (its test_in_process_wearer_lifts_the_cup is xfail)")
+    # train uses successful demonstrations only: without one there is nothing to learn from
+    assert demo_ok > 0, f"the virtual wearer lifted the cup in 0/{DEMOS} demonstrations:\n{wearer.tail()}"
 
     # 2. train
     run_dir = tmp_path / "run"

@@ -83,3 +83,9 @@ def test_hiro_starts_a_node_that_serves_across_processes(ros_node):
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
         time.sleep(0.1)
+
+
+def test_test_file_names_are_unique():
+    """pytest imports test modules by basename (rootdir-relative prepend mode): no two alike."""
+    names = [p.name for p in ROOT.glob("hiro_*/test/test_*.py")] + [p.name for p in ROOT.glob("tests/test_*.py")]
+    assert len(names) == len(set(names)), sorted(n for n in names if names.count(n) > 1)
