@@ -35,8 +35,9 @@ ROOT = Path(__file__).resolve().parents[1]
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 60))
 
-from hiro_msgs_py import launch  # noqa: E402  (after the discovery settings)
 from hiro_msgs_py.tasks import BC_TASKS  # noqa: E402
+
+from hiro_msgs_py import launch  # noqa: E402  (after the discovery settings)
 
 REDUCED_EPOCHS, REDUCED_STEPS = 6, 15
 """The reduced training schedule (a 2-core CPU); the paper's is 45 epochs x 45 steps."""
@@ -47,7 +48,7 @@ class DemoError(RuntimeError):
     """A demo step failed; the message says which and why."""
 
 
-def stop_group(popen: subprocess.Popen[str]) -> None:
+def stop_group(popen: subprocess.Popen[bytes]) -> None:
     """Stop a foreground step's process group (it may have left children)."""
     for sig in (signal.SIGINT, signal.SIGKILL):
         with contextlib.suppress(ProcessLookupError, PermissionError):
@@ -65,6 +66,7 @@ class Demo:
         self.out: Path = args.out.resolve()
         self.logs = self.out / "logs"
         self.procs: list[launch.Process] = []
+        self.started = 0
         self.t0 = time.monotonic()
         self.step_no = 0
 
@@ -79,7 +81,8 @@ class Demo:
     # -- processes ---------------------------------------------------------------------------
     def start(self, package: str, exe: str, args: Sequence[str], ready: str, timeout: float = 60.0
               ) -> launch.Process:
-        log = self.logs / f"{len(self.procs):02d}_{exe}.log"
+        self.started += 1
+        log = self.logs / f"{self.started:02d}_{exe}.log"
         self.say(f"starting {package} {exe} (log: {log.relative_to(self.out.parent)})")
         try:
             proc = launch.start(package, exe, args, log_path=log, ready=ready, timeout=timeout)
@@ -94,14 +97,16 @@ class Demo:
         path = launch.executable_path(package, exe)
         self.say(f"running {package} {exe} {' '.join(args)}")
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        # binary pipe: progress bars end their updates with '\r', which text mode would turn
+        # into one line per update; passed through as they are, a terminal redraws them in place
         with subprocess.Popen([str(path), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                              stdin=subprocess.DEVNULL, env=env, text=True, bufsize=1,
-                              start_new_session=True) as popen:
+                              stdin=subprocess.DEVNULL, env=env, start_new_session=True) as popen:
             deadline = time.monotonic() + timeout
             try:
                 assert popen.stdout is not None
-                for line in popen.stdout:
-                    print(f"    {line.rstrip()}", flush=True)
+                for raw in popen.stdout:
+                    sys.stdout.write("    " + raw.decode(errors="replace").replace("\r", "\r    "))
+                    sys.stdout.flush()
                     for other in watch:
                         if not other.running():
                             raise DemoError(f"{other.name} died while {exe} ran; its output:\n"
