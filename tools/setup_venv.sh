@@ -10,6 +10,8 @@ if ! "$PY" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then
 fi
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 echo "setup: installing pinned requirements into .venv (first run takes a few minutes)"
-.venv/bin/python -m pip install --disable-pip-version-check -q -r requirements.txt -c requirements.lock
+# (pip's notes about this machine's unused local indexes are filtered out; errors still show)
+.venv/bin/python -m pip install --disable-pip-version-check -q -r requirements.txt -c requirements.lock 2>&1 \
+  | { grep -v "^WARNING: Location 'file:///opt/" || true; }
 .venv/bin/python tools/fix_wheel_cmake.py .venv
 touch .venv/COLCON_IGNORE   # the venv holds package.xml files of its own: colcon must not build them
