@@ -28,6 +28,7 @@ from hiro_driver.driver_config import DriverConfig
 from hiro_driver.driver_core import Event, HandDriver
 from hiro_driver.errors import CommandRejected
 from hiro_driver.link import JointReading
+from hiro_driver.mode_service import answer_set_mode
 from hiro_driver.protocol import Fault
 from hiro_driver.transport import SerialTransport
 from hiro_interfaces.msg import JointStep
@@ -128,16 +129,7 @@ class DriverNode(Node):
 
     def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response
                      ) -> SetMode.Response:
-        try:
-            self.core.set_mode(request.mode)
-            response.success = True
-            response.message = f"mode {self.core.mode.name}"
-        except CommandRejected as err:
-            response.success = False
-            response.message = str(err)
-            self.get_logger().warning(f"set_mode({request.mode}) refused: {err}")
-        response.mode = int(self.core.mode)
-        return response
+        return answer_set_mode(self.core, request, response, self.get_logger())
 
     # ---------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:

@@ -24,6 +24,7 @@ from geometry_msgs.msg import PoseStamped
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.driver_config import installed_controller_defaults
 from hiro_driver.errors import CommandRejected
+from hiro_driver.mode_service import answer_set_mode
 from hiro_msgs_py.conversions import (
     array_to_image,
     arrays_to_joint_state,
@@ -271,16 +272,7 @@ class SimNode(Node):
     # ------------------------------------------------------------------ services
     def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response
                      ) -> SetMode.Response:
-        try:
-            self.runner.set_mode(request.mode)
-            response.success = True
-            response.message = f"mode {self.runner.mode.name}"
-        except CommandRejected as err:
-            response.success = False
-            response.message = str(err)
-            self.get_logger().warning(f"set_mode({request.mode}) refused: {err}")
-        response.mode = int(self.runner.mode)
-        return response
+        return answer_set_mode(self.runner, request, response, self.get_logger())
 
     def _on_select_task(self, request: SelectTask.Request, response: SelectTask.Response
                         ) -> SelectTask.Response:
