@@ -4,12 +4,16 @@
 
 Figures (each against a baseline measured in this run, on this machine):
 1. physics step rate of the ROS-wrapped simulator (the ``sim`` executable, ``time_mode:=fast``,
-   camera off, state publishing at 10 Hz) against a bare ``mj_step`` loop on the same scene;
-   goal >= 80 %.  The pure core (HandSimRunner: controller + sensors + physics, no ROS) is
-   printed too, to show where the time goes.
+   POSITION mode holding a target, camera off, state publishing at 10 Hz) against a bare
+   ``mj_step`` loop on the same scene; goal >= 80 %.  The pure core (HandSimRunner: the
+   driver's controller + potentiometer model + actuation + physics, no ROS) is printed too, to
+   show where the time goes, and, as a design alternative that is *not* the default, the core
+   with a 0.5 ms physics step (4 physics steps per 500 Hz control period) against a bare loop
+   at that step.
 2. real-time factor with 500 Hz control: ``sim`` in fast mode, POSITION mode holding a target,
-   default publishing (joint_states 200 Hz, camera 15 Hz, /clock 100 Hz, all in simulated
-   time); goal >= 10x.  Also with the camera off.
+   default publishing (joint_states 200 Hz, camera 15 Hz rendered on the camera thread,
+   /clock 100 Hz, all in simulated time); goal >= 10x.  Also with the camera rendered inline
+   (``camera_thread:=false``) and with the camera off.
 3. camera render time at 160 x 320 with the model's visual settings against MuJoCo's defaults
    (shadows 4096, 4x multisampling); goal <= 11 ms.
 """
@@ -18,9 +22,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
+import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_DOMAIN_ID"] = os.environ.get("HIRO_BENCH_DOMAIN_ID", str(150 + os.getpid() % 50))
@@ -30,10 +37,12 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 
-def bare_step_rate(seconds: float) -> float:
+def bare_step_rate(seconds: float, timestep: float | None = None) -> float:
     from hiro_sim.simulation import load_model
 
     model = load_model("scene_cup.xml")
+    if timestep is not None:
+        model.opt.timestep = timestep
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     mujoco.mj_step(model, data, nstep=100)
@@ -44,12 +53,15 @@ def bare_step_rate(seconds: float) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def runner_step_rate(seconds: float) -> float:
+def runner_step_rate(seconds: float, timestep: float | None = None) -> float:
     from hiro_driver.controller import Mode
     from hiro_sim.sim_runner import HandSimRunner
     from hiro_sim.simulation import Simulation
 
-    runner = HandSimRunner(Simulation("cup", 1))
+    sim = Simulation("cup", 1)
+    if timestep is not None:
+        sim.model.opt.timestep = timestep
+    runner = HandSimRunner(sim)
     runner.set_mode(Mode.POSITION)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
@@ -59,8 +71,13 @@ def runner_step_rate(seconds: float) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def node_rate(seconds: float, params: list[str], position: bool) -> tuple[float, float]:
-    """Run ``sim`` with ``params``; returns (simulated s per wall s, physics timestep)."""
+def node_rate(seconds: float, params: list[str], position: bool,
+              between: Callable[[], None] | None = None, rounds: int = 1) -> tuple[list[float], float]:
+    """Run ``sim`` with ``params``; returns ([simulated s per wall s, one per round], physics
+    timestep).  With ``between``, the node is stopped (SIGSTOP) before each round while
+    ``between()`` runs in this process (the in-process baselines), then resumed, so that
+    baselines and node are measured alternately, each with the CPU to itself, under the same
+    (drifting) machine load."""
     import rclpy
     from hiro_sim.simulation import load_model
     from rclpy.node import Node
@@ -101,12 +118,24 @@ def node_rate(seconds: float, params: list[str], position: bool) -> tuple[float,
         t_end = time.perf_counter() + 1.0  # warm-up
         while time.perf_counter() < t_end:
             ex.spin_once(timeout_sec=0.05)
-        start = clocks[-1]
-        t_end = time.perf_counter() + seconds
-        while time.perf_counter() < t_end:
-            ex.spin_once(timeout_sec=0.05)
-        end = clocks[-1]
-        return (end[1] - start[1]) / (end[0] - start[0]), timestep
+        rates = []
+        for _ in range(rounds):
+            if between is not None:
+                os.killpg(proc.pid, signal.SIGSTOP)
+                try:
+                    between()
+                finally:
+                    os.killpg(proc.pid, signal.SIGCONT)
+                t_end = time.perf_counter() + 0.3  # let it resume
+                while time.perf_counter() < t_end:
+                    ex.spin_once(timeout_sec=0.05)
+            start = clocks[-1]
+            t_end = time.perf_counter() + seconds / rounds
+            while time.perf_counter() < t_end:
+                ex.spin_once(timeout_sec=0.05)
+            end = clocks[-1]
+            rates.append((end[1] - start[1]) / (end[0] - start[0]))
+        return rates, timestep
     finally:
         ex.shutdown()
         node.destroy_node()
@@ -118,7 +147,7 @@ def node_rate(seconds: float, params: list[str], position: bool) -> tuple[float,
             os.killpg(proc.pid, 9)
 
 
-def render_times(frames: int) -> tuple[float, float]:
+def render_times(frames: int, default_frames: int) -> tuple[float, float]:
     """Median render time (s) of the model's camera: (model settings, MuJoCo defaults)."""
     from hiro_sim.model_builder import CAMERA_NAME
     from hiro_sim.simulation import model_dir
@@ -128,14 +157,14 @@ def render_times(frames: int) -> tuple[float, float]:
                                 '<quality shadowsize="4096" offsamples="4" />') \
                        .replace('castshadow="false"', 'castshadow="true"')
     out = []
-    for xml in (text, default_text):
+    for xml, n in ((text, frames), (default_text, default_frames)):
         model = mujoco.MjModel.from_xml_string(xml)
         data = mujoco.MjData(model)
         mujoco.mj_resetDataKeyframe(model, data, 0)
         mujoco.mj_forward(model, data)
         renderer = mujoco.Renderer(model, 160, 320)
         times = []
-        for _ in range(frames):
+        for _ in range(n):
             mujoco.mj_step(model, data)
             t0 = time.perf_counter()
             renderer.update_scene(data, camera=CAMERA_NAME)
@@ -150,33 +179,60 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="short run (~30 s)")
     args = parser.parse_args(argv)
-    secs = 3.0 if args.quick else 10.0
+    secs = 3.0 if args.quick else 8.0
     print(f"bench_sim ({'quick' if args.quick else 'full'}), ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
           f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
-    bare = bare_step_rate(secs)
-    core = runner_step_rate(secs)
-    wrapped_rtf, dt = node_rate(secs, ["camera_rate_hz:=0.0", "publish_rate_hz:=10.0",
-                                       "clock_rate_hz:=10.0"], position=False)
-    wrapped = wrapped_rtf / dt
-    print(f"1. physics step rate (scene_cup, {dt * 1e3:g} ms steps, 500 Hz control = 1 step/tick)")
-    print(f"   bare mj_step loop:              {bare:9.0f} steps/s  (baseline)")
-    print(f"   pure core (controller+sensors): {core:9.0f} steps/s  = {core / bare:6.1%} of bare")
-    print(f"   ROS-wrapped `sim` node:         {wrapped:9.0f} steps/s  = {wrapped / bare:6.1%} of bare "
-          f"(goal >= 80 %), {wrapped / core:6.1%} of the pure core")
+    # Figure 1: bare, core and node measured alternately in `rounds` rounds (medians).
+    rounds = 3 if args.quick else 4
+    bares: list[float] = []
+    cores: list[float] = []
 
-    rtf, _ = node_rate(secs, [], position=True)
-    rtf_nocam, _ = node_rate(secs, ["camera_rate_hz:=0.0"], position=True)
+    def baselines() -> None:
+        bares.append(bare_step_rate(secs / rounds))
+        cores.append(runner_step_rate(secs / rounds))
+
+    rtfs, dt = node_rate(secs, ["camera_rate_hz:=0.0", "publish_rate_hz:=10.0",
+                                "clock_rate_hz:=10.0"], position=True, between=baselines,
+                         rounds=rounds)
+    wrappeds = [r / dt for r in rtfs]
+    med = statistics.median
+    bare, core, wrapped = med(bares), med(cores), med(wrappeds)
+    core_ratio = med(c / b for c, b in zip(cores, bares, strict=True))
+    wrapped_ratio = med(w / b for w, b in zip(wrappeds, bares, strict=True))
+    fine = 0.0005
+    bare_fine = bare_step_rate(secs / 2, fine)
+    core_fine = runner_step_rate(secs / 2, fine)
+    print(f"1. physics step rate (scene_cup, {dt * 1e3:g} ms steps, 500 Hz control = 1 step/tick; "
+          f"medians of {rounds} alternating rounds)")
+    print(f"   bare mj_step loop:              {bare:9.0f} steps/s  (baseline)")
+    print(f"   pure core (controller+sensors): {core:9.0f} steps/s  = {core_ratio:6.1%} of bare "
+          f"({(1 / core - 1 / bare) * 1e6:.0f} us per tick on top of mj_step)")
+    print(f"   ROS-wrapped `sim` node:         {wrapped:9.0f} steps/s  = {wrapped_ratio:6.1%} of bare "
+          f"(goal >= 80 %), {wrapped / core:6.1%} of the pure core")
+    print("   per round, bare / core / node steps/s: " + "; ".join(
+        f"{b:.0f} / {c:.0f} / {w:.0f}" for b, c, w in zip(bares, cores, wrappeds, strict=True)))
+    print(f"   design alternative (not the default): {fine * 1e3:g} ms physics, "
+          f"{round(0.002 / fine)} steps per control period")
+    print(f"   bare mj_step loop:              {bare_fine:9.0f} steps/s  (baseline)")
+    print(f"   pure core:                      {core_fine:9.0f} steps/s  = "
+          f"{core_fine / bare_fine:6.1%} of bare")
+
+    (rtf,), _ = node_rate(secs, [], position=True)
+    (rtf_inline,), _ = node_rate(secs, ["camera_thread:=false"], position=True)
+    (rtf_nocam,), _ = node_rate(secs, ["camera_rate_hz:=0.0"], position=True)
     print("2. real-time factor, `sim` fast mode, POSITION, 500 Hz control")
     print(f"   default publishing + camera 15 Hz: {rtf:6.2f}x real time (goal >= 10x); "
           f"bare-physics bound {bare * dt:6.1f}x -> {rtf / (bare * dt):6.1%} of it")
+    print(f"   camera rendered inline:            {rtf_inline:6.2f}x real time")
     print(f"   camera off:                        {rtf_nocam:6.2f}x real time")
 
-    ours, default = render_times(60 if args.quick else 200)
+    ours, default = render_times(60 if args.quick else 150, 20 if args.quick else 40)
     print("3. camera render 160 x 320 (median)")
     print(f"   MuJoCo default visuals:  {default * 1e3:7.2f} ms  (baseline)")
     print(f"   model's visual settings: {ours * 1e3:7.2f} ms  = {ours / default:6.1%} of baseline "
           f"(goal <= 11 ms)")
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
     return 0
 
 

@@ -4,14 +4,25 @@
    200 Hz joint states, 100 Hz joint commands, 15 Hz joint steps, 50 Hz rail state, 1 Hz
    diagnostics): the recorder's write path (bounded queue -> writer thread -> rosbags MCAP,
    flushed + fsync'd every 0.5 s) against a bare ``rosbags`` Writer on the same messages,
-   same run.  Goal: ratio >= 0.5.
+   same run, interleaved rounds.  The headline ratio compares the writes alone (first message
+   to last written), which does not depend on the episode's length; the per-episode fixed cost
+   (recorder start+stop vs bare open+close) and the whole-episode ratio are printed beside it.
+   Goal: ratio >= 0.5.
 2. A live recording over DDS: the installed recorder node (a separate process) records a
-   publisher process that sends the demo mix at its real rates (images with the simulator's
-   best-effort IMAGE_QOS); published against recorded per topic; the recorder's CPU use
-   against a bare raw subscriber of the same topics running alongside (same run).
+   publisher process that sends the demo mix at its real rates with the HIRO QoS
+   (``hiro_msgs_py.qos``: STATE_QOS / COMMAND_QOS, the camera best-effort IMAGE_QOS or, with
+   ``--camera-reliable``, CAMERA_PUBLISHER_QOS); the publisher is up before the episode starts
+   (as the driver is) and waits until every reliable sample is acknowledged.  Published
+   against recorded per topic, with what DDS reported lost to the recorder (message_lost
+   events) and the recorder's longest scheduling stall; the recorder's CPU use against a bare
+   raw subscriber of the same topics running alongside (same run); the load average.
 
-``--quick``: 4 s of messages and a 10 s live recording.  ``--live-seconds 600`` gives the
-issue's 10-minute figure.
+Loss injection (to find where messages are lost): ``--stall S E`` SIGSTOPs the recorder for S
+seconds every E seconds; ``--recorder-cpu-quota F`` caps it at F of a core (cgroup v1, root).
+
+``--quick``: a 10 s live recording instead of 60 s (the throughput part, 20 s of messages in 5
+rounds, takes a few seconds either way).  ``--live-seconds 600``
+gives the issue's 10-minute figure.
 """
 
 from __future__ import annotations
@@ -31,6 +42,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 60))
 
 import numpy as np  # noqa: E402
+import yaml  # noqa: E402
 
 RATES = {  # topic -> (type, Hz)
     "/camera/image_raw": ("sensor_msgs/msg/Image", 30.0),
@@ -99,7 +111,8 @@ def demo_mix(seconds: float) -> list[tuple[str, int, bytes]]:
 # ---------------------------------------------------------------------------------------------
 # 1. Throughput.
 
-def bare_writer(path: Path, items) -> float:  # noqa: ANN001
+def bare_writer(path: Path, items) -> tuple[float, float]:  # noqa: ANN001
+    """Seconds for the whole bag (open, connections, writes, close) and for the writes alone."""
     from hiro_teach.bag_io import make_typestore
     from rosbags.rosbag2 import StoragePlugin, Writer
 
@@ -107,12 +120,16 @@ def bare_writer(path: Path, items) -> float:  # noqa: ANN001
     start = time.perf_counter()
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         conns = {t: w.add_connection(t, ty, typestore=store) for t, (ty, _) in RATES.items()}
+        t0 = time.perf_counter()
         for topic, t, data in items:
             w.write(conns[topic], t, data)
-    return time.perf_counter() - start
+        write_s = time.perf_counter() - t0
+    return time.perf_counter() - start, write_s
 
 
-def recorder_path(root: Path, items) -> tuple[float, int]:  # noqa: ANN001
+def recorder_path(root: Path, items) -> tuple[float, float]:  # noqa: ANN001
+    """The same for the recorder: start_episode .. stop_episode, and first offer .. last
+    message written by the writer thread (flushes + fsyncs every 0.5 s included)."""
     from hiro_teach.episode_writer import TopicSpec
     from hiro_teach.recorder import Recorder, RecorderConfig
 
@@ -121,21 +138,68 @@ def recorder_path(root: Path, items) -> tuple[float, int]:  # noqa: ANN001
     specs = [TopicSpec(t, ty) for t, (ty, _) in RATES.items()]
     start = time.perf_counter()
     rec.start_episode(specs, task="bench")
+    t0 = time.perf_counter()
     for topic, t, data in items:
         while rec.queue_fill > 0.9:  # producer faster than the disk: wait, never drop
-            time.sleep(0.005)
+            time.sleep(0.001)
         rec.offer(topic, t, data)
+    while sum(rec.stats().written.values()) < len(items):
+        time.sleep(0.001)
+    write_s = time.perf_counter() - t0
     result = rec.stop_episode(success=True)
     elapsed = time.perf_counter() - start
     rec.close()
-    assert result.message_count == len(items), result
-    return elapsed, result.dropped_count
+    assert result.message_count == len(items) and result.dropped_count == 0, result
+    return elapsed, write_s
+
+
+def throughput(root: Path, seconds: float, rounds: int) -> None:
+    """Print the recorder's write throughput against a bare rosbags Writer (same run)."""
+    items = demo_mix(seconds)
+    mb = sum(len(d) for _, _, d in items) / 1e6
+    print(f"demo mix: {seconds:.0f} s = {len(items)} messages, {mb:.1f} MB; {rounds} rounds "
+          f"(load average {os.getloadavg()[0]:.2f})")
+    # Interleaved rounds (the machine is shared and noisy): each round times the bare writer
+    # and the recorder back to back; medians of the per-round ratios are reported.
+    bare, mine = [], []
+    for k in range(rounds):
+        bare.append(bare_writer(root / f"bare{k}", items))
+        mine.append(recorder_path(root / f"rec{k}", items))
+        shutil.rmtree(root / f"bare{k}")
+        shutil.rmtree(root / f"rec{k}")
+    steady = sorted(b[1] / m[1] for b, m in zip(bare, mine, strict=True))
+    whole = sorted(b[0] / m[0] for b, m in zip(bare, mine, strict=True))
+    b_w, m_w = min(b[1] for b in bare), min(m[1] for m in mine)
+    print(f"bare rosbags Writer, writes:  {mb / b_w:8.1f} MB/s  {len(items) / b_w:8.0f} msg/s "
+          f"(best of {rounds})")
+    print(f"recorder write path:          {mb / m_w:8.1f} MB/s  {len(items) / m_w:8.0f} msg/s "
+          f"(best of {rounds}; queue + writer thread + flush/fsync every 0.5 s)")
+    ratio = steady[len(steady) // 2]
+    print(f"throughput ratio recorder/bare (writes): median {ratio:.2f} (rounds "
+          f"{', '.join(f'{r:.2f}' for r in steady)}; goal >= 0.50: "
+          f"{'met' if ratio >= 0.5 else 'NOT met'}); demo mix needs {mb / seconds:.1f} MB/s = "
+          f"{mb / seconds / (mb / m_w):.2f} of the recorder's capacity")
+    fixed_b = sorted((b[0] - b[1]) * 1e3 for b in bare)[rounds // 2]
+    fixed_m = sorted((m[0] - m[1]) * 1e3 for m in mine)[rounds // 2]
+    print(f"per-episode fixed cost (median): recorder start+stop {fixed_m:.0f} ms (bag, sidecar, "
+          f"session.yaml, fsyncs) vs bare open+close {fixed_b:.0f} ms; whole-episode ratio for "
+          f"this {seconds:.0f} s episode: median {whole[len(whole) // 2]:.2f} "
+          f"(rounds {', '.join(f'{r:.2f}' for r in whole)})")
 
 
 # ---------------------------------------------------------------------------------------------
 # 2. Live: publisher and bare-subscriber processes (this script in another mode).
 
-def run_publisher(seconds: float, depth: int) -> None:
+def _publisher_qos() -> dict:
+    from hiro_msgs_py import qos as Q
+
+    return {"/camera/image_raw": Q.IMAGE_QOS, "/camera/camera_info": Q.IMAGE_QOS,
+            "/joint_command": Q.COMMAND_QOS, "/joint_step": Q.COMMAND_QOS,
+            "/diagnostics": Q.DIAGNOSTICS_QOS}
+
+
+def run_publisher(seconds: float, depth: int, go_file: str, camera_reliable: bool = False
+                  ) -> None:
     import rclpy
     from hiro_teach.recorder_node import message_class
     from rclpy.executors import SingleThreadedExecutor
@@ -145,10 +209,14 @@ def run_publisher(seconds: float, depth: int) -> None:
     rclpy.init()
     node = rclpy.create_node("bench_publisher")
     pubs, counts = {}, {t: 0 for t in RATES}
+    PUBLISHER_QOS = _publisher_qos()  # noqa: N806 - what the HIRO nodes offer per topic
     for topic, (ty, _) in RATES.items():
-        spec = Q.IMAGE_QOS if topic.startswith("/camera") else Q.STATE_QOS
+        camera = topic.startswith("/camera")
+        spec = PUBLISHER_QOS.get(topic, Q.STATE_QOS)
+        if camera and camera_reliable:  # --camera-reliable: a reliable camera publisher
+            spec = Q.CAMERA_PUBLISHER_QOS
         profile = Q.to_rclpy(spec)
-        if depth > 0:  # --publisher-depth: what a deeper writer history would change
+        if depth > 0 and not camera:  # --publisher-depth: a deeper writer history
             profile.depth = depth
         pubs[topic] = node.create_publisher(message_class(ty), topic, profile)
     ex = SingleThreadedExecutor()
@@ -157,7 +225,11 @@ def run_publisher(seconds: float, depth: int) -> None:
     while time.monotonic() < deadline and not all(
             p.get_subscription_count() >= 2 for p in pubs.values()):
         ex.spin_once(timeout_sec=0.05)
-    time.sleep(1.0)
+    print("MATCHED", flush=True)
+    go = Path(go_file)
+    while not go.exists():  # the bench starts the episode, then creates go_file
+        ex.spin_once(timeout_sec=0.05)
+    time.sleep(0.5)
     print("PUBLISHING", flush=True)
     msgs = {t: [make_msg(t, i, 0) for i in range(4)] for t in RATES}
     next_t = {t: time.monotonic() for t in RATES}
@@ -174,8 +246,15 @@ def run_publisher(seconds: float, depth: int) -> None:
         pubs[topic].publish(msg)
         counts[topic] += 1
         next_t[topic] += 1.0 / RATES[topic][1]
+    # Stay until every subscriber acknowledged every reliable sample (a stalled recorder asks
+    # for resends after the next heartbeat): leaving earlier would lose them in the bench.
+    from rclpy.duration import Duration
+
+    acked = all(p.wait_for_all_acked(Duration(seconds=10)) for t, p in pubs.items()
+                if PUBLISHER_QOS.get(t, Q.STATE_QOS).reliability == "reliable"
+                or (camera_reliable and t.startswith("/camera")))
     time.sleep(1.0)
-    print("COUNTS " + json.dumps(counts), flush=True)
+    print("COUNTS " + json.dumps({**counts, "_acked": acked}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
 
@@ -190,8 +269,9 @@ def run_counter() -> None:
     counts = {t: 0 for t in RATES}
 
     def make_cb(topic: str):  # noqa: ANN202
-        def cb(_data: bytes) -> None:
-            counts[topic] += 1
+        def cb(data: bytes) -> None:
+            if topic != "/diagnostics" or is_bench_diagnostics(data):
+                counts[topic] += 1
         return cb
 
     for topic, (ty, _) in RATES.items():
@@ -206,6 +286,15 @@ def run_counter() -> None:
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     print("COUNTS " + json.dumps(counts), flush=True)
+
+
+def is_bench_diagnostics(data: bytes) -> bool:
+    """True for the bench publisher's DiagnosticArray (status "hiro"), not the recorder's own."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+
+    msg = deserialize_message(data, DiagnosticArray)
+    return bool(msg.status) and msg.status[0].name == "hiro"
 
 
 def group_cpu_s(pgid: int) -> float:
@@ -250,7 +339,72 @@ def stop(proc: subprocess.Popen) -> None:
             os.killpg(proc.pid, signal.SIGKILL)
 
 
-def live(root: Path, seconds: float, depth: int) -> dict:
+CGROUP_CPU = Path("/sys/fs/cgroup/cpu")
+
+
+def limit_cpu(pid: int, fraction: float, period_ms: int) -> Path:
+    """Put process ``pid`` (all its threads) in a cgroup-v1 CPU quota: ``fraction`` of one core
+    per ``period_ms`` (needs root).  A throttled process is descheduled for the rest of each
+    period, which reproduces a recorder starved of CPU without loading the shared machine."""
+    group = CGROUP_CPU / f"bench_teach_{os.getpid()}"
+    group.mkdir(exist_ok=True)
+    (group / "cpu.cfs_period_us").write_text(str(period_ms * 1000))
+    (group / "cpu.cfs_quota_us").write_text(str(int(fraction * period_ms * 1000)))
+    (group / "cgroup.procs").write_text(str(pid))
+    return group
+
+
+def cgroup_throttled(group: Path | None) -> str:
+    if group is None:
+        return ""
+    stat = dict(line.split() for line in (group / "cpu.stat").read_text().splitlines()
+                if len(line.split()) == 2)
+    return (f"throttled in {stat.get('nr_throttled', '?')} of {stat.get('nr_periods', '?')} "
+            f"periods, {int(stat.get('throttled_time', 0)) / 1e9:.1f} s in total")
+
+
+def release_cgroup(group: Path | None) -> None:
+    if group is None:
+        return
+    try:
+        for pid in (group / "cgroup.procs").read_text().split():
+            try:
+                (CGROUP_CPU / "cgroup.procs").write_text(pid)
+            except OSError:
+                pass
+        group.rmdir()
+    except OSError:
+        pass
+
+
+class Staller:
+    """Stop process ``pid`` (SIGSTOP) for ``stall_s`` every ``every_s``, then SIGCONT: the
+    recorder descheduled as a whole (DDS threads included) the way a loaded machine does."""
+
+    def __init__(self, pid: int, stall_s: float, every_s: float) -> None:
+        import threading
+
+        self.pid, self.stall_s, self.every_s, self.count = pid, stall_s, every_s, 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.every_s - self.stall_s):
+            os.kill(self.pid, signal.SIGSTOP)
+            time.sleep(self.stall_s)
+            os.kill(self.pid, signal.SIGCONT)
+            self.count += 1
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        os.kill(self.pid, signal.SIGCONT)
+
+
+def live(root: Path, seconds: float, depth: int, cpu_quota: float = 0.0,
+         quota_period_ms: int = 100, camera_reliable: bool = False,
+         stall: tuple[float, float] = (0.0, 0.0)) -> dict:
     import rclpy
     from ament_index_python.packages import get_package_prefix
     from rclpy.executors import SingleThreadedExecutor
@@ -265,6 +419,7 @@ def live(root: Path, seconds: float, depth: int) -> dict:
                       "session_name:=live"], rec_log)
     counter = spawn([sys.executable, __file__, "--counter"], cnt_log)
     procs = [recorder, counter]
+    group = None
     rclpy.init()
     node = rclpy.create_node("bench_control")
     ex = SingleThreadedExecutor()
@@ -282,28 +437,54 @@ def live(root: Path, seconds: float, depth: int) -> dict:
     try:
         wait_text(rec_log, "recorder ready", recorder, 30)
         wait_text(cnt_log, "COUNTER READY", counter, 30)
+        if cpu_quota > 0:
+            group = limit_cpu(recorder.pid, cpu_quota, quota_period_ms)
+        # The publisher is up before the episode starts (as the driver is when teaching), so
+        # the recorder has adapted its subscriptions and records the offered QoS.
+        go = root / "go"
+        publisher = spawn([sys.executable, __file__, "--publisher", str(seconds),
+                           "--publisher-depth", str(depth), "--go-file", str(go)]
+                          + (["--camera-reliable"] if camera_reliable else []), pub_log)
+        procs.append(publisher)
+        wait_text(pub_log, "MATCHED", publisher, 60)
+        time.sleep(2.5)  # the recorder re-checks its publishers' QoS every second
         start = call(node.create_client(StartEpisode, T.START_EPISODE),
                      StartEpisode.Request(task="bench"))
         assert start.success, start.message
-        publisher = spawn([sys.executable, __file__, "--publisher", str(seconds),
-                           "--publisher-depth", str(depth)], pub_log)
-        procs.append(publisher)
+        go.touch()
         wait_text(pub_log, "PUBLISHING", publisher, 60)
         cpu0 = (group_cpu_s(recorder.pid), group_cpu_s(counter.pid), time.monotonic())
-        out = wait_text(pub_log, "COUNTS", publisher, seconds + 60)
+        staller = Staller(recorder.pid, *stall) if stall[0] > 0 else None
+        try:
+            out = wait_text(pub_log, "COUNTS", publisher, seconds + 60)
+        finally:
+            if staller is not None:
+                staller.close()
+        time.sleep(2.0)  # let a stalled recorder take what DDS still holds for it
         cpu1 = (group_cpu_s(recorder.pid), group_cpu_s(counter.pid), time.monotonic())
         published = json.loads(out.split("COUNTS ", 1)[1].splitlines()[0])
+        acked = published.pop("_acked")
         res = call(node.create_client(StopEpisode, T.STOP_EPISODE),
                    StopEpisode.Request(success_label=True))
         stop(counter)
         counted = json.loads(cnt_log.read_text().split("COUNTS ", 1)[1].splitlines()[0])
         with bag_io.open_episode(res.bag_path) as ep:
             recorded = {t: ep.topic_info(t).count if ep.topic_info(t) else 0 for t in RATES}
+            # /diagnostics also holds the recorder's own status: count the publisher's only
+            recorded["/diagnostics"] = sum(
+                is_bench_diagnostics(m.raw) for m in ep.messages(["/diagnostics"], raw=True))
+        session = yaml.safe_load((root / "live" / "session.yaml").read_text())
+        entry = session["episodes"][-1]
         wall = cpu1[2] - cpu0[2]
         return {"published": published, "recorded": recorded, "counted": counted,
-                "dropped": int(res.dropped_count), "recorder_cpu": (cpu1[0] - cpu0[0]) / wall,
-                "counter_cpu": (cpu1[1] - cpu0[1]) / wall, "wall_s": wall}
+                "dropped": int(res.dropped_count), "dds_lost": entry.get("dds_lost") or {},
+                "max_wakeup_delay_s": entry.get("max_wakeup_delay_s"), "acked": acked,
+                "recorder_cpu": (cpu1[0] - cpu0[0]) / wall,
+                "counter_cpu": (cpu1[1] - cpu0[1]) / wall, "wall_s": wall,
+                "throttled": cgroup_throttled(group),
+                "stalls": staller.count if staller is not None else 0}
     finally:
+        release_cgroup(group)
         for proc in procs:
             stop(proc)
         node.destroy_node()
@@ -317,51 +498,66 @@ def main() -> int:
     parser.add_argument("--live-seconds", type=float, default=None)
     parser.add_argument("--publisher", type=float, default=None, help=argparse.SUPPRESS)
     parser.add_argument("--counter", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--go-file", default="", help=argparse.SUPPRESS)
     parser.add_argument("--publisher-depth", type=int, default=0,
                         help="history depth of the test publishers (0 = the HIRO QoS: "
                         "hiro_msgs_py.qos STATE_QOS/COMMAND_QOS, IMAGE_QOS for the camera)")
+    parser.add_argument("--recorder-cpu-quota", type=float, default=0.0,
+                        help="starve the recorder: limit it to this fraction of one core "
+                        "(cgroup v1 cpu quota, needs root; 0 = no limit)")
+    parser.add_argument("--quota-period-ms", type=int, default=100,
+                        help="cgroup period: a throttled recorder stops for up to "
+                        "(1 - quota) x this")
+    parser.add_argument("--camera-reliable", action="store_true",
+                        help="the test camera publishes reliable (hiro_msgs_py.qos "
+                        "CAMERA_PUBLISHER_QOS) instead of the best-effort IMAGE_QOS")
+    parser.add_argument("--stall", type=float, nargs=2, default=(0.0, 0.0),
+                        metavar=("STALL_S", "EVERY_S"),
+                        help="SIGSTOP the recorder for STALL_S every EVERY_S during the live run")
+    parser.add_argument("--skip-throughput", action="store_true",
+                        help="only the live recording")
+    parser.add_argument("--skip-live", action="store_true", help="only the write throughput")
     args = parser.parse_args()
     if args.publisher is not None:
-        run_publisher(args.publisher, args.publisher_depth)
+        run_publisher(args.publisher, args.publisher_depth, args.go_file, args.camera_reliable)
         return 0
     if args.counter:
         run_counter()
         return 0
-    seconds = args.seconds or (4.0 if args.quick else 20.0)
+    # The throughput part takes a few seconds in either mode; a shorter mix (4 s of messages,
+    # ~0.1 s of writing per timing) made --quick measure scheduler noise and per-episode fixed
+    # costs (medians 0.40-0.69 on the same code), so --quick shortens only the live recording.
+    seconds = args.seconds or 20.0
     live_seconds = args.live_seconds or (10.0 if args.quick else 60.0)
     root = Path(tempfile.mkdtemp(prefix="bench_teach_"))
     try:
-        items = demo_mix(seconds)
-        mb = sum(len(d) for _, _, d in items) / 1e6
-        print(f"demo mix: {seconds:.0f} s = {len(items)} messages, {mb:.1f} MB")
-        # Interleaved rounds (the machine is shared and noisy): each round times the bare
-        # writer and the recorder back to back; the median of the per-round ratios is reported.
-        rounds = 3
-        bases, mines = [], []
-        for k in range(rounds):
-            bases.append(bare_writer(root / f"bare{k}", items))
-            mines.append(recorder_path(root / f"rec{k}", items)[0])
-            shutil.rmtree(root / f"bare{k}")
-            shutil.rmtree(root / f"rec{k}")
-        base, mine = min(bases), min(mines)
-        ratios = sorted(b / m for b, m in zip(bases, mines, strict=True))
-        print(f"bare rosbags Writer:        {mb / base:8.1f} MB/s  {len(items) / base:8.0f} msg/s (best of {rounds})")
-        print(f"recorder write path:        {mb / mine:8.1f} MB/s  {len(items) / mine:8.0f} msg/s "
-              f"(best of {rounds}; queue + writer thread + flush/fsync every 0.5 s)")
-        ratio = ratios[len(ratios) // 2]
-        print(f"throughput ratio recorder/bare: median {ratio:.2f} (rounds "
-              f"{', '.join(f'{r:.2f}' for r in ratios)}; goal >= 0.50: "
-              f"{'met' if ratio >= 0.5 else 'NOT met'}); demo mix needs "
-              f"{mb / seconds:.1f} MB/s = {mb / seconds / (mb / mine):.2f} of the recorder's capacity")
+        if not args.skip_throughput:
+            throughput(root, seconds, 5)
+        if args.skip_live:
+            return 0
         print(f"live recording over DDS, {live_seconds:.0f} s ...", flush=True)
-        res = live(root, live_seconds, args.publisher_depth)
+        load0 = os.getloadavg()
+        res = live(root, live_seconds, args.publisher_depth, args.recorder_cpu_quota,
+                   args.quota_period_ms, args.camera_reliable, tuple(args.stall))
+        load1 = os.getloadavg()
         lost_total = 0
         for topic in RATES:
             pub, rec, cnt = res["published"][topic], res["recorded"][topic], res["counted"][topic]
             lost_total += pub - rec
             print(f"  {topic:<22} published {pub:>7}  recorded {rec:>7}  lost {pub - rec:>5}  "
-                  f"(bare subscriber got {cnt})")
-        print(f"  recorder dropped (queue full): {res['dropped']}; lost in total: {lost_total}")
+                  f"(DDS reported lost {res['dds_lost'].get(topic, 0)}; bare subscriber got {cnt})")
+        print(f"  recorder dropped (queue full): {res['dropped']}; lost in total: {lost_total}; "
+              f"publishers saw every reliable sample acknowledged: {res['acked']}")
+        if res["throttled"]:
+            print(f"  recorder CPU quota {args.recorder_cpu_quota:g} core per "
+                  f"{args.quota_period_ms} ms: {res['throttled']}")
+        print(f"  recorder's longest scheduling stall (writer thread woke late): "
+              f"{res['max_wakeup_delay_s']} s")
+        if res["stalls"]:
+            print(f"  recorder stopped (SIGSTOP) {res['stalls']} times for {args.stall[0]:g} s "
+                  f"every {args.stall[1]:g} s")
+        print(f"  load average before {load0[0]:.2f}, after {load1[0]:.2f} (1 min), "
+              f"{load1[1]:.2f} (5 min)")
         print(f"  recorder CPU {res['recorder_cpu'] * 100:.1f} % of a core; bare raw subscriber "
               f"{res['counter_cpu'] * 100:.1f} %; ratio {res['recorder_cpu'] / max(res['counter_cpu'], 1e-9):.2f}")
     finally:

@@ -3,14 +3,20 @@
 
 Every step is an installed executable in its own process, over real DDS:
 
-1. ``hiro_sim sim`` (fast mode) + ``hiro_teach recorder``; ``hiro_sim wearer`` demonstrates the
-   cup DEMOS times in TEACH mode and the recorder writes one MCAP bag per episode;
-2. ``hiro_bc train`` on the successful demonstrations (a tiny schedule, 2 threads);
+1. ``hiro_sim sim`` (realtime: in fast mode the wearer node lags the simulator on a loaded
+   2-core machine) + ``hiro_teach recorder``; ``hiro_sim wearer`` demonstrates the cup DEMOS
+   times in TEACH mode and the recorder writes one MCAP bag per episode;
+2. ``hiro_bc train`` on the successful demonstrations (a small schedule, 2 threads);
 3. ``hiro_sim sim`` (realtime: the policy must keep up with the camera) and
    ``hiro_bc closed_loop`` for the cup with the never-step baseline on the same seeds.
 
 The counts are printed (``pytest -s`` shows them) and the policy's cup successes must exceed
-the baseline's.  Sized for <= 6 minutes on a loaded 2-core machine.
+the baseline's.  About 7 minutes on a quiet 2-core machine; training slows ~8x at load 7,
+hence the long timeouts.  Sized from failures: with 4 epochs x 8 steps the policy stepped each
+PIP on about a third of the frames and lifted the mug in 0-1 of 2 episodes (a CI failure);
+12 x 10 reaches a training loss near 0.06.  With 4 demonstrations the policy still stopped
+curling at ~60 degrees on one of the 2 evaluation seeds in 3 of 3 runs (an object pose the 4
+demonstrations did not cover), hence 8 demonstrations and 3 evaluation episodes.
 """
 
 from __future__ import annotations
@@ -26,9 +32,9 @@ import pytest
 
 from hiro_msgs_py import launch
 
-DEMOS = 4
-EVAL_EPISODES = 2
-TRAIN = ["--epochs", "4", "--steps-per-epoch", "8", "--batch-size", "32", "--threads", "2",
+DEMOS = 8
+EVAL_EPISODES = 3
+TRAIN = ["--epochs", "12", "--steps-per-epoch", "10", "--batch-size", "32", "--threads", "2",
          "--val-fraction", "0", "--no-progress", "--seed", "0"]
 
 
@@ -49,7 +55,7 @@ def run_exe(package: str, exe: str, args: list[str], timeout: float, log: Path) 
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(480)
+@pytest.mark.timeout(1800)
 def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path) -> None:
     t0 = time.monotonic()
     bags = tmp_path / "bags"
@@ -63,7 +69,7 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
     wearer = start_exe("hiro_sim", "wearer", [
         "--ros-args", "-p", "tasks:=[cup]", "-p", f"episodes_per_task:={DEMOS}", "-p", "seed:=1",
         "-p", "record:=true", "-p", "service_timeout_s:=30.0"])
-    done = wearer.wait_for_output(r"\[wearer\] done: cup (\d+)/(\d+)", timeout=200.0)
+    done = wearer.wait_for_output(r"\[wearer\] done: cup (\d+)/(\d+)", timeout=600.0)
     demo_ok = int(done.group(1))
     assert wearer.popen.wait(10.0) == 0, wearer.tail()
     assert recorder.stop() == 0, recorder.tail()
@@ -79,7 +85,7 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
     run_dir = tmp_path / "run"
     out = run_exe("hiro_bc", "train", ["--data", str(bags / "demos"), "--out", str(run_dir),
                                        "--task", "cup", "--cache-dir", str(tmp_path / "cache"), *TRAIN],
-                  timeout=200.0, log=tmp_path / "train.log")
+                  timeout=1200.0, log=tmp_path / "train.log")
     checkpoint = run_dir / "best.pt"
     assert checkpoint.is_file() and (run_dir / "loss.png").is_file(), out[-2000:]
     print(f"[e2e] trained ({time.monotonic() - t0:.0f} s): "
@@ -93,7 +99,7 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
         "--ros-args", "-p", f"checkpoint:={checkpoint}", "-p", "tasks:=[cup]",
         "-p", f"episodes_per_task:={EVAL_EPISODES}", "-p", "seed:=1001",
         "-p", f"output_dir:={eval_dir}", "-p", "baseline:=true"],
-        timeout=240.0, log=tmp_path / "closed_loop.log")
+        timeout=600.0, log=tmp_path / "closed_loop.log")
     for k in range(1, EVAL_EPISODES + 1):
         assert re.search(rf"\[cup {k}/{EVAL_EPISODES}\] policy: (success|failure)", out), out
         assert re.search(rf"\[cup {k}/{EVAL_EPISODES}\] baseline: (success|failure)", out), out

@@ -36,7 +36,7 @@ from hiro_msgs_py.joints import JOINT_NAMES, JOINT_STEP_RAD, NUM_JOINTS
 
 from hiro_driver.errors import CommandRejected, ConfigError
 from hiro_driver.limits import JointLimits
-from hiro_driver.pid import JointPid, PidConfig
+from hiro_driver.pid import JointPid, PidConfig, clip_ufunc
 
 
 class Mode(enum.IntEnum):
@@ -102,6 +102,8 @@ class HandController:
         self._last_command = -math.inf
         self._last_update: float | None = None
         self._last_measured = np.full(NUM_JOINTS, np.nan)
+        self._duty_hi = np.full(NUM_JOINTS, float(config.max_duty))
+        self._duty_lo = -self._duty_hi
 
     # ---------------------------------------------------------------- mode
     def set_mode(self, mode: int, now: float, measured: npt.ArrayLike | None = None,
@@ -191,29 +193,38 @@ class HandController:
 
     # --------------------------------------------------------------- update
     def update(self, now: float, measured: npt.ArrayLike) -> np.ndarray:
-        """Duties to apply now: ``(15,)``, finite, within ``+-max_duty``.  ``measured`` in rad."""
-        q = np.asarray(measured, dtype=np.float64).reshape(NUM_JOINTS)
-        self._last_measured = q.copy()
+        """Duties to apply now: ``(15,)``, finite, within ``+-max_duty``.  ``measured`` in rad.
+
+        Returns a new array each call (the caller may keep it)."""
+        q = np.asarray(measured, dtype=np.float64)
+        if q.shape != (NUM_JOINTS,):
+            q = q.reshape(NUM_JOINTS)
+        np.copyto(self._last_measured, q)
         dt = 0.0 if self._last_update is None else now - self._last_update
         self._last_update = now
-        zeros = np.zeros(NUM_JOINTS)
-        if self.mode in (Mode.DISARMED, Mode.TEACH):
-            return zeros
+        mode = self.mode
+        if mode is Mode.DISARMED or mode is Mode.TEACH:
+            return np.zeros(NUM_JOINTS)
         timed_out = now - self._last_command > self.config.command_timeout_s
         if timed_out and not self.watchdog_active:
             self.watchdog_trips += 1
             self.watchdog_active = True
-        action = (self.config.position_watchdog_action if self.mode is Mode.POSITION
-                  else self.config.pwm_watchdog_action)
-        if self.watchdog_active and action == "zero":
-            if self.mode is Mode.POSITION:
-                self.pid.reset()
-            return zeros
-        if self.mode is Mode.PWM:
+        if self.watchdog_active:
+            action = (self.config.position_watchdog_action if mode is Mode.POSITION
+                      else self.config.pwm_watchdog_action)
+            if action == "zero":
+                if mode is Mode.POSITION:
+                    self.pid.reset()
+                return np.zeros(NUM_JOINTS)
+        if mode is Mode.PWM:
             out = self.pwm
         else:
             if dt <= 0.0:
-                return zeros  # first step after a switch: no dt yet
+                return np.zeros(NUM_JOINTS)  # first step after a switch: no dt yet
             out = self.pid.update(q, self.targets, dt)
         m = self.config.max_duty
+        # A finite sum means every duty is finite (an overflowing sum of huge finite duties
+        # takes the general line below, which gives the same result).
+        if math.isfinite(np.add.reduce(out)):
+            return clip_ufunc(out, self._duty_lo, self._duty_hi)
         return np.clip(np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0), -m, m)

@@ -19,6 +19,7 @@ import numpy.typing as npt
 
 from hiro_driver.calibration import Calibration
 from hiro_driver.errors import ConfigError
+from hiro_driver.pid import clip_ufunc
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,10 @@ class PotentiometerModel:
         self.mounting = mounting
         self.params = params or SensorParams()
         self.rng = np.random.default_rng(seed)
+        self._counts = np.empty(len(np.atleast_1d(mounting.offset)))
+        self._noise = np.empty_like(self._counts)
+        self._adc_lo = np.zeros_like(self._counts)
+        self._adc_hi = np.full_like(self._counts, self.params.adc_max)
 
     def ideal_counts(self, q: npt.ArrayLike) -> np.ndarray:
         """Noise-free, unquantised counts (float)."""
@@ -52,7 +57,30 @@ class PotentiometerModel:
         return m.offset + m.sign * np.asarray(q, dtype=np.float64) / m.scale
 
     def read(self, q: npt.ArrayLike) -> np.ndarray:
-        counts = self.ideal_counts(q)
-        if self.params.noise_counts > 0:
-            counts = counts + self.params.noise_counts * self.rng.standard_normal(counts.shape)
-        return np.clip(np.rint(counts), 0, self.params.adc_max).astype(np.uint16)
+        """Raw counts for ``q`` (rad, ``(15,)`` or ``(..., 15)``): uint16, same shape."""
+        return self.read_float(q).astype(np.uint16)
+
+    def read_float(self, q: npt.ArrayLike) -> np.ndarray:
+        """``read(q)`` as float64 (the same whole numbers, no uint16 round trip): what
+        ``Calibration.to_radians`` takes.  For one ``(15,)`` reading (the per-control-period
+        call) it returns an internal buffer, valid until the next call; the arithmetic and
+        the random stream are the same for every shape."""
+        q = np.asarray(q, dtype=np.float64)
+        counts = self._counts
+        if q.shape != counts.shape:
+            counts = self.ideal_counts(q)
+            if self.params.noise_counts > 0:
+                counts = counts + self.params.noise_counts * self.rng.standard_normal(counts.shape)
+            return np.clip(np.rint(counts), 0, self.params.adc_max)
+        m = self.mounting
+        np.multiply(m.sign, q, counts)
+        np.divide(counts, m.scale, counts)
+        np.add(m.offset, counts, counts)
+        noise = self.params.noise_counts
+        if noise > 0:
+            n = self.rng.standard_normal(out=self._noise)
+            if noise != 1.0:
+                np.multiply(noise, n, n)
+            np.add(counts, n, counts)
+        np.rint(counts, counts)
+        return clip_ufunc(counts, self._adc_lo, self._adc_hi, counts)

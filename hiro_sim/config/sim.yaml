@@ -9,6 +9,8 @@ sim:
     publish_rate_hz: 200.0        # joint_states (simulated time; the driver's rate)
     aux_rate_hz: 50.0             # rail/state and task/object_pose (simulated time)
     camera_rate_hz: 15.0          # camera/image_raw + camera_info; paper 15-30 Hz; 0 = off
+    camera_thread: true           # render on a worker thread, overlapped with the physics (the
+                                  # image still shows the state at its stamp); false = inline
     clock_rate_hz: 100.0          # /clock
     diagnostics_rate_hz: 1.0      # wall time
     loop_period_s: 0.005          # wall period of the stepping timer

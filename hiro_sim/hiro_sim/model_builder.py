@@ -69,10 +69,11 @@ GLOVE_GROUP: Final[int] = 3
 MOTOR_GROUP: Final[int] = 0
 RAIL_GROUP: Final[int] = 1
 
-HAND_COLLISION = {"contype": "2", "conaffinity": "1"}
+HAND_COLLISION = {"contype": "2", "conaffinity": "3"}
 WORLD_COLLISION = {"contype": "1", "conaffinity": "3"}
-"""The hand touches the world and the objects but not itself (fingers pass through each
-other: an approximation that keeps contacts cheap; see README)."""
+"""The hand touches the world, the objects and itself: finger against finger (and thumb)
+contacts are on; MuJoCo excludes each body's contacts with its parent, so a finger's own
+consecutive links and the knuckles on the palm do not collide."""
 
 PALM_BELOW_CARRIAGE: Final[float] = 0.04
 """Length of the base connector between the rail carriage and the back of the palm, m."""
@@ -458,6 +459,8 @@ def _object_reach(obj: ObjectSpec) -> float:
         return obj.size[0]
     if obj.shape == "mug":
         return obj.size[2]  # the handle bar is what the fingers close on
+    if obj.shape == "cage":
+        return obj.size[1]  # the wire nearest the palm is what the fingers close on
     return obj.size[0]
 
 
@@ -469,6 +472,8 @@ def _object_rest_z(obj: ObjectSpec) -> float:
         return obj.size[1]
     if obj.shape == "sphere":
         return obj.size[0]
+    if obj.shape == "cage":  # the bottom wires (chords, see _cage) rest on the table
+        return obj.size[0] * math.cos(math.pi / CAGE_SEGMENTS) + obj.size[1]
     return 0.0  # the faucet's origin is on the table
 
 
@@ -476,15 +481,16 @@ def _object(world: ET.Element, obj: ObjectSpec, pos: Sequence[float]) -> None:
     geom_common = {"friction": (obj.friction, 0.01, 0.001), "solref": obj.solref,
                    "class_": "world"}
     if obj.shape == "faucet":
-        lever_half, lever_w, base_r, base_half_h = obj.size
+        lever_half, lever_w, base_r, base_half_h, hub_r = obj.size
         base = _sub(world, "body", name=f"{obj.name}_base", pos=pos)
         _sub(base, "geom", name=f"{obj.name}_base_geom", type="cylinder",
              size=(base_r, base_half_h), pos=(0, 0, base_half_h), rgba=obj.rgba, **geom_common)
         handle = _sub(base, "body", name=obj.name, pos=(0, 0, 2 * base_half_h))
         _sub(handle, "joint", name=f"{obj.name}_handle", type="hinge", axis=(0, 0, 1),
              damping=FAUCET_DAMPING, frictionloss=FAUCET_FRICTIONLOSS)
-        hub_h = FAUCET_HANDLE_HEIGHT / 2.0
-        _sub(handle, "geom", name=f"{obj.name}_hub", type="cylinder", size=(0.012, hub_h),
+        # The spindle ends below the levers: a finger at the levers' height meets only them.
+        hub_h = FAUCET_HANDLE_HEIGHT / 2.0 - lever_w
+        _sub(handle, "geom", name=f"{obj.name}_hub", type="cylinder", size=(hub_r, hub_h),
              pos=(0, 0, hub_h), rgba=obj.rgba, mass=obj.mass / 3, **geom_common)
         for k, yaw in enumerate((0.0, math.pi / 2)):
             _sub(handle, "geom", name=f"{obj.name}_lever{k}", type="box",
@@ -508,6 +514,9 @@ def _object(world: ET.Element, obj: ObjectSpec, pos: Sequence[float]) -> None:
                  size=(bar_r, (gap + bar_r) / 2 + 0.002, bar_r), pos=(0, (gap + bar_r) / 2, z),
                  mass=0.05 * obj.mass, rgba=obj.rgba, **geom_common)
         return
+    if obj.shape == "cage":
+        _cage(body, obj, geom_common)
+        return
     attrs: dict[str, str | float | Sequence[float]] = {"name": f"{obj.name}_geom",
                                                         "type": obj.shape, "size": obj.size,
                                                         "mass": obj.mass, **geom_common}
@@ -518,6 +527,33 @@ def _object(world: ET.Element, obj: ObjectSpec, pos: Sequence[float]) -> None:
     else:
         attrs["rgba"] = obj.rgba
     _sub(body, "geom", **attrs)
+
+
+CAGE_SEGMENTS: Final[int] = 24
+"""Straight capsules per meridian circle of a wire cage (15 degrees each)."""
+
+
+def _cage(body: ET.Element, obj: ObjectSpec, geom_common: dict) -> None:
+    """A wire ball: ``n`` meridian circles of wire (capsules) through the poles of a sphere.
+
+    The body origin is on the wire nearest the palm at the equator (what the curled fingers
+    hook, like the mug's handle bar); the ball's centre lies ``radius`` beyond it (+y, away
+    from the palm).  One meridian lies in the plane facing the palm, so that wire is vertical
+    where the fingers close."""
+    radius, wire_r, n = obj.size[0], obj.size[1], int(obj.size[2])
+    # Vertices half a segment off the poles and the equator: a straight, vertical wire where
+    # the fingers close, and a star of level wires at the bottom that the ball rests on.
+    centre = np.array([0.0, radius * math.cos(math.pi / CAGE_SEGMENTS), 0.0])
+    mass = obj.mass / (n * CAGE_SEGMENTS)
+    for k in range(n):
+        phi = math.pi / 2 + k * math.pi / n  # meridian plane azimuth (k = 0: the x = 0 plane)
+        u = np.array([math.cos(phi), math.sin(phi), 0.0])
+        for i in range(CAGE_SEGMENTS):
+            a0, a1 = (2 * math.pi * (j + 0.5) / CAGE_SEGMENTS for j in (i, i + 1))
+            p0 = centre + radius * (math.cos(a0) * u + math.sin(a0) * np.array([0, 0, 1.0]))
+            p1 = centre + radius * (math.cos(a1) * u + math.sin(a1) * np.array([0, 0, 1.0]))
+            _sub(body, "geom", name=f"{obj.name}_wire{k}_{i}", type="capsule", size=(wire_r,),
+                 fromto=(*p0, *p1), mass=mass, material="wire", **geom_common)
 
 
 def build_scene_xml(task: str | TaskSpec, hand: HandModel | None = None,

@@ -25,11 +25,14 @@ the carriage's ``task_scenes.RAIL_MAX_SPEED_MPS``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
 import numpy.typing as npt
+from hiro_msgs_py.joints import JOINT_STEP_RAD
+from hiro_msgs_py.tasks import CAMERA_RATE_HZ
 
 from hiro_sim.errors import TaskError
 from hiro_sim.task_scenes import RAIL_MAX_SPEED_MPS, RAIL_TRAVEL_M, task_spec
@@ -81,15 +84,27 @@ class RailVariation:
                             f"got {self}")
 
 
+POLICY_FULL_CURL_S: Final[float] = math.radians(90.0) / (JOINT_STEP_RAD * CAMERA_RATE_HZ)
+"""How long a behaviour-cloning policy needs to curl a joint through 90 degrees, s: one
+``JOINT_STEP_RAD`` step per camera frame (6 s at 1 degree and 15 Hz)."""
+
 TASK_TIMING: Final[dict[str, RailTiming]] = {
     "foam_grasp": RailTiming(dwell_s=2.0),
-    "cup": RailTiming(grasp_gap_m=0.020, dwell_s=3.2),
-    "wire_ball": RailTiming(dwell_s=2.0),
+    # Long enough for a behaviour-cloning policy to curl the hook fully (POLICY_FULL_CURL_S,
+    # with the wearer's own timing variation on top): a shorter dwell lifts a half-hooked mug.
+    "cup": RailTiming(grasp_gap_m=0.020, dwell_s=1.25 * POLICY_FULL_CURL_S + 1.0),
+    # The hand comes down to the table (the middle and ring fingers at the ball's equator)
+    # and hooks the nearest wire as slowly as the mug's handle.
+    "wire_ball": RailTiming(grasp_gap_m=0.0, dwell_s=1.25 * POLICY_FULL_CURL_S + 1.0),
     # Starts 10 mm above the foam; descends onto it, rotates it during a long dwell, no lift.
-    "foam_rotate": RailTiming(settle_s=0.3, descend_speed=0.02, dwell_s=6.0,
+    # The hand comes down to the table (gap 0): the little and ring fingers at the block's
+    # lower and upper half, the middle finger at its top edge.
+    "foam_rotate": RailTiming(settle_s=0.3, descend_speed=0.02, grasp_gap_m=0.0, dwell_s=6.0,
                               lift_m=0.0, hold_s=1.0),
-    # Grasp the handle, unscrew during the dwell (regrasp cycles), no lift.
-    "faucet": RailTiming(grasp_gap_m=0.075, dwell_s=8.0, lift_m=0.0, hold_s=1.0),
+    # Down until the little finger is at the cross handle's levers (89 mm: the lever centre
+    # 102 mm above the table minus the little finger's 13 mm above the hand's lowest point);
+    # unscrew during the dwell (regrasp strokes), no lift.
+    "faucet": RailTiming(grasp_gap_m=0.089, dwell_s=8.0, lift_m=0.0, hold_s=1.0),
     "tennis_ball": RailTiming(dwell_s=2.0),
     # 3 kg: close slowly and firmly, lift slowly.
     "bottle_lift": RailTiming(grasp_gap_m=0.015, dwell_s=3.0, lift_m=0.040,
@@ -201,3 +216,15 @@ def make_rail_profile(task: str, seed: int | None = None, *,
 def _task_key(name: str) -> int:
     """A stable small integer per task name (not Python's salted hash)."""
     return sum((i + 1) * ord(c) for i, c in enumerate(name))
+
+
+def latest_dwell_start(task: str, variation: RailVariation | None = None) -> float:
+    """The latest time (s since the episode start) any seed's profile of ``task`` reaches the
+    grasp height: slowest settle and descent within ``variation``, deepest grasp height."""
+    spec = task_spec(task)
+    base = TASK_TIMING[spec.name]
+    var = variation or RailVariation()
+    start = spec.obj.height + spec.start_height
+    grasp = max(0.0, base.grasp_gap_m - var.depth_m)
+    v_down = min(base.descend_speed * (1.0 - var.speed), RAIL_MAX_SPEED_MPS)
+    return base.settle_s * (1.0 + var.timing) + (start - grasp) / v_down

@@ -31,6 +31,7 @@ class SimConfig:
     publish_rate_hz: float = 200.0
     aux_rate_hz: float = 50.0
     camera_rate_hz: float = 15.0
+    camera_thread: bool = True
     clock_rate_hz: float = 100.0
     diagnostics_rate_hz: float = 1.0
     loop_period_s: float = 0.005

@@ -14,11 +14,13 @@ single-threaded executor, so the physics is never touched concurrently.
 
 from __future__ import annotations
 
+import array
 import math
 import time
 from collections.abc import Sequence
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from hiro_driver.calibration import Calibration, default_calibration_path
@@ -35,7 +37,7 @@ from hiro_msgs_py.conversions import (
 from hiro_msgs_py.errors import JointNameError, JointValueError
 from hiro_msgs_py.joints import NUM_JOINTS
 from hiro_msgs_py.node_utils import declare_config, run_node
-from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, IMAGE_QOS, STATE_QOS, to_rclpy
+from hiro_msgs_py.qos import CAMERA_PUBLISHER_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, to_rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
@@ -49,13 +51,17 @@ from hiro_sim.errors import SimError
 from hiro_sim.model_builder import CAMERA_FOVY_DEG
 from hiro_sim.sim_config import SimConfig
 from hiro_sim.sim_runner import HandSimRunner
-from hiro_sim.simulation import Simulation
+from hiro_sim.simulation import CameraThread, Simulation
 
 SIM_STEP: str = "sim/step"
 """std_msgs/UInt32: advance N control periods (time_mode ``stepped``)."""
 
 FAST_BUDGET_FRACTION = 0.9
-"""Share of each loop period spent stepping in ``fast`` mode (the rest serves callbacks)."""
+"""``fast`` mode steps for this share of ``loop_period_s`` per loop, then serves callbacks."""
+
+FAST_TIMER_PERIOD_S = 1e-4
+"""``fast`` mode's stepping-timer period: shorter than any loop, so it is due again as soon
+as the executor has served the callbacks (no idle wait between loops)."""
 
 
 def camera_info(height: int, width: int, fovy_deg: float) -> CameraInfo:
@@ -88,20 +94,38 @@ class SimNode(Node):
         self._rng = np.random.default_rng()
         self._logged: set[str] = set()
         self._pending_ticks = 0
-        self._next_pub = self._next_cam = self._next_clock = self._next_aux = self.sim.time
         self._wall_start = time.monotonic()
         self._sim_start = self.sim.time
         self._published = 0
         self._frames = 0
         self._render_s: list[float] = []
         self._camera_info = camera_info(*self.sim.camera_size, CAMERA_FOVY_DEG)
+        # Messages published at fixed rates are built once and refilled in place (names,
+        # frames); the numeric fields are assigned as array.array, rclpy's fast path.
+        zeros = np.zeros(NUM_JOINTS)
+        self._state_msg = arrays_to_joint_state(zeros, zeros, zeros, frame_id=cfg.frame_id)
+        self._rail_msg = JointState()
+        self._rail_msg.name = [topics.RAIL_JOINT_NAME]
+        self._pose_msg = PoseStamped()
+        self._pose_msg.header.frame_id = topics.WORLD_FRAME
+        self._clock_msg = Clock()
+        self._pub_period = 1.0 / cfg.publish_rate_hz
+        self._aux_period = 1.0 / cfg.aux_rate_hz
+        self._cam_period = 1.0 / cfg.camera_rate_hz if cfg.camera_rate_hz > 0 else math.inf
+        self._clock_period = 1.0 / cfg.clock_rate_hz
+        self._restart_schedule()
+        # The camera renders on its own thread (overlapped with stepping) unless disabled.
+        self._camera_thread = (CameraThread(self.sim) if cfg.camera_thread and cfg.camera_rate_hz > 0
+                               else None)
 
         state_qos, cmd_qos = to_rclpy(STATE_QOS), to_rclpy(COMMAND_QOS)
         self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, state_qos)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               to_rclpy(DIAGNOSTICS_QOS))
-        self.image_pub = self.create_publisher(Image, topics.CAMERA_IMAGE, to_rclpy(IMAGE_QOS))
-        self.info_pub = self.create_publisher(CameraInfo, topics.CAMERA_INFO, to_rclpy(IMAGE_QOS))
+        self.image_pub = self.create_publisher(Image, topics.CAMERA_IMAGE,
+                                               to_rclpy(CAMERA_PUBLISHER_QOS))
+        self.info_pub = self.create_publisher(CameraInfo, topics.CAMERA_INFO,
+                                              to_rclpy(CAMERA_PUBLISHER_QOS))
         self.rail_pub = self.create_publisher(JointState, topics.RAIL_STATE, state_qos)
         self.pose_pub = self.create_publisher(PoseStamped, topics.TASK_OBJECT_POSE, state_qos)
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, QoSProfile(depth=10))
@@ -114,7 +138,11 @@ class SimNode(Node):
         self.create_service(SetMode, topics.SET_MODE, self._on_set_mode)
         self.create_service(SelectTask, topics.SELECT_TASK, self._on_select_task)
         self.create_service(GetTaskStatus, topics.TASK_STATUS, self._on_task_status)
-        self.create_timer(cfg.loop_period_s, self._loop)
+        # fast: the stepping timer is always due, so the executor goes straight back to stepping
+        # after serving callbacks (each _loop steps for a FAST_BUDGET_FRACTION of loop_period_s);
+        # otherwise it fires every loop_period_s.
+        self.create_timer(FAST_TIMER_PERIOD_S if cfg.time_mode == "fast" else cfg.loop_period_s,
+                          self._loop)
         self.create_timer(1.0 / cfg.diagnostics_rate_hz, self._publish_diagnostics)
         self._publish_clock()
         self.get_logger().info(
@@ -142,63 +170,89 @@ class SimNode(Node):
             while self._pending_ticks > 0:
                 self._pending_ticks -= 1
                 self._tick()
+        if self._camera_thread is not None:
+            # fast: publish what is ready; realtime/stepped: every frame of this loop, now.
+            self._publish_frames(wait=cfg.time_mode != "fast")
 
     def _tick(self) -> None:
         self.runner.tick()
-        now = self.sim.time
-        cfg = self.config
-        if now >= self._next_pub - 1e-9:
-            self._next_pub += 1.0 / cfg.publish_rate_hz
+        now = self.sim.time + 1e-9
+        if now >= self._next_pub:
+            self._next_pub += self._pub_period
             self._publish_state()
-        if now >= self._next_aux - 1e-9:
-            self._next_aux += 1.0 / cfg.aux_rate_hz
+        if now >= self._next_aux:
+            self._next_aux += self._aux_period
             self._publish_aux()
-        if cfg.camera_rate_hz > 0 and now >= self._next_cam - 1e-9:
-            self._next_cam += 1.0 / cfg.camera_rate_hz
+        if now >= self._next_cam:
+            self._next_cam += self._cam_period
             self._publish_camera()
-        if now >= self._next_clock - 1e-9:
-            self._next_clock += 1.0 / cfg.clock_rate_hz
+        if now >= self._next_clock:
+            self._next_clock += self._clock_period
             self._publish_clock()
+
+    def _restart_schedule(self) -> None:
+        """Every stream publishes at the next tick, then at its rate (simulated time)."""
+        now = self.sim.time
+        self._next_pub = self._next_clock = self._next_aux = now
+        self._next_cam = now if self.config.camera_rate_hz > 0 else math.inf
 
     def _stamp(self) -> int:
         return int(round(self.sim.time * 1e9))
 
+    @staticmethod
+    def _set_stamp(stamp: Time, ns: int) -> None:
+        stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
+
     def _publish_clock(self) -> None:
-        msg = Clock()
-        msg.clock = ns_to_stamp(self._stamp())
+        msg = self._clock_msg
+        self._set_stamp(msg.clock, self._stamp())
         self.clock_pub.publish(msg)
 
     def _publish_state(self) -> None:
-        stamp = self._stamp()
-        r = self.runner
-        self.state_pub.publish(arrays_to_joint_state(
-            r.measured, self.sim.joint_velocities(), self.sim.joint_efforts(),
-            stamp_ns=stamp, frame_id=self.config.frame_id))
+        msg = self._state_msg
+        self._set_stamp(msg.header.stamp, self._stamp())
+        msg.position = array.array("d", self.runner.measured.tobytes())
+        msg.velocity = array.array("d", self.sim.joint_velocities().tobytes())
+        msg.effort = array.array("d", self.sim.joint_efforts().tobytes())
+        self.state_pub.publish(msg)
         self._published += 1
 
     def _publish_aux(self) -> None:
         stamp = self._stamp()
         rail = self.sim.rail_state()
-        msg = JointState()
-        msg.header.stamp = ns_to_stamp(stamp)
-        msg.name = [topics.RAIL_JOINT_NAME]
-        msg.position, msg.velocity = [rail.position], [rail.velocity]
+        msg = self._rail_msg
+        self._set_stamp(msg.header.stamp, stamp)
+        msg.position = array.array("d", (rail.position,))
+        msg.velocity = array.array("d", (rail.velocity,))
         self.rail_pub.publish(msg)
         pos, quat = self.sim.object_pose()
-        pose = PoseStamped()
-        pose.header.stamp = ns_to_stamp(stamp)
-        pose.header.frame_id = topics.WORLD_FRAME
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in pos)
-        o = pose.pose.orientation
-        o.w, o.x, o.y, o.z = (float(v) for v in quat)
+        pose = self._pose_msg
+        self._set_stamp(pose.header.stamp, stamp)
+        p, o = pose.pose.position, pose.pose.orientation
+        p.x, p.y, p.z = pos.tolist()
+        o.w, o.x, o.y, o.z = quat.tolist()
         self.pose_pub.publish(pose)
 
     def _publish_camera(self) -> None:
+        """Capture the camera now (stamp = now); with the camera thread, publish the previous
+        frame (finished meanwhile) and render this one in the background."""
+        stamp = self._stamp()
+        if self._camera_thread is not None:
+            self._publish_frames(wait=False)
+            self._camera_thread.submit(stamp)
+            return
         t0 = time.perf_counter()
         image = self.sim.render()
-        self._render_s.append(time.perf_counter() - t0)
+        self._publish_image(image, stamp, time.perf_counter() - t0)
+
+    def _publish_frames(self, wait: bool) -> None:
+        assert self._camera_thread is not None
+        for image, stamp, render_s in self._camera_thread.poll(wait=wait):
+            self._publish_image(image, stamp, render_s)  # type: ignore[arg-type]
+
+    def _publish_image(self, image: np.ndarray, stamp: int, render_s: float) -> None:
+        self._render_s.append(render_s)
         del self._render_s[:-200]
-        stamp = self._stamp()
         self.image_pub.publish(array_to_image(image, "rgb8", stamp_ns=stamp,
                                               frame_id=topics.CAMERA_FRAME))
         self._camera_info.header.stamp = ns_to_stamp(stamp)
@@ -277,12 +331,14 @@ class SimNode(Node):
     def _on_select_task(self, request: SelectTask.Request, response: SelectTask.Response
                         ) -> SelectTask.Response:
         seed = int(request.seed) or int(self._rng.integers(1, 2**32))
+        if self._camera_thread is not None:
+            self._publish_frames(wait=True)  # the old episode's last frame goes out first
         try:
             self.runner.reset(request.task or None, seed)
         except SimError as err:
             response.success, response.message = False, str(err)
             return response
-        self._next_pub = self._next_cam = self._next_clock = self._next_aux = self.sim.time
+        self._restart_schedule()
         self._wall_start, self._sim_start = time.monotonic(), self.sim.time
         p = self.sim.pose
         response.success = True
@@ -339,6 +395,8 @@ class SimNode(Node):
         self.diag_pub.publish(msg)
 
     def destroy_node(self) -> None:
+        if self._camera_thread is not None:
+            self._camera_thread.close()
         self.sim.close()
         super().destroy_node()
 

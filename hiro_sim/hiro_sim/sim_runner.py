@@ -50,11 +50,14 @@ class HandSimRunner:
         self.wearer_targets = np.full(NUM_JOINTS, np.nan)
         self.last_duties = np.zeros(NUM_JOINTS)
         self.ticks = 0
+        self._q_true = np.empty(NUM_JOINTS)
         self._measured = self._read()
 
     # ---------------------------------------------------------------------- sensors
     def _read(self) -> np.ndarray:
-        return self.calibration.to_radians(self.pots.read(self.sim.joint_positions()))
+        # == calibration.to_radians(pots.read(q)): read_float skips the uint16 round trip.
+        q = self.sim.joint_positions(out=self._q_true)
+        return self.calibration.to_radians(self.pots.read_float(q))
 
     @property
     def measured(self) -> np.ndarray:

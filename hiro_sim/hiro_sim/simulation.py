@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 import os
+import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,13 +27,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import numpy.typing as npt  # noqa: E402
-from hiro_driver.plant import PlantParams, apply_deadband  # noqa: E402
+from hiro_driver.plant import PlantParams  # noqa: E402
 from hiro_msgs_py.joint_order import require_shape  # noqa: E402
 from hiro_msgs_py.joints import DIP_JOINT_NAMES, FINGER_NAMES, JOINT_NAMES  # noqa: E402
 from hiro_msgs_py.tasks import CAMERA_HEIGHT_PX, CAMERA_WIDTH_PX  # noqa: E402
 from hiro_msgs_py.topics import PALM_FRAME, RAIL_JOINT_NAME  # noqa: E402
 
-from hiro_sim.actuation import MOTOR_NAMES, mix_duties  # noqa: E402
+from hiro_sim.actuation import MOTOR_NAMES, MotorCommands  # noqa: E402
 from hiro_sim.errors import ModelLoadError, SimConfigError  # noqa: E402
 from hiro_sim.model_builder import (  # noqa: E402
     CAMERA_NAME,
@@ -112,6 +114,7 @@ class Simulation:
         self.camera_size = camera_size
         self.rail_max_speed = rail_max_speed
         self.deadband = PlantParams().deadband
+        self._motor_commands = MotorCommands(self.deadband)
         self._renderer: mujoco.Renderer | None = None
         self._task: TaskSpec | None = None
         self.reset(task, seed)
@@ -126,6 +129,13 @@ class Simulation:
         self._joint_qvel = np.array([m.jnt_dofadr[self._id("joint", n)] for n in JOINT_NAMES])
         self._dip_qpos = np.array([m.jnt_qposadr[self._id("joint", n)] for n in DIP_JOINT_NAMES])
         self._motor_ids = np.array([self._id("actuator", n) for n in MOTOR_NAMES])
+        first = int(self._motor_ids[0])
+        contiguous = np.array_equal(self._motor_ids, np.arange(first, first + len(MOTOR_NAMES)))
+        # The motors' slice of data.ctrl (a view), so commands are written in place.
+        self._motor_ctrl = (self.data.ctrl[first:first + len(MOTOR_NAMES)] if contiguous
+                            else None)
+        self._motor_buf = np.zeros(len(MOTOR_NAMES))
+        self._ctrl = self.data.ctrl  # a view of MjData's buffer (valid while self.data lives)
         self._glove_ids = np.array([self._id("actuator", f"{n}_glove") for n in JOINT_NAMES])
         self._rail_act = self._id("actuator", f"{RAIL_JOINT_NAME}_stepper")
         rail_joint = self._id("joint", RAIL_JOINT_NAME)
@@ -216,34 +226,40 @@ class Simulation:
         ``DETECTOR_PERIOD_S``)."""
         d = self.data
         if joint_duties is not None:
-            motors = apply_deadband(mix_duties(joint_duties), self.deadband)
-            d.ctrl[self._motor_ids] = motors
-        target = float(d.ctrl[self._rail_act])
+            # actuation.mix_duties then hiro_driver.plant.apply_deadband, fused (MotorCommands).
+            if self._motor_ctrl is not None:
+                self._motor_commands(joint_duties, self._motor_ctrl)
+            else:
+                d.ctrl[self._motor_ids] = self._motor_commands(joint_duties, self._motor_buf)
+        ctrl = self._ctrl
+        target = float(ctrl[self._rail_act])
         if target != self._rail_goal:
             max_move = self.rail_max_speed * self.timestep * n_steps
             target += float(np.clip(self._rail_goal - target, -max_move, max_move))
-            d.ctrl[self._rail_act] = target
+            ctrl[self._rail_act] = target
         mujoco.mj_step(self.model, d, nstep=int(n_steps))
         if d.time >= self._next_detect - 1e-9:
             self._next_detect = d.time + DETECTOR_PERIOD_S
             self._status = self._detector.update(self.object_observation())
 
     # -------------------------------------------------------------------- hand state
-    def joint_positions(self) -> np.ndarray:
-        """``(15,)`` true joint angles, canonical order, rad."""
-        return self.data.qpos[self._joint_qpos].copy()
+    def joint_positions(self, out: np.ndarray | None = None) -> np.ndarray:
+        """``(15,)`` true joint angles, canonical order, rad (a new array, or ``out``)."""
+        if out is None:
+            return self.data.qpos[self._joint_qpos]  # fancy indexing copies
+        return self.data.qpos.take(self._joint_qpos, out=out)
 
     def joint_velocities(self) -> np.ndarray:
         """``(15,)`` joint velocities, canonical order, rad/s."""
-        return self.data.qvel[self._joint_qvel].copy()
+        return self.data.qvel[self._joint_qvel]  # fancy indexing copies
 
     def joint_efforts(self) -> np.ndarray:
         """``(15,)`` motor torque at each joint (N*m): the actuators' generalised forces."""
-        return self.data.qfrc_actuator[self._joint_qvel].copy()
+        return self.data.qfrc_actuator[self._joint_qvel]  # fancy indexing copies
 
     def dip_positions(self) -> np.ndarray:
         """``(4,)`` DIP angles (index, middle, ring, little), rad."""
-        return self.data.qpos[self._dip_qpos].copy()
+        return self.data.qpos[self._dip_qpos]  # fancy indexing copies
 
     def fingertips_palm(self) -> np.ndarray:
         """``(5, 3)`` fingertip positions in the palm frame, m (finger order)."""
@@ -308,13 +324,7 @@ class Simulation:
     def render(self) -> np.ndarray:
         """The hand camera's image: ``(H, W, 3)`` uint8 RGB (default 160 x 320)."""
         if self._renderer is None:
-            h, w = self.camera_size
-            try:
-                self._renderer = mujoco.Renderer(self.model, height=h, width=w)
-            except Exception as err:  # noqa: BLE001 - GL back-ends raise assorted errors
-                raise ModelLoadError(
-                    f"cannot create an off-screen renderer with MUJOCO_GL="
-                    f"{os.environ.get('MUJOCO_GL')!r}: {err} (try MUJOCO_GL=osmesa)") from err
+            self._renderer = make_renderer(self.model, self.camera_size)
         self._renderer.update_scene(self.data, camera=self._camera)
         return self._renderer.render()
 
@@ -322,3 +332,126 @@ class Simulation:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def make_renderer(model: mujoco.MjModel, size: tuple[int, int]) -> mujoco.Renderer:
+    """An off-screen renderer of ``size`` (rows, cols); ModelLoadError if GL is unusable."""
+    try:
+        return mujoco.Renderer(model, height=size[0], width=size[1])
+    except Exception as err:  # noqa: BLE001 - GL back-ends raise assorted errors
+        raise ModelLoadError(
+            f"cannot create an off-screen renderer with MUJOCO_GL="
+            f"{os.environ.get('MUJOCO_GL')!r}: {err} (try MUJOCO_GL=osmesa)") from err
+
+
+class CameraThread:
+    """The hand camera rendered on a worker thread, overlapped with the physics.
+
+    ``submit(tag)`` snapshots the scene in the caller's thread (``mjv_updateScene``, ~0.05 ms),
+    so the image shows the simulation exactly as it was at that call; the worker renders it
+    and reads the pixels (MuJoCo releases the GIL there, so stepping goes on meanwhile).
+    ``poll()`` returns the finished frames in submission order as ``(image, tag, render_s)``.
+    At most one frame is in flight: ``submit`` first waits for the previous one.  The images
+    are the ones ``Simulation.render`` gives (same renderer, same scene).  The renderer (its GL
+    context) lives on the worker thread and is rebuilt there when the simulation loads
+    another model.
+    """
+
+    def __init__(self, sim: Simulation) -> None:
+        self._sim = sim
+        self._cv = threading.Condition()
+        self._job: tuple[str, object] | None = None
+        self._busy = False
+        self._closing = False
+        self._error: BaseException | None = None
+        self._done: list[tuple[np.ndarray, object, float]] = []
+        self._renderer: mujoco.Renderer | None = None
+        self._model: mujoco.MjModel | None = None
+        self._thread = threading.Thread(target=self._run, name="hiro_sim-camera", daemon=True)
+        self._thread.start()
+
+    # --------------------------------------------------------------- caller's side
+    def _post(self, job: tuple[str, object]) -> None:
+        """Hand ``job`` to the worker (caller holds the lock and the worker is idle)."""
+        self._job, self._busy = job, True
+        self._cv.notify_all()
+
+    def _wait_idle(self) -> None:
+        """Wait (lock held) until no job is in flight; re-raise the worker's error."""
+        while self._busy:
+            self._cv.wait()
+        if self._error is not None:
+            err, self._error = self._error, None
+            raise err
+
+    def submit(self, tag: object = None) -> None:
+        """Capture the scene now and render it in the background."""
+        sim = self._sim
+        with self._cv:
+            if self._closing:
+                raise RuntimeError("CameraThread is closed")
+            self._wait_idle()
+            if self._model is not sim.model:
+                self._post(("build", sim.model))
+                self._wait_idle()
+            assert self._renderer is not None
+            self._renderer.update_scene(sim.data, camera=sim._camera)
+            self._post(("render", tag))
+
+    def poll(self, wait: bool = False) -> list[tuple[np.ndarray, object, float]]:
+        """Finished frames, oldest first (``wait``: also the one in flight)."""
+        with self._cv:
+            if wait:
+                self._wait_idle()
+            elif self._error is not None:
+                err, self._error = self._error, None
+                raise err
+            frames, self._done = self._done, []
+            return frames
+
+    def close(self) -> None:
+        """Stop the worker (it frees the renderer on its own thread); idempotent."""
+        with self._cv:
+            self._closing = True
+            self._cv.notify_all()
+        self._thread.join(timeout=10.0)
+
+    # ----------------------------------------------------------------- worker side
+    def _run(self) -> None:
+        try:
+            while True:
+                with self._cv:
+                    while self._job is None and not self._closing:
+                        self._cv.wait()
+                    if self._job is None:  # closing and nothing left to do
+                        return
+                    kind, arg = self._job
+                    self._job = None
+                frame = None
+                error: BaseException | None = None
+                try:
+                    if kind == "build":
+                        if self._renderer is not None:
+                            self._renderer.close()
+                            self._renderer = None
+                        self._renderer = make_renderer(arg, self._sim.camera_size)  # type: ignore[arg-type]
+                        self._model = arg  # type: ignore[assignment]
+                    else:
+                        assert self._renderer is not None
+                        t0 = time.perf_counter()
+                        image = self._renderer.render()
+                        frame = (image, arg, time.perf_counter() - t0)
+                except BaseException as err:  # noqa: BLE001 - handed to the caller's thread
+                    error = err
+                with self._cv:
+                    if frame is not None:
+                        self._done.append(frame)
+                    if error is not None:
+                        self._error = error
+                        self._model = None
+                    self._busy = False
+                    self._cv.notify_all()
+        finally:
+            if self._renderer is not None:
+                self._renderer.close()
+                self._renderer = None

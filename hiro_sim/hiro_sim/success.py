@@ -8,10 +8,12 @@ dataclass fields with documented defaults; ``hiro_sim/README.md`` lists them per
   centre is more than ``lift_m`` above its resting height (so it has left the table) and has
   stayed there for ``hold_s`` seconds without interruption.  Success latches.
 * ``RotationDetector`` (foam_rotate): the object's orientation differs from its start
-  orientation by more than ``angle_rad`` (any axis) while it is still near its start
-  position (not thrown off the table).  Success latches.
+  orientation by more than ``angle_rad`` (any axis) and stays so for ``hold_s`` while it is
+  still near its start position (not thrown off the table).  Success latches.
 * ``JointAngleDetector`` (faucet): the faucet handle's hinge has turned by more than
-  ``angle_rad`` in the unscrewing direction (positive about +z).  Success latches.
+  ``angle_rad`` in the unscrewing direction (positive about +z), counted from its angle once
+  the hand has come down to it (``baseline_after_s``), so the descent alone never succeeds.
+  Success latches.
 """
 
 from __future__ import annotations
@@ -65,6 +67,7 @@ class LiftDetector:
     _above_since: float | None = field(default=None, init=False)
     _done: bool = field(default=False, init=False)
     _max_lift: float = field(default=0.0, init=False)
+    _longest_hold: float = field(default=0.0, init=False)
 
     def __post_init__(self) -> None:
         if not self.lift_m > 0 or not self.hold_s >= 0:
@@ -72,7 +75,7 @@ class LiftDetector:
 
     def reset(self, start: ObjectObservation) -> None:
         self._rest_z = float(start.position[2])
-        self._above_since, self._done, self._max_lift = None, False, 0.0
+        self._above_since, self._done, self._max_lift, self._longest_hold = None, False, 0.0, 0.0
 
     def update(self, obs: ObjectObservation) -> DetectorStatus:
         lift = float(obs.position[2]) - self._rest_z
@@ -85,64 +88,100 @@ class LiftDetector:
         else:
             self._above_since = None
         held = 0.0 if self._above_since is None else obs.time - self._above_since
+        self._longest_hold = max(self._longest_hold, held)
+        # Success latches; the detail says so when the object was dropped afterwards.
+        longest = f", longest {self._longest_hold:.2f}" if self._longest_hold > held else ""
         return DetectorStatus(
             self._done,
             f"lift {lift * 1e3:.1f} mm (max {self._max_lift * 1e3:.1f}, need > {self.lift_m * 1e3:.0f}), "
-            f"held {held:.2f} s (need {self.hold_s:.1f})",
+            f"held {held:.2f} s{longest} (need {self.hold_s:.1f})",
         )
 
 
 @dataclass
 class RotationDetector:
-    """Object turned by more than ``angle_rad`` and still within ``max_shift_m`` of its start."""
+    """Object turned by more than ``angle_rad`` and kept turned for ``hold_s`` seconds, still
+    within ``max_shift_m`` of its start (a block swung by a finger that springs back when the
+    finger lets go is not rotated)."""
 
     angle_rad: float = math.radians(30.0)
     max_shift_m: float = 0.10
+    hold_s: float = 1.0
     _start_quat: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]), init=False)
     _start_pos: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False)
+    _turned_since: float | None = field(default=None, init=False)
+    _max_angle: float = field(default=0.0, init=False)
     _done: bool = field(default=False, init=False)
 
     def __post_init__(self) -> None:
-        if not 0 < self.angle_rad < math.pi:
-            raise ValueError(f"angle_rad must be in (0, pi), got {self.angle_rad}")
+        if not 0 < self.angle_rad < math.pi or not self.hold_s >= 0:
+            raise ValueError(f"angle_rad must be in (0, pi) and hold_s >= 0, got "
+                             f"{self.angle_rad}, {self.hold_s}")
 
     def reset(self, start: ObjectObservation) -> None:
         self._start_quat = np.asarray(start.quat, dtype=float).copy()
         self._start_pos = np.asarray(start.position, dtype=float).copy()
-        self._done = False
+        self._turned_since, self._max_angle, self._done = None, 0.0, False
 
     def update(self, obs: ObjectObservation) -> DetectorStatus:
         angle = quat_angle(self._start_quat, np.asarray(obs.quat, dtype=float))
         shift = float(np.linalg.norm(np.asarray(obs.position) - self._start_pos))
+        self._max_angle = max(self._max_angle, angle)
         if angle > self.angle_rad and shift < self.max_shift_m:
-            self._done = True
+            if self._turned_since is None:
+                self._turned_since = obs.time
+            if obs.time - self._turned_since >= self.hold_s:
+                self._done = True
+        else:
+            self._turned_since = None
+        held = 0.0 if self._turned_since is None else obs.time - self._turned_since
         return DetectorStatus(
             self._done,
-            f"rotated {math.degrees(angle):.1f} deg (need > {math.degrees(self.angle_rad):.0f}), "
-            f"moved {shift * 1e3:.0f} mm (limit {self.max_shift_m * 1e3:.0f})",
+            f"rotated {math.degrees(angle):.1f} deg (max {math.degrees(self._max_angle):.1f}, "
+            f"need > {math.degrees(self.angle_rad):.0f} for {self.hold_s:.1f} s, held "
+            f"{held:.2f} s), moved {shift * 1e3:.0f} mm (limit {self.max_shift_m * 1e3:.0f})",
         )
 
 
 @dataclass
 class JointAngleDetector:
-    """The object's hinge turned by more than ``angle_rad`` (positive direction)."""
+    """The object's hinge turned by the hand by more than ``angle_rad`` (positive direction).
+
+    The turn is measured from the hinge angle ``baseline_after_s`` seconds after the reset
+    (the faucet's: when the rail has brought the hand down to the handle, see
+    ``task_scenes``), so whatever the descent does to the handle does not count: only the
+    fingers' manipulation at the grasp height does.  Success latches.
+    """
 
     angle_rad: float = math.radians(45.0)
+    baseline_after_s: float = 0.0
+    _t0: float = field(default=0.0, init=False)
     _start: float = field(default=0.0, init=False)
+    _baseline: float | None = field(default=None, init=False)
     _done: bool = field(default=False, init=False)
 
     def __post_init__(self) -> None:
-        if not self.angle_rad > 0:
-            raise ValueError(f"angle_rad must be > 0, got {self.angle_rad}")
+        if not self.angle_rad > 0 or not self.baseline_after_s >= 0:
+            raise ValueError(f"angle_rad must be > 0 and baseline_after_s >= 0, got "
+                             f"{self.angle_rad}, {self.baseline_after_s}")
 
     def reset(self, start: ObjectObservation) -> None:
-        self._start, self._done = float(start.hinge_angle), False
+        self._t0, self._start = float(start.time), float(start.hinge_angle)
+        self._baseline = self._start if self.baseline_after_s == 0 else None
+        self._done = False
 
     def update(self, obs: ObjectObservation) -> DetectorStatus:
-        turned = float(obs.hinge_angle) - self._start
+        if self._baseline is None:
+            if obs.time - self._t0 < self.baseline_after_s:
+                moved = math.degrees(float(obs.hinge_angle) - self._start)
+                return DetectorStatus(False, f"hand arriving (handle moved {moved:.1f} deg, "
+                                             f"not counted)")
+            self._baseline = float(obs.hinge_angle)
+        turned = float(obs.hinge_angle) - self._baseline
         if turned > self.angle_rad:
             self._done = True
         return DetectorStatus(
             self._done,
-            f"handle turned {math.degrees(turned):.1f} deg (need > {math.degrees(self.angle_rad):.0f})",
+            f"handle turned {math.degrees(turned):.1f} deg by the hand "
+            f"(need > {math.degrees(self.angle_rad):.0f})",
         )

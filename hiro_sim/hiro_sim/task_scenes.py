@@ -8,6 +8,7 @@ table centre.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -33,7 +34,7 @@ RAIL_MAX_SPEED_MPS: Final[float] = 0.05
 CLOSE_START_HEIGHT_M: Final[float] = 0.010
 """foam_rotate starts 'in close proximity' to the foam: fingertips 10 mm above its top."""
 
-Shape = Literal["box", "cylinder", "sphere", "faucet", "mug"]
+Shape = Literal["box", "cylinder", "sphere", "faucet", "mug", "cage"]
 
 
 @dataclass(frozen=True)
@@ -42,9 +43,10 @@ class ObjectSpec:
 
     ``size``: MuJoCo geom size (box: half extents; cylinder: radius, half height; sphere:
     radius; faucet: handle lever half length, lever half width, base radius, base half
-    height).  ``offset_xy``: nominal centre relative to the hand's grasp point on the table,
-    metres; ``yaw``: nominal yaw about +z, radians.  ``jitter_xy`` / ``jitter_yaw``:
-    half-widths of the uniform pose randomisation.
+    height, hub radius; cage: ball radius, wire radius, number of meridian wires).
+    ``offset_xy``: nominal centre relative to the hand's grasp point on the table, metres;
+    ``yaw``: nominal yaw about +z, radians.  ``jitter_xy`` / ``jitter_yaw``: half-widths of
+    the uniform pose randomisation.
     ``solref``: MuJoCo (timeconst, dampratio) of the object's contacts (softer for foam and
     the tennis ball).
     """
@@ -70,6 +72,8 @@ class ObjectSpec:
             return 2 * self.size[1]
         if self.shape == "sphere":
             return 2 * self.size[0]
+        if self.shape == "cage":
+            return 2 * (self.size[0] + self.size[1])
         return 2 * self.size[3] + FAUCET_HANDLE_HEIGHT
 
 
@@ -102,12 +106,41 @@ proximal and distal phalanges (thick links: ~3.5 mm of room) holds a 4 mm bar, n
 one.  Placed 2 mm toward the fingertips and 3 mm toward the palm of the grasp point, so the bar
 sits inside that hook when the PIPs curl instead of in the distal phalanges' sweep (which
 pushed an 8 mm bar off the fingertips)."""
-WIRE_BALL = ObjectSpec("wire_ball", "sphere", (0.040,), 0.030, (0.6, 0.6, 0.65, 1.0), friction=1.0)
+WIRE_BALL = ObjectSpec("wire_ball", "cage", (0.040, 0.0015, 3), 0.030, (0.6, 0.6, 0.65, 1.0),
+                       friction=1.0, offset_xy=(0.002, -0.003), jitter_xy=0.003, jitter_yaw=0.03)
+"""An 80 mm wire ball: three meridian circles of 3 mm wire through the poles (60 degrees
+apart), one facing the palm.  Its nearest wire is placed like the mug's handle bar, inside
+the hook the curled fingers make; the wire's curvature toward the poles keeps it in the hook
+as the rail lifts."""
 TENNIS_BALL = ObjectSpec("tennis_ball", "sphere", (0.0335,), 0.058, (0.80, 0.95, 0.20, 1.0),
                          friction=1.0, solref=(0.01, 0.8))
 BOTTLE = ObjectSpec("bottle", "cylinder", (0.045, 0.110), 3.0, (0.55, 0.75, 0.95, 0.8), friction=1.2)
-FAUCET = ObjectSpec("faucet", "faucet", (0.040, 0.008, 0.025, 0.040), 0.10, (0.75, 0.75, 0.78, 1.0),
-                    friction=1.2, jitter_yaw=math.radians(20.0))
+FAUCET = ObjectSpec("faucet", "faucet", (0.040, 0.008, 0.025, 0.040, 0.005), 0.10,
+                    (0.75, 0.75, 0.78, 1.0), friction=1.2, offset_xy=(-0.016, 0.0165),
+                    jitter_xy=0.006, jitter_yaw=math.radians(20.0))
+"""A cross handle (80 mm across, 16 mm bars) on a 5 mm spindle above an 80 mm body.  Placed
+(offset from the grasp point) beside the little finger, ~68 mm from its MCP, clear of the open
+hand: the descent does not touch it, and the little finger, at the levers' height, strokes a
+lever round from the far side (see ``wearer.TASK_SWEEPS``)."""
+FOAM_ROTATE = dataclasses.replace(FOAM, offset_xy=(0.055, -0.005), jitter_xy=0.005)
+"""The foam for the rotation task: the hand starts close to it (paper), so it stands 55 mm
+further toward the fingertips and 5 mm nearer the palm than the foam_grasp block (its near
+end along the fingers, its far end beyond the fingertips, free to swing round), with a
+smaller placement jitter (+-5 mm)."""
+
+FAUCET_BASELINE_MARGIN_S: Final[float] = 0.5
+"""Extra wait after the slowest descent before the faucet detector takes its reference angle
+(covers the wearer node's ``settle_s`` between ``select_task`` and its first rail command)."""
+
+
+def faucet_detector() -> JointAngleDetector:
+    """The faucet's detector: 45 deg in the unscrewing direction, counted from the handle's
+    angle when the hand has come down to it (the descent's own nudge does not count)."""
+    from hiro_sim.rail_profile import latest_dwell_start  # lazy: rail_profile imports us
+
+    return JointAngleDetector(baseline_after_s=latest_dwell_start("faucet")
+                              + FAUCET_BASELINE_MARGIN_S)
+
 
 TASKS: Final[dict[str, TaskSpec]] = {
     spec.name: spec
@@ -116,10 +149,10 @@ TASKS: Final[dict[str, TaskSpec]] = {
         TaskSpec("cup", TASK_DESCRIPTIONS["cup"], CUP, APPROACH_HEIGHT_M, LiftDetector),
         TaskSpec("wire_ball", TASK_DESCRIPTIONS["wire_ball"], WIRE_BALL, APPROACH_HEIGHT_M,
                  LiftDetector),
-        TaskSpec("foam_rotate", TASK_DESCRIPTIONS["foam_rotate"], FOAM, CLOSE_START_HEIGHT_M,
+        TaskSpec("foam_rotate", TASK_DESCRIPTIONS["foam_rotate"], FOAM_ROTATE, CLOSE_START_HEIGHT_M,
                  RotationDetector),
         TaskSpec("faucet", TASK_DESCRIPTIONS["faucet"], FAUCET, APPROACH_HEIGHT_M,
-                 JointAngleDetector),
+                 faucet_detector),
         TaskSpec("tennis_ball", TASK_DESCRIPTIONS["tennis_ball"], TENNIS_BALL, APPROACH_HEIGHT_M,
                  LiftDetector),
         TaskSpec("bottle_lift", TASK_DESCRIPTIONS["bottle_lift"], BOTTLE, APPROACH_HEIGHT_M,

@@ -13,9 +13,10 @@ observed pose, the way a person would:
   measured angle lags its target by more than ``contact_lag_rad`` is blocked by the object, so
   the wearer stops advancing it and only squeezes ``squeeze_rad`` beyond where it stopped
   (contact is felt, not scripted);
-* **manipulate** (foam_rotate: ring and little push the block's far end round in repeated
-  sweeps; faucet: index and middle regrasp-and-sweep cycles that turn the handle in the
-  unscrewing direction);
+* **manipulate** (``TASK_SWEEPS``; foam_rotate: middle, ring and little push the block's
+  near end away in repeated strokes so it turns about the vertical; faucet: the little finger's
+  regrasp strokes (curl, raise, uncurl beyond a lever, extend) push the cross handle round in
+  the unscrewing direction);
 * **lift / hold**: keep the grasp while the rail lifts and holds.
 
 Variation, seeded and documented: the rail profile (timing, speeds, grasp height, see
@@ -41,7 +42,7 @@ from hiro_kinematics.hand_model import HandModel, load_hand_model
 from hiro_msgs_py.joints import JOINT_INDEX, NUM_FINGERS, NUM_JOINTS
 
 from hiro_sim.errors import SimConfigError, TaskError
-from hiro_sim.rail_profile import RailProfile, make_rail_profile
+from hiro_sim.rail_profile import POLICY_FULL_CURL_S, RailProfile, make_rail_profile
 from hiro_sim.task_scenes import TASKS
 
 
@@ -80,27 +81,76 @@ TASK_SYNERGIES: Final[dict[str, Synergy]] = {
     # DIP follows), the thumb stays out of the way -- the grasp scripted_grasp.py also uses.
     "cup": Synergy(np.zeros(NUM_JOINTS), _shape(thumb=(0, 0, 0), index=(0, 0, 90), middle=(0, 0, 90),
                                            ring=(0, 0, 90), little=(0, 0, 90))),
-    "wire_ball": Synergy(_shape(**_OPEN), _shape(**{**_WRAP, "thumb": (10, 60, 45)})),
+    # The wire ball: the four fingers hook its nearest wire like the mug's handle.
+    "wire_ball": Synergy(np.zeros(NUM_JOINTS), _shape(thumb=(0, 0, 0), index=(0, 0, 90),
+                                                 middle=(0, 0, 90), ring=(0, 0, 90),
+                                                 little=(0, 0, 90))),
     "tennis_ball": Synergy(_shape(**_OPEN), _shape(**{**_WRAP, "thumb": (10, 65, 50)})),
     # Three fingers (thumb, index, middle) for the 3 kg bottle, as in the paper's Fig. 6b.
     "bottle_lift": Synergy(_shape(**_OPEN),
                            _shape(thumb=(0, 60, 55), index=(0, 70, 80), middle=(0, 70, 80))),
-    # Ring and little (the lowest fingers, beside the foam's far end) push that end round;
-    # repeated sweeps ratchet the block about the vertical (see _manipulation).
-    "foam_rotate": Synergy(np.zeros(NUM_JOINTS), _shape(ring=(0, 60, 0), little=(0, 60, 0))),
-    # Index and middle hook a lever of the cross handle; sweeps do the turning.
-    "faucet": Synergy(_shape(**_OPEN), _shape(thumb=(0, 30, 20), index=(0, 45, 45),
-                                              middle=(0, 45, 45))),
+    # foam_rotate and faucet: the hand stays open; the sweeping fingers do the work (see
+    # TASK_SWEEPS).
+    "foam_rotate": Synergy(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)),
+    "faucet": Synergy(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)),
 }
 """The grasp synergy of every simulator task."""
 
-TASK_CLOSE_S: Final[dict[str, float]] = {"cup": 2.5, "bottle_lift": 2.0}
-"""Tasks the wearer closes more slowly than ``WearerConfig.close_s`` (a hook on the mug's
-handle is felt into place; a fast sweep pushes the mug away)."""
+HOOK_CURL_S: Final[float] = 0.8 * POLICY_FULL_CURL_S
+"""How long the wearer takes to curl a hook (cup, wire ball) from open to 90 degrees, s, at a
+constant speed (see ``VirtualWearer.closure``): just faster than a behaviour-cloning policy can
+follow (``rail_profile.POLICY_FULL_CURL_S``, one 1-degree step per camera frame), even at the
+slowest seeded timing (x1.15), so every frame of the curl is labelled a step.  Measured: with a
+2.5 s minimum-jerk curl the trained policy lifted the mug half-curled and lost it (it had seen
+the half-curled hook in only a few frames); with a 6 s minimum-jerk curl the slow start gave the
+arrival frames (hand at the grasp height, fingers still open) mostly "no step" labels, and a
+policy trained on them never started curling (0 steps in 2 episodes)."""
 
-SWEEP_FINGERS: Final[dict[str, tuple[str, ...]]] = {"faucet": ("index", "middle"),
-                                                     "foam_rotate": ("ring", "little")}
-"""The fingers that do the sweeps of a ``sweep`` manipulation."""
+TASK_CLOSE_S: Final[dict[str, float]] = {"cup": HOOK_CURL_S, "bottle_lift": 2.0,
+                                         "wire_ball": HOOK_CURL_S}
+"""Tasks the wearer closes more slowly than ``WearerConfig.close_s`` (a fast sweep also pushes
+the mug away)."""
+
+@dataclass(frozen=True)
+class Sweep:
+    """A task's manipulation: regrasp-and-sweep strokes of some fingers during the dwell.
+
+    Each of ``cycles`` strokes takes ``fingers`` from their grasp pose through ``keyframes``
+    (each ``(roll, pitch, pip)`` in DEGREES, the same for every sweeping finger) and back to
+    the grasp pose, one minimum-jerk segment per keyframe; the other fingers keep the grasp.
+    A stroke that pushes (a lever, the foam's end) and a return that lifts the finger off the
+    object or curls it out of the way make a ratchet that turns the object one way.
+    """
+
+    fingers: tuple[str, ...]
+    keyframes: tuple[tuple[float, float, float], ...]
+    cycles: int = 3
+
+    def __post_init__(self) -> None:
+        if not self.fingers or not self.keyframes or self.cycles < 1:
+            raise SimConfigError(f"a sweep needs fingers, keyframes and cycles >= 1, got {self}")
+        for f in self.fingers:
+            if f"{f}_mcp_roll" not in JOINT_INDEX:
+                raise SimConfigError(f"unknown finger {f!r} in {self}")
+        for k in self.keyframes:
+            if len(k) != 3 or not all(math.isfinite(v) for v in k):
+                raise SimConfigError(f"sweep keyframes must be (roll, pitch, pip) degrees, got {k}")
+
+
+TASK_SWEEPS: Final[dict[str, Sweep]] = {
+    # Middle, ring and little (the hand rests on the table beside the block, whose near end
+    # lies along the fingers and far end beyond the fingertips) push the near end away: the
+    # block turns about the vertical, its far end swinging past the fingertips into free
+    # space (so it stays turned when the fingers let go); six flex-and-return strokes.
+    "foam_rotate": Sweep(("middle", "ring", "little"), ((0.0, 90.0, 45.0),), cycles=6),
+    # The little finger (at the levers' height) strokes the cross handle round from the far
+    # side: curl (PIP), raise the curled finger (MCP), uncurl beyond a lever (PIP), then the
+    # push: extend the MCP so the finger's back sweeps that lever toward the wrist, which
+    # turns the handle the unscrewing way (+z).  Curled, the finger passes inside the levers.
+    "faucet": Sweep(("little",), ((0.0, 0.0, 90.0), (0.0, 90.0, 90.0), (0.0, 90.0, 0.0)),
+                    cycles=4),
+}
+"""The manipulation of every task that has one (the others only grasp and lift)."""
 
 GLOVE_LAG_S: Final[float] = 0.035
 """How far (in time) the glove's finger trails a moving target in free air, s: the simulator's
@@ -110,7 +160,7 @@ STOPPED_FRACTION: Final[float] = 0.3
 """A lagging joint is felt as blocked only while it moves slower than this fraction of the
 planned speed (it has stopped against the object)."""
 
-HOOK_TASKS: Final[frozenset[str]] = frozenset({"cup"})
+HOOK_TASKS: Final[frozenset[str]] = frozenset({"cup", "wire_ball"})
 """Tasks whose grasp is a hook closed to the joint limits whatever is felt (the mug's handle
 sits inside the curled fingers): the glove's force limit (the motors' 0.784 N*m) bounds the
 squeeze, so the wearer does not stop on contact."""
@@ -132,8 +182,8 @@ class WearerConfig:
     ``squeeze_rad``: how far beyond the contact angle the wearer keeps pushing (the glove's
     stiffness turns it into grip torque).  ``timing_jitter`` / ``amplitude_jitter``: relative
     half-widths; ``finger_lag_s``: max start lag of a finger, s.  ``roll_per_m``: MCP roll lean
-    per metre of lateral object offset, rad/m.  ``manipulation_cycles``: regrasp/roll cycles
-    during the dwell.  ``manipulation_amplitude_rad``: the roll or sweep amplitude.
+    per metre of lateral object offset, rad/m.  The manipulation strokes are the task's
+    ``TASK_SWEEPS`` entry, scaled like the grasp amplitude.
     """
 
     close_s: float = 1.2
@@ -143,8 +193,6 @@ class WearerConfig:
     amplitude_jitter: float = 0.05
     finger_lag_s: float = 0.15
     roll_per_m: float = 4.0
-    manipulation_cycles: int = 3
-    manipulation_amplitude_rad: float = math.radians(18.0)
 
     def __post_init__(self) -> None:
         for name in ("close_s", "contact_lag_rad", "squeeze_rad"):
@@ -153,9 +201,8 @@ class WearerConfig:
         for name in ("timing_jitter", "amplitude_jitter"):
             if not 0.0 <= getattr(self, name) < 1.0:
                 raise SimConfigError(f"{name} must be in [0, 1), got {getattr(self, name)}")
-        if self.finger_lag_s < 0 or self.roll_per_m < 0 or self.manipulation_cycles < 1:
-            raise SimConfigError(f"finger_lag_s, roll_per_m must be >= 0 and "
-                                 f"manipulation_cycles >= 1, got {self}")
+        if self.finger_lag_s < 0 or self.roll_per_m < 0:
+            raise SimConfigError(f"finger_lag_s and roll_per_m must be >= 0, got {self}")
 
 
 @dataclass(frozen=True)
@@ -213,11 +260,13 @@ class VirtualWearer:
         synergy = TASK_SYNERGIES[task]
         if seed is None:
             close_scale, lags, amp = 1.0, np.zeros(NUM_FINGERS), np.ones(NUM_JOINTS)
+            self.amplitude_scale = 1.0
         else:
             rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 7, len(task)])
             close_scale = 1.0 + rng.uniform(-cfg.timing_jitter, cfg.timing_jitter)
             lags = rng.uniform(0.0, cfg.finger_lag_s, NUM_FINGERS)
             amp = 1.0 + rng.uniform(-cfg.amplitude_jitter, cfg.amplitude_jitter, NUM_JOINTS)
+        self.amplitude_scale = float(np.mean(amp))
         self.close_s = TASK_CLOSE_S.get(task, cfg.close_s) * close_scale
         self.finger_lags = np.repeat(lags, 3)  # (15,) per joint
         lean = float(np.clip(cfg.roll_per_m * self.offset.lateral, -0.15, 0.15))
@@ -244,37 +293,39 @@ class VirtualWearer:
 
     # ------------------------------------------------------------------ open-loop plan
     def closure(self, t: float) -> np.ndarray:
-        """``(15,)`` closing fraction in [0, 1] of each joint at ``t``."""
-        return _smooth((t - self.close_start - self.finger_lags) / self.close_s)
+        """``(15,)`` closing fraction in [0, 1] of each joint at ``t``: minimum-jerk, except
+        for the hooks (HOOK_TASKS), curled at a constant speed (see HOOK_CURL_S)."""
+        x = (t - self.close_start - self.finger_lags) / self.close_s
+        return np.clip(x, 0.0, 1.0) if self.task in HOOK_TASKS else _smooth(x)
 
     def planned_targets(self, t: float) -> np.ndarray:
         """``(15,)`` rad: the wearer's plan at ``t`` when nothing blocks the fingers."""
         a = self.closure(t)
         q = self.open + a * (self.close - self.open)
-        return self._clip(q + self._manipulation(t))
+        return self._clip(self._manipulation(t, q))
 
-    def _manipulation(self, t: float) -> np.ndarray:
-        """Offset added to the grasp during the dwell's manipulation window, ``(15,)`` rad."""
-        kind = MANIPULATION.get(self.task)
-        out = np.zeros(NUM_JOINTS)
-        if kind is None:
-            return out
+    def _manipulation(self, t: float, grasp: np.ndarray) -> np.ndarray:
+        """The grasp ``(15,)`` rad with the sweeping fingers moved along the task's sweep at
+        ``t`` (unchanged outside the dwell's manipulation window)."""
+        sweep = TASK_SWEEPS.get(self.task)
+        if sweep is None:
+            return grasp
         start = self.close_start + self.close_s + self.config.finger_lag_s
         end = self.rail.phase_end("dwell")
         if not start < t < end:
-            return out
-        cycles = self.config.manipulation_cycles
-        phase = (t - start) / (end - start) * cycles
-        frac = phase - math.floor(phase)  # 0 -> 1 inside one cycle
-        amp = self.config.manipulation_amplitude_rad
-        # Sweep: flex the sweeping fingers further (pushing the lever / the foam's end round),
-        # then release and reset for the next cycle: a ratchet that turns the object one way.
-        sweep = float(_smooth(frac / 0.6)) if frac < 0.6 else float(1 - _smooth((frac - 0.6) / 0.4))
-        for finger in SWEEP_FINGERS[self.task]:
-            out[JOINT_INDEX[f"{finger}_mcp_pitch"]] = 1.5 * amp * sweep
-            out[JOINT_INDEX[f"{finger}_pip"]] = amp * sweep
-        if self.task == "faucet":
-            out[JOINT_INDEX["thumb_mcp_pitch"]] = -amp * sweep
+            return grasp
+        out = grasp.copy()
+        n_seg = len(sweep.keyframes) + 1
+        pos = (t - start) / (end - start) * sweep.cycles * n_seg
+        seg = int(pos) % n_seg
+        s = float(_smooth(pos - math.floor(pos)))
+        for finger in sweep.fingers:
+            j = JOINT_INDEX[f"{finger}_mcp_roll"]
+            poses = [grasp[j: j + 3]] + [np.radians(k) * (1.0, self.amplitude_scale,
+                                                          self.amplitude_scale)
+                                         for k in sweep.keyframes]
+            a, b = poses[seg], poses[(seg + 1) % n_seg]
+            out[j: j + 3] = a + s * (b - a)
         return out
 
     def script(self, rate_hz: float = 50.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -365,7 +416,7 @@ def yaw_of(quat_wxyz: npt.ArrayLike) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-__all__ = ["MANIPULATION", "TASK_SYNERGIES", "ObjectOffset", "Synergy",
+__all__ = ["MANIPULATION", "TASK_SWEEPS", "TASK_SYNERGIES", "ObjectOffset", "Sweep", "Synergy",
            "VirtualWearer", "WearerCommand", "WearerConfig", "offset_from_world", "yaw_of"]
 
 

@@ -284,7 +284,11 @@ class WearerNode(Node):
         assert self._pose is not None
         layout = SceneLayout.for_task(self._hand, task_spec(e.task))
         _, xyz, yaw = self._pose
-        offset = offset_from_world(e.task, xyz, yaw, layout.object_pos, PALM_MOUNT_ROT)
+        nominal = np.asarray(layout.object_pos, dtype=np.float64)
+        obj = task_spec(e.task).obj
+        if obj.shape == "faucet":  # task/object_pose is the handle, on top of the base
+            nominal = nominal + (0.0, 0.0, 2.0 * obj.size[3])
+        offset = offset_from_world(e.task, xyz, yaw, nominal, PALM_MOUNT_ROT)
         self._wearer = VirtualWearer(e.task, e.seed, offset, hand=self._hand)
         self._t0_ns = self._now_ns()
         self._next_cmd_ns = self._t0_ns

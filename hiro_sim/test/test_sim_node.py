@@ -46,6 +46,13 @@ def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
         c = got["clock"][-1].clock
         return c.sec + c.nanosec * 1e-9
 
+    def stamp_s(msgs: list) -> float:
+        return msgs[-1].header.stamp.sec + msgs[-1].header.stamp.nanosec * 1e-9 if msgs else -1.0
+
+    # /clock keeps 10 samples, the state topics 400: after a fast burst of steps /clock is
+    # current while rail/state and joint_states are still being delivered, so wait for the
+    # readings of the last step before checking them.
+
     # stepped: nothing moves until asked; 250 control periods = 0.5 s simulated
     ros_node.spin_for(0.3)
     assert not got["state"]
@@ -64,7 +71,7 @@ def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
     ros_node.spin_for(0.2)
     step_pub.publish(UInt32(data=1000))  # 2 s
     assert ros_node.spin_until(lambda: clock_s() >= 2.5 - 1e-6, 20.0)
-    ros_node.spin_for(0.2)
+    assert ros_node.spin_until(lambda: stamp_s(got["rail"]) >= 2.5 - 0.03, 10.0)
     assert abs(got["rail"][-1].position[0] - 0.10) < 0.003
 
     # TEACH: the wearer's targets move the fingers
@@ -73,7 +80,7 @@ def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
     ros_node.spin_for(0.2)
     step_pub.publish(UInt32(data=300))
     assert ros_node.spin_until(lambda: clock_s() >= 3.1 - 1e-6, 20.0)
-    ros_node.spin_for(0.2)
+    assert ros_node.spin_until(lambda: stamp_s(got["state"]) >= 3.1 - 0.01, 10.0)
     q = joint_positions(got["state"][-1])
     assert abs(q[JOINT_INDEX["index_pip"]] - 0.8) < 0.05, q
 

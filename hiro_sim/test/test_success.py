@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from hiro_sim.rail_profile import make_rail_profile
 from hiro_sim.success import (
     JointAngleDetector,
     LiftDetector,
@@ -13,6 +14,7 @@ from hiro_sim.success import (
     RotationDetector,
     quat_angle,
 )
+from hiro_sim.task_scenes import task_spec
 
 
 def obs(t: float, z: float = 0.0, yaw: float = 0.0, hinge: float = 0.0, x: float = 0.0):
@@ -31,15 +33,31 @@ def test_lift_needs_height_and_uninterrupted_hold() -> None:
     assert not d.update(obs(4.9, z=0.43)).success
     status = d.update(obs(5.0, z=0.43))
     assert status.success and "held 2.00 s" in status.detail
-    assert d.update(obs(6.0, z=0.40)).success  # latches
+    dropped = d.update(obs(6.0, z=0.40))
+    assert dropped.success  # latches
+    assert "held 0.00 s, longest 2.00 (need 2.0)" in dropped.detail  # and says why
 
 
 def test_rotation_detector_rejects_a_thrown_object() -> None:
-    d = RotationDetector(angle_rad=math.radians(30), max_shift_m=0.1)
+    d = RotationDetector(angle_rad=math.radians(30), max_shift_m=0.1, hold_s=0.0)
     d.reset(obs(0.0))
     assert not d.update(obs(1.0, yaw=math.radians(20))).success
     assert not d.update(obs(1.0, yaw=math.radians(40), x=0.2)).success
     assert d.update(obs(2.0, yaw=math.radians(40))).success
+
+
+def test_rotation_must_be_kept_not_a_swing_that_springs_back() -> None:
+    d = RotationDetector(angle_rad=math.radians(30), hold_s=1.0)
+    d.reset(obs(0.0))
+    # A finger swings the block past 30 deg and it springs back when the finger lets go.
+    assert not d.update(obs(1.0, yaw=math.radians(40))).success
+    assert not d.update(obs(1.5, yaw=math.radians(40))).success
+    assert not d.update(obs(1.6, yaw=math.radians(5))).success
+    assert not d.update(obs(2.0, yaw=math.radians(45))).success  # the hold restarts
+    assert not d.update(obs(2.9, yaw=math.radians(45))).success
+    status = d.update(obs(3.0, yaw=math.radians(45)))
+    assert status.success and "max 45.0" in status.detail
+    assert d.update(obs(4.0, yaw=0.0)).success  # latches
 
 
 def test_faucet_detector_counts_the_unscrewing_direction_only() -> None:
@@ -47,6 +65,26 @@ def test_faucet_detector_counts_the_unscrewing_direction_only() -> None:
     d.reset(obs(0.0, hinge=0.3))
     assert not d.update(obs(1.0, hinge=0.3 - math.radians(90))).success
     assert d.update(obs(2.0, hinge=0.3 + math.radians(46))).success
+
+
+def test_faucet_detector_ignores_what_the_descent_turns() -> None:
+    d = JointAngleDetector(angle_rad=math.radians(45), baseline_after_s=4.0)
+    d.reset(obs(10.0, hinge=0.0))
+    # The hand coming down nudges the handle by 50 deg: not counted.
+    status = d.update(obs(12.0, hinge=math.radians(50)))
+    assert not status.success and "not counted" in status.detail
+    assert not d.update(obs(14.0, hinge=math.radians(50))).success  # baseline taken here
+    assert not d.update(obs(15.0, hinge=math.radians(90))).success  # 40 deg by the hand
+    status = d.update(obs(16.0, hinge=math.radians(96)))
+    assert status.success and "46.0 deg by the hand" in status.detail
+
+
+def test_the_faucet_task_waits_for_the_slowest_descent() -> None:
+    spec = task_spec("faucet")
+    detector = spec.detector()
+    assert isinstance(detector, JointAngleDetector)
+    slowest = max(make_rail_profile("faucet", seed).phase_start("dwell") for seed in range(1, 200))
+    assert slowest <= detector.baseline_after_s <= slowest + 2.0
 
 
 def test_quat_angle() -> None:
@@ -59,3 +97,11 @@ def test_quat_angle() -> None:
 def test_invalid_thresholds_are_rejected(bad) -> None:
     with pytest.raises(ValueError, match="lift_m"):
         LiftDetector(**bad)
+
+
+@pytest.mark.parametrize("make", [lambda: RotationDetector(hold_s=-1.0),
+                                  lambda: JointAngleDetector(baseline_after_s=-0.5),
+                                  lambda: JointAngleDetector(angle_rad=0.0)])
+def test_invalid_rotation_and_hinge_thresholds_are_rejected(make) -> None:
+    with pytest.raises(ValueError, match="must be"):
+        make()

@@ -14,7 +14,9 @@ from hiro_sim.rail_profile import PHASES, TASK_TIMING, RailTiming, make_rail_pro
 from hiro_sim.task_scenes import RAIL_MAX_SPEED_MPS, RAIL_TRAVEL_M, TASKS, task_spec
 from hiro_sim.wearer import (
     MANIPULATION,
+    TASK_SWEEPS,
     ObjectOffset,
+    Sweep,
     VirtualWearer,
     episode_plan,
     offset_from_world,
@@ -99,8 +101,33 @@ def test_manipulation_tasks_move_during_the_dwell(task: str) -> None:
     assert w.phase(start + 0.5) in ("rotating", "unscrewing")
 
 
+def test_the_faucet_stroke_goes_through_its_keyframes_and_only_moves_its_finger() -> None:
+    w = VirtualWearer("faucet", None)
+    sweep = TASK_SWEEPS["faucet"]
+    t, q, _ = w.script(200.0)
+    start = w.close_start + w.close_s + w.config.finger_lag_s
+    window = q[(t > start) & (t < w.rail.phase_end("dwell"))]
+    j = JOINT_INDEX["little_mcp_roll"]
+    for roll, pitch, pip in sweep.keyframes:  # every keyframe is reached (within 1 deg)
+        err = np.abs(np.degrees(window[:, j: j + 3]) - (roll, pitch, pip)).max(axis=1)
+        assert err.min() < 1.0
+    others = np.delete(window, [j, j + 1, j + 2], axis=1)
+    assert np.ptp(others, axis=0).max() == 0.0
+    # The stroke ends where it began (the open little finger): a ratchet, not a drift.
+    assert np.degrees(np.abs(q[t > w.rail.phase_end("dwell")][:, j: j + 3])).max() < 1e-6
+
+
+@pytest.mark.parametrize("bad", [dict(fingers=()), dict(keyframes=()), dict(cycles=0),
+                                 dict(fingers=("pinky",)), dict(keyframes=((0.0, 1.0),)),
+                                 dict(keyframes=((0.0, math.nan, 0.0),))])
+def test_bad_sweeps_are_rejected(bad) -> None:
+    args = dict(fingers=("little",), keyframes=((0.0, 90.0, 0.0),), cycles=2) | bad
+    with pytest.raises(SimConfigError):
+        Sweep(**args)
+
+
 def test_contact_freezes_a_blocked_joint_at_a_bounded_squeeze() -> None:
-    w = VirtualWearer("wire_ball", 4)
+    w = VirtualWearer("tennis_ball", 4)  # a task that closes on contact
     t = w.close_start + w.close_s + 0.5
     plan = w.planned_targets(t)
     blocked = w.open.copy()  # the object stopped every finger at the pre-shape
@@ -121,7 +148,7 @@ def test_contact_freezes_a_blocked_joint_at_a_bounded_squeeze() -> None:
 
 
 def test_late_or_stale_readings_are_not_felt_as_contact() -> None:
-    w = VirtualWearer("wire_ball", 4)
+    w = VirtualWearer("tennis_ball", 4)  # a task that closes on contact
     t = w.close_start + 0.6 * w.close_s
     # Commands every 10 ms up to t; the hand follows the plan 80 ms late (a slow node), still
     # moving at the planned speed: no contact although it trails the targets.

@@ -13,6 +13,8 @@ from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation
 from hiro_sim.wearer import VirtualWearer, run_episode
 
+from hiro_sim import wearer as wearer_module
+
 
 def test_in_process_wearer_episode_moves_hand_and_rail_in_teach() -> None:
     runner = HandSimRunner(Simulation("cup", seed=3))
@@ -42,6 +44,32 @@ def test_in_process_wearer_lifts_the_cup() -> None:
         result = run_episode(runner, VirtualWearer("cup", seed))
         details.append((seed, result.success, result.detail))
     assert all(ok for _, ok, _ in details), details
+
+
+@pytest.mark.parametrize(("task", "seed"), [("wire_ball", 6), ("foam_rotate", 3), ("faucet", 2)])
+def test_in_process_wearer_succeeds_on_the_other_tasks(task: str, seed: int) -> None:
+    """The hook (wire ball), the three lower fingers' strokes (foam) and the little finger's
+    regrasp strokes (faucet) succeed by the task's own detector (README: 7/10, 8/10, 7/10)."""
+    runner = HandSimRunner(Simulation(task, seed=seed))
+    runner.reset(task, seed)
+    result = run_episode(runner, VirtualWearer(task, seed))
+    assert result.success, result.detail
+
+
+def test_faucet_fails_when_the_fingers_do_not_move(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same faucet episodes (rail profile, open hand) without the fingers' strokes: the
+    descent to the handle and the dwell must not count as unscrewing."""
+    monkeypatch.delitem(wearer_module.TASK_SWEEPS, "faucet")
+    runner = HandSimRunner(Simulation("faucet", seed=1))
+    for seed in (1, 2, 3):
+        runner.reset("faucet", seed)
+        wearer = VirtualWearer("faucet", seed)
+        trace: list[tuple[float, np.ndarray, float]] = []
+        result = run_episode(runner, wearer, trace=trace)
+        assert not result.success, (seed, result.detail)
+        still = np.array([q for _, q, _ in trace])
+        assert np.abs(still).max() < np.radians(3.0)  # the fingers really stayed open
+        assert min(r for _, _, r in trace) == pytest.approx(wearer.rail.grasp_height, abs=0.003)
 
 
 @pytest.mark.e2e

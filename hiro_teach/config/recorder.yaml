@@ -18,3 +18,4 @@ recorder:
     calibration_file: ""           # the driver's calibration YAML, copied into every bag
     default_task: ""
     default_operator: ""
+    diagnostics_rate_hz: 1.0       # the recorder's own /diagnostics (state, queue, drops, CPU)

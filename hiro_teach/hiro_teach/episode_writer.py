@@ -132,6 +132,11 @@ class EpisodeWriter:
             self._fail(err)
         self.counts[spec.name] = 0
 
+    @property
+    def last_flush(self) -> float:
+        """``time.monotonic()`` of the last flush (or of ``open()``)."""
+        return self._last_flush
+
     def has_topic(self, name: str) -> bool:
         return name in self._connections
 

@@ -48,6 +48,9 @@ DEFAULT_TOPICS: tuple[str, ...] = (
     T.RAIL_STATE, T.DIAGNOSTICS,
 )
 
+IDLE_SLEEP_S = 0.02
+"""How long the writer thread sleeps on an empty queue while recording (s)."""
+
 SESSION_FILE = "session.yaml"
 DISCARDED_DIR = ".discarded"
 
@@ -74,6 +77,7 @@ class RecorderConfig:
     flush_period_s: the most a SIGKILL loses (s).  fsync: also survive power loss.
     calibration_file: the driver's calibration YAML copied into each bag ("" = none).
     default_task/default_operator: used when a StartEpisode request leaves them empty.
+    diagnostics_rate_hz: how often the node publishes its ``/diagnostics`` (Hz, 0.1-10).
     """
 
     output_dir: str = "~/hiro_demos"
@@ -86,6 +90,7 @@ class RecorderConfig:
     calibration_file: str = ""
     default_task: str = ""
     default_operator: str = ""
+    diagnostics_rate_hz: float = 1.0
 
     def __post_init__(self) -> None:
         if not self.output_dir:
@@ -98,6 +103,9 @@ class RecorderConfig:
             raise ValueError(f"queue_size must be >= 10, got {self.queue_size}")
         if not 0.05 <= self.flush_period_s <= 1.0:
             raise ValueError(f"flush_period_s must be in [0.05, 1.0] s, got {self.flush_period_s}")
+        if not 0.1 <= self.diagnostics_rate_hz <= 10.0:
+            raise ValueError(f"diagnostics_rate_hz must be in [0.1, 10] Hz, got "
+                             f"{self.diagnostics_rate_hz}")
         if not self.topics:
             raise ValueError("topics must name at least one topic")
         for entry in self.topics:
@@ -121,6 +129,38 @@ class EpisodeResult:
     counts: dict[str, int]
     dropped: dict[str, int]
     error: str = ""
+    lost: dict[str, int] = field(default_factory=dict)
+    """Messages DDS reported lost before they reached the recorder (``message_lost`` events:
+    a best-effort sample or a reliable one the publisher's history overwrote), per topic."""
+
+
+@dataclass(frozen=True)
+class RecorderStats:
+    """A snapshot of the recorder for its ``/diagnostics`` (see :meth:`Recorder.stats`).
+
+    Counts are of the open episode (or the last one when idle); ``received`` counts every
+    message offered while recording (written + dropped + still queued).
+    """
+
+    state: str  # "idle" | "recording"
+    episode: int | None
+    queue_depth: int
+    queue_capacity: int
+    received: dict[str, int]
+    written: dict[str, int]
+    dropped: dict[str, int]
+    lost: dict[str, int]
+    bytes_written: int
+    write_rate_msg_s: float  # messages written per second since the previous snapshot
+    write_rate_bytes_s: float
+    last_flush_age_s: float | None  # None when no episode is open
+    flush_period_s: float
+    error: str  # the last write error ("" = none)
+    disk_full: bool
+    max_wakeup_delay_s: float = 0.0
+    """The longest the writer thread woke up late from a short sleep in this episode (s): how
+    long this process was descheduled.  A stall longer than a publisher's history (depth /
+    rate) loses reliable messages in DDS; see ``messages_lost_dds``."""
 
 
 @dataclass
@@ -163,6 +203,13 @@ class Recorder:
         self._active: _Active | None = None
         self._recording = False  # read without the lock by offer(): a plain bool is atomic
         self._dropped: dict[str, int] = {}
+        self._received: dict[str, int] = {}
+        self._lost: dict[str, int] = {}
+        self._last_error = ""
+        self._disk_full = False
+        self._max_wakeup_delay = 0.0
+        self._rate_mark = (time.monotonic(), 0, 0)  # (t, messages, bytes) of the last stats()
+        self._last_writer: EpisodeWriter | None = None
         self.results: list[EpisodeResult] = []
         self._thread = threading.Thread(target=self._run, name="hiro_teach_writer", daemon=True)
         self._thread.start()
@@ -172,11 +219,48 @@ class Recorder:
         """Queue one message for the open episode; False when not recording or dropped."""
         if not self._recording:
             return False
+        received = self._received
+        received[topic] = received.get(topic, 0) + 1
         if len(self._queue) >= self.config.queue_size:
             self._dropped[topic] = self._dropped.get(topic, 0) + 1
             return False
         self._queue.append((topic, log_time_ns, data))
         return True
+
+    def note_lost(self, topic: str, count: int) -> None:
+        """Count ``count`` messages of ``topic`` that DDS reported lost (while recording)."""
+        if self._recording and count > 0:
+            self._lost[topic] = self._lost.get(topic, 0) + count
+
+    def stats(self, now: float | None = None) -> RecorderStats:
+        """A snapshot for diagnostics (any thread; counts may be a message apart)."""
+        now = time.monotonic() if now is None else now
+        active = self._active
+        writer = active.writer if active is not None else self._last_writer
+        written = dict(writer.counts) if writer is not None else {}
+        n_msgs = writer.message_count if writer is not None else 0
+        n_bytes = writer.bytes_written if writer is not None else 0
+        t0, m0, b0 = self._rate_mark
+        if n_msgs < m0 or n_bytes < b0:  # a new episode started since the last snapshot
+            m0 = b0 = 0
+        dt = max(now - t0, 1e-6)
+        self._rate_mark = (now, n_msgs, n_bytes)
+        flush_age = None
+        if active is not None and active.writer.is_open:
+            flush_age = max(0.0, now - active.writer.last_flush)
+        dropped = self._dropped_total(active) if active is not None else (
+            dict(self.results[-1].dropped) if self.results else {})
+        return RecorderStats(
+            state="recording" if self._recording else "idle",
+            episode=active.index if active is not None else (
+                self.results[-1].index if self.results else None),
+            queue_depth=len(self._queue), queue_capacity=self.config.queue_size,
+            received=dict(self._received), written=written, dropped=dropped,
+            lost=dict(self._lost), bytes_written=n_bytes,
+            write_rate_msg_s=(n_msgs - m0) / dt, write_rate_bytes_s=(n_bytes - b0) / dt,
+            last_flush_age_s=flush_age, flush_period_s=self.config.flush_period_s,
+            error=self._last_error, disk_full=self._disk_full,
+            max_wakeup_delay_s=self._max_wakeup_delay)
 
     @property
     def recording(self) -> bool:
@@ -223,7 +307,10 @@ class Recorder:
 
             self._control(open_bag, timeout)
             self._active = _Active(index, path, writer, meta)
-            self._dropped = {}
+            self._last_writer = writer
+            self._dropped, self._received, self._lost = {}, {}, {}
+            self._last_error, self._disk_full = "", False
+            self._max_wakeup_delay = 0.0
             self._recording = True
             return index, path
 
@@ -241,6 +328,7 @@ class Recorder:
             def close_bag() -> None:
                 dropped = self._dropped_total(active)
                 custom["hiro.dropped_count"] = str(sum(dropped.values()))
+                custom["hiro.dds_lost_count"] = str(sum(self._lost.values()))
                 if active.writer.is_open:
                     active.writer.close(custom)
 
@@ -292,7 +380,7 @@ class Recorder:
         dropped = self._dropped_total(active)
         result = EpisodeResult(active.index, active.path, active.writer.message_count,
                                sum(dropped.values()), dict(active.writer.counts), dropped,
-                               active.error)
+                               active.error, dict(self._lost))
         self._active = None
         self.results.append(result)
         self._write_session_file(active, label, result)
@@ -309,13 +397,21 @@ class Recorder:
             raise box[0]
 
     def _run(self) -> None:
-        # Polls instead of blocking on a condition: an idle wait of 2 ms while recording
-        # (50 ms otherwise) is cheap, and the producer never takes a lock.
+        # Polls instead of blocking on a condition, so the producer never takes a lock.  An
+        # empty queue sleeps IDLE_SLEEP_S: the queue holds seconds of messages and a flush is
+        # due only every flush_period_s, so a short poll would only burn CPU (and the GIL)
+        # that the executor thread needs.
+        idle = min(IDLE_SLEEP_S, self.config.flush_period_s / 10)
         while True:
             try:
                 item = self._queue.popleft()
             except IndexError:
-                time.sleep(0.002 if self._recording else 0.05)
+                nap = idle if self._recording else 0.05
+                t0 = time.monotonic()
+                time.sleep(nap)
+                late = time.monotonic() - t0 - nap
+                if late > self._max_wakeup_delay and self._recording:
+                    self._max_wakeup_delay = late  # the process was descheduled this long
                 item = None
             if item is _STOP:
                 return
@@ -339,8 +435,9 @@ class Recorder:
             except TeachError as err:
                 # Disk full or a failed write: the episode is aborted (what was flushed stays
                 # recoverable), every later message of it is counted as dropped.
-                active.error = str(err)
-                level = "disk full" if isinstance(err, DiskFullError) else "write failed"
+                active.error = self._last_error = str(err)
+                self._disk_full = isinstance(err, DiskFullError)
+                level = "disk full" if self._disk_full else "write failed"
                 self.log.error(f"{level}: {err}")
                 if item is not None:
                     active.dropped[item[0]] = active.dropped.get(item[0], 0) + 1
@@ -362,6 +459,10 @@ class Recorder:
             "task": active.metadata.task, "operator": active.metadata.operator,
             "success": label, "message_count": result.message_count,
             "dropped_count": result.dropped_count, "error": result.error,
+            "counts": dict(sorted(result.counts.items())),
+            "dropped": dict(sorted(result.dropped.items())),
+            "dds_lost": dict(sorted(result.lost.items())),
+            "max_wakeup_delay_s": round(self._max_wakeup_delay, 3),
             "time": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
         try:
             tmp = path.with_suffix(".yaml.tmp")
@@ -380,3 +481,62 @@ def software_version() -> str:
     except PackageNotFoundError:
         rosbags = "?"
     return f"hiro_teach {__version__}, rosbags {rosbags}"
+
+
+OK, WARN, ERROR = 0, 1, 2
+"""``diagnostic_msgs/DiagnosticStatus`` levels (bytes 0/1/2), without importing the message."""
+
+
+def diagnostic_values(stats: RecorderStats, cpu_fraction: float | None
+                      ) -> tuple[int, str, dict[str, str]]:
+    """The recorder's health as ``(level, message, key/values)`` for ``/diagnostics``.
+
+    ERROR: a write error or a full disk (the episode was aborted).  WARN: any message dropped
+    by the recorder's queue or reported lost by DDS, or (while recording) a flush older than
+    2 x ``flush_period_s`` (the writer thread is stuck or the disk is slow).  ``cpu_fraction``:
+    the process's CPU use since the previous report, in cores (1.0 = one core busy).
+    """
+    dropped, lost = sum(stats.dropped.values()), sum(stats.lost.values())
+    episode = "-" if stats.episode is None else str(stats.episode)
+    values: dict[str, str] = {
+        "state": stats.state, "episode": episode,
+        "queue_depth": str(stats.queue_depth), "queue_capacity": str(stats.queue_capacity),
+        "messages_received": str(sum(stats.received.values())),
+        "messages_written": str(sum(stats.written.values())),
+        "messages_dropped": str(dropped), "messages_lost_dds": str(lost),
+        "bytes_written": str(stats.bytes_written),
+        "write_rate_msg_s": f"{stats.write_rate_msg_s:.1f}",
+        "write_rate_mb_s": f"{stats.write_rate_bytes_s / 1e6:.3f}",
+        "last_flush_age_s": "-" if stats.last_flush_age_s is None
+        else f"{stats.last_flush_age_s:.3f}",
+        "flush_period_s": f"{stats.flush_period_s:g}",
+        "cpu_percent": "-" if cpu_fraction is None else f"{cpu_fraction * 100:.1f}",
+        "max_wakeup_delay_s": f"{stats.max_wakeup_delay_s:.3f}",
+        "error": stats.error or "none",
+    }
+    for topic in sorted(set(stats.received) | set(stats.written) | set(stats.dropped)
+                        | set(stats.lost)):
+        values[f"written {topic}"] = str(stats.written.get(topic, 0))
+        values[f"dropped {topic}"] = str(stats.dropped.get(topic, 0))
+        values[f"lost_dds {topic}"] = str(stats.lost.get(topic, 0))
+    stale = (stats.state == "recording" and stats.last_flush_age_s is not None
+             and stats.last_flush_age_s > 2 * stats.flush_period_s)
+    if stats.error:
+        level = ERROR
+        message = ("disk full: " if stats.disk_full else "write error: ") + stats.error
+    elif dropped or lost or stale:
+        level = WARN
+        parts = []
+        if dropped:
+            parts.append(f"{dropped} dropped (queue full)")
+        if lost:
+            parts.append(f"{lost} lost in DDS")
+        if stale:
+            parts.append(f"last flush {stats.last_flush_age_s:.2f} s ago "
+                         f"(> 2 x {stats.flush_period_s:g} s)")
+        message = f"{stats.state} episode {episode}: " + ", ".join(parts)
+    else:
+        level = OK
+        message = (f"recording episode {episode}" if stats.state == "recording"
+                   else "idle")
+    return level, message, values

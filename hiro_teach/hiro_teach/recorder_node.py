@@ -2,12 +2,20 @@
 
 Thin ROS glue around :class:`hiro_teach.recorder.Recorder`.  Subscriptions take raw CDR bytes
 (no deserialisation) and hand them with their receive time (this node's clock) to the
-recorder's bounded queue.  Services (own callback group, a second executor thread, so episode
-control never stalls the subscriptions):
+recorder's bounded queue.  Services (own callback group, on the same single-threaded
+executor; they only hand work to the writer thread):
 
 * ``recorder/start_episode`` (hiro_interfaces/srv/StartEpisode)
 * ``recorder/stop_episode``  (hiro_interfaces/srv/StopEpisode)
 * ``recorder/discard_episode`` (std_srvs/srv/Trigger)
+
+Publishes ``/diagnostics`` (``diagnostics_rate_hz``): state, episode, queue, messages
+received/written/dropped/lost per topic, bytes, write rate, last flush age, the process's CPU
+use; WARN on any drop or loss or a stale flush, ERROR on a write error or a full disk.
+
+Every subscription also listens to DDS's ``message_lost`` event, so a message that never
+reached the recorder (a best-effort sample dropped in transport, a reliable one overwritten in
+the publisher's history) is counted per topic too, not only the recorder's own queue drops.
 
 SIGINT/SIGTERM finalise the open episode (success "unknown") before the process exits.
 """
@@ -15,11 +23,14 @@ SIGINT/SIGTERM finalise the open episode (success "unknown") before the process 
 from __future__ import annotations
 
 import importlib
+import time
 from typing import Any
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from hiro_msgs_py.node_utils import declare_config
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -30,7 +41,7 @@ from hiro_msgs_py import qos as Q
 from hiro_msgs_py import topics as T
 from hiro_teach.episode_writer import TopicSpec
 from hiro_teach.errors import TeachError
-from hiro_teach.recorder import Recorder, RecorderConfig, parse_topic_entry
+from hiro_teach.recorder import Recorder, RecorderConfig, diagnostic_values, parse_topic_entry
 
 SUBSCRIPTION_DEPTH = 1000
 """KEEP_LAST history of each subscription: 5 s of a 200 Hz joint stream (a reliable reader that
@@ -91,6 +102,11 @@ class RecorderNode(Node):
         self._best_effort: dict[str, bool] = {}
         self._refresh_subscriptions()
         self.create_timer(1.0, self._refresh_subscriptions, callback_group=self._srv_group)
+        self._diag_pub = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS,
+                                               Q.to_rclpy(Q.DIAGNOSTICS_QOS))
+        self._cpu_mark = (time.monotonic(), time.process_time())
+        self.create_timer(1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics,
+                          callback_group=self._srv_group)
         self.create_service(StartEpisode, T.START_EPISODE, self._on_start,
                             callback_group=self._srv_group)
         self.create_service(StopEpisode, T.STOP_EPISODE, self._on_stop,
@@ -129,6 +145,9 @@ class RecorderNode(Node):
                     continue
                 if not best_effort and self.recorder.recording:
                     continue  # upgrading to reliable mid-episode could lose messages; wait
+                self.get_logger().info(
+                    f"topic {resolved}: publishers offer "
+                    f"{'best effort' if best_effort else 'reliable'}; subscription follows")
                 self.destroy_subscription(self._subs.pop(resolved))
             self._subscribe(name, resolved, msgtype, best_effort)
 
@@ -149,8 +168,14 @@ class RecorderNode(Node):
         def callback(data: bytes, _topic: str = resolved) -> None:
             offer(_topic, clock.now().nanoseconds, data)
 
+        note_lost = self.recorder.note_lost
+
+        def on_lost(info: Any, _topic: str = resolved) -> None:
+            note_lost(_topic, int(info.total_count_change))
+
         self._subs[resolved] = self.create_subscription(
-            cls, resolved, callback, qos, raw=True, callback_group=self._sub_group)
+            cls, resolved, callback, qos, raw=True, callback_group=self._sub_group,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
         self._names[name] = resolved
         self._types[resolved] = msgtype
         self._best_effort[resolved] = best_effort
@@ -163,6 +188,29 @@ class RecorderNode(Node):
                         for p in self.get_publishers_info_by_topic(resolved))
             specs.append(TopicSpec(resolved, msgtype, qos))
         return specs
+
+    # -- diagnostics -------------------------------------------------------------------------
+    def _cpu_fraction(self) -> float | None:
+        """CPU time of this process (all threads) per wall second since the last call."""
+        now, cpu = time.monotonic(), time.process_time()
+        t0, c0 = self._cpu_mark
+        self._cpu_mark = (now, cpu)
+        return (cpu - c0) / (now - t0) if now > t0 else None
+
+    def _publish_diagnostics(self) -> None:
+        level, message, values = diagnostic_values(self.recorder.stats(), self._cpu_fraction())
+        values["session"] = str(self.recorder.session_dir)
+        values["storage"] = self.config.storage
+        status = DiagnosticStatus()
+        status.level = bytes([level])
+        status.name = f"{self.get_name()}: recording"
+        status.hardware_id = str(self.recorder.session_dir)
+        status.message = message
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [status]
+        self._diag_pub.publish(msg)
 
     # -- services ----------------------------------------------------------------------------
     def _on_start(self, request: StartEpisode.Request, response: StartEpisode.Response
@@ -192,12 +240,14 @@ class RecorderNode(Node):
         response.message_count, response.dropped_count = result.message_count, result.dropped_count
         response.success = not result.error
         counts = ", ".join(f"{t}={n}" for t, n in sorted(result.counts.items()))
+        lost = sum(result.lost.values())
         response.message = result.error or (
             f"episode {result.index}: {result.message_count} messages ({counts}), "
-            f"{result.dropped_count} dropped")
+            f"{result.dropped_count} dropped" + (f", {lost} lost in DDS {result.lost}" if lost
+                                                 else ""))
         if result.error:
             self.get_logger().error(f"stop_episode: {result.error}")
-        elif result.dropped_count:
+        elif result.dropped_count or result.lost:
             self.get_logger().warn(f"{response.message}: dropped per topic {result.dropped}")
         else:
             self.get_logger().info(response.message)
@@ -232,8 +282,9 @@ def main(args: list[str] | None = None) -> int:
             rclpy.logging.get_logger("recorder").fatal(f"cannot start: {err}")
             return 1
         # One thread: rclpy's MultiThreadedExecutor costs about twice the CPU and lost joint
-        # states under load in bench_teach; episode control blocks it only for the writer
-        # thread's hand-over (ms), while recording is off.
+        # states under load in bench_teach; rclpy.experimental.EventsExecutor never answered
+        # the episode services (rclpy 7.1.6).  Episode control blocks the executor only for
+        # the writer thread's hand-over (ms), while recording is off.
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()

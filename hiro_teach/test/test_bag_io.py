@@ -5,15 +5,25 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from hiro_msgs_py.joints import JOINT_NAMES
 from hiro_teach.episode_stats import nearest_skew_s, topic_stats
 from hiro_teach.episode_writer import EpisodeWriter, TopicSpec
 from hiro_teach.errors import BagError, DiskFullError, NeedsRecoveryError, RecorderError
-from hiro_teach.recorder import Recorder, RecorderConfig
+from hiro_teach.recorder import (
+    ERROR,
+    OK,
+    WARN,
+    Recorder,
+    RecorderConfig,
+    RecorderStats,
+    diagnostic_values,
+)
 from hiro_teach.recovery import recover_episode
 from hiro_teach.replay import schedule_s, tracking_error
 from hiro_teach.tools import episodes_main, export_csv_main, recover_main
@@ -115,10 +125,28 @@ def test_recorder_core_drops_are_counted_and_indices_continue(tmp_path):
     assert index == 0
     data = js_bytes(0, 1)
     offered = sum(rec.offer("/joint_states", 10 + i, data) for i in range(5000))
+    rec.note_lost("/joint_states", 3)  # what the node's DDS message_lost events report
     result = rec.stop_episode(success=True)
     assert result.message_count == offered
     assert result.dropped_count == 5000 - offered  # every message is written or counted
-    assert bag_io.read_custom_data(path)["hiro.dropped_count"] == str(result.dropped_count)
+    assert result.lost == {"/joint_states": 3}
+    custom = bag_io.read_custom_data(path)
+    assert custom["hiro.dropped_count"] == str(result.dropped_count)
+    assert custom["hiro.dds_lost_count"] == "3"
+    stats = rec.stats()  # idle now: the last episode's figures stay visible
+    assert (stats.state, stats.episode, stats.queue_capacity) == ("idle", 0, 10)
+    assert stats.received == {"/joint_states": 5000}
+    assert stats.written == {"/joint_states": offered}
+    assert stats.dropped == {"/joint_states": 5000 - offered}
+    assert stats.bytes_written == offered * len(data) and stats.last_flush_age_s is None
+    level, message, values = diagnostic_values(stats, 0.25)
+    if 5000 - offered:
+        assert level == WARN and f"{5000 - offered} dropped" in message
+    assert "3 lost in DDS" in message and level == WARN
+    assert values["dropped /joint_states"] == str(5000 - offered)
+    assert values["lost_dds /joint_states"] == "3" and values["cpu_percent"] == "25.0"
+    session = yaml.safe_load((tmp_path / "s" / "session.yaml").read_text())
+    assert session["episodes"][-1]["dds_lost"] == {"/joint_states": 3}
     rec.close()
     rec2 = Recorder(cfg)  # the same session continues numbering, nothing overwritten
     assert rec2.start_episode(specs)[0] == 1
@@ -131,6 +159,26 @@ def test_recorder_core_drops_are_counted_and_indices_continue(tmp_path):
                                                                       "episode_0001"]
 
 
+def test_diagnostic_levels():
+    base = RecorderStats(
+        state="recording", episode=4, queue_depth=3, queue_capacity=2000,
+        received={"/a": 10}, written={"/a": 7}, dropped={}, lost={}, bytes_written=700,
+        write_rate_msg_s=7.0, write_rate_bytes_s=700.0, last_flush_age_s=0.2,
+        flush_period_s=0.5, error="", disk_full=False)
+    level, message, values = diagnostic_values(base, 0.1)
+    assert (level, message) == (OK, "recording episode 4")
+    assert values["queue_depth"] == "3" and values["written /a"] == "7"
+    assert values["messages_received"] == "10" and values["write_rate_mb_s"] == "0.001"
+    stale = replace(base, last_flush_age_s=1.2)  # > 2 x flush_period_s
+    level, message, _ = diagnostic_values(stale, 0.1)
+    assert level == WARN and "last flush 1.20 s ago" in message
+    assert diagnostic_values(replace(stale, state="idle"), None)[0] == OK
+    level, message, _ = diagnostic_values(replace(base, dropped={"/a": 2}), None)
+    assert level == WARN and "2 dropped (queue full)" in message
+    level, message, _ = diagnostic_values(replace(base, error="x: write failed (EIO)"), None)
+    assert level == ERROR and message == "write error: x: write failed (EIO)"
+
+
 def test_config_validation_shows_bad_value():
     with pytest.raises(ValueError, match="'zip'"):
         RecorderConfig(storage="zip")
@@ -138,6 +186,8 @@ def test_config_validation_shows_bad_value():
         RecorderConfig(flush_period_s=5.0)
     with pytest.raises(ValueError, match="pkg/msg/Type"):
         RecorderConfig(topics=["x=Bad"])
+    with pytest.raises(ValueError, match="diagnostics_rate_hz.*50"):
+        RecorderConfig(diagnostics_rate_hz=50)
 
 
 @pytest.fixture
@@ -170,6 +220,8 @@ def test_full_disk_is_a_clear_error_and_earlier_episodes_stay(small_disk):
     result = rec.stop_episode(success=True)
     assert "disk full" in result.error and "episode_0001" in result.error
     assert "\n" not in result.error
+    level, message, values = diagnostic_values(rec.stats(), None)
+    assert level == ERROR and message.startswith("disk full: ") and "episode_0001" in message
     rec.close()
     with bag_io.open_episode(small_disk / "s" / "episode_0000") as ep:
         assert ep.message_count == 20 and ep.metadata.success == "true"

@@ -259,3 +259,81 @@ def test_sigterm_finalises_and_discard(ros_node, start_exe, tmp_path):
                     pubs.sent[T.JOINT_STATES])
     assert len(list((tmp_path / "s1" / ".discarded").iterdir())) == 1
     assert bag_io.list_episodes(tmp_path / "s1") == [bag]
+
+
+RECORDER_STATUS = "recorder: recording"
+
+
+def test_diagnostics_state_counts_and_dds_loss(ros_node, start_exe, tmp_path):
+    """The recorder's /diagnostics over DDS: idle -> recording with per-topic counts, then a
+    stalled recorder (SIGSTOP) loses best-effort images in DDS: counted per topic, WARN, and
+    written + lost == published."""
+    import yaml
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from hiro_interfaces.srv import StopEpisode
+
+    seen: list[tuple[int, str, dict[str, str]]] = []
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            if s.name == RECORDER_STATUS:
+                seen.append((s.level[0], s.message, {kv.key: kv.value for kv in s.values}))
+
+    ros_node.node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, on_diag,
+                                      Q.to_rclpy(Q.DIAGNOSTICS_QOS))
+
+    def wait_status(pred, what: str, timeout: float = 15.0):  # noqa: ANN001, ANN202
+        start = len(seen)
+        ok = ros_node.spin_until(lambda: any(pred(*x) for x in seen[start:]), timeout)
+        assert ok, f"no recorder diagnostics with {what}; last: {seen[-1:] or 'none'}"
+        return next(x for x in reversed(seen[start:]) if pred(*x))
+
+    proc = start_recorder(start_exe, tmp_path, "-p", "diagnostics_rate_hz:=5.0")
+    pubs = Publishers(ros_node.node)
+    start_cli, stop_cli, _ = clients(ros_node)
+    wait_matched(ros_node, pubs)
+    level, _, v = wait_status(lambda lv, m, v: v["state"] == "idle", "state idle")
+    assert level == DiagnosticStatus.OK[0] and v["episode"] == "-"
+    assert v["queue_capacity"] == "2000" and v["error"] == "none"
+
+    start_episode(ros_node, start_cli)
+    record(ros_node, pubs, 50)  # 50 joint states, 10 images, 10 joint steps
+    level, message, v = wait_status(
+        lambda lv, m, v: v.get("written /joint_states") == "50"
+        and v.get("written /camera/image_raw") == "10", "all 60 messages written")
+    assert v["state"] == "recording" and v["episode"] == "0"
+    assert v["dropped /joint_states"] == "0" and v["messages_lost_dds"] == "0"
+    assert int(v["bytes_written"]) > 10 * H * W * 3
+    assert float(v["cpu_percent"]) > 0 and v["last_flush_age_s"] != "-"
+    # OK unless a loaded machine delayed a flush beyond 2 x flush_period_s (then it says so)
+    assert level == DiagnosticStatus.OK[0] or "last flush" in message, message
+
+    # Stall the recorder (all its threads) while 30 best-effort frames go out.
+    sent_before = len(pubs.sent[T.CAMERA_IMAGE])
+    os.killpg(proc.popen.pid, signal.SIGSTOP)
+    try:
+        for _ in range(30):
+            pubs.publish_one(with_image=True)
+            ros_node.spin_for(1 / 30)
+    finally:
+        os.killpg(proc.popen.pid, signal.SIGCONT)
+    ros_node.spin_for(0.5)
+    record(ros_node, pubs, 25)  # later frames reveal a gap at the end of the stall
+    sent = len(pubs.sent[T.CAMERA_IMAGE])
+    level, message, v = wait_status(
+        lambda lv, m, v: int(v.get("lost_dds /camera/image_raw", "0")) > 0
+        and int(v["written /camera/image_raw"]) + int(v["lost_dds /camera/image_raw"]) == sent,
+        "every frame written or counted lost")
+    assert level == DiagnosticStatus.WARN[0] and "lost in DDS" in message, message
+    lost = int(v["lost_dds /camera/image_raw"])
+    assert 0 < lost <= sent - sent_before
+    stop = ros_node.call(stop_cli, StopEpisode.Request(success_label=True))
+    assert stop.success and "lost in DDS" in stop.message, stop.message
+    entry = yaml.safe_load((tmp_path / "s1" / "session.yaml").read_text())["episodes"][-1]
+    assert entry["dds_lost"]["/camera/image_raw"] == lost
+    with bag_io.open_episode(stop.bag_path) as ep:
+        assert ep.topic_info(T.CAMERA_IMAGE).count == sent - lost
+        assert ep.custom_data["hiro.dds_lost_count"] == str(sum(entry["dds_lost"].values()))
+        assert ep.topic_info(T.DIAGNOSTICS).count > 0  # its own status is recorded too
+    wait_status(lambda lv, m, v: v["state"] == "idle" and v["episode"] == "0", "idle again")

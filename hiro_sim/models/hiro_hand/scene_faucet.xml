@@ -10,7 +10,7 @@
   </visual>
   <default>
     <default class="hand">
-      <geom friction="1.2 0.01 0.001" condim="4" material="printed" contype="2" conaffinity="1" />
+      <geom friction="1.2 0.01 0.001" condim="4" material="printed" contype="2" conaffinity="3" />
       <joint frictionloss="0.001" />
     </default>
     <default class="world">
@@ -125,11 +125,11 @@
         </body>
       </body>
     </body>
-    <body name="faucet_base" pos="0.066175154 0.0615 0.4">
+    <body name="faucet_base" pos="0.050175154 0.078 0.4">
       <geom name="faucet_base_geom" type="cylinder" size="0.025 0.04" pos="0 0 0.04" rgba="0.75 0.75 0.78 1" friction="1.2 0.01 0.001" solref="0.004 1" class="world" />
       <body name="faucet" pos="0 0 0.08">
         <joint name="faucet_handle" type="hinge" axis="0 0 1" damping="0.02" frictionloss="0.01" />
-        <geom name="faucet_hub" type="cylinder" size="0.012 0.015" pos="0 0 0.015" rgba="0.75 0.75 0.78 1" mass="0.033333333" friction="1.2 0.01 0.001" solref="0.004 1" class="world" />
+        <geom name="faucet_hub" type="cylinder" size="0.005 0.007" pos="0 0 0.007" rgba="0.75 0.75 0.78 1" mass="0.033333333" friction="1.2 0.01 0.001" solref="0.004 1" class="world" />
         <geom name="faucet_lever0" type="box" size="0.04 0.008 0.008" pos="0 0 0.022" euler="0 0 0" rgba="0.85 0.2 0.2 1" mass="0.033333333" friction="1.2 0.01 0.001" solref="0.004 1" class="world" />
         <geom name="faucet_lever1" type="box" size="0.04 0.008 0.008" pos="0 0 0.022" euler="0 0 1.5707963" rgba="0.85 0.2 0.2 1" mass="0.033333333" friction="1.2 0.01 0.001" solref="0.004 1" class="world" />
       </body>

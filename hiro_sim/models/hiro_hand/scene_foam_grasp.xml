@@ -10,7 +10,7 @@
   </visual>
   <default>
     <default class="hand">
-      <geom friction="1.2 0.01 0.001" condim="4" material="printed" contype="2" conaffinity="1" />
+      <geom friction="1.2 0.01 0.001" condim="4" material="printed" contype="2" conaffinity="3" />
       <joint frictionloss="0.001" />
     </default>
     <default class="world">

@@ -10,7 +10,7 @@
   </visual>
   <default>
     <default class="hand">
-      <geom friction="1.2 0.01 0.001" condim="4" material="printed" contype="2" conaffinity="1" />
+      <geom friction="1.2 0.01 0.001" condim="4" material="printed" contype="2" conaffinity="3" />
       <joint frictionloss="0.001" />
     </default>
     <default class="world">
@@ -125,7 +125,7 @@
         </body>
       </body>
     </body>
-    <body name="foam" pos="0.066175154 0.0465 0.425" euler="0 0 0">
+    <body name="foam" pos="0.12117515 0.0415 0.425" euler="0 0 0">
       <freejoint name="foam_free" />
       <geom name="foam_geom" type="box" size="0.04 0.025 0.025" mass="0.03" friction="1.2 0.01 0.001" solref="0.02 1" class="world" material="foam" />
     </body>
@@ -212,6 +212,6 @@
     <position name="rail_stepper" joint="rail" kp="30000" kv="600" ctrlrange="0 0.45" group="1" />
   </actuator>
   <keyframe>
-    <key name="home" qpos="0.06 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.066175154 0.0465 0.425 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.06" />
+    <key name="home" qpos="0.06 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.12117515 0.0415 0.425 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.06" />
   </keyframe>
 </mujoco>

@@ -10,7 +10,7 @@
   </visual>
   <default>
     <default class="hand">
-      <geom friction="1.2 0.01 0.001" condim="4" material="printed" contype="2" conaffinity="1" />
+      <geom friction="1.2 0.01 0.001" condim="4" material="printed" contype="2" conaffinity="3" />
       <joint frictionloss="0.001" />
     </default>
     <default class="world">
@@ -32,7 +32,7 @@
   <worldbody>
     <light name="top" pos="0.3 -0.3 1.6" dir="-0.2 0.2 -1" castshadow="false" diffuse="0.6 0.6 0.6" />
     <geom name="floor" type="plane" size="2 2 0.05" material="floor" class="world" />
-    <geom name="table" type="box" size="0.3 0.3 0.02" pos="0.066175154 0.0615 0.38" material="table" class="world" />
+    <geom name="table" type="box" size="0.3 0.3 0.02" pos="0.066175154 0.023 0.38" material="table" class="world" />
     <geom name="linear_guide" type="box" size="0.02 0.03 0.31500767" pos="-0.09 0 0.71500767" material="rail" contype="0" conaffinity="0" group="1" />
     <body name="rail_carriage" pos="0 0 0.48001535">
       <joint name="rail" type="slide" axis="0 0 1" range="0 0.45" damping="1" />
@@ -125,9 +125,80 @@
         </body>
       </body>
     </body>
-    <body name="wire_ball" pos="0.066175154 0.0615 0.44" euler="0 0 0">
+    <body name="wire_ball" pos="0.068175154 0.02 0.44115779" euler="0 0 0">
       <freejoint name="wire_ball_free" />
-      <geom name="wire_ball_geom" type="sphere" size="0.04" mass="0.03" friction="1 0.01 0.001" solref="0.004 1" class="world" material="wire" />
+      <geom name="wire_ball_wire0_0" type="capsule" size="0.0015" fromto="2.4283396e-18 0.079315589 0.0052210477 2.2628522e-18 0.076612976 0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_1" type="capsule" size="0.0015" fromto="2.2628522e-18 0.076612976 0.015307337 1.9431553e-18 0.071391928 0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_2" type="capsule" size="0.0015" fromto="1.9431553e-18 0.071391928 0.024350457 1.4910355e-18 0.064008252 0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_3" type="capsule" size="0.0015" fromto="1.4910355e-18 0.064008252 0.031734134 9.3730408e-19 0.054965132 0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_4" type="capsule" size="0.0015" fromto="9.3730408e-19 0.054965132 0.036955181 3.1969697e-19 0.044878842 0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_5" type="capsule" size="0.0015" fromto="3.1969697e-19 0.044878842 0.039657794 -3.1969697e-19 0.034436747 0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_6" type="capsule" size="0.0015" fromto="-3.1969697e-19 0.034436747 0.039657794 -9.3730408e-19 0.024350457 0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_7" type="capsule" size="0.0015" fromto="-9.3730408e-19 0.024350457 0.036955181 -1.4910355e-18 0.015307337 0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_8" type="capsule" size="0.0015" fromto="-1.4910355e-18 0.015307337 0.031734134 -1.9431553e-18 0.0079236608 0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_9" type="capsule" size="0.0015" fromto="-1.9431553e-18 0.0079236608 0.024350457 -2.2628522e-18 0.0027026132 0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_10" type="capsule" size="0.0015" fromto="-2.2628522e-18 0.0027026132 0.015307337 -2.4283396e-18 0 0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_11" type="capsule" size="0.0015" fromto="-2.4283396e-18 0 0.0052210477 -2.4283396e-18 0 -0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_12" type="capsule" size="0.0015" fromto="-2.4283396e-18 0 -0.0052210477 -2.2628522e-18 0.0027026132 -0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_13" type="capsule" size="0.0015" fromto="-2.2628522e-18 0.0027026132 -0.015307337 -1.9431553e-18 0.0079236608 -0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_14" type="capsule" size="0.0015" fromto="-1.9431553e-18 0.0079236608 -0.024350457 -1.4910355e-18 0.015307337 -0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_15" type="capsule" size="0.0015" fromto="-1.4910355e-18 0.015307337 -0.031734134 -9.3730408e-19 0.024350457 -0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_16" type="capsule" size="0.0015" fromto="-9.3730408e-19 0.024350457 -0.036955181 -3.1969697e-19 0.034436747 -0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_17" type="capsule" size="0.0015" fromto="-3.1969697e-19 0.034436747 -0.039657794 3.1969697e-19 0.044878842 -0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_18" type="capsule" size="0.0015" fromto="3.1969697e-19 0.044878842 -0.039657794 9.3730408e-19 0.054965132 -0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_19" type="capsule" size="0.0015" fromto="9.3730408e-19 0.054965132 -0.036955181 1.4910355e-18 0.064008252 -0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_20" type="capsule" size="0.0015" fromto="1.4910355e-18 0.064008252 -0.031734134 1.9431553e-18 0.071391928 -0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_21" type="capsule" size="0.0015" fromto="1.9431553e-18 0.071391928 -0.024350457 2.2628522e-18 0.076612976 -0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_22" type="capsule" size="0.0015" fromto="2.2628522e-18 0.076612976 -0.015307337 2.4283396e-18 0.079315589 -0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire0_23" type="capsule" size="0.0015" fromto="2.4283396e-18 0.079315589 -0.0052210477 2.4283396e-18 0.079315589 0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_0" type="capsule" size="0.0015" fromto="-0.034344657 0.059486692 0.0052210477 -0.032004126 0.058135385 0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_1" type="capsule" size="0.0015" fromto="-0.032004126 0.058135385 0.015307337 -0.027482566 0.055524861 0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_2" type="capsule" size="0.0015" fromto="-0.027482566 0.055524861 0.024350457 -0.021088114 0.051833023 0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_3" type="capsule" size="0.0015" fromto="-0.021088114 0.051833023 0.031734134 -0.013256543 0.047311463 0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_4" type="capsule" size="0.0015" fromto="-0.013256543 0.047311463 0.036955181 -0.0045215599 0.042268318 0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_5" type="capsule" size="0.0015" fromto="-0.0045215599 0.042268318 0.039657794 0.0045215599 0.037047271 0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_6" type="capsule" size="0.0015" fromto="0.0045215599 0.037047271 0.039657794 0.013256543 0.032004126 0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_7" type="capsule" size="0.0015" fromto="0.013256543 0.032004126 0.036955181 0.021088114 0.027482566 0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_8" type="capsule" size="0.0015" fromto="0.021088114 0.027482566 0.031734134 0.027482566 0.023790728 0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_9" type="capsule" size="0.0015" fromto="0.027482566 0.023790728 0.024350457 0.032004126 0.021180204 0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_10" type="capsule" size="0.0015" fromto="0.032004126 0.021180204 0.015307337 0.034344657 0.019828897 0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_11" type="capsule" size="0.0015" fromto="0.034344657 0.019828897 0.0052210477 0.034344657 0.019828897 -0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_12" type="capsule" size="0.0015" fromto="0.034344657 0.019828897 -0.0052210477 0.032004126 0.021180204 -0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_13" type="capsule" size="0.0015" fromto="0.032004126 0.021180204 -0.015307337 0.027482566 0.023790728 -0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_14" type="capsule" size="0.0015" fromto="0.027482566 0.023790728 -0.024350457 0.021088114 0.027482566 -0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_15" type="capsule" size="0.0015" fromto="0.021088114 0.027482566 -0.031734134 0.013256543 0.032004126 -0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_16" type="capsule" size="0.0015" fromto="0.013256543 0.032004126 -0.036955181 0.0045215599 0.037047271 -0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_17" type="capsule" size="0.0015" fromto="0.0045215599 0.037047271 -0.039657794 -0.0045215599 0.042268318 -0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_18" type="capsule" size="0.0015" fromto="-0.0045215599 0.042268318 -0.039657794 -0.013256543 0.047311463 -0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_19" type="capsule" size="0.0015" fromto="-0.013256543 0.047311463 -0.036955181 -0.021088114 0.051833023 -0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_20" type="capsule" size="0.0015" fromto="-0.021088114 0.051833023 -0.031734134 -0.027482566 0.055524861 -0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_21" type="capsule" size="0.0015" fromto="-0.027482566 0.055524861 -0.024350457 -0.032004126 0.058135385 -0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_22" type="capsule" size="0.0015" fromto="-0.032004126 0.058135385 -0.015307337 -0.034344657 0.059486692 -0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire1_23" type="capsule" size="0.0015" fromto="-0.034344657 0.059486692 -0.0052210477 -0.034344657 0.059486692 0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_0" type="capsule" size="0.0015" fromto="-0.034344657 0.019828897 0.0052210477 -0.032004126 0.021180204 0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_1" type="capsule" size="0.0015" fromto="-0.032004126 0.021180204 0.015307337 -0.027482566 0.023790728 0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_2" type="capsule" size="0.0015" fromto="-0.027482566 0.023790728 0.024350457 -0.021088114 0.027482566 0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_3" type="capsule" size="0.0015" fromto="-0.021088114 0.027482566 0.031734134 -0.013256543 0.032004126 0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_4" type="capsule" size="0.0015" fromto="-0.013256543 0.032004126 0.036955181 -0.0045215599 0.037047271 0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_5" type="capsule" size="0.0015" fromto="-0.0045215599 0.037047271 0.039657794 0.0045215599 0.042268318 0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_6" type="capsule" size="0.0015" fromto="0.0045215599 0.042268318 0.039657794 0.013256543 0.047311463 0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_7" type="capsule" size="0.0015" fromto="0.013256543 0.047311463 0.036955181 0.021088114 0.051833023 0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_8" type="capsule" size="0.0015" fromto="0.021088114 0.051833023 0.031734134 0.027482566 0.055524861 0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_9" type="capsule" size="0.0015" fromto="0.027482566 0.055524861 0.024350457 0.032004126 0.058135385 0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_10" type="capsule" size="0.0015" fromto="0.032004126 0.058135385 0.015307337 0.034344657 0.059486692 0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_11" type="capsule" size="0.0015" fromto="0.034344657 0.059486692 0.0052210477 0.034344657 0.059486692 -0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_12" type="capsule" size="0.0015" fromto="0.034344657 0.059486692 -0.0052210477 0.032004126 0.058135385 -0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_13" type="capsule" size="0.0015" fromto="0.032004126 0.058135385 -0.015307337 0.027482566 0.055524861 -0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_14" type="capsule" size="0.0015" fromto="0.027482566 0.055524861 -0.024350457 0.021088114 0.051833023 -0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_15" type="capsule" size="0.0015" fromto="0.021088114 0.051833023 -0.031734134 0.013256543 0.047311463 -0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_16" type="capsule" size="0.0015" fromto="0.013256543 0.047311463 -0.036955181 0.0045215599 0.042268318 -0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_17" type="capsule" size="0.0015" fromto="0.0045215599 0.042268318 -0.039657794 -0.0045215599 0.037047271 -0.039657794" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_18" type="capsule" size="0.0015" fromto="-0.0045215599 0.037047271 -0.039657794 -0.013256543 0.032004126 -0.036955181" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_19" type="capsule" size="0.0015" fromto="-0.013256543 0.032004126 -0.036955181 -0.021088114 0.027482566 -0.031734134" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_20" type="capsule" size="0.0015" fromto="-0.021088114 0.027482566 -0.031734134 -0.027482566 0.023790728 -0.024350457" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_21" type="capsule" size="0.0015" fromto="-0.027482566 0.023790728 -0.024350457 -0.032004126 0.021180204 -0.015307337" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_22" type="capsule" size="0.0015" fromto="-0.032004126 0.021180204 -0.015307337 -0.034344657 0.019828897 -0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="wire_ball_wire2_23" type="capsule" size="0.0015" fromto="-0.034344657 0.019828897 -0.0052210477 -0.034344657 0.019828897 0.0052210477" mass="0.00041666667" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
     </body>
   </worldbody>
   <tendon>
@@ -212,6 +283,6 @@
     <position name="rail_stepper" joint="rail" kp="30000" kv="600" ctrlrange="0 0.45" group="1" />
   </actuator>
   <keyframe>
-    <key name="home" qpos="0.18 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.066175154 0.0615 0.44 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.18" />
+    <key name="home" qpos="0.183 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.068175154 0.02 0.44115779 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.183" />
   </keyframe>
 </mujoco>
