@@ -19,8 +19,8 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from hiro_msgs_py.conversions import array_to_joint_step, image_to_array, stamp_to_ns
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from hiro_msgs_py.conversions import array_to_joint_step, diagnostic_array, image_to_array, stamp_to_ns
 from hiro_msgs_py.errors import HiroError
 from hiro_msgs_py.node_utils import declare_config, run_node
 from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, IMAGE_QOS, to_rclpy
@@ -123,12 +123,9 @@ class PolicyNode(Node):
             "checkpoint": self.cfg.checkpoint,
             "dataset_fingerprint": str(self.policy.meta["dataset_fingerprint"]),
         }
-        status = DiagnosticStatus(level=level, name=f"{self.get_name()}: behaviour-cloning policy",
-                                  message=self._reason, hardware_id="hiro_hand",
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(array)
+        self._diag_pub.publish(diagnostic_array(
+            f"{self.get_name()}: behaviour-cloning policy", level, self._reason, values,
+            self.get_clock().now().to_msg(), hardware_id="hiro_hand"))
 
     # -- worker thread ---------------------------------------------------------------------
     def _set_state(self, state: str, cause: str, reason: str) -> None:

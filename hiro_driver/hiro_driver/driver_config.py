@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
-from hiro_driver.controller import WATCHDOG_ACTIONS, ControllerConfig
+from hiro_driver.controller import ControllerConfig
 from hiro_driver.errors import ConfigError
 from hiro_driver.limits import JointLimits, default_limits
 from hiro_driver.link import LinkConfig
-from hiro_driver.pid import PidConfig, broadcast_gain
+from hiro_driver.pid import PidConfig
 
 CONTROLLER_PARAMETERS: tuple[str, ...] = (
     "kp", "ki", "kd", "integral_limit", "max_duty", "command_timeout_s",
@@ -17,6 +18,18 @@ CONTROLLER_PARAMETERS: tuple[str, ...] = (
 )
 """The driver's parameters that configure the HandController; hiro_sim's ``sim`` node takes
 the same parameters with the same defaults, read from the driver's installed YAML."""
+
+
+def controller_config_from(params: Any) -> ControllerConfig:
+    """The HandController's config from any object with the CONTROLLER_PARAMETERS as attributes
+    (DriverConfig, hiro_sim's SimConfig).  PidConfig and ControllerConfig validate the values
+    (ConfigError naming the parameter)."""
+    return ControllerConfig(
+        pid=PidConfig(list(params.kp), list(params.ki), list(params.kd), params.max_duty,
+                      params.integral_limit),
+        max_duty=params.max_duty, command_timeout_s=params.command_timeout_s,
+        position_watchdog_action=params.position_watchdog_action,
+        pwm_watchdog_action=params.pwm_watchdog_action)
 
 
 def installed_controller_defaults() -> dict[str, object]:
@@ -72,15 +85,9 @@ class DriverConfig:
                               f"got {self.firmware_watchdog_ms}")
         if not 0 <= self.thread_priority <= 99:
             raise ConfigError(f"thread_priority must be in 0..99, got {self.thread_priority}")
-        for name in ("kp", "ki", "kd"):
-            broadcast_gain(getattr(self, name), name)
         if bool(self.joint_lower) != bool(self.joint_upper):
             raise ConfigError("give both joint_lower and joint_upper, or neither")
-        for name in ("position_watchdog_action", "pwm_watchdog_action"):
-            if getattr(self, name) not in WATCHDOG_ACTIONS:
-                raise ConfigError(f"{name} must be one of {WATCHDOG_ACTIONS}, "
-                                  f"got {getattr(self, name)!r}")
-        self.controller_config()  # validates max_duty, integral_limit
+        self.controller_config()  # validates gains, max_duty, integral_limit, watchdog actions
 
     def limits(self) -> JointLimits:
         if self.joint_lower:
@@ -88,12 +95,7 @@ class DriverConfig:
         return default_limits()
 
     def controller_config(self) -> ControllerConfig:
-        return ControllerConfig(
-            pid=PidConfig(list(self.kp), list(self.ki), list(self.kd), self.max_duty,
-                          self.integral_limit),
-            max_duty=self.max_duty, command_timeout_s=self.command_timeout_s,
-            position_watchdog_action=self.position_watchdog_action,
-            pwm_watchdog_action=self.pwm_watchdog_action)
+        return controller_config_from(self)
 
     def link_config(self) -> LinkConfig:
         return LinkConfig(link_timeout_s=self.link_timeout_s,

@@ -13,8 +13,8 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from hiro_msgs_py.conversions import arrays_to_joint_state, diagnostic_array, joint_state_to_arrays
 from hiro_msgs_py.errors import JointNameError, JointValueError
 from hiro_msgs_py.joints import NUM_JOINTS
 from hiro_msgs_py.node_utils import declare_config, run_node
@@ -164,21 +164,16 @@ class DriverNode(Node):
         }
         for reason, n in sorted(ctrl.rejected.items()):
             values[f"rejected_{reason}"] = n
-        status = DiagnosticStatus()
-        status.name = f"{self.get_name()}: board link"
-        status.hardware_id = self.config.port
         if not link.connected:
-            status.level, status.message = DiagnosticStatus.ERROR, \
-                f"board not connected ({stats.last_loss_reason or 'connecting'})"
+            level, message = (DiagnosticStatus.ERROR,
+                              f"board not connected ({stats.last_loss_reason or 'connecting'})")
         elif faults & ~int(Fault.RX_ERROR):
-            status.level, status.message = DiagnosticStatus.WARN, f"board faults {faults:#06x}"
+            level, message = DiagnosticStatus.WARN, f"board faults {faults:#06x}"
         else:
-            status.level, status.message = DiagnosticStatus.OK, f"connected, {ctrl.mode.name}"
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [status]
-        self.diag_pub.publish(msg)
+            level, message = DiagnosticStatus.OK, f"connected, {ctrl.mode.name}"
+        self.diag_pub.publish(diagnostic_array(
+            f"{self.get_name()}: board link", level, message, values,
+            self.get_clock().now().to_msg(), hardware_id=self.config.port))
 
     def destroy_node(self) -> None:
         self.core.stop()  # zero PWM + disarm reach the wire before the port closes

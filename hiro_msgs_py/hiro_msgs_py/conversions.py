@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from sensor_msgs.msg import Image, JointState
 
 from hiro_interfaces.msg import JointStep
@@ -45,6 +46,20 @@ def ns_to_stamp(ns: int) -> Time:
     """Integer nanoseconds -> builtin_interfaces/Time."""
     sec, nanosec = divmod(int(ns), 1_000_000_000)
     return Time(sec=sec, nanosec=nanosec)
+
+
+def diagnostic_array(name: str, level: int | bytes, message: str, values: dict[str, object],
+                     stamp: Time, hardware_id: str = "") -> DiagnosticArray:
+    """One ``/diagnostics`` message holding one status.  ``level``: DiagnosticStatus.OK, WARN,
+    ERROR or STALE (the bytes constants) or the same as an int 0..3; ``values`` become
+    key/value strings in their order."""
+    status = DiagnosticStatus(
+        level=level if isinstance(level, bytes) else bytes([int(level)]), name=name,
+        message=message, hardware_id=hardware_id,
+        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
+    msg = DiagnosticArray(status=[status])
+    msg.header.stamp = stamp
+    return msg
 
 
 def joint_state_to_arrays(msg: JointState, *, allow_subset: bool = False) -> JointArrays:

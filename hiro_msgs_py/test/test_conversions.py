@@ -97,3 +97,19 @@ def test_image_rejects_bad_sizes_strides_and_encodings():
         conversions.array_to_image(np.zeros((2, 2), dtype=np.uint8), "rgb8")
     with pytest.raises(ImageFormatError, match="positive"):
         conversions.array_to_image(np.zeros((0, 2, 3), dtype=np.uint8), "rgb8")
+
+
+def test_diagnostic_array_holds_one_status_with_string_values() -> None:
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from hiro_msgs_py.conversions import diagnostic_array
+
+    for level in (DiagnosticStatus.WARN, 1):
+        msg = diagnostic_array("n: x", level, "why", {"a": 1, "b": "two"}, Time(sec=3, nanosec=4),
+                               hardware_id="hw")
+        (status,) = msg.status
+        assert status.level == DiagnosticStatus.WARN
+        assert (status.name, status.message, status.hardware_id) == ("n: x", "why", "hw")
+        assert [(kv.key, kv.value) for kv in status.values] == [("a", "1"), ("b", "two")]
+        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (3, 4)

@@ -6,9 +6,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Final
 
-from hiro_driver.controller import WATCHDOG_ACTIONS, ControllerConfig
-from hiro_driver.driver_config import DriverConfig
-from hiro_driver.pid import PidConfig, broadcast_gain
+from hiro_driver.controller import ControllerConfig
+from hiro_driver.driver_config import DriverConfig, controller_config_from
+from hiro_driver.errors import ConfigError
 
 from hiro_sim.errors import SimConfigError
 from hiro_sim.task_scenes import TASKS
@@ -71,22 +71,14 @@ class SimConfig:
                                  f"control_rate_hz ({self.control_rate_hz})")
         if self.sensor_noise_counts < 0:
             raise SimConfigError(f"sensor_noise_counts must be >= 0, got {self.sensor_noise_counts}")
-        for name in ("kp", "ki", "kd"):
-            broadcast_gain(getattr(self, name), name)
-        for name in ("position_watchdog_action", "pwm_watchdog_action"):
-            if getattr(self, name) not in WATCHDOG_ACTIONS:
-                raise SimConfigError(f"{name} must be one of {WATCHDOG_ACTIONS}, "
-                                     f"got {getattr(self, name)!r}")
-        self.controller_config()
+        try:  # the driver's own checks of the controller parameters
+            self.controller_config()
+        except ConfigError as err:
+            raise SimConfigError(str(err)) from err
 
     def controller_config(self) -> ControllerConfig:
         """The driver's ControllerConfig built from these parameters."""
-        return ControllerConfig(
-            pid=PidConfig(list(self.kp), list(self.ki), list(self.kd), self.max_duty,
-                          self.integral_limit),
-            max_duty=self.max_duty, command_timeout_s=self.command_timeout_s,
-            position_watchdog_action=self.position_watchdog_action,
-            pwm_watchdog_action=self.pwm_watchdog_action)
+        return controller_config_from(self)
 
     def physics_steps_per_tick(self, timestep: float) -> int:
         """Physics steps per control period (SimConfigError if not a whole number >= 1)."""

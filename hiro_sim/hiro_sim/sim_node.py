@@ -21,7 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.driver_config import installed_controller_defaults
@@ -30,6 +30,7 @@ from hiro_driver.mode_service import answer_set_mode
 from hiro_msgs_py.conversions import (
     array_to_image,
     arrays_to_joint_state,
+    diagnostic_array,
     joint_state_to_arrays,
     joint_step_to_array,
     ns_to_stamp,
@@ -381,18 +382,13 @@ class SimNode(Node):
         }
         for reason, n in sorted(ctrl.rejected.items()):
             values[f"rejected_{reason}"] = n
-        status = DiagnosticStatus()
-        status.name = f"{self.get_name()}: simulated hand"
-        status.hardware_id = "mujoco"
         if warnings:
-            status.level, status.message = DiagnosticStatus.WARN, f"MuJoCo warnings: {warnings}"
+            level, message = DiagnosticStatus.WARN, f"MuJoCo warnings: {warnings}"
         else:
-            status.level, status.message = DiagnosticStatus.OK, f"simulating, {ctrl.mode.name}"
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        msg = DiagnosticArray()
-        msg.header.stamp = ns_to_stamp(self._stamp())
-        msg.status = [status]
-        self.diag_pub.publish(msg)
+            level, message = DiagnosticStatus.OK, f"simulating, {ctrl.mode.name}"
+        self.diag_pub.publish(diagnostic_array(
+            f"{self.get_name()}: simulated hand", level, message, values,
+            ns_to_stamp(self._stamp()), hardware_id="mujoco"))
 
     def destroy_node(self) -> None:
         if self._camera_thread is not None:

@@ -27,7 +27,8 @@ import time
 from typing import Any
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
+from hiro_msgs_py.conversions import diagnostic_array
 from hiro_msgs_py.node_utils import declare_config
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -201,16 +202,9 @@ class RecorderNode(Node):
         level, message, values = diagnostic_values(self.recorder.stats(), self._cpu_fraction())
         values["session"] = str(self.recorder.session_dir)
         values["storage"] = self.config.storage
-        status = DiagnosticStatus()
-        status.level = bytes([level])
-        status.name = f"{self.get_name()}: recording"
-        status.hardware_id = str(self.recorder.session_dir)
-        status.message = message
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [status]
-        self._diag_pub.publish(msg)
+        self._diag_pub.publish(diagnostic_array(
+            f"{self.get_name()}: recording", level, message, values,
+            self.get_clock().now().to_msg(), hardware_id=str(self.recorder.session_dir)))
 
     # -- services ----------------------------------------------------------------------------
     def _on_start(self, request: StartEpisode.Request, response: StartEpisode.Response
