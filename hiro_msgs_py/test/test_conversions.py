@@ -102,7 +102,6 @@ def test_image_rejects_bad_sizes_strides_and_encodings():
 def test_diagnostic_array_holds_one_status_with_string_values() -> None:
     from builtin_interfaces.msg import Time
     from diagnostic_msgs.msg import DiagnosticStatus
-
     from hiro_msgs_py.conversions import diagnostic_array
 
     for level in (DiagnosticStatus.WARN, 1):
