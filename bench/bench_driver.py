@@ -30,8 +30,9 @@ import tempfile
 import time
 from pathlib import Path
 
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+from hiro_msgs_py.ros_isolation import isolate
+
+isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
 os.environ.pop("ROS_STATIC_PEERS", None)
 
 import numpy as np  # noqa: E402

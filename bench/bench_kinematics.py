@@ -22,8 +22,9 @@ import sys
 import time
 from pathlib import Path
 
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(1 + (os.getpid() + 37) % 100))
+from hiro_msgs_py.ros_isolation import isolate
+
+isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
 
 import numpy as np  # noqa: E402
 from hiro_kinematics.fk import fk_reference, forward_kinematics  # noqa: E402

@@ -1,6 +1,7 @@
-"""The root conftest reserves a ROS domain per test session with a lock file, so two sessions
-on one machine never share a domain.  Exercised in child processes with a private TMPDIR (the
-lock folder), so real sessions running beside this one are not disturbed."""
+"""The root conftest reserves a ROS domain per test session with a lock file
+(hiro_msgs_py.ros_isolation), so two sessions on one machine never share a domain.  Exercised
+in child processes with a private TMPDIR (the lock folder), so real sessions running beside
+this one are not disturbed."""
 
 from __future__ import annotations
 
@@ -38,10 +39,49 @@ def test_a_session_takes_the_one_free_domain_and_fails_clearly_when_none_is(tmp_
         held.append(f)
         none_left = _probe(tmp_path)
         assert none_left.returncode != 0
-        assert "every ROS domain 1..100 is held by another test session" in none_left.stderr
+        assert "every ROS domain 1..100 is held by another process" in none_left.stderr
     finally:
         for f in held:
             f.close()
     # released: the next session gets a domain again
     again = _probe(tmp_path)
     assert again.returncode == 0 and 1 <= int(again.stdout) <= 100, again.stderr
+
+
+def _isolate(env: dict[str, str]) -> int:
+    from hiro_msgs_py.ros_isolation import isolate
+
+    return isolate("HIRO_X_DOMAIN_ID", env)
+
+
+def test_an_explicit_override_wins_and_discovery_is_pinned_to_loopback() -> None:
+    env = {"HIRO_X_DOMAIN_ID": "42", "ROS_DOMAIN_ID": "0", "ROS_STATIC_PEERS": "10.0.0.9",
+           "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
+    assert _isolate(env) == 42
+    assert env["ROS_DOMAIN_ID"] == "42"
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert "ROS_STATIC_PEERS" not in env
+
+
+def test_a_bad_override_is_a_clear_error() -> None:
+    import pytest
+    from hiro_msgs_py.ros_isolation import DomainError
+
+    for bad, text in (("abc", "not an integer"), ("150", "outside 0..101"), ("-1", "outside")):
+        with pytest.raises(DomainError, match=text):
+            _isolate({"HIRO_X_DOMAIN_ID": bad})
+
+
+def test_a_users_own_domain_is_not_reused(tmp_path: Path) -> None:
+    """Without the override the process reserves a domain of its own even when the shell
+    has ROS_DOMAIN_ID set (it must not join the user's other nodes)."""
+    code = ("import os; from hiro_msgs_py.ros_isolation import isolate; "
+            "print(isolate('HIRO_X_DOMAIN_ID'), os.environ['ROS_DOMAIN_ID'])")
+    env = {**os.environ, "TMPDIR": str(tmp_path), "ROS_DOMAIN_ID": "0"}
+    env.pop("HIRO_X_DOMAIN_ID", None)
+    out = subprocess.run([sys.executable, "-c", code], env=env, text=True, capture_output=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr
+    got, exported = out.stdout.split()
+    assert got == exported and 1 <= int(got) <= 100
+    assert (tmp_path / f"hiro_ros_domain_{got}.lock").exists()

@@ -31,9 +31,10 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from hiro_msgs_py.ros_isolation import isolate
+
+isolate("HIRO_DEMO_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
 ROOT = Path(__file__).resolve().parents[1]
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 60))
 
 from hiro_msgs_py.tasks import BC_TASKS  # noqa: E402
 

@@ -67,7 +67,7 @@ def fingerprint(paths: list[Path], rule: LabelRule) -> str:
         for f in sorted(p for p in path.iterdir() if p.is_file()):
             h.update(f"{f.name}\0{f.stat().st_size}\0".encode())
             with open(f, "rb") as fh:
-                for chunk in iter(lambda fh=fh: fh.read(1 << 20), b""):
+                while chunk := fh.read(1 << 20):
                     h.update(chunk)
     return h.hexdigest()[:16]
 

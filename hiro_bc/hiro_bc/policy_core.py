@@ -37,7 +37,7 @@ class PolicyOutput:
 class BcPolicy:
     """A loaded checkpoint ready to map camera images to joint steps."""
 
-    def __init__(self, checkpoint_path: Path, *, threshold: float = 0.5, device: str = "cpu",
+    def __init__(self, checkpoint_path: str | Path, *, threshold: float = 0.5, device: str = "cpu",
                  threads: int = 1) -> None:
         if not 0.0 < threshold < 1.0:
             raise ValueError(f"threshold must be in (0, 1), got {threshold}")
@@ -50,7 +50,7 @@ class BcPolicy:
         self.device = device
         self.model, self.checkpoint = load_model(Path(checkpoint_path), device)
         # channels-last convolutions are ~1.3x faster on one CPU thread here (bench_bc.py)
-        self.model = self.model.to(memory_format=torch.channels_last)
+        self.model = self.model.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         self._loss = self.checkpoint.model_config.loss
         self._input = np.empty((1, 3, preprocessing.INPUT_HEIGHT, preprocessing.INPUT_WIDTH),
                                dtype=np.float32)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from hiro_msgs_py.conversions import array_to_joint_step, diagnostic_array, image_to_array, stamp_to_ns
@@ -58,7 +59,7 @@ class PolicyNodeConfig:
 
 
 class PolicyNode(Node):
-    def __init__(self, **kwargs: object) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__("policy", **kwargs)
         self.cfg = declare_config(self, PolicyNodeConfig, "hiro_bc", "policy.yaml")
         self.policy = BcPolicy(self.cfg.checkpoint, threshold=self.cfg.threshold,

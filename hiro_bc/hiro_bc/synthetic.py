@@ -11,6 +11,7 @@ and custom_data ``hiro.task``, ``hiro.success``, ``hiro.episode_index``, ``hiro.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from hiro_msgs_py.joints import JOINT_NAMES, JOINT_STEP_RAD, NUM_JOINTS
@@ -75,7 +76,7 @@ def write_episode(
     Header = ts.types["std_msgs/msg/Header"]
     Time = ts.types["builtin_interfaces/msg/Time"]
 
-    def header(ns: int, frame_id: str = "") -> object:
+    def header(ns: int, frame_id: str = "") -> Any:  # a rosbags Header
         return Header(stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id=frame_id)
 
     duration_s = n_frames / CAMERA_RATE_HZ

@@ -153,7 +153,8 @@ def save_history(history: list[EpochRecord], out_dir: Path) -> None:
     epochs = [r.epoch for r in history]
     ax.plot(epochs, [r.train_loss for r in history], marker="o", label="training")
     if any(r.val_loss is not None for r in history):
-        ax.plot(epochs, [r.val_loss for r in history], marker="o", label="validation")
+        ax.plot(epochs, [np.nan if r.val_loss is None else r.val_loss for r in history], marker="o",
+                label="validation")
     ax.set_xlabel("epoch")
     ax.set_ylabel("loss")
     ax.set_title("hiro_bc training loss")
@@ -276,12 +277,13 @@ def train(
             vloss, vm, _ = evaluate_frames(model, dataset, val_idx, model_cfg, cfg.device,
                                            cfg.val_batch_size)
             record.val_loss = vloss
-            record.val_accuracy = [float(v) for v in vm["accuracy"]]
-            record.val_f1 = [float(v) for v in vm["f1"]]
+            record.val_accuracy = accuracy = [float(v) for v in vm["accuracy"]]
+            record.val_f1 = f1 = [float(v) for v in vm["f1"]]
+            val_text = f" val_loss {vloss:.4f} val_acc {np.mean(accuracy):.3f} val_f1 {np.mean(f1):.3f}"
+        else:
+            val_text = ""
         result.history.append(record)
         score = record.val_loss if record.val_loss is not None else record.train_loss
-        val_text = (f" val_loss {record.val_loss:.4f} val_acc {np.mean(record.val_accuracy):.3f} "
-                    f"val_f1 {np.mean(record.val_f1):.3f}" if record.val_loss is not None else "")
         log(f"epoch {epoch}/{cfg.epochs} train_loss {record.train_loss:.4f}{val_text} "
             f"({record.samples_per_s:.1f} samples/s)")
         if score < best:

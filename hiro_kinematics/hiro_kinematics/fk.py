@@ -195,8 +195,9 @@ class _ScalarMath:
         return math.cos(x), math.sin(x)
 
 
-def _rotate(c: Any, s: Any, angle: float) -> tuple[Any, Any]:
+def _rotate(cos_sin: tuple[Any, Any], angle: float) -> tuple[Any, Any]:
     """(cos, sin) of (x + angle) from (cos x, sin x); identity when angle == 0."""
+    c, s = cos_sin
     if angle == 0.0:
         return c, s
     ca, sa = math.cos(angle), math.sin(angle)
@@ -227,8 +228,8 @@ def _closed_form(
     of roll and pitch, sin(pip/2)), on arrays within +-120 deg just three half-angle sines plus
     square roots; lambda's cos/sin follow from Eq. 1's cos(beta) without an arccos.
     """
-    c1, s1 = _rotate(*xp.cos_sin(roll), c.offsets[0])
-    cp, sp = _rotate(*xp.cos_sin(pitch), c.offsets[1])
+    c1, s1 = _rotate(xp.cos_sin(roll), c.offsets[0])
+    cp, sp = _rotate(xp.cos_sin(pitch), c.offsets[1])
     u = c.tail_a[0] * cp
     v = c.tail_a[0] * sp
     coupling = c.finger.coupling
@@ -238,7 +239,7 @@ def _closed_form(
         sh = xp.sin(0.5 * pip)  # pip in [0, pi] (coupling domain), so cos(pip/2) >= 0
         ch = xp.sqrt(1.0 - sh * sh)
         c3, s3 = 1.0 - 2.0 * sh * sh, 2.0 * sh * ch
-    cp, sp = _add(cp, sp, *_rotate(c3, s3, c.offsets[2]))
+    cp, sp = _add(cp, sp, *_rotate((c3, s3), c.offsets[2]))
     if coupling is not None:
         u = u + c.tail_a[1] * cp
         v = v + c.tail_a[1] * sp
@@ -246,7 +247,7 @@ def _closed_form(
         cb = xp.clip1((coupling.l3**2 + coupling.s**2 - l2 * l2) * c.inv_2l3s)
         sb = xp.sqrt(1.0 - cb * cb)
         c4, s4 = c.cos_gamma * cb + c.sin_gamma * sb, c.sin_gamma * cb - c.cos_gamma * sb
-        cp, sp = _add(cp, sp, *_rotate(c4, s4, c.offsets[3]))  # theta4 = gamma - beta
+        cp, sp = _add(cp, sp, *_rotate((c4, s4), c.offsets[3]))  # theta4 = gamma - beta
     u = u + c.tail_a[-1] * cp + c.a1
     v = v + c.tail_a[-1] * sp
     # tip in the finger base frame: Rz(th1) Tx(a1) Rx(alpha1) applied to (u, v, 0) ...

@@ -227,7 +227,7 @@ def solve_hand_ik(
         raise TargetError(f"unknown fingers {unknown}; expected names from {FINGER_NAMES}")
     q = hand.home.copy() if seed is None else check_joints(hand, seed)[0][0].copy()
     if q.shape != (15,):
-        raise TargetError(f"the IK seed must be one (15,) configuration, got shape {np.shape(seed)}")
+        raise TargetError(f"the IK seed must be one (15,) configuration, got shape {q.shape}")
     residuals: dict[str, float] = {}
     reached: dict[str, bool] = {}
     for name, target in targets.items():

@@ -52,9 +52,9 @@ def sample_joints(
     for name, (lo, hi) in (("roll", roll_range), ("flex", flex_range)):
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             raise ValueError(f"{name} range must be finite with lower < upper, got {(lo, hi)}")
-    lo = np.array([roll_range[0], flex_range[0], flex_range[0]])
-    hi = np.array([roll_range[1], flex_range[1], flex_range[1]])
-    return rng.uniform(lo, hi, size=(n, 3))
+    lower = np.array([roll_range[0], flex_range[0], flex_range[0]])
+    upper = np.array([roll_range[1], flex_range[1], flex_range[1]])
+    return rng.uniform(lower, upper, size=(n, 3))
 
 
 def voxel_volume(points: np.ndarray, voxel: float) -> float:

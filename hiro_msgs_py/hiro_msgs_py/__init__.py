@@ -1,6 +1,8 @@
 """hiro_msgs_py: the shared vocabulary of the HIRO Hand packages.
 
-Pure modules (no rclpy): ``joints`` (names, order, units), ``topics``, ``qos``,
-``joint_order``, ``image_codec``, ``errors``.  ``conversions`` converts ROS messages and so
-imports the message packages; ``node_utils`` holds the small rclpy helpers every node shares.
+Pure modules (no rclpy): ``joints`` (names, order, units), ``topics``, ``qos``, ``tasks``,
+``joint_order``, ``image_codec``, ``errors``, ``ros_isolation`` (loopback discovery and a
+reserved ROS domain for tests, benchmarks and the demo), ``launch`` (start and stop installed
+executables).  ``conversions`` converts ROS messages and so imports the message packages;
+``node_utils`` holds the small rclpy helpers every node shares; ``cli`` is the ``hiro`` command.
 """

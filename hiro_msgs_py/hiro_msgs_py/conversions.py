@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,7 +49,7 @@ def ns_to_stamp(ns: int) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
-def diagnostic_array(name: str, level: int | bytes, message: str, values: dict[str, object],
+def diagnostic_array(name: str, level: int | bytes, message: str, values: Mapping[str, object],
                      stamp: Time, hardware_id: str = "") -> DiagnosticArray:
     """One ``/diagnostics`` message holding one status.  ``level``: DiagnosticStatus.OK, WARN,
     ERROR or STALE (the bytes constants) or the same as an int 0..3; ``values`` become

@@ -1,0 +1,85 @@
+"""Keep a process's ROS traffic on this machine, on a ROS domain of its own (pure stdlib).
+
+Every test session, benchmark and demo run calls ``isolate`` before it creates a ROS context:
+
+* discovery stays on loopback (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, no static peers);
+* ``ROS_DOMAIN_ID`` is the value of an explicit override variable when one is set (CI pins
+  its domain this way), else a domain in 1..100 that no other process on this machine holds.
+
+A domain is held by an exclusive ``flock`` on ``$TMPDIR/hiro_ros_domain_<id>.lock`` for the
+life of the process (the kernel releases it when the process ends, also on a crash), so two
+test sessions, a demo and a benchmark running side by side never see each other's nodes.
+Domains above 101 are avoided: with the default port mapping their ports fall in Linux's
+ephemeral range.  Children started afterwards inherit the environment, hence the domain.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+from collections.abc import MutableMapping
+from pathlib import Path
+from typing import IO
+
+DOMAIN_RANGE: tuple[int, int] = (1, 100)
+"""Domains handed out by ``reserve_domain`` (inclusive)."""
+
+MAX_DOMAIN_ID: int = 101
+"""The largest ROS_DOMAIN_ID that is safe on Linux with the default port mapping."""
+
+_HELD: list[IO[bytes]] = []
+"""Lock files held open for the life of the process (one per reservation)."""
+
+
+class DomainError(RuntimeError):
+    """No free domain, or an override that is not a valid domain id."""
+
+
+def lock_path(domain: int, lock_dir: str | os.PathLike[str] | None = None) -> Path:
+    """The lock file that reserves ``domain``."""
+    return Path(lock_dir or tempfile.gettempdir()) / f"hiro_ros_domain_{domain}.lock"
+
+
+def reserve_domain(lock_dir: str | os.PathLike[str] | None = None) -> int:
+    """A domain in ``DOMAIN_RANGE`` that no other process on this machine holds, now held by
+    this one until it exits.  The search starts at a pid-derived domain, so concurrent
+    processes rarely contend for the same lock.  DomainError when every domain is held."""
+    lo, hi = DOMAIN_RANGE
+    count = hi - lo + 1
+    start = os.getpid() % count
+    for k in range(count):
+        domain = lo + (start + k) % count
+        f = open(lock_path(domain, lock_dir), "wb")  # noqa: SIM115 (held open on purpose)
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        _HELD.append(f)
+        return domain
+    raise DomainError(f"every ROS domain {lo}..{hi} is held by another process on this machine "
+                      f"(lock files {lock_path(lo, lock_dir).parent}/hiro_ros_domain_*.lock)")
+
+
+def isolate(override_var: str, env: MutableMapping[str, str] | None = None) -> int:
+    """Pin discovery to loopback and give this process its own domain; returns the domain.
+
+    ``override_var`` names the variable that, when set, chooses the domain explicitly (e.g.
+    ``HIRO_TEST_DOMAIN_ID``); a user's own ``ROS_DOMAIN_ID`` is deliberately not reused, so
+    a run never joins the nodes of the user's other work."""
+    env = os.environ if env is None else env
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_STATIC_PEERS", None)
+    override = env.get(override_var, "").strip()
+    if override:
+        try:
+            domain = int(override)
+        except ValueError:
+            raise DomainError(f"{override_var}={override!r} is not an integer domain id") from None
+        if not 0 <= domain <= MAX_DOMAIN_ID:
+            raise DomainError(f"{override_var}={domain} is outside 0..{MAX_DOMAIN_ID}")
+    else:
+        domain = reserve_domain()
+    env["ROS_DOMAIN_ID"] = str(domain)
+    return domain
