@@ -18,6 +18,7 @@ help:
 	@echo "make demo   - set up if needed, build, run the simulated teach -> record -> train -> deploy loop"
 	@echo "make setup  - create .venv (pinned) and build the workspace"
 	@echo "make bench  - run the benchmarks under bench/"
+	@echo "make lint   - ruff and mypy (tools/lint.sh; also part of make test)"
 
 $(SETUP_STAMP): requirements.txt requirements.lock tools/setup_venv.sh tools/fix_wheel_cmake.py
 	tools/setup_venv.sh
@@ -46,4 +47,4 @@ clean:
 	rm -rf build install log
 
 lint: $(SETUP_STAMP)
-	.venv/bin/ruff check hiro_* tests bench tools conftest.py
+	tools/lint.sh

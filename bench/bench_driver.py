@@ -211,10 +211,11 @@ def main() -> int:
         diags: list[dict[str, str]] = []
         node.create_subscription(JointState, topics.JOINT_STATES,
                                  lambda m: stamps.append(time.monotonic()), to_rclpy(STATE_QOS))
-        node.create_subscription(
-            DiagnosticArray, topics.DIAGNOSTICS,
-            lambda m: diags.extend({kv.key: kv.value for kv in s.values} for s in m.status),
-            to_rclpy(DIAGNOSTICS_QOS))
+        def on_diagnostics(m: DiagnosticArray) -> None:
+            diags.extend({kv.key: kv.value for kv in s.values} for s in m.status)
+
+        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics,
+                                 to_rclpy(DIAGNOSTICS_QOS))
         ex = SingleThreadedExecutor()
         ex.add_node(node)
         deadline = time.monotonic() + 30

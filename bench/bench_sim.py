@@ -5,7 +5,9 @@
 Figures (each against a baseline measured in this run, on this machine):
 1. physics step rate of the ROS-wrapped simulator (the ``sim`` executable, ``time_mode:=fast``,
    POSITION mode holding a target, camera off, state publishing at 10 Hz) against a bare
-   ``mj_step`` loop on the same scene; goal >= 80 %.  The pure core (HandSimRunner: the
+   ``mj_step`` loop on the same scene; goal >= 80 %; at the default ``fast_batch_s`` and at
+   the throughput setting ``fast_batch_s:=0.02`` (fewer executor visits, longer command
+   latency).  The pure core (HandSimRunner: the
    driver's controller + potentiometer model + actuation + physics, no ROS) is printed too, to
    show where the time goes, and, as a design alternative that is *not* the default, the core
    with a 0.5 ms physics step (4 physics steps per 500 Hz control period) against a bare loop
@@ -35,6 +37,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+
+THROUGHPUT_BATCH_S = 0.02
+"""fast_batch_s of the throughput line in figure 1 (the default is the node's, sim.yaml)."""
 
 
 def bare_step_rate(seconds: float, timestep: float | None = None) -> float:
@@ -71,6 +76,38 @@ def runner_step_rate(seconds: float, timestep: float | None = None) -> float:
     return n / (time.perf_counter() - t0)
 
 
+def replay_step_rate(seconds: float, ticks: int = 4000) -> float:
+    """A bare ``mj_step`` loop that replays the motor commands the pure core produced (same
+    start state, same ``data.ctrl`` every step): the physics of the same controlled motion with
+    no control code.  MuJoCo's solver works harder when the commands change every step (the PID
+    on noisy readings) than in the plain bare loop (constant commands), so this separates the
+    physics' own response to control from the cost of the control code."""
+    from hiro_driver.controller import Mode
+    from hiro_sim.sim_runner import HandSimRunner
+    from hiro_sim.simulation import Simulation
+
+    sim = Simulation("cup", 1)
+    runner = HandSimRunner(sim)
+    runner.set_mode(Mode.POSITION)
+    m, d = sim.model, sim.data
+    start = mujoco.MjData(m)
+    mujoco.mj_copyData(start, m, d)
+    commands = np.empty((ticks, m.nu))
+    for i in range(ticks):
+        runner.tick()
+        commands[i] = d.ctrl
+    replay = mujoco.MjData(m)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        mujoco.mj_copyData(replay, m, start)
+        ctrl = replay.ctrl
+        for row in commands:
+            ctrl[:] = row
+            mujoco.mj_step(m, replay)
+        n += ticks
+    return n / (time.perf_counter() - t0)
+
+
 def node_rate(seconds: float, params: list[str], position: bool,
               between: Callable[[], None] | None = None, rounds: int = 1) -> tuple[list[float], float]:
     """Run ``sim`` with ``params``; returns ([simulated s per wall s, one per round], physics
@@ -101,8 +138,11 @@ def node_rate(seconds: float, params: list[str], position: bool,
     ex = SingleThreadedExecutor(context=context)
     ex.add_node(node)
     clocks: list[tuple[float, float]] = []
-    node.create_subscription(Clock, topics.CLOCK, lambda m: clocks.append(
-        (time.perf_counter(), m.clock.sec + m.clock.nanosec * 1e-9)), 10)
+
+    def on_clock(m: Clock) -> None:
+        clocks.append((time.perf_counter(), m.clock.sec + m.clock.nanosec * 1e-9))
+
+    node.create_subscription(Clock, topics.CLOCK, on_clock, 10)
     try:
         deadline = time.monotonic() + 30
         while not clocks and time.monotonic() < deadline:
@@ -188,15 +228,24 @@ def main(argv: list[str] | None = None) -> int:
     bares: list[float] = []
     cores: list[float] = []
 
+    replays: list[float] = []
+
     def baselines() -> None:
         bares.append(bare_step_rate(secs / rounds))
         cores.append(runner_step_rate(secs / rounds))
+        replays.append(replay_step_rate(secs / rounds))
 
-    rtfs, dt = node_rate(secs, ["camera_rate_hz:=0.0", "publish_rate_hz:=10.0",
-                                "clock_rate_hz:=10.0"], position=True, between=baselines,
-                         rounds=rounds)
+    quiet = ["camera_rate_hz:=0.0", "publish_rate_hz:=10.0", "clock_rate_hz:=10.0"]
+    rtfs, dt = node_rate(secs, quiet, position=True, between=baselines, rounds=rounds)
     wrappeds = [r / dt for r in rtfs]
+    # The same with fast_batch_s 0.02 s (the throughput setting: fewer executor visits, commands
+    # wait up to ~2 batches), against bare loops alternated with it.
+    bares_batch: list[float] = []
+    rtfs_batch, _ = node_rate(secs, [*quiet, f"fast_batch_s:={THROUGHPUT_BATCH_S}"], position=True,
+                              between=lambda: bares_batch.append(bare_step_rate(secs / rounds)),
+                              rounds=rounds)
     med = statistics.median
+    batch_ratio = med(r / dt / b for r, b in zip(rtfs_batch, bares_batch, strict=True))
     bare, core, wrapped = med(bares), med(cores), med(wrappeds)
     core_ratio = med(c / b for c, b in zip(cores, bares, strict=True))
     wrapped_ratio = med(w / b for w, b in zip(wrappeds, bares, strict=True))
@@ -209,9 +258,18 @@ def main(argv: list[str] | None = None) -> int:
     print(f"   pure core (controller+sensors): {core:9.0f} steps/s  = {core_ratio:6.1%} of bare "
           f"({(1 / core - 1 / bare) * 1e6:.0f} us per tick on top of mj_step)")
     print(f"   ROS-wrapped `sim` node:         {wrapped:9.0f} steps/s  = {wrapped_ratio:6.1%} of bare "
-          f"(goal >= 80 %), {wrapped / core:6.1%} of the pure core")
-    print("   per round, bare / core / node steps/s: " + "; ".join(
-        f"{b:.0f} / {c:.0f} / {w:.0f}" for b, c, w in zip(bares, cores, wrappeds, strict=True)))
+          f"(goal >= 80 %), {wrapped / core:6.1%} of the pure core (default fast_batch_s)")
+    print(f"   `sim` node, fast_batch_s:={THROUGHPUT_BATCH_S}:  {med(rtfs_batch) / dt:9.0f} steps/s  = "
+          f"{batch_ratio:6.1%} of bare (its own alternating bare rounds)")
+    replay = med(replays)
+    replay_ratio = med(r / b for r, b in zip(replays, bares, strict=True))
+    print(f"   where the time goes: bare loop replaying the core's motor commands {replay:9.0f} "
+          f"steps/s = {replay_ratio:6.1%} of bare (MuJoCo's solver on the controlled motion); "
+          f"core = {med(c / r for c, r in zip(cores, replays, strict=True)):6.1%} of that replay "
+          f"({(1 / core - 1 / replay) * 1e6:.0f} us of control code per tick)")
+    print("   per round, bare / core / node / replay steps/s: " + "; ".join(
+        f"{b:.0f} / {c:.0f} / {w:.0f} / {r:.0f}"
+        for b, c, w, r in zip(bares, cores, wrappeds, replays, strict=True)))
     print(f"   design alternative (not the default): {fine * 1e3:g} ms physics, "
           f"{round(0.002 / fine)} steps per control period")
     print(f"   bare mj_step loop:              {bare_fine:9.0f} steps/s  (baseline)")

@@ -239,7 +239,7 @@ def run_publisher(seconds: float, depth: int, go_file: str, camera_reliable: boo
         now = time.monotonic()
         if now >= end:
             break
-        topic = min(next_t, key=next_t.get)
+        topic = min(next_t, key=lambda name: next_t[name])
         if next_t[topic] > now:
             time.sleep(next_t[topic] - now)
         msg = msgs[topic][counts[topic] % 4]
@@ -470,7 +470,7 @@ def live(root: Path, seconds: float, depth: int, cpu_quota: float = 0.0,
         stop(counter)
         counted = json.loads(cnt_log.read_text().split("COUNTS ", 1)[1].splitlines()[0])
         with bag_io.open_episode(res.bag_path) as ep:
-            recorded = {t: ep.topic_info(t).count if ep.topic_info(t) else 0 for t in RATES}
+            recorded = {t: info.count if (info := ep.topic_info(t)) else 0 for t in RATES}
             # /diagnostics also holds the recorder's own status: count the publisher's only
             recorded["/diagnostics"] = sum(
                 is_bench_diagnostics(m.raw) for m in ep.messages(["/diagnostics"], raw=True))

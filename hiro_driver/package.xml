@@ -16,6 +16,7 @@
   <exec_depend>hiro_msgs_py</exec_depend>
   <exec_depend>hiro_kinematics</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-serial</exec_depend>
 

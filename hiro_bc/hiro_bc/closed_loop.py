@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
+import numpy as np
 from hiro_msgs_py.tasks import BC_TASKS, CAMERA_RATE_HZ, PAPER_BC_SUCCESS
 
 NEVER_STEP = "never_step"
@@ -47,8 +48,8 @@ class RailMotion(Protocol):
     def start_height(self) -> float:
         """Rail target at t = 0, m."""
 
-    def target(self, t: float) -> float:
-        """Rail target at ``t`` s since the episode start, m."""
+    def target(self, t: float) -> float | np.ndarray:
+        """Rail target at ``t`` s since the episode start, m (a float for a float ``t``)."""
 
 
 RailSource = Callable[[str, int], RailMotion]

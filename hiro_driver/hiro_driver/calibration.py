@@ -15,7 +15,7 @@ File format (``config/calibration.yaml`` is the installed default, which matches
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +25,7 @@ import yaml
 from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
 from hiro_driver.errors import ConfigError
+from hiro_driver.kernels import counts_to_radians, warm_up
 
 CALIBRATION_VERSION = 1
 POT_RANGE_RAD = math.radians(300.0)
@@ -39,6 +40,7 @@ class Calibration:
     scale: np.ndarray
     sign: np.ndarray
     adc_bits: int = 12
+    _block: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         arrays = {}
@@ -56,10 +58,26 @@ class Calibration:
             raise ConfigError(f"calibration sign must be +1 or -1, got {arrays['sign'].tolist()}")
         for name, arr in arrays.items():
             object.__setattr__(self, name, arr)
+        object.__setattr__(self, "_block", np.stack((arrays["offset"], arrays["sign"],
+                                                     arrays["scale"])))
+        warm_up()  # load the kernels now, not inside the first reading (once per process)
+
+    @property
+    def block(self) -> np.ndarray:
+        """``(3, 15)`` offset, sign, scale (rows ``kernels.MOUNT_*``): the kernels' operand
+        (a copy)."""
+        return self._block.copy()
 
     def to_radians(self, adc: npt.ArrayLike) -> np.ndarray:
-        """Raw counts ``(..., 15)`` -> angles ``(..., 15)`` rad."""
-        return self.sign * (np.asarray(adc, dtype=np.float64) - self.offset) * self.scale
+        """Raw counts ``(..., 15)`` -> angles ``(..., 15)`` rad.
+
+        ``sign * (adc - offset) * scale`` (``kernels.counts_to_radians``)."""
+        a = np.ascontiguousarray(adc, dtype=np.float64)
+        if a.shape[-1:] != (NUM_JOINTS,):
+            raise ValueError(f"ADC counts must have shape (..., {NUM_JOINTS}), got {a.shape}")
+        out = np.empty(a.shape)
+        counts_to_radians(a.reshape(-1), self._block, out.reshape(-1))
+        return out
 
     def to_counts(self, q: npt.ArrayLike) -> np.ndarray:
         """Angles ``(..., 15)`` rad -> counts (float, unquantised)."""

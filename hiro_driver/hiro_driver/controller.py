@@ -35,8 +35,9 @@ import numpy.typing as npt
 from hiro_msgs_py.joints import JOINT_NAMES, JOINT_STEP_RAD, NUM_JOINTS
 
 from hiro_driver.errors import CommandRejected, ConfigError
+from hiro_driver.kernels import ACTION_PID, ACTION_PWM, ACTION_ZERO, controller_output, warm_up
 from hiro_driver.limits import JointLimits
-from hiro_driver.pid import JointPid, PidConfig, clip_ufunc
+from hiro_driver.pid import JointPid, PidConfig
 
 
 class Mode(enum.IntEnum):
@@ -102,8 +103,8 @@ class HandController:
         self._last_command = -math.inf
         self._last_update: float | None = None
         self._last_measured = np.full(NUM_JOINTS, np.nan)
-        self._duty_hi = np.full(NUM_JOINTS, float(config.max_duty))
-        self._duty_lo = -self._duty_hi
+        self.max_duty = float(config.max_duty)
+        warm_up()  # the kernels are loaded before the first control period needs them
 
     # ---------------------------------------------------------------- mode
     def set_mode(self, mode: int, now: float, measured: npt.ArrayLike | None = None,
@@ -156,8 +157,8 @@ class HandController:
         inside = self.limits.contains(np.where(given, q, 0.0)) | ~given
         if not inside.all():
             self.rejected["out_of_range"] += 1
-            bad = {JOINT_NAMES[i]: round(float(q[i]), 4) for i in np.flatnonzero(~inside)}
-            raise CommandRejected("out_of_range", f"targets outside the joint limits: {bad}")
+            outside = {JOINT_NAMES[i]: round(float(q[i]), 4) for i in np.flatnonzero(~inside)}
+            raise CommandRejected("out_of_range", f"targets outside the joint limits: {outside}")
         self.targets = np.where(given, self.limits.clip(q), self.targets)
         self._command_seen(now)
 
@@ -192,19 +193,18 @@ class HandController:
         self.watchdog_active = False
 
     # --------------------------------------------------------------- update
-    def update(self, now: float, measured: npt.ArrayLike) -> np.ndarray:
-        """Duties to apply now: ``(15,)``, finite, within ``+-max_duty``.  ``measured`` in rad.
+    def plan(self, now: float) -> tuple[int, float]:
+        """The mode/watchdog half of ``update``: what to output at ``now`` and the PID's dt.
 
-        Returns a new array each call (the caller may keep it)."""
-        q = np.asarray(measured, dtype=np.float64)
-        if q.shape != (NUM_JOINTS,):
-            q = q.reshape(NUM_JOINTS)
-        np.copyto(self._last_measured, q)
+        Returns ``(action, dt)``, ``action`` one of ``kernels.ACTION_*``; does the watchdog's
+        bookkeeping (trips, PID reset on ``zero``) exactly once per control period.  The
+        arithmetic half is ``kernels.controller_output`` (``update`` runs both; the simulator
+        fuses the second into its tick)."""
         dt = 0.0 if self._last_update is None else now - self._last_update
         self._last_update = now
         mode = self.mode
         if mode is Mode.DISARMED or mode is Mode.TEACH:
-            return np.zeros(NUM_JOINTS)
+            return ACTION_ZERO, dt
         timed_out = now - self._last_command > self.config.command_timeout_s
         if timed_out and not self.watchdog_active:
             self.watchdog_trips += 1
@@ -215,16 +215,25 @@ class HandController:
             if action == "zero":
                 if mode is Mode.POSITION:
                     self.pid.reset()
-                return np.zeros(NUM_JOINTS)
+                return ACTION_ZERO, dt
         if mode is Mode.PWM:
-            out = self.pwm
-        else:
-            if dt <= 0.0:
-                return np.zeros(NUM_JOINTS)  # first step after a switch: no dt yet
-            out = self.pid.update(q, self.targets, dt)
-        m = self.config.max_duty
-        # A finite sum means every duty is finite (an overflowing sum of huge finite duties
-        # takes the general line below, which gives the same result).
-        if math.isfinite(np.add.reduce(out)):
-            return clip_ufunc(out, self._duty_lo, self._duty_hi)
-        return np.clip(np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0), -m, m)
+            return ACTION_PWM, dt
+        if dt <= 0.0:
+            return ACTION_ZERO, dt  # first step after a switch: no dt yet
+        return ACTION_PID, dt
+
+    def update(self, now: float, measured: npt.ArrayLike) -> np.ndarray:
+        """Duties to apply now: ``(15,)``, finite, within ``+-max_duty``.  ``measured`` in rad.
+
+        Returns a new array each call (the caller may keep it)."""
+        q = np.ascontiguousarray(measured, dtype=np.float64)
+        if q.shape != (NUM_JOINTS,):
+            q = q.reshape(NUM_JOINTS)
+        np.copyto(self._last_measured, q)
+        action, dt = self.plan(now)
+        out = np.zeros(NUM_JOINTS)
+        if action != ACTION_ZERO:
+            pid = self.pid
+            controller_output(action, q, self.targets, self.pwm, dt, pid.max_duty,
+                              pid.gains_block, pid.state_block, self.max_duty, out)
+        return out

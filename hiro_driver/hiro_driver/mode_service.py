@@ -14,9 +14,12 @@ from hiro_interfaces.srv import SetMode
 
 
 class ModeHolder(Protocol):
-    mode: Any
+    """What ``answer_set_mode`` needs: the driver core or the simulator's runner."""
 
-    def set_mode(self, mode: int) -> None: ...
+    @property
+    def mode(self) -> Any: ...
+
+    def set_mode(self, mode: int) -> object: ...
 
 
 def answer_set_mode(holder: ModeHolder, request: SetMode.Request, response: SetMode.Response,

@@ -25,6 +25,12 @@ its target, so the duty must be negative: ``duty = -q_r``.  (Equivalently
 **Anti-windup.** Conditional integration: the integral does not grow while the output is
 saturated in the direction the error pushes it, and ``|ki * I|`` is clamped to
 ``integral_limit`` (duty).  The output is clamped to ``+-max_duty``.
+
+**Implementation.** The arithmetic is one compiled kernel, ``kernels.pid_kernel`` (numba), used
+by ``JointPid.update`` (the driver) and fused into the simulator's control tick
+(``kernels.hand_tick``): one implementation for both.  It loops over the joints doing, per
+joint, exactly the element-wise operations of the plain numpy formulation in the same order
+(``hiro_sim/test/test_fast_paths.py`` keeps that formulation and checks equality with ``==``).
 """
 
 from __future__ import annotations
@@ -39,11 +45,7 @@ import numpy.typing as npt
 from hiro_msgs_py.joints import NUM_JOINTS
 
 from hiro_driver.errors import ConfigError
-
-try:  # the ufunc behind np.clip, without np.clip's Python wrappers (~3 us per call)
-    from numpy._core.umath import clip as clip_ufunc
-except ImportError:  # pragma: no cover - other numpy layouts
-    clip_ufunc = np.clip
+from hiro_driver.kernels import STATE_INTEGRAL, STATE_PREV_ERROR, pid_kernel
 
 PAPER_KP: Final[float] = 0.5
 """Paper's proportional gain (here: duty per radian)."""
@@ -97,11 +99,10 @@ class PidConfig:
 class JointPid:
     """15 independent PIDs, updated together.  Not thread-safe (one owner calls ``update``).
 
-    The gains (``kp``, ``ki``, ``kd``) and ``config`` are fixed at construction.  ``update``
-    has a fast path for the common step (every error finite, derivative memory complete, output
-    not saturated) that works in preallocated buffers with fused ufuncs; every other step takes
-    the general path.  Both give the same duties (the fast path differs at most in the sign of
-    a zero).
+    The gains (``kp``, ``ki``, ``kd``) and ``config`` are fixed at construction.  The
+    arithmetic is ``pid_kernel``; ``gains_block`` and ``state_block`` are its operands
+    (``integral`` is a view of the state), so a fused caller (the simulator's tick) can run the
+    same kernel on the same state.
     """
 
     def __init__(self, config: PidConfig | None = None, n: int = NUM_JOINTS) -> None:
@@ -110,108 +111,35 @@ class JointPid:
         self.kp = broadcast_gain(self.config.kp, "kp", n)
         self.ki = broadcast_gain(self.config.ki, "ki", n)
         self.kd = broadcast_gain(self.config.kd, "kd", n)
-        self.integral = np.zeros(n)  # rad s
-        self._prev_error = np.full(n, np.nan)  # NaN: no previous sample (after a reset)
-        self._prev_complete = False  # every entry of _prev_error finite
         with np.errstate(divide="ignore", invalid="ignore"):
-            self._i_max = np.where(self.ki > 0, self.config.integral_limit / self.ki, 0.0)
-        self._neg_i_max = -self._i_max
-        self._max_duty = float(self.config.max_duty)
-        # Array operands are cheaper than Python scalars in a ufunc call; negated gains give
-        # the duty (-q_r) directly: (-k) * x == -(k * x) exactly.
-        self._duty_hi = np.full(n, self._max_duty)
-        self._duty_lo = -self._duty_hi
-        self._neg_kp, self._neg_ki, self._neg_kd = -self.kp, -self.ki, -self.kd
-        self._use_kd = bool(np.any(self.kd != 0.0))
-        # Scratch buffers of the fast path; _spare_error swaps with _prev_error every update.
-        self._spare_error = np.empty(n)
-        self._kp_e = np.empty(n)
-        self._trial = np.empty(n)
-        self._q_r = np.empty(n)
-        self._kd_de = np.empty(n)
-        self._abs = np.empty(n)
+            i_max = np.where(self.ki > 0, self.config.integral_limit / self.ki, 0.0)
+        self.gains_block = np.ascontiguousarray(np.stack([self.kp, self.ki, self.kd, i_max]))
+        self.state_block = np.zeros((2, n))  # kernels.STATE_* rows
+        self.state_block[STATE_PREV_ERROR] = np.nan  # NaN: no previous sample (after a reset)
+        self.integral = self.state_block[STATE_INTEGRAL]  # rad s (a view of the state)
+        self.max_duty = float(self.config.max_duty)
 
     def reset(self, mask: npt.ArrayLike | None = None) -> None:
         """Clear integral and derivative memory of all joints, or of those where ``mask``."""
         if mask is None:
-            self.integral.fill(0.0)
-            self._prev_error.fill(np.nan)
-            self._prev_complete = False
+            self.state_block[STATE_INTEGRAL] = 0.0
+            self.state_block[STATE_PREV_ERROR] = np.nan
             return
         m = np.asarray(mask, dtype=bool)
-        self.integral[m] = 0.0
-        self._prev_error[m] = np.nan
-        if m.any():
-            self._prev_complete = False
+        self.state_block[STATE_INTEGRAL, m] = 0.0
+        self.state_block[STATE_PREV_ERROR, m] = np.nan
 
     def update(self, measured: npt.ArrayLike, desired: npt.ArrayLike, dt: float) -> np.ndarray:
         """One control step.  ``measured``/``desired``: ``(15,)`` rad; ``dt`` > 0 in s.
 
-        Returns ``(15,)`` duty in ``[-max_duty, max_duty]``, always finite: a joint whose
-        measurement or target is not finite gets 0 and its memory is reset.
+        Returns a new ``(15,)`` duty array in ``[-max_duty, max_duty]``, always finite: a joint
+        whose measurement or target is not finite gets 0 and its memory is reset.
         """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be finite and > 0, got {dt}")
         n = self.n
-        q_m = np.asarray(measured, dtype=np.float64)
-        if q_m.shape != (n,):
-            q_m = q_m.reshape(n)
-        q_d = np.asarray(desired, dtype=np.float64)
-        if q_d.shape != (n,):
-            q_d = q_d.reshape(n)
-        if not self._prev_complete:
-            return self._update_general(q_m, q_d, dt)
-        # Fast path: the general path's arithmetic, term by term in the same order, on the
-        # negated terms (duty = -q_r; negation is exact, so the same numbers).
-        e = np.subtract(q_m, q_d, self._spare_error)
-        if not math.isfinite(np.add.reduce(e)):  # a non-finite error (or a huge one)
-            return self._update_general(q_m, q_d, dt)
-        kp_e = np.multiply(self._neg_kp, e, self._kp_e)  # -(kp e)
-        trial = np.multiply(e, dt, self._trial)
-        np.add(self.integral, trial, trial)  # integral + e dt
-        duty = np.multiply(self._neg_ki, trial, self._q_r)
-        np.add(kp_e, duty, duty)  # -(kp e + ki trial)
-        if self._use_kd:
-            kd_de = np.subtract(e, self._prev_error, self._kd_de)
-            np.divide(kd_de, dt, kd_de)
-            np.multiply(self._neg_kd, kd_de, kd_de)
-            np.add(duty, kd_de, duty)
-        peak = np.maximum.reduce(np.abs(duty, self._abs))
-        if not peak <= self._max_duty:  # saturated (winding possible) or overflowed
-            return self._update_general(q_m, q_d, dt)
-        # Not saturated: no winding, the trial integral is kept (clamped).
-        clip_ufunc(trial, self._neg_i_max, self._i_max, self.integral)
-        np.multiply(self._neg_ki, self.integral, duty)
-        duty = np.add(kp_e, duty)  # a new array: the caller keeps it
-        if self._use_kd:
-            np.add(duty, self._kd_de, duty)
-        clip_ufunc(duty, self._duty_lo, self._duty_hi, duty)
-        self._spare_error, self._prev_error = self._prev_error, e
-        return duty
-
-    def _update_general(self, q_m: np.ndarray, q_d: np.ndarray, dt: float) -> np.ndarray:
-        """``update`` for any input (non-finite values, incomplete memory, saturation)."""
-        e = q_m - q_d
-        bad = ~np.isfinite(e)
-        e = np.where(bad, 0.0, e)
-        have_prev = np.isfinite(self._prev_error)
-        de = np.where(have_prev, (e - np.where(have_prev, self._prev_error, 0.0)) / dt, 0.0)
-        max_duty = self.config.max_duty
-
-        trial_integral = self.integral + e * dt
-        q_r = self.kp * e + self.ki * trial_integral + self.kd * de
-        duty = -q_r
-        # Conditional integration: keep the old integral where the output saturates and the
-        # error keeps pushing it further out (d(duty)/d(I) = -ki, so duty and e share sign).
-        winding = (np.abs(duty) > max_duty) & (np.sign(duty) == -np.sign(e))
-        np.copyto(self.integral, np.clip(np.where(winding, self.integral, trial_integral),
-                                         self._neg_i_max, self._i_max))
-        q_r = self.kp * e + self.ki * self.integral + self.kd * de
-        duty = np.clip(-q_r, -max_duty, max_duty)
-
-        np.copyto(self._prev_error, e)
-        self._prev_complete = True
-        if bad.any():
-            duty[bad] = 0.0
-            self.reset(bad)
-        return duty
+        q_m = np.ascontiguousarray(measured, dtype=np.float64).reshape(n)
+        q_d = np.ascontiguousarray(desired, dtype=np.float64).reshape(n)
+        out = np.empty(n)
+        pid_kernel(q_m, q_d, float(dt), self.max_duty, self.gains_block, self.state_block, out)
+        return out

@@ -8,6 +8,12 @@ The reading of joint ``i``::
 so the true mounting is exactly what a ``Calibration`` inverts (offset in counts, scale in
 rad/count, sign +-1).  Noise is white, in ADC counts (default 1.0 count RMS of a 12-bit ADC,
 about 0.07 deg with the default 300 deg pots).
+
+The arithmetic is ``kernels.pot_counts`` (compiled; the simulator fuses it into its tick).  The
+noise is drawn from ``numpy.random.default_rng(seed)`` in blocks of ``NOISE_BLOCK_READINGS``
+readings and handed out in order, so the values each reading gets are the ones a
+``standard_normal`` draw per reading would give (the stream of standard normals is the same
+sequence however it is cut into draws; a test checks it).
 """
 
 from __future__ import annotations
@@ -19,7 +25,10 @@ import numpy.typing as npt
 
 from hiro_driver.calibration import Calibration
 from hiro_driver.errors import ConfigError
-from hiro_driver.pid import clip_ufunc
+from hiro_driver.kernels import pot_counts
+
+NOISE_BLOCK_READINGS = 64
+"""Readings' worth of noise drawn from the generator at a time."""
 
 
 @dataclass(frozen=True)
@@ -46,10 +55,26 @@ class PotentiometerModel:
         self.mounting = mounting
         self.params = params or SensorParams()
         self.rng = np.random.default_rng(seed)
-        self._counts = np.empty(len(np.atleast_1d(mounting.offset)))
-        self._noise = np.empty_like(self._counts)
-        self._adc_lo = np.zeros_like(self._counts)
-        self._adc_hi = np.full_like(self._counts, self.params.adc_max)
+        """The noise generator; consumed in blocks through ``take_noise`` (use that)."""
+        self.n = len(np.atleast_1d(mounting.offset))
+        self.mount_block = mounting.block.copy()
+        """``(3, n)`` offset, sign, scale (``kernels.MOUNT_*`` rows): the kernel's operand."""
+        self.noise_counts = float(self.params.noise_counts)
+        self.adc_max = float(self.params.adc_max)
+        self._counts = np.empty(self.n)
+        self._noise = np.empty(0)
+        self._noise_pos = 0
+
+    def take_noise(self, count: int) -> tuple[np.ndarray, int]:
+        """The next ``count`` standard normals of the stream: ``(buffer, start)``, the values
+        being ``buffer[start:start + count]`` (valid until the next call)."""
+        buf, pos = self._noise, self._noise_pos
+        if pos + count > buf.shape[0]:
+            fresh = self.rng.standard_normal(max(count, NOISE_BLOCK_READINGS * self.n))
+            buf = self._noise = np.concatenate((buf[pos:], fresh))  # the rest comes first
+            pos = 0
+        self._noise_pos = pos + count
+        return buf, pos
 
     def ideal_counts(self, q: npt.ArrayLike) -> np.ndarray:
         """Noise-free, unquantised counts (float)."""
@@ -62,25 +87,14 @@ class PotentiometerModel:
 
     def read_float(self, q: npt.ArrayLike) -> np.ndarray:
         """``read(q)`` as float64 (the same whole numbers, no uint16 round trip): what
-        ``Calibration.to_radians`` takes.  For one ``(15,)`` reading (the per-control-period
-        call) it returns an internal buffer, valid until the next call; the arithmetic and
-        the random stream are the same for every shape."""
-        q = np.asarray(q, dtype=np.float64)
-        counts = self._counts
-        if q.shape != counts.shape:
-            counts = self.ideal_counts(q)
-            if self.params.noise_counts > 0:
-                counts = counts + self.params.noise_counts * self.rng.standard_normal(counts.shape)
-            return np.clip(np.rint(counts), 0, self.params.adc_max)
-        m = self.mounting
-        np.multiply(m.sign, q, counts)
-        np.divide(counts, m.scale, counts)
-        np.add(m.offset, counts, counts)
-        noise = self.params.noise_counts
-        if noise > 0:
-            n = self.rng.standard_normal(out=self._noise)
-            if noise != 1.0:
-                np.multiply(noise, n, n)
-            np.add(counts, n, counts)
-        np.rint(counts, counts)
-        return clip_ufunc(counts, self._adc_lo, self._adc_hi, counts)
+        ``Calibration.to_radians`` takes.  For one ``(15,)`` reading it returns an internal
+        buffer, valid until the next call; the arithmetic and the random stream are the same
+        for every shape (readings in C order)."""
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        if q.shape[-1:] != (self.n,):
+            raise ValueError(f"angles must have shape (..., {self.n}), got {q.shape}")
+        noise, k = self.take_noise(q.size) if self.noise_counts > 0 else (self._noise, 0)
+        out = self._counts if q.shape == (self.n,) else np.empty(q.shape)
+        pot_counts(q.reshape(-1), self.mount_block, noise, k, self.noise_counts, self.adc_max,
+                   out.reshape(-1))
+        return out

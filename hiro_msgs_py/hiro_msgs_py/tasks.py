@@ -24,7 +24,7 @@ PAPER_BC_MEAN_REPORTED: Final[float] = 0.722
 """The mean the paper states.  Its five per-task rates average 0.754; we print both."""
 
 TASK_DESCRIPTIONS: Final[dict[str, str]] = {
-    "foam_grasp": "approach the egg-crate foam block from 100 mm above, grasp and lift it",
+    "foam_grasp": "approach the egg-crate foam piece from 100 mm above, hook it and lift it",
     "cup": "approach the cup from 100 mm above, grasp and lift it",
     "wire_ball": "approach the wire ball from 100 mm above, grasp and lift it",
     "foam_rotate": "starting close to the foam block, rotate it in hand",

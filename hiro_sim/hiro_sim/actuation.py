@@ -27,7 +27,7 @@ from typing import Final
 
 import numpy as np
 import numpy.typing as npt
-from hiro_driver.pid import clip_ufunc
+from hiro_driver.kernels import motor_commands
 from hiro_msgs_py.joint_order import require_shape
 from hiro_msgs_py.joints import FINGER_NAMES, NUM_JOINTS
 
@@ -76,36 +76,24 @@ def mix_duties(joint_duties: npt.ArrayLike) -> np.ndarray:
 
 class MotorCommands:
     """``apply_deadband(mix_duties(u), deadband)`` for one ``(15,)`` duty vector per call, in
-    preallocated buffers (the simulator's per-control-period path).
+    preallocated buffers (the simulator's per-control-period path): ``kernels.motor_commands``.
 
-    Same arithmetic, step by step, as the two functions (they are the reference; a test keeps
-    the two equal).  ``deadband``: scalar or ``(15,)`` duty, per motor."""
+    Same numbers as the two functions (they are the reference; a test keeps the two equal).
+    ``deadband``: scalar or ``(15,)`` duty, per motor."""
 
     def __init__(self, deadband: npt.ArrayLike) -> None:
         self.deadband = np.asarray(deadband, dtype=np.float64)
-        # Bounds as (15,) arrays: cheaper ufunc operands than Python scalars, same numbers.
-        self._deadband = np.broadcast_to(self.deadband, (NUM_JOINTS,)).copy()
-        self._one_minus_deadband = 1.0 - self._deadband
-        self._lo, self._hi, self._zero = np.full(NUM_JOINTS, -1.0), np.ones(NUM_JOINTS), np.zeros(NUM_JOINTS)
-        self._u = np.empty(NUM_JOINTS)
-        self._motors = np.empty(NUM_JOINTS)
-        self._mag = np.empty(NUM_JOINTS)
+        d = np.broadcast_to(self.deadband, (NUM_JOINTS,))
+        self.block = np.ascontiguousarray(np.stack((d, 1.0 - d)))
+        """``(2, 15)`` deadband and 1 - deadband (``kernels.DEADBAND`` rows)."""
 
     def __call__(self, joint_duties: npt.ArrayLike, out: np.ndarray) -> np.ndarray:
         """Write the 15 motor commands (``MOTOR_NAMES`` order, in [-1, 1]) into ``out``."""
-        u = np.asarray(joint_duties, dtype=np.float64)
+        u = np.ascontiguousarray(joint_duties, dtype=np.float64)
         if u.shape != (NUM_JOINTS,):
             u = require_shape(u, field="duties")
-        u = clip_ufunc(u, self._lo, self._hi, self._u)
-        motors = np.matmul(MIXING, u, out=self._motors)
-        clip_ufunc(motors, self._lo, self._hi, motors)
-        # apply_deadband: sign(u) * max(|u| - d, 0) / (1 - d); its own clip is a no-op here.
-        # copysign(mag, u) == sign(u) * mag (up to the sign of a zero).
-        mag = np.abs(motors, self._mag)
-        np.subtract(mag, self._deadband, mag)
-        np.maximum(mag, self._zero, out=mag)
-        np.divide(mag, self._one_minus_deadband, mag)
-        return np.copysign(mag, motors, out)
+        motor_commands(u, self.block, out)
+        return out
 
 
 def joint_torques(motor_duties: npt.ArrayLike) -> np.ndarray:

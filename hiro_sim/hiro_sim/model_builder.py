@@ -56,6 +56,7 @@ from hiro_sim.task_scenes import (
     TABLE_HALF_SIZE,
     TABLE_TOP_Z,
     TASKS,
+    EggCrate,
     ObjectSpec,
     TaskSpec,
     task_spec,
@@ -165,7 +166,11 @@ def fmt(values: float | Sequence[float] | np.ndarray) -> str:
     return " ".join(out)
 
 
-def _sub(parent: ET.Element, tag: str, **attrs: str | float | Sequence[float]) -> ET.Element:
+AttrValue = str | float | Sequence[float] | np.ndarray
+"""An MJCF attribute value: text, or numbers written by ``fmt``."""
+
+
+def _sub(parent: ET.Element, tag: str, **attrs: AttrValue) -> ET.Element:
     el = ET.SubElement(parent, tag)
     for key, value in attrs.items():
         el.set(key.rstrip("_"), value if isinstance(value, str) else fmt(value))
@@ -282,7 +287,7 @@ def _finger(parent: ET.Element, finger: FingerModel, physics: SimPhysics) -> Non
             body = _sub(body, "body", name=link.name, pos=(prev.a, 0.0, prev.d),
                         quat=mat_to_quat(rot_i))
         is_dip = joint_name.endswith("_dip")
-        attrs: dict[str, str | float | Sequence[float]] = {
+        attrs: dict[str, AttrValue] = {
             "name": joint_name, "type": "hinge", "axis": (0, 0, 1),
             "range": (limits[i].lower, limits[i].upper),
         }
@@ -340,9 +345,10 @@ def _hand_actuation(root: ET.Element, hand: HandModel, physics: SimPhysics) -> l
     actuator = _sub(root, "actuator")
     names = []
     for motor in MOTOR_NAMES:
-        finger, kind = motor.split("_", 1)
+        finger_name, kind = motor.split("_", 1)
         kind = kind.removesuffix("_motor")
-        target = {"tendon": f"{finger}_{kind}"} if kind.startswith("mcp") else {"joint": f"{finger}_pip"}
+        target = ({"tendon": f"{finger_name}_{kind}"} if kind.startswith("mcp")
+                  else {"joint": f"{finger_name}_pip"})
         _sub(actuator, "motor", name=motor, gear=(RATED_TORQUE_NM,), ctrlrange=(-1, 1),
              group=str(MOTOR_GROUP), **target)
         names.append(motor)
@@ -442,6 +448,10 @@ class SceneLayout:
         rail_base_z = palm_z_at_zero + PALM_BELOW_CARRIAGE
         g = PALM_MOUNT_ROT @ grasp_point(hand, _object_reach(task.obj))
         ox, oy = task.obj.offset_xy
+        # The grasped feature (offset_xy places it) relative to the body origin, turned by yaw.
+        fx, fy = _grasped_feature(task.obj)
+        c, s = math.cos(task.obj.yaw), math.sin(task.obj.yaw)
+        ox, oy = ox - (c * fx - s * fy), oy - (s * fx + c * fy)
         z = TABLE_TOP_Z + _object_rest_z(task.obj)
         rail_start = task.obj.height + task.start_height
         if not 0.0 <= rail_start <= RAIL_TRAVEL_M:
@@ -461,7 +471,19 @@ def _object_reach(obj: ObjectSpec) -> float:
         return obj.size[2]  # the handle bar is what the fingers close on
     if obj.shape == "cage":
         return obj.size[1]  # the wire nearest the palm is what the fingers close on
+    if obj.shape == "egg_crate":
+        return EggCrate(*obj.size).base / 2.0  # the lip (bare base) is what they close on
     return obj.size[0]
+
+
+def _grasped_feature(obj: ObjectSpec) -> tuple[float, float]:
+    """Where the part the fingers close on lies in the object's body frame (x, y), m: the
+    body origin for most objects; an egg-crate piece's origin is the centre of its base slab
+    (what the lift detector follows) and its hooked end (the lip's edge) is ``length / 2``
+    along +x."""
+    if obj.shape == "egg_crate":
+        return EggCrate(*obj.size).length / 2.0, 0.0
+    return 0.0, 0.0
 
 
 def _object_rest_z(obj: ObjectSpec) -> float:
@@ -474,11 +496,14 @@ def _object_rest_z(obj: ObjectSpec) -> float:
         return obj.size[0]
     if obj.shape == "cage":  # the bottom wires (chords, see _cage) rest on the table
         return obj.size[0] * math.cos(math.pi / CAGE_SEGMENTS) + obj.size[1]
+    if obj.shape == "egg_crate":
+        return EggCrate(*obj.size).height / 2.0
     return 0.0  # the faucet's origin is on the table
 
 
-def _object(world: ET.Element, obj: ObjectSpec, pos: Sequence[float]) -> None:
-    geom_common = {"friction": (obj.friction, 0.01, 0.001), "solref": obj.solref,
+def _object(world: ET.Element, obj: ObjectSpec, pos: Sequence[float],
+            asset: ET.Element | None = None) -> None:
+    geom_common: dict[str, AttrValue] = {"friction": (obj.friction, 0.01, 0.001), "solref": obj.solref,
                    "class_": "world"}
     if obj.shape == "faucet":
         lever_half, lever_w, base_r, base_half_h, hub_r = obj.size
@@ -517,7 +542,12 @@ def _object(world: ET.Element, obj: ObjectSpec, pos: Sequence[float]) -> None:
     if obj.shape == "cage":
         _cage(body, obj, geom_common)
         return
-    attrs: dict[str, str | float | Sequence[float]] = {"name": f"{obj.name}_geom",
+    if obj.shape == "egg_crate":
+        if asset is None:
+            raise ModelBuildError(f"{obj.name}: an egg-crate piece needs the model's <asset>")
+        _egg_crate(asset, body, obj, geom_common)
+        return
+    attrs: dict[str, AttrValue] = {"name": f"{obj.name}_geom",
                                                         "type": obj.shape, "size": obj.size,
                                                         "mass": obj.mass, **geom_common}
     if obj.name == "foam":
@@ -533,7 +563,7 @@ CAGE_SEGMENTS: Final[int] = 24
 """Straight capsules per meridian circle of a wire cage (15 degrees each)."""
 
 
-def _cage(body: ET.Element, obj: ObjectSpec, geom_common: dict) -> None:
+def _cage(body: ET.Element, obj: ObjectSpec, geom_common: dict[str, AttrValue]) -> None:
     """A wire ball: ``n`` meridian circles of wire (capsules) through the poles of a sphere.
 
     The body origin is on the wire nearest the palm at the equator (what the curled fingers
@@ -554,6 +584,98 @@ def _cage(body: ET.Element, obj: ObjectSpec, geom_common: dict) -> None:
             p1 = centre + radius * (math.cos(a1) * u + math.sin(a1) * np.array([0, 0, 1.0]))
             _sub(body, "geom", name=f"{obj.name}_wire{k}_{i}", type="capsule", size=(wire_r,),
                  fromto=(*p0, *p1), mass=mass, material="wire", **geom_common)
+
+
+EGG_CRATE_RINGS: Final[int] = 4
+EGG_CRATE_SIDES: Final[int] = 16
+"""Resolution of an egg-crate bump's mesh: rings from the foot to the peak, points per full
+circle."""
+
+
+def egg_crate_bump_vertices(crate: EggCrate, cut_x: int = 0, cut_z: int = 0) -> np.ndarray:
+    """``(K, 3)`` vertices of one bump in its own frame (m): a dome of the egg-crate profile
+    (``EggCrate``) rising along +y from a foot 0.5 mm inside the base (so it joins the base
+    without a seam), the foot circle in the x-z plane.  ``cut_x`` / ``cut_z`` (+1 / -1) keep
+    only the half with x (z) >= 0 / <= 0 (a bump on a cut edge).  MuJoCo collides with the
+    convex hull."""
+    foot = crate.pitch / 2.0
+    sink = min(0.0005, crate.base / 2.0)
+    # The sector of the foot circle that is kept (angle a: x = r cos a, z = r sin a).
+    lo, hi = 0.0, 2.0 * math.pi
+    if cut_x and cut_z:
+        start = {(1, 1): 0.0, (-1, 1): 0.5, (-1, -1): 1.0, (1, -1): 1.5}[(cut_x, cut_z)]
+        lo, hi = start * math.pi, (start + 0.5) * math.pi
+    elif cut_z:
+        lo, hi = (0.0, math.pi) if cut_z > 0 else (math.pi, 2.0 * math.pi)
+    elif cut_x:
+        lo, hi = (-0.5 * math.pi, 0.5 * math.pi) if cut_x > 0 else (0.5 * math.pi, 1.5 * math.pi)
+    full = (lo, hi) == (0.0, 2.0 * math.pi)
+    n = max(2, round(EGG_CRATE_SIDES * (hi - lo) / (2.0 * math.pi)))
+    points = []
+    for k in range(EGG_CRATE_RINGS):
+        r = foot * (1.0 - k / EGG_CRATE_RINGS)
+        y = crate.bump_height * (1.0 + math.cos(math.pi * r / foot)) / 2.0 if k else -sink
+        for j in range(n if full else n + 1):
+            a = lo + (hi - lo) * j / n
+            points.append((r * math.cos(a), y, r * math.sin(a)))
+    points.append((0.0, crate.bump_height, 0.0))
+    if not full:  # the cut faces: the axis down to the foot
+        points.append((0.0, -sink, 0.0))
+    return np.array(points)
+
+
+def _bump_volume(crate: EggCrate) -> float:
+    """Volume of one whole bump above the base, m^3 (the profile integrated over its foot)."""
+    return math.pi * (crate.pitch / 2.0) ** 2 * crate.bump_height * (0.5 - 2.0 / math.pi**2)
+
+
+def _egg_crate(asset: ET.Element, body: ET.Element, obj: ObjectSpec, geom_common: dict[str, AttrValue]) -> None:
+    """An egg-crate foam piece (``task_scenes.EggCrate``): the base slab and its bumps, geoms
+    of one body, the mass shared by volume.  Body origin: the centre of the base slab; the
+    hooked end is at +x, the bumps on the +y face (away from the palm)."""
+    crate = EggCrate(*obj.size)
+    centres = crate.bump_centres()
+    meshes: dict[tuple[int, int], str] = {}
+    for _, _, cut_x, cut_z in centres:
+        if (cut_x, cut_z) not in meshes:
+            name = f"{obj.name}_bump" + "".join(
+                f"_{axis}{'+' if c > 0 else '-'}" for axis, c in (("x", cut_x), ("z", cut_z)) if c)
+            meshes[(cut_x, cut_z)] = name
+            _sub(asset, "mesh", name=name,
+                 vertex=egg_crate_bump_vertices(crate, cut_x, cut_z).ravel().tolist())
+    base_volume = crate.length * crate.height * crate.base
+    bump_volumes = [_bump_volume(crate) * (0.5 if cx else 1.0) * (0.5 if cz else 1.0)
+                    for _, _, cx, cz in centres]
+    density = obj.mass / (base_volume + sum(bump_volumes))
+    _sub(body, "geom", name=f"{obj.name}_geom", type="box",
+         size=(crate.length / 2.0, crate.base / 2.0, crate.height / 2.0),
+         mass=density * base_volume, material="foam", **geom_common)
+    for k, ((x, z, cut_x, cut_z), volume) in enumerate(zip(centres, bump_volumes, strict=True)):
+        _sub(body, "geom", name=f"{obj.name}_bump{k}", type="mesh", mesh=meshes[(cut_x, cut_z)],
+             pos=(x, crate.base / 2.0, z), mass=density * volume, material="foam",
+             **geom_common)
+
+
+def _friction_pairs(root: ET.Element, world: ET.Element, obj: ObjectSpec,
+                    hand_mu: float) -> None:
+    """Explicit contact pairs between every geom of ``obj`` and every finger link, so that
+    their friction can use ``obj.solref_friction`` while the normal direction keeps
+    ``obj.solref`` (a ``<pair>`` replaces the automatic contact of the same two geoms).
+    Friction, condim and solref are what the automatic contact would have used."""
+    object_geoms = [g.get("name", "") for g in world.iter("geom")
+                    if g.get("name", "").startswith(f"{obj.name}_")]
+    hand_geoms = [g.get("name", "") for g in world.iter("geom")
+                  if g.get("name", "").split("_")[0] in FINGER_NAMES]
+    if obj.solref_friction is None:
+        raise ModelBuildError(f"{obj.name}: friction pairs need solref_friction")
+    solref_friction = obj.solref_friction
+    mu = max(obj.friction, hand_mu)
+    contact = _sub(root, "contact")
+    for og in object_geoms:
+        for hg in hand_geoms:
+            _sub(contact, "pair", geom1=og, geom2=hg, condim="4",
+                 friction=(mu, mu, 0.01, 0.001, 0.001), solref=obj.solref,
+                 solreffriction=solref_friction)
 
 
 def build_scene_xml(task: str | TaskSpec, hand: HandModel | None = None,
@@ -588,7 +710,9 @@ def build_scene_xml(task: str | TaskSpec, hand: HandModel | None = None,
          size=(0.03, 0.02, PALM_BELOW_CARRIAGE / 2), pos=(-0.02, 0, -PALM_BELOW_CARRIAGE / 2),
          mass=0.05, material="rail", contype="0", conaffinity="0")
     _palm(carriage, hand, physics, (0, 0, -PALM_BELOW_CARRIAGE), PALM_MOUNT_ROT)
-    _object(world, spec.obj, layout.object_pos)
+    _object(world, spec.obj, layout.object_pos, root.find("asset"))
+    if spec.obj.solref_friction is not None:
+        _friction_pairs(root, world, spec.obj, physics.finger_friction)
     _hand_actuation(root, hand, physics)
     actuator = root.find("actuator")
     assert actuator is not None

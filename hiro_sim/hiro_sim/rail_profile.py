@@ -88,14 +88,19 @@ POLICY_FULL_CURL_S: Final[float] = math.radians(90.0) / (JOINT_STEP_RAD * CAMERA
 """How long a behaviour-cloning policy needs to curl a joint through 90 degrees, s: one
 ``JOINT_STEP_RAD`` step per camera frame (6 s at 1 degree and 15 Hz)."""
 
+HOOK_DWELL_S: Final[float] = 1.25 * POLICY_FULL_CURL_S + 1.0
+"""Rail dwell of the hook tasks (cup, wire ball, foam; ``wearer.HOOK_TASKS``), s: long enough
+for a behaviour-cloning policy to curl the hook fully (POLICY_FULL_CURL_S, with the wearer's
+own timing variation on top) and settle 1 s; a shorter dwell lifts a half-hooked mug."""
+
 TASK_TIMING: Final[dict[str, RailTiming]] = {
-    "foam_grasp": RailTiming(dwell_s=2.0),
-    # Long enough for a behaviour-cloning policy to curl the hook fully (POLICY_FULL_CURL_S,
-    # with the wearer's own timing variation on top): a shorter dwell lifts a half-hooked mug.
-    "cup": RailTiming(grasp_gap_m=0.020, dwell_s=1.25 * POLICY_FULL_CURL_S + 1.0),
+    # The egg-crate foam (80 mm tall): 4 mm up, all four fingers (13-67 mm above the hand's
+    # lowest point) hook its lip, and curl as slowly as around the mug's handle.
+    "foam_grasp": RailTiming(grasp_gap_m=0.004, dwell_s=HOOK_DWELL_S),
+    "cup": RailTiming(grasp_gap_m=0.020, dwell_s=HOOK_DWELL_S),
     # The hand comes down to the table (the middle and ring fingers at the ball's equator)
     # and hooks the nearest wire as slowly as the mug's handle.
-    "wire_ball": RailTiming(grasp_gap_m=0.0, dwell_s=1.25 * POLICY_FULL_CURL_S + 1.0),
+    "wire_ball": RailTiming(grasp_gap_m=0.0, dwell_s=HOOK_DWELL_S),
     # Starts 10 mm above the foam; descends onto it, rotates it during a long dwell, no lift.
     # The hand comes down to the table (gap 0): the little and ring fingers at the block's
     # lower and upper half, the middle finger at its top edge.
@@ -153,7 +158,7 @@ class RailProfile:
 
     def target(self, t: float | npt.ArrayLike) -> float | np.ndarray:
         """Rail target at time(s) ``t`` (s since the episode start), m; held outside."""
-        out = np.interp(t, self.times, self.heights)
+        out = np.interp(np.asarray(t, dtype=np.float64), self.times, self.heights)
         return float(out) if np.ndim(out) == 0 else out
 
     def phase(self, t: float) -> str:

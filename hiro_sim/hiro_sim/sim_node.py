@@ -57,9 +57,6 @@ from hiro_sim.simulation import CameraThread, Simulation
 SIM_STEP: str = "sim/step"
 """std_msgs/UInt32: advance N control periods (time_mode ``stepped``)."""
 
-FAST_BUDGET_FRACTION = 0.9
-"""``fast`` mode steps for this share of ``loop_period_s`` per loop, then serves callbacks."""
-
 FAST_TIMER_PERIOD_S = 1e-4
 """``fast`` mode's stepping-timer period: shorter than any loop, so it is due again as soon
 as the executor has served the callbacks (no idle wait between loops)."""
@@ -105,6 +102,7 @@ class SimNode(Node):
         # frames); the numeric fields are assigned as array.array, rclpy's fast path.
         zeros = np.zeros(NUM_JOINTS)
         self._state_msg = arrays_to_joint_state(zeros, zeros, zeros, frame_id=cfg.frame_id)
+        self._vel_buf, self._eff_buf = np.empty(NUM_JOINTS), np.empty(NUM_JOINTS)
         self._rail_msg = JointState()
         self._rail_msg.name = [topics.RAIL_JOINT_NAME]
         self._pose_msg = PoseStamped()
@@ -140,8 +138,8 @@ class SimNode(Node):
         self.create_service(SelectTask, topics.SELECT_TASK, self._on_select_task)
         self.create_service(GetTaskStatus, topics.TASK_STATUS, self._on_task_status)
         # fast: the stepping timer is always due, so the executor goes straight back to stepping
-        # after serving callbacks (each _loop steps for a FAST_BUDGET_FRACTION of loop_period_s);
-        # otherwise it fires every loop_period_s.
+        # after serving callbacks (each _loop steps for fast_batch_s of wall time: one executor
+        # visit costs ~0.3-0.5 ms here); otherwise it fires every loop_period_s.
         self.create_timer(FAST_TIMER_PERIOD_S if cfg.time_mode == "fast" else cfg.loop_period_s,
                           self._loop)
         self.create_timer(1.0 / cfg.diagnostics_rate_hz, self._publish_diagnostics)
@@ -164,9 +162,11 @@ class SimNode(Node):
             while self.sim.time + 0.5 * self.runner.control_period < target:
                 self._tick()
         elif cfg.time_mode == "fast":
-            deadline = time.perf_counter() + FAST_BUDGET_FRACTION * cfg.loop_period_s
-            while time.perf_counter() < deadline:
-                self._tick()
+            deadline = time.perf_counter() + cfg.fast_batch_s
+            clock = time.perf_counter
+            tick = self._tick
+            while clock() < deadline:
+                tick()
         else:
             while self._pending_ticks > 0:
                 self._pending_ticks -= 1
@@ -177,6 +177,11 @@ class SimNode(Node):
 
     def _tick(self) -> None:
         self.runner.tick()
+        if self.sim.data.time + 1e-9 >= self._next_event:
+            self._publish_due()
+
+    def _publish_due(self) -> None:
+        """Publish every stream that is due (simulated time), then note the next due time."""
         now = self.sim.time + 1e-9
         if now >= self._next_pub:
             self._next_pub += self._pub_period
@@ -190,12 +195,14 @@ class SimNode(Node):
         if now >= self._next_clock:
             self._next_clock += self._clock_period
             self._publish_clock()
+        self._next_event = min(self._next_pub, self._next_aux, self._next_cam, self._next_clock)
 
     def _restart_schedule(self) -> None:
         """Every stream publishes at the next tick, then at its rate (simulated time)."""
         now = self.sim.time
         self._next_pub = self._next_clock = self._next_aux = now
         self._next_cam = now if self.config.camera_rate_hz > 0 else math.inf
+        self._next_event = now
 
     def _stamp(self) -> int:
         return int(round(self.sim.time * 1e9))
@@ -212,26 +219,25 @@ class SimNode(Node):
     def _publish_state(self) -> None:
         msg = self._state_msg
         self._set_stamp(msg.header.stamp, self._stamp())
-        msg.position = array.array("d", self.runner.measured.tobytes())
-        msg.velocity = array.array("d", self.sim.joint_velocities().tobytes())
-        msg.effort = array.array("d", self.sim.joint_efforts().tobytes())
+        msg.position = array.array("d", self.runner._measured.tobytes())
+        msg.velocity = array.array("d", self.sim.joint_velocities(self._vel_buf).tobytes())
+        msg.effort = array.array("d", self.sim.joint_efforts(self._eff_buf).tobytes())
         self.state_pub.publish(msg)
         self._published += 1
 
     def _publish_aux(self) -> None:
         stamp = self._stamp()
-        rail = self.sim.rail_state()
+        sim = self.sim
+        rail_q, rail_v = sim.rail_position_velocity()
         msg = self._rail_msg
         self._set_stamp(msg.header.stamp, stamp)
-        msg.position = array.array("d", (rail.position,))
-        msg.velocity = array.array("d", (rail.velocity,))
+        msg.position = array.array("d", (rail_q,))
+        msg.velocity = array.array("d", (rail_v,))
         self.rail_pub.publish(msg)
-        pos, quat = self.sim.object_pose()
         pose = self._pose_msg
         self._set_stamp(pose.header.stamp, stamp)
         p, o = pose.pose.position, pose.pose.orientation
-        p.x, p.y, p.z = pos.tolist()
-        o.w, o.x, o.y, o.z = quat.tolist()
+        p.x, p.y, p.z, o.w, o.x, o.y, o.z = sim.object_pose_list()
         self.pose_pub.publish(pose)
 
     def _publish_camera(self) -> None:

@@ -8,6 +8,11 @@ model (``PotentiometerModel`` + ``Calibration``).  One ``tick()`` is one control
     duties   = controller.update(sim_time, measured)        # exactly what the driver runs
     sim.step(duties, physics_steps_per_tick)
 
+fused: the controller's mode/watchdog logic (``HandController.plan``) in Python, then one
+compiled call (``hiro_driver.kernels.hand_tick``: the same sensor, calibration, PID and motor
+kernels the driver and ``Simulation.step`` run) that writes the motor commands into MuJoCo's
+``data.ctrl``, then ``Simulation.advance`` (rail, ``mj_step``, success detector).
+
 In TEACH the controller outputs zero duties (motors passive) and the glove actuators pull
 the joints to the wearer's targets (``set_wearer_targets``).
 """
@@ -18,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.controller import ControllerConfig, HandController, Mode
+from hiro_driver.kernels import TICK_DUTIES, TICK_MEASURED, hand_tick
 from hiro_driver.limits import default_limits
 from hiro_driver.sensor_model import PotentiometerModel, SensorParams
 from hiro_msgs_py.joint_order import require_shape
@@ -48,10 +54,25 @@ class HandSimRunner:
                              f"physics steps of {sim.timestep} s")
         self.control_period = self.steps_per_tick * sim.timestep
         self.wearer_targets = np.full(NUM_JOINTS, np.nan)
-        self.last_duties = np.zeros(NUM_JOINTS)
         self.ticks = 0
         self._q_true = np.empty(NUM_JOINTS)
+        # hand_tick's output rows (true angles, reading, duties) and its fixed operands.
+        self._tick_block = np.zeros((3, NUM_JOINTS))
+        self._cal_block = self.calibration.block
+        self._motor_block = sim._motor_commands.block
         self._measured = self._read()
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load (or compile) ``hand_tick`` for this runner's argument types now, on copies, so
+        the first tick does not wait for numba."""
+        sim, ctrl, pots, pid = self.sim, self.controller, self.pots, self.controller.pid
+        motor_out, _ = sim.motor_command_buffer()
+        hand_tick(sim._qpos.copy(), sim._joint_qpos.copy(), pots.mount_block, np.zeros(NUM_JOINTS),
+                  0, 1.0, pots.adc_max, self._cal_block, 1, np.zeros(NUM_JOINTS),
+                  np.zeros(NUM_JOINTS), 0.002, 1.0, pid.gains_block, pid.state_block.copy(),
+                  ctrl.max_duty, self._motor_block, self._tick_block.copy(),
+                  np.zeros(NUM_JOINTS), motor_out.copy())
 
     # ---------------------------------------------------------------------- sensors
     def _read(self) -> np.ndarray:
@@ -61,8 +82,13 @@ class HandSimRunner:
 
     @property
     def measured(self) -> np.ndarray:
-        """``(15,)`` the potentiometer reading of the last tick, calibrated, rad."""
-        return self._measured
+        """``(15,)`` the potentiometer reading of the last tick, calibrated, rad (a copy)."""
+        return self._measured.copy()
+
+    @property
+    def last_duties(self) -> np.ndarray:
+        """``(15,)`` the joint duties the controller gave in the last tick (a copy)."""
+        return self._tick_block[TICK_DUTIES].copy()
 
     # ------------------------------------------------------------------------- modes
     @property
@@ -92,10 +118,20 @@ class HandSimRunner:
 
     # -------------------------------------------------------------------------- time
     def tick(self) -> None:
-        """Advance one control period."""
-        self._measured = self._read()
-        self.last_duties = self.controller.update(self.sim.time, self._measured)
-        self.sim.step(self.last_duties, self.steps_per_tick)
+        """Advance one control period (``controller.update`` + ``sim.step`` of the reading,
+        fused; the same numbers)."""
+        sim, ctrl, pots, pid = self.sim, self.controller, self.pots, self.controller.pid
+        action, dt = ctrl.plan(sim.time)
+        noise, k = pots.take_noise(NUM_JOINTS) if pots.noise_counts > 0 else (self._q_true, 0)
+        motor_out, direct = sim.motor_command_buffer()
+        hand_tick(sim._qpos, sim._joint_qpos, pots.mount_block, noise, k, pots.noise_counts,
+                  pots.adc_max, self._cal_block, action, ctrl.targets, ctrl.pwm, dt,
+                  pid.max_duty, pid.gains_block, pid.state_block, ctrl.max_duty,
+                  self._motor_block, self._tick_block, ctrl._last_measured, motor_out)
+        if not direct:
+            sim.apply_motor_buffer()
+        self._measured = self._tick_block[TICK_MEASURED]
+        sim.advance(self.steps_per_tick)
         self.ticks += 1
 
     def run_for(self, seconds: float, *, keep_alive: bool = True) -> None:

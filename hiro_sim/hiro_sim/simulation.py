@@ -136,6 +136,7 @@ class Simulation:
                             else None)
         self._motor_buf = np.zeros(len(MOTOR_NAMES))
         self._ctrl = self.data.ctrl  # a view of MjData's buffer (valid while self.data lives)
+        self._qpos = self.data.qpos  # likewise
         self._glove_ids = np.array([self._id("actuator", f"{n}_glove") for n in JOINT_NAMES])
         self._rail_act = self._id("actuator", f"{RAIL_JOINT_NAME}_stepper")
         rail_joint = self._id("joint", RAIL_JOINT_NAME)
@@ -224,13 +225,32 @@ class Simulation:
         """Hold ``joint_duties`` ((15,) canonical order; None = keep the last) for ``n_steps``
         physics steps, move the rail toward its target, then feed the success detector (every
         ``DETECTOR_PERIOD_S``)."""
-        d = self.data
         if joint_duties is not None:
             # actuation.mix_duties then hiro_driver.plant.apply_deadband, fused (MotorCommands).
             if self._motor_ctrl is not None:
                 self._motor_commands(joint_duties, self._motor_ctrl)
             else:
-                d.ctrl[self._motor_ids] = self._motor_commands(joint_duties, self._motor_buf)
+                self.data.ctrl[self._motor_ids] = self._motor_commands(joint_duties,
+                                                                       self._motor_buf)
+        self.advance(n_steps)
+
+    def motor_command_buffer(self) -> tuple[np.ndarray, bool]:
+        """Where motor duties (``MOTOR_NAMES`` order) are written: ``(buffer, direct)``.
+
+        ``direct``: the buffer is the motors' slice of ``data.ctrl`` (the usual case);
+        otherwise call ``apply_motor_buffer()`` after writing it."""
+        if self._motor_ctrl is not None:
+            return self._motor_ctrl, True
+        return self._motor_buf, False
+
+    def apply_motor_buffer(self) -> None:
+        """Copy the motor buffer into ``data.ctrl`` (only needed when not ``direct``)."""
+        self.data.ctrl[self._motor_ids] = self._motor_buf
+
+    def advance(self, n_steps: int = 1) -> None:
+        """``n_steps`` physics steps with the motor commands as they are: move the rail toward
+        its target, step, then feed the success detector (every ``DETECTOR_PERIOD_S``)."""
+        d = self.data
         ctrl = self._ctrl
         target = float(ctrl[self._rail_act])
         if target != self._rail_goal:
@@ -249,13 +269,18 @@ class Simulation:
             return self.data.qpos[self._joint_qpos]  # fancy indexing copies
         return self.data.qpos.take(self._joint_qpos, out=out)
 
-    def joint_velocities(self) -> np.ndarray:
-        """``(15,)`` joint velocities, canonical order, rad/s."""
-        return self.data.qvel[self._joint_qvel]  # fancy indexing copies
+    def joint_velocities(self, out: np.ndarray | None = None) -> np.ndarray:
+        """``(15,)`` joint velocities, canonical order, rad/s (a new array, or ``out``)."""
+        if out is None:
+            return self.data.qvel[self._joint_qvel]  # fancy indexing copies
+        return self.data.qvel.take(self._joint_qvel, out=out)
 
-    def joint_efforts(self) -> np.ndarray:
-        """``(15,)`` motor torque at each joint (N*m): the actuators' generalised forces."""
-        return self.data.qfrc_actuator[self._joint_qvel]  # fancy indexing copies
+    def joint_efforts(self, out: np.ndarray | None = None) -> np.ndarray:
+        """``(15,)`` motor torque at each joint (N*m): the actuators' generalised forces
+        (a new array, or ``out``)."""
+        if out is None:
+            return self.data.qfrc_actuator[self._joint_qvel]  # fancy indexing copies
+        return self.data.qfrc_actuator.take(self._joint_qvel, out=out)
 
     def dip_positions(self) -> np.ndarray:
         """``(4,)`` DIP angles (index, middle, ring, little), rad."""
@@ -292,6 +317,11 @@ class Simulation:
             raise SimConfigError(f"rail target must be within [0, {RAIL_TRAVEL_M}] m, got {position}")
         self._rail_goal = p
 
+    def rail_position_velocity(self) -> tuple[float, float]:
+        """The carriage's ``(position m, velocity m/s)`` (``rail_state`` without the target)."""
+        d = self.data
+        return float(d.qpos[self._rail_qpos]), float(d.qvel[self._rail_qvel])
+
     def rail_state(self) -> RailState:
         d = self.data
         return RailState(float(d.qpos[self._rail_qpos]), float(d.qvel[self._rail_qvel]),
@@ -302,6 +332,11 @@ class Simulation:
         """The task object's world pose: ``(3,)`` position (m) and ``(4,)`` quat (w, x, y, z)."""
         d = self.data
         return d.xpos[self._object_body].copy(), d.xquat[self._object_body].copy()
+
+    def object_pose_list(self) -> list[float]:
+        """``object_pose`` as one list ``[x, y, z, qw, qx, qy, qz]`` (m; what messages take)."""
+        d, b = self.data, self._object_body
+        return d.xpos[b].tolist() + d.xquat[b].tolist()
 
     def object_observation(self) -> ObjectObservation:
         pos, quat = self.object_pose()

@@ -34,7 +34,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, field
-from typing import Any, Final
+from typing import Any, Final, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -72,19 +72,19 @@ class Synergy:
 
 _WRAP = dict(thumb=(0, 55, 50), index=(0, 60, 75), middle=(0, 60, 75), ring=(0, 60, 75),
              little=(0, 60, 75))
+_HOOK = _shape(thumb=(0, 0, 0), index=(0, 0, 90), middle=(0, 0, 90), ring=(0, 0, 90),
+               little=(0, 0, 90))
+"""The hook (cup, wire ball, foam): MCP pitch 0, PIP fully curled (the coupled DIP follows)."""
 _OPEN = dict(thumb=(0, 10, 5), index=(0, 5, 5), middle=(0, 5, 5), ring=(0, 5, 5), little=(0, 5, 5))
 
 TASK_SYNERGIES: Final[dict[str, Synergy]] = {
-    # Power wraps around the object beside the palm.
-    "foam_grasp": Synergy(_shape(**_OPEN), _shape(**{**_WRAP, "thumb": (0, 60, 55)})),
+    # The egg-crate foam: the four fingers hook its lip like the mug's handle.
+    "foam_grasp": Synergy(np.zeros(NUM_JOINTS), _HOOK),
     # The mug: the four fingers hook its handle (MCP pitch ~0, PIP fully curled, the coupled
     # DIP follows), the thumb stays out of the way -- the grasp scripted_grasp.py also uses.
-    "cup": Synergy(np.zeros(NUM_JOINTS), _shape(thumb=(0, 0, 0), index=(0, 0, 90), middle=(0, 0, 90),
-                                           ring=(0, 0, 90), little=(0, 0, 90))),
+    "cup": Synergy(np.zeros(NUM_JOINTS), _HOOK),
     # The wire ball: the four fingers hook its nearest wire like the mug's handle.
-    "wire_ball": Synergy(np.zeros(NUM_JOINTS), _shape(thumb=(0, 0, 0), index=(0, 0, 90),
-                                                 middle=(0, 0, 90), ring=(0, 0, 90),
-                                                 little=(0, 0, 90))),
+    "wire_ball": Synergy(np.zeros(NUM_JOINTS), _HOOK),
     "tennis_ball": Synergy(_shape(**_OPEN), _shape(**{**_WRAP, "thumb": (10, 65, 50)})),
     # Three fingers (thumb, index, middle) for the 3 kg bottle, as in the paper's Fig. 6b.
     "bottle_lift": Synergy(_shape(**_OPEN),
@@ -97,7 +97,7 @@ TASK_SYNERGIES: Final[dict[str, Synergy]] = {
 """The grasp synergy of every simulator task."""
 
 HOOK_CURL_S: Final[float] = 0.8 * POLICY_FULL_CURL_S
-"""How long the wearer takes to curl a hook (cup, wire ball) from open to 90 degrees, s, at a
+"""How long the wearer takes to curl a hook (``HOOK_TASKS``) from open to 90 degrees, s, at a
 constant speed (see ``VirtualWearer.closure``): just faster than a behaviour-cloning policy can
 follow (``rail_profile.POLICY_FULL_CURL_S``, one 1-degree step per camera frame), even at the
 slowest seeded timing (x1.15), so every frame of the curl is labelled a step.  Measured: with a
@@ -106,10 +106,6 @@ the half-curled hook in only a few frames); with a 6 s minimum-jerk curl the slo
 arrival frames (hand at the grasp height, fingers still open) mostly "no step" labels, and a
 policy trained on them never started curling (0 steps in 2 episodes)."""
 
-TASK_CLOSE_S: Final[dict[str, float]] = {"cup": HOOK_CURL_S, "bottle_lift": 2.0,
-                                         "wire_ball": HOOK_CURL_S}
-"""Tasks the wearer closes more slowly than ``WearerConfig.close_s`` (a fast sweep also pushes
-the mug away)."""
 
 @dataclass(frozen=True)
 class Sweep:
@@ -160,10 +156,16 @@ STOPPED_FRACTION: Final[float] = 0.3
 """A lagging joint is felt as blocked only while it moves slower than this fraction of the
 planned speed (it has stopped against the object)."""
 
-HOOK_TASKS: Final[frozenset[str]] = frozenset({"cup", "wire_ball"})
-"""Tasks whose grasp is a hook closed to the joint limits whatever is felt (the mug's handle
-sits inside the curled fingers): the glove's force limit (the motors' 0.784 N*m) bounds the
-squeeze, so the wearer does not stop on contact."""
+HOOK_TASKS: Final[frozenset[str]] = frozenset({"cup", "wire_ball", "foam_grasp"})
+"""Tasks whose grasp is a hook closed to the joint limits whatever is felt (the mug's handle,
+the wire ball's nearest wire and the egg-crate foam's lip lie inside the curled fingers): the
+glove's force limit (the motors' 0.784 N*m) bounds the squeeze, so the wearer does not stop on
+contact."""
+
+TASK_CLOSE_S: Final[dict[str, float]] = {"bottle_lift": 2.0,
+                                         **{task: HOOK_CURL_S for task in sorted(HOOK_TASKS)}}
+"""Tasks the wearer closes more slowly than ``WearerConfig.close_s``: every hook in
+``HOOK_CURL_S`` (a fast sweep also pushes the mug away), the 3 kg bottle in 2 s."""
 
 MAX_READING_AGE_S: Final[float] = 0.1
 """A joint reading older than this (s of episode time; a starved node on a loaded machine, a
@@ -465,11 +467,13 @@ def run_episode(runner: HandSimRunnerLike, wearer: VirtualWearer,
                          sim.time - t0, commands)
 
 
-class HandSimRunnerLike:  # pragma: no cover - typing aid only
+class HandSimRunnerLike(Protocol):  # pragma: no cover - typing aid only
     """The part of ``hiro_sim.sim_runner.HandSimRunner`` that :func:`run_episode` uses."""
 
     sim: Any
-    measured: np.ndarray
+
+    @property
+    def measured(self) -> np.ndarray: ...
 
     def set_mode(self, mode: int) -> None: ...
     def set_wearer_targets(self, targets: npt.ArrayLike) -> None: ...

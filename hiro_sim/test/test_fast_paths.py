@@ -1,10 +1,11 @@
 """The per-control-period fast paths give the same numbers as the straightforward code.
 
-The simulator's tick runs the driver's own PID, controller and potentiometer model; those were
-rewritten to work in preallocated buffers (bench/bench_sim.py).  Each is checked here against a
-reference: the previous, plain-numpy formulation (kept below verbatim) or the module's own
-reference functions (``mix_duties``, ``apply_deadband``).  Equality is exact (``==``; only the
-sign of a zero may differ).
+The simulator's tick runs the driver's own PID, controller and potentiometer model; their
+arithmetic is now compiled (``hiro_driver.kernels``, numba) and, in the simulator, fused into one
+call per tick.  Each is checked here against a reference: the previous, plain-numpy formulation
+(kept below verbatim) or the module's own reference functions (``mix_duties``,
+``apply_deadband``).  Equality is exact (``==``; only the sign of a zero may differ), including
+whole 1500-tick closed-loop trajectories of the simulator.
 """
 
 from __future__ import annotations
@@ -13,12 +14,14 @@ import numpy as np
 import pytest
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.controller import ControllerConfig, HandController, Mode
+from hiro_driver.kernels import ACTION_PID, ACTION_PWM
 from hiro_driver.limits import default_limits
 from hiro_driver.pid import JointPid, PidConfig, broadcast_gain
 from hiro_driver.plant import PlantParams, apply_deadband
 from hiro_driver.sensor_model import PotentiometerModel, SensorParams
 from hiro_msgs_py.joints import NUM_JOINTS
 from hiro_sim.actuation import MotorCommands, mix_duties
+from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation
 
 N = NUM_JOINTS
@@ -222,3 +225,115 @@ def test_camera_thread_renders_what_render_gives_in_order_and_across_a_task_swit
         sim.close()
     with pytest.raises(RuntimeError, match="closed"):
         camera.submit()
+
+
+class ReferenceTick:
+    """One simulator control period the plain-numpy way (the code before the fused kernel):
+    per-tick noise draws, numpy calibration, ``ReferencePid``, numpy clip, ``mix_duties`` +
+    ``apply_deadband`` into ``data.ctrl``.  The mode/watchdog logic is the controller's own
+    ``plan`` (Python, unchanged), run on a second controller."""
+
+    def __init__(self, sim: Simulation, config: ControllerConfig, seed: int) -> None:
+        self.sim = sim
+        self.ctrl = HandController(config, default_limits())
+        self.ctrl.pid = ReferencePid(self.ctrl.pid.config)  # type: ignore[assignment]
+        self.cal = Calibration.load(default_calibration_path())
+        self.model = PotentiometerModel(self.cal, SensorParams(noise_counts=1.0), seed=seed)
+        self.rng = np.random.default_rng(seed)
+        self.measured = self.read()
+
+    def read(self) -> np.ndarray:
+        counts = reference_read(self.model, self.rng, self.sim.joint_positions())
+        return self.cal.sign * (counts.astype(np.float64) - self.cal.offset) * self.cal.scale
+
+    def tick(self) -> np.ndarray:
+        sim, ctrl = self.sim, self.ctrl
+        self.measured = q = self.read()
+        np.copyto(ctrl._last_measured, q)
+        action, dt = ctrl.plan(sim.time)
+        m = ctrl.config.max_duty
+        if action == ACTION_PID:
+            out = ctrl.pid.update(q, ctrl.targets, dt)
+        elif action == ACTION_PWM:
+            out = ctrl.pwm
+        else:
+            out = np.zeros(N)
+        duties = np.clip(np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0), -m, m)
+        sim.data.ctrl[sim._motor_ids] = apply_deadband(mix_duties(duties), sim.deadband)
+        sim.advance(1)
+        return duties
+
+
+def _script(k: int, rng: np.random.Generator, runners: list) -> None:
+    """The same commands to every runner at tick ``k``: targets, steps, a watchdog timeout,
+    PWM, TEACH with wearer targets, POSITION again."""
+    for r in runners:
+        ctrl, sim = (r.controller, r.sim) if isinstance(r, HandSimRunner) else (r.ctrl, r.sim)
+        lim = ctrl.limits
+        state = np.random.default_rng([k, 99])  # same draws for every runner
+        if k == 0:
+            ctrl.set_mode(Mode.POSITION, sim.time, r.measured)
+        if k < 500 and k % 5 == 0:
+            ctrl.set_joint_targets(state.uniform(lim.lower, lim.upper * 0.8), sim.time)
+        if k == 600:
+            ctrl.step(state.random(N) < 0.5, sim.time)  # then silence: the watchdog trips
+        if k == 800:
+            ctrl.set_mode(Mode.PWM, sim.time, r.measured)
+        if 800 <= k < 1000 and k % 10 == 0:
+            ctrl.set_pwm(state.uniform(-1.0, 1.0, N) * ctrl.config.max_duty, sim.time)
+        if k == 1000:
+            ctrl.set_mode(Mode.TEACH, sim.time, r.measured)
+            sim.set_glove(True, state.uniform(lim.lower, lim.upper))
+        if k == 1200:
+            sim.set_glove(False)
+            ctrl.set_mode(Mode.POSITION, sim.time, r.measured)
+
+
+@pytest.mark.parametrize("config", [ControllerConfig(),
+                                    ControllerConfig(pid=PID_CONFIGS[1], max_duty=1.0),
+                                    ControllerConfig(pid=PID_CONFIGS[2], max_duty=0.3,
+                                                     position_watchdog_action="zero")])
+def test_fused_tick_trajectory_is_bit_identical_to_the_numpy_reference(config) -> None:
+    """1500 closed-loop ticks: HandSimRunner.tick (one fused kernel call) against the numpy
+    reference step by step: readings, duties and the whole MuJoCo state, exactly."""
+    fused = HandSimRunner(Simulation("cup", 3), config, seed=7)
+    ref = ReferenceTick(Simulation("cup", 3), config, seed=7)
+    rng = np.random.default_rng(0)
+    for k in range(1500):
+        _script(k, rng, [fused, ref])
+        fused.tick()
+        duties = ref.tick()
+        assert np.array_equal(fused.measured, ref.measured), f"tick {k}: reading"
+        assert np.array_equal(fused.last_duties, duties), f"tick {k}: duties"
+        assert np.array_equal(fused.sim.data.ctrl, ref.sim.data.ctrl), f"tick {k}: ctrl"
+        assert np.array_equal(fused.sim.data.qpos, ref.sim.data.qpos), f"tick {k}: qpos"
+    assert fused.controller.watchdog_trips == ref.ctrl.watchdog_trips >= 1
+    assert np.array_equal(fused.controller.pid.integral, ref.ctrl.pid.integral)
+
+
+def test_noise_blocks_hand_out_the_per_reading_stream() -> None:
+    """Noise drawn in blocks equals one standard_normal draw per reading, across block
+    boundaries and mixed with batched reads."""
+    from hiro_driver.sensor_model import NOISE_BLOCK_READINGS
+
+    cal = Calibration.load(default_calibration_path())
+    model = PotentiometerModel(cal, SensorParams(), seed=5)
+    rng = np.random.default_rng(5)
+    for k in range(3 * NOISE_BLOCK_READINGS + 7):
+        count = N * (3 if k % 17 == 0 else 1)
+        buf, start = model.take_noise(count)
+        assert np.array_equal(buf[start:start + count], rng.standard_normal(count)), k
+
+
+def test_warm_up_compiles_the_signatures_the_tick_uses() -> None:
+    """The runner's and the controller's warm-up use the argument types of the real calls, so
+    nothing is compiled (or loaded) again in the first control periods."""
+    from hiro_driver import kernels
+
+    runner = HandSimRunner(Simulation("cup", 1))
+    runner.set_mode(Mode.POSITION)
+    for _ in range(30):
+        runner.tick()
+    runner.controller.update(runner.sim.time + 0.002, runner.measured)
+    for name in ("hand_tick", "controller_output", "pot_counts", "counts_to_radians"):
+        assert len(getattr(kernels, name).signatures) == 1, (name, getattr(kernels, name).signatures)

@@ -247,7 +247,7 @@ def object_fixture(grasp: GraspType, placement: ObjectPlacement):
             attrs.update(type="cylinder", size=f"{r:.6g} {min(r, 0.01):.6g}")
         else:
             attrs.update(type="box", size=f"{r:.6g} {r:.6g} {r:.6g}")
-        ET.SubElement(body, "geom", **attrs)
+        ET.SubElement(body, "geom", attrib=attrs)
         # The "table": a weld that holds the object while the hand closes, removed later.
         equality = root.find("equality")
         if equality is None:

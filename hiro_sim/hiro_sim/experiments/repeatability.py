@@ -89,7 +89,7 @@ def payload_fixture(mass_kg: float):
     def add(root: ET.Element, palm: ET.Element) -> None:
         distal = find_body(root, f"{FINGER}_distal")
         site = distal.find(f"site[@name='{FINGER}_tip']")
-        pos = site.get("pos") if site is not None else "0 0 0"
+        pos = (site.get("pos") if site is not None else None) or "0 0 0"
         ET.SubElement(distal, "geom", name="payload", type="sphere", size="0.006", pos=pos,
                       mass=f"{mass_kg:.6g}", contype="0", conaffinity="0",
                       rgba="0.3 0.3 0.8 1")
@@ -113,7 +113,7 @@ def run_payload(payload_g: int, cycles: int, timing: CycleTiming | None = None,
     rig.position_mode(targets)
     rig.run(1.0)  # settle at the start (the payload rests the finger on its 0 stop)
     z_start = rig.tip(FINGER)[2]
-    tops = []
+    tops: list[float] = []
     trace: list[tuple[float, float, float]] = []
 
     def record(reading) -> None:  # noqa: ANN001 - RigReading

@@ -28,11 +28,17 @@
     <material name="palm" rgba="0.25 0.27 0.3 1" reflectance="0" />
     <material name="table" rgba="0.55 0.42 0.3 1" reflectance="0" />
     <material name="rail" rgba="0.6 0.62 0.65 1" reflectance="0" />
+    <mesh name="foam_bump_x+_z+" vertex="0.01 -0.0005 0 0.0092387953 -0.0005 0.0038268343 0.0070710678 -0.0005 0.0070710678 0.0038268343 -0.0005 0.0092387953 6.123234e-19 -0.0005 0.01 0.0075 0.0017573593 0 0.0069290965 0.0017573593 0.0028701257 0.0053033009 0.0017573593 0.0053033009 0.0028701257 0.0017573593 0.0069290965 4.5924255e-19 0.0017573593 0.0075 0.005 0.006 0 0.0046193977 0.006 0.0019134172 0.0035355339 0.006 0.0035355339 0.0019134172 0.006 0.0046193977 3.061617e-19 0.006 0.005 0.0025 0.010242641 0 0.0023096988 0.010242641 0.00095670858 0.001767767 0.010242641 0.001767767 0.00095670858 0.010242641 0.0023096988 1.5308085e-19 0.010242641 0.0025 0 0.012 0 0 -0.0005 0" />
+    <mesh name="foam_bump_x+" vertex="6.123234e-19 -0.0005 -0.01 0.0038268343 -0.0005 -0.0092387953 0.0070710678 -0.0005 -0.0070710678 0.0092387953 -0.0005 -0.0038268343 0.01 -0.0005 0 0.0092387953 -0.0005 0.0038268343 0.0070710678 -0.0005 0.0070710678 0.0038268343 -0.0005 0.0092387953 6.123234e-19 -0.0005 0.01 4.5924255e-19 0.0017573593 -0.0075 0.0028701257 0.0017573593 -0.0069290965 0.0053033009 0.0017573593 -0.0053033009 0.0069290965 0.0017573593 -0.0028701257 0.0075 0.0017573593 0 0.0069290965 0.0017573593 0.0028701257 0.0053033009 0.0017573593 0.0053033009 0.0028701257 0.0017573593 0.0069290965 4.5924255e-19 0.0017573593 0.0075 3.061617e-19 0.006 -0.005 0.0019134172 0.006 -0.0046193977 0.0035355339 0.006 -0.0035355339 0.0046193977 0.006 -0.0019134172 0.005 0.006 0 0.0046193977 0.006 0.0019134172 0.0035355339 0.006 0.0035355339 0.0019134172 0.006 0.0046193977 3.061617e-19 0.006 0.005 1.5308085e-19 0.010242641 -0.0025 0.00095670858 0.010242641 -0.0023096988 0.001767767 0.010242641 -0.001767767 0.0023096988 0.010242641 -0.00095670858 0.0025 0.010242641 0 0.0023096988 0.010242641 0.00095670858 0.001767767 0.010242641 0.001767767 0.00095670858 0.010242641 0.0023096988 1.5308085e-19 0.010242641 0.0025 0 0.012 0 0 -0.0005 0" />
+    <mesh name="foam_bump_x+_z-" vertex="-1.8369702e-18 -0.0005 -0.01 0.0038268343 -0.0005 -0.0092387953 0.0070710678 -0.0005 -0.0070710678 0.0092387953 -0.0005 -0.0038268343 0.01 -0.0005 -2.4492936e-18 -1.3777276e-18 0.0017573593 -0.0075 0.0028701257 0.0017573593 -0.0069290965 0.0053033009 0.0017573593 -0.0053033009 0.0069290965 0.0017573593 -0.0028701257 0.0075 0.0017573593 -1.8369702e-18 -9.184851e-19 0.006 -0.005 0.0019134172 0.006 -0.0046193977 0.0035355339 0.006 -0.0035355339 0.0046193977 0.006 -0.0019134172 0.005 0.006 -1.2246468e-18 -4.5924255e-19 0.010242641 -0.0025 0.00095670858 0.010242641 -0.0023096988 0.001767767 0.010242641 -0.001767767 0.0023096988 0.010242641 -0.00095670858 0.0025 0.010242641 -6.123234e-19 0 0.012 0 0 -0.0005 0" />
+    <mesh name="foam_bump_x-_z+" vertex="6.123234e-19 -0.0005 0.01 -0.0038268343 -0.0005 0.0092387953 -0.0070710678 -0.0005 0.0070710678 -0.0092387953 -0.0005 0.0038268343 -0.01 -0.0005 1.2246468e-18 4.5924255e-19 0.0017573593 0.0075 -0.0028701257 0.0017573593 0.0069290965 -0.0053033009 0.0017573593 0.0053033009 -0.0069290965 0.0017573593 0.0028701257 -0.0075 0.0017573593 9.184851e-19 3.061617e-19 0.006 0.005 -0.0019134172 0.006 0.0046193977 -0.0035355339 0.006 0.0035355339 -0.0046193977 0.006 0.0019134172 -0.005 0.006 6.123234e-19 1.5308085e-19 0.010242641 0.0025 -0.00095670858 0.010242641 0.0023096988 -0.001767767 0.010242641 0.001767767 -0.0023096988 0.010242641 0.00095670858 -0.0025 0.010242641 3.061617e-19 0 0.012 0 0 -0.0005 0" />
+    <mesh name="foam_bump_x-" vertex="6.123234e-19 -0.0005 0.01 -0.0038268343 -0.0005 0.0092387953 -0.0070710678 -0.0005 0.0070710678 -0.0092387953 -0.0005 0.0038268343 -0.01 -0.0005 1.2246468e-18 -0.0092387953 -0.0005 -0.0038268343 -0.0070710678 -0.0005 -0.0070710678 -0.0038268343 -0.0005 -0.0092387953 -1.8369702e-18 -0.0005 -0.01 4.5924255e-19 0.0017573593 0.0075 -0.0028701257 0.0017573593 0.0069290965 -0.0053033009 0.0017573593 0.0053033009 -0.0069290965 0.0017573593 0.0028701257 -0.0075 0.0017573593 9.184851e-19 -0.0069290965 0.0017573593 -0.0028701257 -0.0053033009 0.0017573593 -0.0053033009 -0.0028701257 0.0017573593 -0.0069290965 -1.3777276e-18 0.0017573593 -0.0075 3.061617e-19 0.006 0.005 -0.0019134172 0.006 0.0046193977 -0.0035355339 0.006 0.0035355339 -0.0046193977 0.006 0.0019134172 -0.005 0.006 6.123234e-19 -0.0046193977 0.006 -0.0019134172 -0.0035355339 0.006 -0.0035355339 -0.0019134172 0.006 -0.0046193977 -9.184851e-19 0.006 -0.005 1.5308085e-19 0.010242641 0.0025 -0.00095670858 0.010242641 0.0023096988 -0.001767767 0.010242641 0.001767767 -0.0023096988 0.010242641 0.00095670858 -0.0025 0.010242641 3.061617e-19 -0.0023096988 0.010242641 -0.00095670858 -0.001767767 0.010242641 -0.001767767 -0.00095670858 0.010242641 -0.0023096988 -4.5924255e-19 0.010242641 -0.0025 0 0.012 0 0 -0.0005 0" />
+    <mesh name="foam_bump_x-_z-" vertex="-0.01 -0.0005 1.2246468e-18 -0.0092387953 -0.0005 -0.0038268343 -0.0070710678 -0.0005 -0.0070710678 -0.0038268343 -0.0005 -0.0092387953 -1.8369702e-18 -0.0005 -0.01 -0.0075 0.0017573593 9.184851e-19 -0.0069290965 0.0017573593 -0.0028701257 -0.0053033009 0.0017573593 -0.0053033009 -0.0028701257 0.0017573593 -0.0069290965 -1.3777276e-18 0.0017573593 -0.0075 -0.005 0.006 6.123234e-19 -0.0046193977 0.006 -0.0019134172 -0.0035355339 0.006 -0.0035355339 -0.0019134172 0.006 -0.0046193977 -9.184851e-19 0.006 -0.005 -0.0025 0.010242641 3.061617e-19 -0.0023096988 0.010242641 -0.00095670858 -0.001767767 0.010242641 -0.001767767 -0.00095670858 0.010242641 -0.0023096988 -4.5924255e-19 0.010242641 -0.0025 0 0.012 0 0 -0.0005 0" />
   </asset>
   <worldbody>
     <light name="top" pos="0.3 -0.3 1.6" dir="-0.2 0.2 -1" castshadow="false" diffuse="0.6 0.6 0.6" />
     <geom name="floor" type="plane" size="2 2 0.05" material="floor" class="world" />
-    <geom name="table" type="box" size="0.3 0.3 0.02" pos="0.066175154 0.0465 0.38" material="table" class="world" />
+    <geom name="table" type="box" size="0.3 0.3 0.02" pos="0.066175154 0.02425 0.38" material="table" class="world" />
     <geom name="linear_guide" type="box" size="0.02 0.03 0.31500767" pos="-0.09 0 0.71500767" material="rail" contype="0" conaffinity="0" group="1" />
     <body name="rail_carriage" pos="0 0 0.48001535">
       <joint name="rail" type="slide" axis="0 0 1" range="0 0.45" damping="1" />
@@ -125,11 +131,232 @@
         </body>
       </body>
     </body>
-    <body name="foam" pos="0.066175154 0.0465 0.425" euler="0 0 0">
+    <body name="foam" pos="0.049675154 0.02275 0.44" euler="0 0 0">
       <freejoint name="foam_free" />
-      <geom name="foam_geom" type="box" size="0.04 0.025 0.025" mass="0.03" friction="1.2 0.01 0.001" solref="0.02 1" class="world" material="foam" />
+      <geom name="foam_geom" type="box" size="0.0175 0.00275 0.04" mass="0.015489804" material="foam" friction="1.2 0.01 0.001" solref="0.02 1" class="world" />
+      <geom name="foam_bump0" type="mesh" mesh="foam_bump_x+_z+" pos="-0.0175 0.00275 -0.04" mass="0.00028188724" material="foam" friction="1.2 0.01 0.001" solref="0.02 1" class="world" />
+      <geom name="foam_bump1" type="mesh" mesh="foam_bump_x+" pos="-0.0175 0.00275 -0.02" mass="0.00056377449" material="foam" friction="1.2 0.01 0.001" solref="0.02 1" class="world" />
+      <geom name="foam_bump2" type="mesh" mesh="foam_bump_x+" pos="-0.0175 0.00275 0" mass="0.00056377449" material="foam" friction="1.2 0.01 0.001" solref="0.02 1" class="world" />
+      <geom name="foam_bump3" type="mesh" mesh="foam_bump_x+" pos="-0.0175 0.00275 0.02" mass="0.00056377449" material="foam" friction="1.2 0.01 0.001" solref="0.02 1" class="world" />
+      <geom name="foam_bump4" type="mesh" mesh="foam_bump_x+_z-" pos="-0.0175 0.00275 0.04" mass="0.00028188724" material="foam" friction="1.2 0.01 0.001" solref="0.02 1" class="world" />
+      <geom name="foam_bump5" type="mesh" mesh="foam_bump_x-_z+" pos="0.0025 0.00275 -0.04" mass="0.00028188724" material="foam" friction="1.2 0.01 0.001" solref="0.02 1" class="world" />
+      <geom name="foam_bump6" type="mesh" mesh="foam_bump_x-" pos="0.0025 0.00275 -0.02" mass="0.00056377449" material="foam" friction="1.2 0.01 0.001" solref="0.02 1" class="world" />
+      <geom name="foam_bump7" type="mesh" mesh="foam_bump_x-" pos="0.0025 0.00275 0" mass="0.00056377449" material="foam" friction="1.2 0.01 0.001" solref="0.02 1" class="world" />
+      <geom name="foam_bump8" type="mesh" mesh="foam_bump_x-" pos="0.0025 0.00275 0.02" mass="0.00056377449" material="foam" friction="1.2 0.01 0.001" solref="0.02 1" class="world" />
+      <geom name="foam_bump9" type="mesh" mesh="foam_bump_x-_z-" pos="0.0025 0.00275 0.04" mass="0.00028188724" material="foam" friction="1.2 0.01 0.001" solref="0.02 1" class="world" />
     </body>
   </worldbody>
+  <contact>
+    <pair geom1="foam_geom" geom2="thumb_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="thumb_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="thumb_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="index_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="index_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="index_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="index_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="middle_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="middle_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="middle_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="middle_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="ring_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="ring_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="ring_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="ring_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="little_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="little_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="little_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_geom" geom2="little_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="thumb_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="thumb_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="thumb_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="index_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="index_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="index_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="index_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="middle_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="middle_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="middle_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="middle_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="ring_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="ring_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="ring_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="ring_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="little_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="little_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="little_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump0" geom2="little_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="thumb_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="thumb_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="thumb_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="index_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="index_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="index_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="index_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="middle_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="middle_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="middle_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="middle_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="ring_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="ring_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="ring_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="ring_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="little_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="little_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="little_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump1" geom2="little_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="thumb_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="thumb_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="thumb_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="index_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="index_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="index_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="index_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="middle_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="middle_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="middle_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="middle_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="ring_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="ring_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="ring_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="ring_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="little_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="little_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="little_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump2" geom2="little_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="thumb_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="thumb_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="thumb_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="index_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="index_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="index_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="index_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="middle_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="middle_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="middle_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="middle_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="ring_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="ring_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="ring_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="ring_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="little_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="little_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="little_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump3" geom2="little_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="thumb_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="thumb_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="thumb_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="index_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="index_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="index_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="index_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="middle_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="middle_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="middle_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="middle_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="ring_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="ring_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="ring_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="ring_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="little_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="little_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="little_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump4" geom2="little_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="thumb_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="thumb_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="thumb_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="index_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="index_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="index_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="index_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="middle_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="middle_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="middle_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="middle_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="ring_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="ring_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="ring_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="ring_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="little_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="little_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="little_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump5" geom2="little_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="thumb_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="thumb_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="thumb_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="index_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="index_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="index_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="index_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="middle_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="middle_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="middle_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="middle_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="ring_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="ring_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="ring_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="ring_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="little_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="little_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="little_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump6" geom2="little_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="thumb_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="thumb_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="thumb_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="index_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="index_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="index_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="index_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="middle_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="middle_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="middle_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="middle_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="ring_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="ring_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="ring_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="ring_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="little_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="little_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="little_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump7" geom2="little_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="thumb_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="thumb_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="thumb_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="index_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="index_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="index_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="index_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="middle_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="middle_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="middle_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="middle_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="ring_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="ring_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="ring_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="ring_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="little_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="little_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="little_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump8" geom2="little_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="thumb_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="thumb_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="thumb_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="index_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="index_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="index_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="index_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="middle_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="middle_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="middle_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="middle_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="ring_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="ring_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="ring_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="ring_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="little_knuckle_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="little_proximal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="little_intermediate_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+    <pair geom1="foam_bump9" geom2="little_distal_geom" condim="4" friction="1.2 1.2 0.01 0.001 0.001" solref="0.02 1" solreffriction="0.004 1" />
+  </contact>
   <tendon>
     <fixed name="thumb_mcp_left" damping="0.196" armature="0.00392">
       <joint joint="thumb_mcp_pitch" coef="0.5" />
@@ -212,6 +439,6 @@
     <position name="rail_stepper" joint="rail" kp="30000" kv="600" ctrlrange="0 0.45" group="1" />
   </actuator>
   <keyframe>
-    <key name="home" qpos="0.15 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.066175154 0.0465 0.425 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.15" />
+    <key name="home" qpos="0.18 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.049675154 0.02275 0.44 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.18" />
   </keyframe>
 </mujoco>
