@@ -85,3 +85,27 @@ def test_a_users_own_domain_is_not_reused(tmp_path: Path) -> None:
     got, exported = out.stdout.split()
     assert got == exported and 1 <= int(got) <= 100
     assert (tmp_path / f"hiro_ros_domain_{got}.lock").exists()
+
+
+def test_an_explicit_domain_is_passed_by_when_others_reserve(tmp_path: Path) -> None:
+    """A process on an explicit domain (CI's 42) holds its lock, so a session that reserves
+    one starting from that domain takes another."""
+    code = ("import os, sys, time; from hiro_msgs_py.ros_isolation import isolate; "
+            "isolate('HIRO_X_DOMAIN_ID'); print('held', flush=True); time.sleep(30)")
+    env = {**os.environ, "TMPDIR": str(tmp_path), "HIRO_X_DOMAIN_ID": "42"}
+    holder = subprocess.Popen([sys.executable, "-c", code], env=env, text=True, stdout=subprocess.PIPE)
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
+        f = open(tmp_path / "hiro_ros_domain_42.lock", "wb")  # noqa: SIM115
+        try:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                taken = False
+            except OSError:
+                taken = True
+        finally:
+            f.close()
+        assert taken, "the explicit domain's lock was not held"
+    finally:
+        holder.kill()
+        holder.wait(10)

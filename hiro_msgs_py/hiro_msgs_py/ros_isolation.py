@@ -41,6 +41,18 @@ def lock_path(domain: int, lock_dir: str | os.PathLike[str] | None = None) -> Pa
     return Path(lock_dir or tempfile.gettempdir()) / f"hiro_ros_domain_{domain}.lock"
 
 
+def _hold(domain: int, lock_dir: str | os.PathLike[str] | None = None) -> bool:
+    """Take ``domain``'s lock if it is free; True when taken (then held until exit)."""
+    f = open(lock_path(domain, lock_dir), "wb")  # noqa: SIM115 (held open on purpose)
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.close()
+        return False
+    _HELD.append(f)
+    return True
+
+
 def reserve_domain(lock_dir: str | os.PathLike[str] | None = None) -> int:
     """A domain in ``DOMAIN_RANGE`` that no other process on this machine holds, now held by
     this one until it exits.  The search starts at a pid-derived domain, so concurrent
@@ -50,14 +62,8 @@ def reserve_domain(lock_dir: str | os.PathLike[str] | None = None) -> int:
     start = os.getpid() % count
     for k in range(count):
         domain = lo + (start + k) % count
-        f = open(lock_path(domain, lock_dir), "wb")  # noqa: SIM115 (held open on purpose)
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        _HELD.append(f)
-        return domain
+        if _hold(domain, lock_dir):
+            return domain
     raise DomainError(f"every ROS domain {lo}..{hi} is held by another process on this machine "
                       f"(lock files {lock_path(lo, lock_dir).parent}/hiro_ros_domain_*.lock)")
 
@@ -79,6 +85,9 @@ def isolate(override_var: str, env: MutableMapping[str, str] | None = None) -> i
             raise DomainError(f"{override_var}={override!r} is not an integer domain id") from None
         if not 0 <= domain <= MAX_DOMAIN_ID:
             raise DomainError(f"{override_var}={domain} is outside 0..{MAX_DOMAIN_ID}")
+        # Held when free, so that processes reserving a domain pass this one by; an explicit
+        # choice may be shared on purpose, so a held lock is not an error.
+        _hold(domain)
     else:
         domain = reserve_domain()
     env["ROS_DOMAIN_ID"] = str(domain)
