@@ -113,14 +113,22 @@ class TestNode:
         while time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.01)
 
-    def call(self, client: Any, request: Any, timeout: float = 10.0) -> Any:
-        """Call a service and wait, polling with spin_once (fast; see ENVIRONMENT.md)."""
+    def call(self, client: Any, request: Any, timeout: float = 10.0, attempts: int = 2) -> Any:
+        """Call a service and wait, polling with spin_once (fast; see ENVIRONMENT.md).
+
+        ``service_is_ready`` only says the request path is matched.  Right after it, Fast DDS
+        can still drop the *response* (the server logs "failed to send response (timeout):
+        client will not receive response": the client's response reader is not matched yet),
+        so a request left unanswered for ``timeout`` s is sent again, ``attempts`` times in
+        all; the test fails if none is answered.  (Seen once in ~440 tests, on set_mode.)"""
         if not self.spin_until(client.service_is_ready, timeout):
             pytest.fail(f"service {client.srv_name} not available within {timeout} s")
-        future = client.call_async(request)
-        if not self.spin_until(future.done, timeout):
-            pytest.fail(f"service {client.srv_name} did not answer within {timeout} s")
-        return future.result()
+        for _ in range(attempts):
+            future = client.call_async(request)
+            if self.spin_until(future.done, timeout):
+                return future.result()
+            client.remove_pending_request(future)
+        pytest.fail(f"service {client.srv_name} did not answer within {timeout} s, {attempts} times")
 
 
 @pytest.fixture
