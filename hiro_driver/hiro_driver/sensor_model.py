@@ -57,7 +57,7 @@ class PotentiometerModel:
         self.rng = np.random.default_rng(seed)
         """The noise generator; consumed in blocks through ``take_noise`` (use that)."""
         self.n = len(np.atleast_1d(mounting.offset))
-        self.mount_block = mounting.block.copy()
+        self.mount_block = mounting.block  # (a copy of the calibration's)
         """``(3, n)`` offset, sign, scale (``kernels.MOUNT_*`` rows): the kernel's operand."""
         self.noise_counts = float(self.params.noise_counts)
         self.adc_max = float(self.params.adc_max)

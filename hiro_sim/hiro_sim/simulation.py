@@ -323,9 +323,7 @@ class Simulation:
         return float(d.qpos[self._rail_qpos]), float(d.qvel[self._rail_qvel])
 
     def rail_state(self) -> RailState:
-        d = self.data
-        return RailState(float(d.qpos[self._rail_qpos]), float(d.qvel[self._rail_qvel]),
-                         self._rail_goal)
+        return RailState(*self.rail_position_velocity(), self._rail_goal)
 
     # ------------------------------------------------------------------------- object
     def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
