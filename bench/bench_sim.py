@@ -4,10 +4,9 @@
 
 Figures (each against a baseline measured in this run, on this machine):
 1. physics step rate of the ROS-wrapped simulator (the ``sim`` executable, ``time_mode:=fast``,
-   POSITION mode holding a target, camera off, state publishing at 10 Hz) against a bare
-   ``mj_step`` loop on the same scene; goal >= 80 %; at the default ``fast_batch_s`` and at
-   the throughput setting ``fast_batch_s:=0.02`` (fewer executor visits, longer command
-   latency).  The pure core (HandSimRunner: the
+   POSITION mode holding a target, camera off, every stream published at 10 Hz of simulated
+   time) against a bare ``mj_step`` loop on the same scene; goal >= 80 %.  The pure core
+   (HandSimRunner, one tick per call and compiled batches: the
    driver's controller + potentiometer model + actuation + physics, no ROS) is printed too, to
    show where the time goes, and, as a design alternative that is *not* the default, the core
    with a 0.5 ms physics step (4 physics steps per 500 Hz control period) against a bare loop
@@ -17,13 +16,14 @@ Figures (each against a baseline measured in this run, on this machine):
    /clock 100 Hz, all in simulated time); goal >= 10x.  Also with the camera rendered inline
    (``camera_thread:=false``) and with the camera off.
 3. camera render time at 160 x 320 with the model's visual settings against MuJoCo's defaults
-   (shadows 4096, 4x multisampling); goal <= 11 ms.
+   (shadows 4096, 4x multisampling, 28 x 16 tessellation); goal <= 11 ms.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import re
 import signal
 import statistics
 import subprocess
@@ -31,15 +31,17 @@ import sys
 import time
 from collections.abc import Callable
 
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ["ROS_DOMAIN_ID"] = os.environ.get("HIRO_BENCH_DOMAIN_ID", str(150 + os.getpid() % 50))
+from hiro_msgs_py.ros_isolation import isolate
+
+isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-THROUGHPUT_BATCH_S = 0.02
-"""fast_batch_s of the throughput line in figure 1 (the default is the node's, sim.yaml)."""
+DIAGNOSTICS_HZ = 20.0
+"""The ``sim`` node's diagnostics rate in the benchmark (wall time): its ``sim_time_s`` is
+how the benchmark reads the simulated time."""
 
 
 def bare_step_rate(seconds: float, timestep: float | None = None) -> float:
@@ -58,7 +60,9 @@ def bare_step_rate(seconds: float, timestep: float | None = None) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def runner_step_rate(seconds: float, timestep: float | None = None) -> float:
+def runner_step_rate(seconds: float, timestep: float | None = None, batched: bool = False) -> float:
+    """``HandSimRunner`` alone: ``tick()`` one period at a time, or (``batched``)
+    ``run_ticks`` (compiled batches of up to ``BATCH_MAX_TICKS``), physics steps per second."""
     from hiro_driver.controller import Mode
     from hiro_sim.sim_runner import HandSimRunner
     from hiro_sim.simulation import Simulation
@@ -70,8 +74,13 @@ def runner_step_rate(seconds: float, timestep: float | None = None) -> float:
     runner.set_mode(Mode.POSITION)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
-        for _ in range(50):
-            runner.tick()
+        if batched:
+            done = 0
+            while done < 50:
+                done += runner.run_ticks(50 - done)
+        else:
+            for _ in range(50):
+                runner.tick()
         n += 50 * runner.steps_per_tick
     return n / (time.perf_counter() - t0)
 
@@ -114,18 +123,25 @@ def node_rate(seconds: float, params: list[str], position: bool,
     timestep).  With ``between``, the node is stopped (SIGSTOP) before each round while
     ``between()`` runs in this process (the in-process baselines), then resumed, so that
     baselines and node are measured alternately, each with the CPU to itself, under the same
-    (drifting) machine load."""
+    (drifting) machine load.
+
+    The simulated time is read from the node's ``/diagnostics`` (``sim_time_s``, published
+    at ``DIAGNOSTICS_HZ`` of wall time), not from ``/clock``: a Python subscriber taking
+    ``/clock`` at 100 Hz of simulated time (over 1000 messages per wall second here) spends a
+    large part of one of the two cores, which the simulator then lacks."""
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from hiro_msgs_py.qos import DIAGNOSTICS_QOS, to_rclpy
     from hiro_sim.simulation import load_model
     from rclpy.node import Node
-    from rosgraph_msgs.msg import Clock
 
     from hiro_interfaces.srv import SetMode
     from hiro_msgs_py import topics
     from tests.harness import executable_path
 
     timestep = float(load_model("scene_cup.xml").opt.timestep)
-    args = [str(executable_path("hiro_sim", "sim")), "--ros-args", "-p", "time_mode:=fast"]
+    args = [str(executable_path("hiro_sim", "sim")), "--ros-args", "-p", "time_mode:=fast",
+            "-p", f"diagnostics_rate_hz:={DIAGNOSTICS_HZ}"]
     for p in params:
         args += ["-p", p]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -137,18 +153,22 @@ def node_rate(seconds: float, params: list[str], position: bool,
 
     ex = SingleThreadedExecutor(context=context)
     ex.add_node(node)
-    clocks: list[tuple[float, float]] = []
+    samples: list[tuple[float, float]] = []
 
-    def on_clock(m: Clock) -> None:
-        clocks.append((time.perf_counter(), m.clock.sec + m.clock.nanosec * 1e-9))
+    def on_diagnostics(m: DiagnosticArray) -> None:
+        for status in m.status:
+            for kv in status.values:
+                if kv.key == "sim_time_s":
+                    samples.append((time.perf_counter(), float(kv.value)))
 
-    node.create_subscription(Clock, topics.CLOCK, on_clock, 10)
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics,
+                             to_rclpy(DIAGNOSTICS_QOS))
     try:
         deadline = time.monotonic() + 30
-        while not clocks and time.monotonic() < deadline:
+        while not samples and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
-        if not clocks:
-            raise RuntimeError("sim did not publish /clock within 30 s")
+        if not samples:
+            raise RuntimeError("sim did not publish /diagnostics within 30 s")
         if position:
             client = node.create_client(SetMode, topics.SET_MODE)
             client.wait_for_service(timeout_sec=10)
@@ -169,11 +189,11 @@ def node_rate(seconds: float, params: list[str], position: bool,
                 t_end = time.perf_counter() + 0.3  # let it resume
                 while time.perf_counter() < t_end:
                     ex.spin_once(timeout_sec=0.05)
-            start = clocks[-1]
+            start = samples[-1]
             t_end = time.perf_counter() + seconds / rounds
             while time.perf_counter() < t_end:
                 ex.spin_once(timeout_sec=0.05)
-            end = clocks[-1]
+            end = samples[-1]
             rates.append((end[1] - start[1]) / (end[0] - start[0]))
         return rates, timestep
     finally:
@@ -193,8 +213,8 @@ def render_times(frames: int, default_frames: int) -> tuple[float, float]:
     from hiro_sim.simulation import model_dir
 
     text = (model_dir() / "scene_cup.xml").read_text()
-    default_text = text.replace('<quality shadowsize="0" offsamples="0" />',
-                                '<quality shadowsize="4096" offsamples="4" />') \
+    default_text = re.sub(r'<quality [^>]*/>', '<quality shadowsize="4096" offsamples="4" />',
+                          text) \
                        .replace('castshadow="false"', 'castshadow="true"')
     out = []
     for xml, n in ((text, frames), (default_text, default_frames)):
@@ -229,23 +249,19 @@ def main(argv: list[str] | None = None) -> int:
     cores: list[float] = []
 
     replays: list[float] = []
+    batched: list[float] = []
 
     def baselines() -> None:
         bares.append(bare_step_rate(secs / rounds))
         cores.append(runner_step_rate(secs / rounds))
+        batched.append(runner_step_rate(secs / rounds, batched=True))
         replays.append(replay_step_rate(secs / rounds))
 
-    quiet = ["camera_rate_hz:=0.0", "publish_rate_hz:=10.0", "clock_rate_hz:=10.0"]
+    quiet = ["camera_rate_hz:=0.0", "publish_rate_hz:=10.0", "clock_rate_hz:=10.0",
+             "aux_rate_hz:=10.0"]
     rtfs, dt = node_rate(secs, quiet, position=True, between=baselines, rounds=rounds)
     wrappeds = [r / dt for r in rtfs]
-    # The same with fast_batch_s 0.02 s (the throughput setting: fewer executor visits, commands
-    # wait up to ~2 batches), against bare loops alternated with it.
-    bares_batch: list[float] = []
-    rtfs_batch, _ = node_rate(secs, [*quiet, f"fast_batch_s:={THROUGHPUT_BATCH_S}"], position=True,
-                              between=lambda: bares_batch.append(bare_step_rate(secs / rounds)),
-                              rounds=rounds)
     med = statistics.median
-    batch_ratio = med(r / dt / b for r, b in zip(rtfs_batch, bares_batch, strict=True))
     bare, core, wrapped = med(bares), med(cores), med(wrappeds)
     core_ratio = med(c / b for c, b in zip(cores, bares, strict=True))
     wrapped_ratio = med(w / b for w, b in zip(wrappeds, bares, strict=True))
@@ -257,10 +273,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"   bare mj_step loop:              {bare:9.0f} steps/s  (baseline)")
     print(f"   pure core (controller+sensors): {core:9.0f} steps/s  = {core_ratio:6.1%} of bare "
           f"({(1 / core - 1 / bare) * 1e6:.0f} us per tick on top of mj_step)")
+    print(f"   pure core, compiled batches:    {med(batched):9.0f} steps/s  = "
+          f"{med(c / b for c, b in zip(batched, bares, strict=True)):6.1%} of bare "
+          f"(HandSimRunner.run_ticks, up to 50 ticks per call)")
     print(f"   ROS-wrapped `sim` node:         {wrapped:9.0f} steps/s  = {wrapped_ratio:6.1%} of bare "
-          f"(goal >= 80 %), {wrapped / core:6.1%} of the pure core (default fast_batch_s)")
-    print(f"   `sim` node, fast_batch_s:={THROUGHPUT_BATCH_S}:  {med(rtfs_batch) / dt:9.0f} steps/s  = "
-          f"{batch_ratio:6.1%} of bare (its own alternating bare rounds)")
+          f"(goal >= 80 %), {wrapped / core:6.1%} of the pure core")
     replay = med(replays)
     replay_ratio = med(r / b for r, b in zip(replays, bares, strict=True))
     print(f"   where the time goes: bare loop replaying the core's motor commands {replay:9.0f} "

@@ -222,6 +222,33 @@ class HandController:
             return ACTION_ZERO, dt  # first step after a switch: no dt yet
         return ACTION_PID, dt
 
+    def steady_plan(self) -> tuple[int, bool]:
+        """What ``plan`` returns for the control periods after the one just planned, as long
+        as no command or mode switch comes in: ``(action, watch)``.  ``watch``: the watchdog
+        is armed and not tripped, so ``plan`` must run again (it trips) at the first period
+        with ``now - last_command > command_timeout_s``.  For running many periods in one
+        compiled call (``hiro_sim.batch``); call right after ``plan``."""
+        mode = self.mode
+        if mode is Mode.DISARMED or mode is Mode.TEACH:
+            return ACTION_ZERO, False
+        if self.watchdog_active:
+            action = (self.config.position_watchdog_action if mode is Mode.POSITION
+                      else self.config.pwm_watchdog_action)
+            if action == "zero":
+                return ACTION_ZERO, False  # plan's pid.reset() already ran; it is idempotent
+            return (ACTION_PWM if mode is Mode.PWM else ACTION_PID), False
+        return (ACTION_PWM if mode is Mode.PWM else ACTION_PID), True
+
+    @property
+    def last_command_time(self) -> float:
+        """Simulated/host time of the last accepted command or mode switch, s."""
+        return self._last_command
+
+    def note_planned(self, now: float) -> None:
+        """Record that the control periods up to the one at ``now`` were planned (what the
+        ``plan`` calls a compiled batch replaced would have left in ``_last_update``)."""
+        self._last_update = now
+
     def update(self, now: float, measured: npt.ArrayLike) -> np.ndarray:
         """Duties to apply now: ``(15,)``, finite, within ``+-max_duty``.  ``measured`` in rad.
 

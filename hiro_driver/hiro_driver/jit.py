@@ -30,3 +30,9 @@ JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "fastmath"
 def njit(func: F) -> F:
     """Compile ``func`` lazily (on its first call, or from the cache) with ``JIT_OPTIONS``."""
     return numba.njit(**JIT_OPTIONS)(func)  # type: ignore[no-any-return]
+
+
+def njit_nogil(func: F) -> F:
+    """``njit`` that also releases the GIL while the compiled code runs (``nogil=True``), for
+    long kernels that other Python threads should run beside (the simulator's batches)."""
+    return numba.njit(nogil=True, **JIT_OPTIONS)(func)  # type: ignore[no-any-return]

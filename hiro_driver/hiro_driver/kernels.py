@@ -10,7 +10,10 @@ One implementation, used by the driver and by the simulator:
 * ``motor_commands`` -- joint duties to the 15 motor duties (the firmware's left/right MCP
   mixing, ``hiro_sim.actuation``) and the motors' deadband (``plant.apply_deadband``);
 * ``hand_tick`` -- all of the above fused, for one simulator control period
-  (``hiro_sim.sim_runner.HandSimRunner.tick``): one compiled call per tick.
+  (``hiro_sim.sim_runner.HandSimRunner.tick``): one compiled call per tick;
+* ``sim_ticks`` -- many simulator control periods in one call: ``hand_tick``, the rail, MuJoCo's
+  ``mj_step`` (called by address) and the success detector's observations
+  (``HandSimRunner.run_ticks``; here, not in hiro_sim, for the cache reason below).
 
 Each kernel loops over the joints doing, per joint, the element-wise operations of the plain
 numpy formulation in the same order, so the results are the same numbers (IEEE arithmetic, no
@@ -27,8 +30,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from llvmlite import ir
+from numba.core import types
+from numba.extending import intrinsic
 
-from hiro_driver.jit import njit
+from hiro_driver.jit import njit, njit_nogil
 
 # Actions of ``controller_output`` / ``hand_tick`` (chosen by HandController.plan in Python).
 ACTION_ZERO = 0
@@ -201,6 +207,97 @@ def hand_tick(qpos: np.ndarray, qpos_index: np.ndarray, mount: np.ndarray, noise
     controller_output(action, measured, targets, pwm, dt, pid_max_duty, gains, state, max_duty,
                       duties)
     motor_commands(duties, motor, motor_out)
+
+
+OBS_TIME, OBS_POS, OBS_QUAT, OBS_HINGE, OBS_COLUMNS = 0, 1, 4, 8, 9
+"""Columns of ``sim_ticks``' observation log: time (s), position (3, m), quat (4, w x y z),
+hinge angle (rad)."""
+
+
+@intrinsic
+def call_step(typingctx, fn, a, b):  # type: ignore[no-untyped-def]
+    """Call the C function at address ``fn`` as ``void fn(void *a, void *b)`` (addresses as
+    integers): how ``sim_ticks`` calls MuJoCo's ``mj_step`` and stays cacheable."""
+    sig = types.void(types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        i8p = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [i8p, i8p])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], i8p), builder.inttoptr(args[2], i8p)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@njit_nogil
+def sim_ticks(step_fn: int, m_addr: int, d_addr: int, n_max: int, steps_per_tick: int, t0: float,
+              timestep: float, first_action: int, first_dt: float, action: int, watch: bool,
+              last_command: float, timeout: float, stop_a: float, eps_a: float, stop_b: float,
+              eps_b: float, qpos: np.ndarray, qpos_index: np.ndarray, mount: np.ndarray,
+              noise: np.ndarray, k: int, noise_stride: int, noise_counts: float,
+              adc_max: float, cal: np.ndarray, targets: np.ndarray, pwm: np.ndarray,
+              pid_max_duty: float, gains: np.ndarray, state: np.ndarray, max_duty: float,
+              motor: np.ndarray, tick: np.ndarray, last_measured: np.ndarray,
+              motor_out: np.ndarray, ctrl: np.ndarray, rail_act: int, rail_goal: float,
+              rail_max_move: float, next_detect: float, detect_period: float,
+              obs: np.ndarray, xpos: np.ndarray, xquat: np.ndarray, body: int,
+              hinge_qpos: int, interrupt: np.ndarray) -> tuple[int, int, float, float, float]:
+    """The simulator's compiled batch (``hiro_sim.batch``, ``HandSimRunner.run_ticks``): up to
+    ``n_max`` control ticks starting at simulated time ``t0`` (== ``data.time``), each
+    ``hand_tick`` -> the rail's move toward ``rail_goal`` (at most ``rail_max_move`` per
+    tick, into ``ctrl[rail_act]``) -> ``steps_per_tick`` calls of ``step_fn(m_addr, d_addr)``
+    (MuJoCo's ``mj_step``; ``t += timestep`` each) -> at the detector's sample times
+    (``t >= next_detect - 1e-9``) one ``obs`` row (``OBS_*`` columns) of the object ``body``.
+
+    Tick 0 uses ``first_action``/``first_dt`` (``HandController.plan`` at ``t0``, run by the
+    caller); later ticks use ``action`` with ``dt`` = time since the previous tick, and when
+    ``watch`` stop before a tick at which ``t - last_command > timeout``.  After each tick,
+    stop when ``t + eps_a >= stop_a`` or ``t + eps_b >= stop_b``, or when another thread has
+    set ``interrupt[0]`` non-zero (work is waiting for the stepping thread; read every tick).
+    Runs without the GIL (``nogil``): other Python threads run meanwhile.
+
+    Returns ``(ticks done, observations logged, start time of the last tick, time,
+    next detector time)``; ``obs`` rows ``[:logged]`` are the detector's observations.
+    """
+    t = t0
+    t_start = t0
+    done = 0
+    n_obs = 0
+    for j in range(n_max):
+        if j == 0:
+            a, dt = first_action, first_dt
+        else:
+            if watch and t - last_command > timeout:
+                break
+            a, dt = action, t - t_start
+        t_start = t
+        hand_tick(qpos, qpos_index, mount, noise, k + noise_stride * j, noise_counts, adc_max,
+                  cal, a, targets, pwm, dt, pid_max_duty, gains, state, max_duty, motor, tick,
+                  last_measured, motor_out)
+        target = ctrl[rail_act]
+        if target != rail_goal:
+            target += clip_scalar(rail_goal - target, -rail_max_move, rail_max_move)
+            ctrl[rail_act] = target
+        for _ in range(steps_per_tick):
+            call_step(step_fn, m_addr, d_addr)  # type: ignore[call-arg]
+            t = t + timestep
+        done += 1
+        if t >= next_detect - 1e-9:
+            next_detect = t + detect_period
+            row = obs[n_obs]
+            row[OBS_TIME] = t
+            for i in range(3):
+                row[OBS_POS + i] = xpos[body, i]
+            for i in range(4):
+                row[OBS_QUAT + i] = xquat[body, i]
+            row[OBS_HINGE] = qpos[hinge_qpos] if hinge_qpos >= 0 else 0.0
+            n_obs += 1
+            if n_obs == obs.shape[0]:
+                break
+        if t + eps_a >= stop_a or t + eps_b >= stop_b or interrupt[0] != 0:
+            break
+    return done, n_obs, t_start, t, next_detect
 
 
 _warmed = False

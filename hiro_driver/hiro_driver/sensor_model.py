@@ -76,6 +76,13 @@ class PotentiometerModel:
         self._noise_pos = pos + count
         return buf, pos
 
+    def untake_noise(self, count: int) -> None:
+        """Give back the last ``count`` normals of the latest ``take_noise`` (unused), so the
+        next call hands them out again."""
+        if not 0 <= count <= self._noise_pos:
+            raise ValueError(f"cannot give back {count} normals, {self._noise_pos} taken")
+        self._noise_pos -= count
+
     def ideal_counts(self, q: npt.ArrayLike) -> np.ndarray:
         """Noise-free, unquantised counts (float)."""
         m = self.mounting

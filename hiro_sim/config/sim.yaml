@@ -13,9 +13,6 @@ sim:
                                   # image still shows the state at its stamp); false = inline
     clock_rate_hz: 100.0          # /clock
     diagnostics_rate_hz: 1.0      # wall time
-    loop_period_s: 0.005          # wall period of the stepping timer (realtime, stepped)
-    fast_batch_s: 0.005           # fast: wall seconds stepped between executor visits (a
-                                  # command waits at most ~2 batches; shorter = more overhead)
     rail_max_speed_mps: 0.05      # stepper-driven carriage speed
     sensor_noise_counts: 1.0      # potentiometer noise, ADC counts RMS (as the emulator)
     calibration_file: ""          # pot mounting; empty = hiro_driver's installed calibration

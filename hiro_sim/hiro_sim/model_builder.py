@@ -250,13 +250,21 @@ def _assets(root: ET.Element) -> None:
     _sub(asset, "material", name="rail", rgba=(0.6, 0.62, 0.65, 1), reflectance=0)
 
 
+RENDER_SLICES, RENDER_STACKS = 12, 6
+"""``<visual><quality numslices numstacks>`` of every scene (MuJoCo's defaults: 28, 16)."""
+
+
 def _header(name: str, physics: SimPhysics) -> ET.Element:
     root = ET.Element("mujoco", model=name)
     _sub(root, "compiler", angle="radian", autolimits="true")
     _sub(root, "option", timestep=physics.timestep, integrator="implicitfast",
          cone="elliptic", actuatorgroupdisable=str(GLOVE_GROUP))
     visual = _sub(root, "visual")
-    _sub(visual, "quality", shadowsize="0", offsamples="0")
+    # No shadows, no multisampling, and capsules/cylinders/spheres tessellated 12 x 6 instead of
+    # MuJoCo's 28 x 16: at 160 x 320 pixels the facets are not visible, and the software
+    # renderer (llvmpipe, no GPU here) spends most of a frame on vertices (5.5 -> 2.6 ms).
+    _sub(visual, "quality", shadowsize="0", offsamples="0", numslices=str(RENDER_SLICES),
+         numstacks=str(RENDER_STACKS))
     _sub(visual, "global", offwidth="640", offheight="480")
     _sub(visual, "headlight", ambient=(0.4, 0.4, 0.4), diffuse=(0.6, 0.6, 0.6),
          specular=(0, 0, 0))

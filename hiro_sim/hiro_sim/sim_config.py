@@ -34,8 +34,6 @@ class SimConfig:
     camera_thread: bool = True
     clock_rate_hz: float = 100.0
     diagnostics_rate_hz: float = 1.0
-    loop_period_s: float = 0.005
-    fast_batch_s: float = 0.005
     rail_max_speed_mps: float = 0.05
     sensor_noise_counts: float = 1.0
     calibration_file: str = ""
@@ -59,14 +57,11 @@ class SimConfig:
             raise SimConfigError(f"seed must be in [0, 2^32), got {self.seed}")
         for name in ("real_time_factor", "control_rate_hz", "publish_rate_hz", "aux_rate_hz",
                      "clock_rate_hz",
-                     "diagnostics_rate_hz", "loop_period_s", "fast_batch_s", "rail_max_speed_mps",
+                     "diagnostics_rate_hz", "rail_max_speed_mps",
                      "command_timeout_s"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise SimConfigError(f"{name} must be finite and > 0, got {v!r}")
-        if self.fast_batch_s > 1.0:
-            raise SimConfigError(f"fast_batch_s must be <= 1 s (commands wait for it), "
-                                 f"got {self.fast_batch_s}")
         if self.camera_rate_hz != 0 and not 1.0 <= self.camera_rate_hz <= 60.0:
             raise SimConfigError(f"camera_rate_hz must be 0 (off) or in [1, 60] "
                                  f"(the paper: 15-30), got {self.camera_rate_hz}")

@@ -8,16 +8,22 @@ publishes ``joint_states`` and ``/diagnostics``; subscribes ``joint_command``, `
 ``task/object_pose`` (world frame), ``wearer/joint_targets`` (TEACH), and ``sim/step``
 (std_msgs/UInt32: advance N control periods, ``time_mode: stepped``).
 
-Every message stamp is simulated time.  All callbacks and the stepping timer run on one
-single-threaded executor, so the physics is never touched concurrently.
+Every message stamp is simulated time.  One thread, the stepping thread, owns the simulation:
+it steps the physics in compiled batches and publishes everything.  The ROS callbacks run on
+the executor (the main thread) and only hand their work to it (``hiro_sim.stepping.Inbox``):
+commands are applied between two control ticks, services answer once the stepping thread has
+run them.  So the physics is never touched concurrently, and in ``fast`` mode the executor
+costs nothing while no message arrives.
 """
 
 from __future__ import annotations
 
 import array
 import math
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -51,15 +57,15 @@ from hiro_msgs_py import topics
 from hiro_sim.errors import SimError
 from hiro_sim.model_builder import CAMERA_FOVY_DEG
 from hiro_sim.sim_config import SimConfig
-from hiro_sim.sim_runner import HandSimRunner
+from hiro_sim.sim_runner import BATCH_MAX_TICKS, HandSimRunner
 from hiro_sim.simulation import CameraThread, Simulation
+from hiro_sim.stepping import Inbox
 
 SIM_STEP: str = "sim/step"
 """std_msgs/UInt32: advance N control periods (time_mode ``stepped``)."""
 
-FAST_TIMER_PERIOD_S = 1e-4
-"""``fast`` mode's stepping-timer period: shorter than any loop, so it is due again as soon
-as the executor has served the callbacks (no idle wait between loops)."""
+STOP_POLL_S = 0.1
+"""How often an idle stepping thread (``stepped`` mode, nothing to do) checks for shutdown."""
 
 
 def camera_info(height: int, width: int, fovy_deg: float) -> CameraInfo:
@@ -78,8 +84,9 @@ def camera_info(height: int, width: int, fovy_deg: float) -> CameraInfo:
 
 
 class SimNode(Node):
-    def __init__(self) -> None:
-        super().__init__("sim")
+    def __init__(self, **node_kwargs: Any) -> None:
+        """``node_kwargs``: rclpy ``Node`` arguments (``context``, ``parameter_overrides``)."""
+        super().__init__("sim", **node_kwargs)
         cfg = declare_config(self, SimConfig, "hiro_sim", "sim.yaml",
                              extra_defaults=installed_controller_defaults())
         self.config = cfg
@@ -89,6 +96,7 @@ class SimNode(Node):
         self.runner = HandSimRunner(self.sim, cfg.controller_config(),
                                     control_rate_hz=cfg.control_rate_hz, calibration=cal,
                                     noise_counts=cfg.sensor_noise_counts, seed=seed)
+        self._inbox = Inbox(self.runner.interrupt)
         self._rng = np.random.default_rng()
         self._logged: set[str] = set()
         self._pending_ticks = 0
@@ -128,57 +136,105 @@ class SimNode(Node):
         self.rail_pub = self.create_publisher(JointState, topics.RAIL_STATE, state_qos)
         self.pose_pub = self.create_publisher(PoseStamped, topics.TASK_OBJECT_POSE, state_qos)
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, QoSProfile(depth=10))
-        self.create_subscription(JointState, topics.JOINT_COMMAND, self._on_joint_command, cmd_qos)
-        self.create_subscription(JointStep, topics.JOINT_STEP, self._on_joint_step, cmd_qos)
-        self.create_subscription(Float64MultiArray, topics.PWM_COMMAND, self._on_pwm, cmd_qos)
-        self.create_subscription(Float64, topics.RAIL_COMMAND, self._on_rail, cmd_qos)
-        self.create_subscription(JointState, topics.WEARER_TARGETS, self._on_wearer, cmd_qos)
-        self.create_subscription(UInt32, SIM_STEP, self._on_step_request, cmd_qos)
-        self.create_service(SetMode, topics.SET_MODE, self._on_set_mode)
-        self.create_service(SelectTask, topics.SELECT_TASK, self._on_select_task)
-        self.create_service(GetTaskStatus, topics.TASK_STATUS, self._on_task_status)
-        # fast: the stepping timer is always due, so the executor goes straight back to stepping
-        # after serving callbacks (each _loop steps for fast_batch_s of wall time: one executor
-        # visit costs ~0.3-0.5 ms here); otherwise it fires every loop_period_s.
-        self.create_timer(FAST_TIMER_PERIOD_S if cfg.time_mode == "fast" else cfg.loop_period_s,
-                          self._loop)
-        self.create_timer(1.0 / cfg.diagnostics_rate_hz, self._publish_diagnostics)
+        posted, called = self._posted, self._called
+        self.create_subscription(JointState, topics.JOINT_COMMAND, posted(self._on_joint_command),
+                                 cmd_qos)
+        self.create_subscription(JointStep, topics.JOINT_STEP, posted(self._on_joint_step), cmd_qos)
+        self.create_subscription(Float64MultiArray, topics.PWM_COMMAND, posted(self._on_pwm),
+                                 cmd_qos)
+        self.create_subscription(Float64, topics.RAIL_COMMAND, posted(self._on_rail), cmd_qos)
+        self.create_subscription(JointState, topics.WEARER_TARGETS, posted(self._on_wearer), cmd_qos)
+        self.create_subscription(UInt32, SIM_STEP, posted(self._on_step_request), cmd_qos)
+        self.create_service(SetMode, topics.SET_MODE, called(self._on_set_mode))
+        self.create_service(SelectTask, topics.SELECT_TASK, called(self._on_select_task))
+        self.create_service(GetTaskStatus, topics.TASK_STATUS, called(self._on_task_status))
+        self.create_timer(1.0 / cfg.diagnostics_rate_hz,
+                          lambda: self._inbox.post(self._publish_diagnostics))
+        # The stepping thread's failure is raised on the executor (out of spin, as a callback's
+        # error would be): the node stops with the error instead of hanging.
+        self._failure: BaseException | None = None
+        self._failure_signal = self.create_guard_condition(self._raise_failure)
         self._publish_clock()
+        self._stepper = threading.Thread(target=self._run, name="hiro_sim-step", daemon=True)
+        self._stepper.start()
         self.get_logger().info(
             f"sim ready: task {cfg.task} (seed {seed}), {cfg.time_mode} time, control "
             f"{cfg.control_rate_hz:g} Hz ({self.runner.steps_per_tick} x {self.sim.timestep:g} s "
             f"physics), camera {cfg.camera_rate_hz:g} Hz; DISARMED")
 
-    # ------------------------------------------------------------------ stepping
-    def _loop(self) -> None:
-        cfg = self.config
-        if cfg.time_mode == "realtime":
-            target = self._sim_start + (time.monotonic() - self._wall_start) * cfg.real_time_factor
-            behind = target - self.sim.time
-            if behind > 0.25:  # fell far behind (CPU starved): resync instead of spiralling
-                self._wall_start = time.monotonic()
-                self._sim_start = self.sim.time
-                target = self.sim.time + self.runner.control_period
-            while self.sim.time + 0.5 * self.runner.control_period < target:
-                self._tick()
-        elif cfg.time_mode == "fast":
-            deadline = time.perf_counter() + cfg.fast_batch_s
-            clock = time.perf_counter
-            tick = self._tick
-            while clock() < deadline:
-                tick()
-        else:
-            while self._pending_ticks > 0:
-                self._pending_ticks -= 1
-                self._tick()
-        if self._camera_thread is not None:
-            # fast: publish what is ready; realtime/stepped: every frame of this loop, now.
-            self._publish_frames(wait=cfg.time_mode != "fast")
+    # ------------------------------------------------------------ executor -> stepping thread
+    def _posted(self, handler: Callable[[Any], None]) -> Callable[[Any], None]:
+        """A subscription callback that hands ``handler(msg)`` to the stepping thread."""
+        post = self._inbox.post
+        return lambda msg: (post(lambda: handler(msg)), None)[1]
 
-    def _tick(self) -> None:
-        self.runner.tick()
+    def _called(self, handler: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
+        """A service callback that runs ``handler(request, response)`` on the stepping thread
+        and answers with its result."""
+        call = self._inbox.call
+        return lambda request, response: call(lambda: handler(request, response))
+
+    def _raise_failure(self) -> None:
+        if self._failure is not None:
+            raise self._failure
+
+    # ------------------------------------------------------------------ stepping
+    def _run(self) -> None:
+        """The stepping thread: jobs from the callbacks, then physics, until shutdown."""
+        step = {"realtime": self._step_realtime, "fast": self._step_fast,
+                "stepped": self._step_stepped}[self.config.time_mode]
+        inbox = self._inbox
+        try:
+            while not inbox.closed:
+                inbox.run_pending()
+                step()
+        except BaseException as err:
+            self.get_logger().fatal(f"simulation stopped: {type(err).__name__}: {err}")
+            self._failure = err
+            inbox.close(err)
+            self._failure_signal.trigger()
+
+    def _step_fast(self) -> None:
+        """As fast as the CPU allows: one batch (up to the next publish time or a job)."""
+        self._ticks(BATCH_MAX_TICKS)
+        if self._camera_thread is not None:
+            self._publish_frames(wait=False)  # what is ready; rendering overlaps stepping
+
+    def _step_realtime(self) -> None:
+        """Catch up with the wall clock (times ``real_time_factor``), then sleep until the
+        next control tick is due or a job arrives."""
+        cfg, period = self.config, self.runner.control_period
+        target = self._sim_start + (time.monotonic() - self._wall_start) * cfg.real_time_factor
+        if target - self.sim.time > 0.25:  # fell far behind (CPU starved): resync, no spiral
+            self._wall_start, self._sim_start = time.monotonic(), self.sim.time
+            target = self.sim.time + period
+        half = 0.5 * period
+        flag = self.runner.interrupt
+        while self.sim.time + half < target and flag[0] == 0:
+            self._ticks(BATCH_MAX_TICKS, target, half)
+        if self._camera_thread is not None:
+            self._publish_frames(wait=True)  # every frame of this catch-up, now
+        due = self._wall_start + (self.sim.time + half - self._sim_start) / cfg.real_time_factor
+        self._inbox.wait(max(0.0, due - time.monotonic()))
+
+    def _step_stepped(self) -> None:
+        """Only what ``sim/step`` asked for; otherwise sleep until a job arrives."""
+        flag = self.runner.interrupt
+        while self._pending_ticks > 0 and flag[0] == 0:
+            self._pending_ticks -= self._ticks(self._pending_ticks)
+        if self._pending_ticks == 0:
+            if self._camera_thread is not None:
+                self._publish_frames(wait=True)  # the frames of these steps, before waiting
+            self._inbox.wait(STOP_POLL_S)
+
+    def _ticks(self, n_max: int, stop: float = math.inf, eps: float = 0.0) -> int:
+        """Up to ``n_max`` control ticks in one compiled batch, ending at the next publish
+        time (then publishes), when ``sim.time + eps >= stop``, or when a job is posted;
+        returns the ticks run."""
+        done = self.runner.run_ticks(n_max, self._next_event, 1e-9, stop, eps)
         if self.sim.data.time + 1e-9 >= self._next_event:
             self._publish_due()
+        return done
 
     def _publish_due(self) -> None:
         """Publish every stream that is due (simulated time), then note the next due time."""
@@ -397,6 +453,8 @@ class SimNode(Node):
             ns_to_stamp(self._stamp()), hardware_id="mujoco"))
 
     def destroy_node(self) -> None:
+        self._inbox.close()
+        self._stepper.join(timeout=10.0)
         if self._camera_thread is not None:
             self._camera_thread.close()
         self.sim.close()

@@ -19,6 +19,8 @@ the joints to the wearer's targets (``set_wearer_targets``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 from hiro_driver.calibration import Calibration, default_calibration_path
@@ -29,7 +31,12 @@ from hiro_driver.sensor_model import PotentiometerModel, SensorParams
 from hiro_msgs_py.joint_order import require_shape
 from hiro_msgs_py.joints import NUM_JOINTS
 
-from hiro_sim.simulation import Simulation
+from hiro_sim import batch
+from hiro_sim.errors import SimError
+from hiro_sim.simulation import DETECTOR_PERIOD_S, Simulation
+
+BATCH_MAX_TICKS = 128
+"""Most control ticks one compiled ``run_ticks`` call runs (~6-8 ms of wall time here)."""
 
 KEEP_ALIVE_PERIOD_S = 0.01
 """``run_for`` re-sends the command at 100 Hz (simulated), like a streaming client."""
@@ -61,6 +68,10 @@ class HandSimRunner:
         self._cal_block = self.calibration.block
         self._motor_block = sim._motor_commands.block
         self._measured = self._read()
+        self._obs = np.zeros((BATCH_MAX_TICKS + 1, batch.OBS_COLUMNS))
+        self.interrupt = np.zeros(1, dtype=np.int64)
+        """``run_ticks`` stops after the tick during which ``interrupt[0]`` became non-zero
+        (another thread has work for the stepping thread; the ``sim`` node's inbox sets it)."""
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -73,6 +84,8 @@ class HandSimRunner:
                   np.zeros(NUM_JOINTS), 0.002, 1.0, pid.gains_block, pid.state_block.copy(),
                   ctrl.max_duty, self._motor_block, self._tick_block.copy(),
                   np.zeros(NUM_JOINTS), motor_out.copy())
+        # run_ticks with n_max = 0: compiles it with the real types, touches nothing.
+        self.run_ticks(0)
 
     # ---------------------------------------------------------------------- sensors
     def _read(self) -> np.ndarray:
@@ -134,9 +147,73 @@ class HandSimRunner:
         sim.advance(self.steps_per_tick)
         self.ticks += 1
 
+    def run_ticks(self, n_max: int, stop_a: float = math.inf, eps_a: float = 0.0,
+                  stop_b: float = math.inf, eps_b: float = 0.0) -> int:
+        """Up to ``n_max`` ticks in one compiled call (``hiro_sim.batch.run_ticks``): the same
+        numbers as ``n`` calls of ``tick()``.  Stops early after the tick at which
+        ``sim.time + eps_a >= stop_a`` or ``sim.time + eps_b >= stop_b`` (what a caller's
+        loop checks between ticks), after the tick during which ``interrupt[0]`` became
+        non-zero, and before a tick at which the watchdog would trip (the next call's first
+        tick trips it, in ``plan``).  Returns the number of ticks run
+        (>= 1 when ``n_max`` >= 1)."""
+        sim, ctrl, pots, pid = self.sim, self.controller, self.pots, self.controller.pid
+        motor_out, direct = sim.motor_command_buffer()
+        if not direct and n_max > 0:  # motors not contiguous in data.ctrl: no compiled path
+            done = 0
+            while done < n_max:
+                self.tick()
+                done += 1
+                if (sim.time + eps_a >= stop_a or sim.time + eps_b >= stop_b
+                        or self.interrupt[0] != 0):
+                    break
+            return done
+        n_max = min(n_max, BATCH_MAX_TICKS)
+        warm = n_max <= 0
+        d = sim.data
+        t0 = float(d.time)
+        if warm:  # compile only: plan nothing, step nothing
+            first_action, first_dt, action, watch = 0, 0.0, 0, False
+        else:
+            first_action, first_dt = ctrl.plan(t0)
+            action, watch = ctrl.steady_plan()
+        count = NUM_JOINTS * n_max
+        if pots.noise_counts > 0 and not warm:
+            noise, k = pots.take_noise(count)
+            stride = NUM_JOINTS
+        else:
+            noise, k, stride = self._q_true, 0, 0
+        rail_max_move = sim.rail_max_speed * sim.timestep * self.steps_per_tick
+        hinge = -1 if sim._hinge_qpos is None else sim._hinge_qpos
+        done, n_obs, t_last, t_end, next_detect = batch.run_ticks(
+            batch.MJ_STEP_ADDRESS, sim.model._address, d._address, n_max, self.steps_per_tick, t0, sim.timestep,
+            first_action, first_dt, action, watch, ctrl.last_command_time,
+            ctrl.config.command_timeout_s, stop_a, eps_a, stop_b, eps_b,
+            sim._qpos, sim._joint_qpos, pots.mount_block, noise, k, stride, pots.noise_counts,
+            pots.adc_max, self._cal_block, ctrl.targets, ctrl.pwm, pid.max_duty,
+            pid.gains_block, pid.state_block, ctrl.max_duty, self._motor_block,
+            self._tick_block, ctrl._last_measured, motor_out, sim._ctrl, sim._rail_act,
+            sim._rail_goal, rail_max_move, sim._next_detect, DETECTOR_PERIOD_S, self._obs,
+            d.xpos, d.xquat, sim._object_body, hinge, self.interrupt)
+        if warm:
+            return 0
+        if stride:
+            pots.untake_noise(stride * (n_max - done))
+        ctrl.note_planned(t_last)
+        self.ticks += done
+        self._measured = self._tick_block[TICK_MEASURED]
+        if float(d.time) != t_end:
+            # MuJoCo reset the data inside mj_step (bad accelerations): say so, loudly.
+            raise SimError(f"MuJoCo's time is {float(d.time)} s after a compiled batch of "
+                           f"{done} ticks, expected {t_end} s: it reset the simulation "
+                           f"(warnings: {sim.warnings()})")
+        sim._next_detect = next_detect
+        sim.feed_detector(self._obs[:n_obs])
+        return int(done)
+
     def run_for(self, seconds: float, *, keep_alive: bool = True) -> None:
-        """Tick for ``seconds`` of simulated time.  ``keep_alive`` re-sends the current
-        target/duties at 100 Hz (what a streaming client does) so the watchdog stays quiet."""
+        """Tick for ``seconds`` of simulated time (in compiled batches: ``run_ticks``).
+        ``keep_alive`` re-sends the current target/duties at 100 Hz (what a streaming client
+        does) so the watchdog stays quiet."""
         end = self.sim.time + seconds - 1e-9
         ctrl = self.controller
         next_send = self.sim.time
@@ -147,7 +224,7 @@ class HandSimRunner:
                     ctrl.set_joint_targets(ctrl.targets, self.sim.time)
                 elif ctrl.mode is Mode.PWM:
                     ctrl.set_pwm(ctrl.pwm, self.sim.time)
-            self.tick()
+            self.run_ticks(BATCH_MAX_TICKS, end, 0.0, next_send if keep_alive else math.inf)
 
     def reset(self, task: str | None = None, seed: int = 0) -> None:
         """New episode; the controller keeps its mode, targets restart at the home pose."""

@@ -262,6 +262,13 @@ class Simulation:
             self._next_detect = d.time + DETECTOR_PERIOD_S
             self._status = self._detector.update(self.object_observation())
 
+    def feed_detector(self, observations: np.ndarray) -> None:
+        """Feed the success detector logged observations, oldest first: rows of
+        ``hiro_sim.batch`` ``OBS_*`` columns (what ``advance`` would have fed one by one)."""
+        for row in observations:
+            self._status = self._detector.update(ObjectObservation(
+                float(row[0]), row[1:4].copy(), row[4:8].copy(), float(row[8])))
+
     # -------------------------------------------------------------------- hand state
     def joint_positions(self, out: np.ndarray | None = None) -> np.ndarray:
         """``(15,)`` true joint angles, canonical order, rad (a new array, or ``out``)."""

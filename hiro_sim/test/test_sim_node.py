@@ -95,3 +95,39 @@ def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
 
     assert ros_node.spin_until(lambda: bool(got["diag"]), 5.0)
     assert got["diag"][-1].status[0].name.startswith("sim")
+
+
+def test_a_failing_stepping_thread_stops_the_node_with_its_error(ros_context, monkeypatch) -> None:
+    """In-process: the stepping thread's exception is raised out of the executor's spin (the
+    process would exit with it), and a service call made afterwards fails at once."""
+    from hiro_sim.errors import SimError
+    from hiro_sim.sim_node import SimNode
+    from hiro_sim.sim_runner import HandSimRunner
+    from hiro_sim.stepping import InboxClosed
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    real_run_ticks = HandSimRunner.run_ticks
+    calls = []
+
+    def failing(self, n_max, *args):  # the warm-up (n_max 0) and a few batches work
+        calls.append(n_max)
+        if n_max > 0 and len(calls) > 20:
+            raise SimError("MuJoCo reset the simulation inside a batch (test)")
+        return real_run_ticks(self, n_max, *args)
+
+    monkeypatch.setattr(HandSimRunner, "run_ticks", failing)
+    node = SimNode(context=ros_context, parameter_overrides=[
+        Parameter("time_mode", value="fast"), Parameter("camera_rate_hz", value=0.0)])
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    try:
+        with pytest.raises(SimError, match="inside a batch"):
+            for _ in range(200):
+                executor.spin_once(timeout_sec=0.05)
+        assert not node._stepper.is_alive()
+        with pytest.raises(InboxClosed):
+            node._inbox.call(lambda: None)
+    finally:
+        executor.shutdown()
+        node.destroy_node()

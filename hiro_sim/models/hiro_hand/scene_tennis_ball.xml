@@ -3,7 +3,7 @@
   <compiler angle="radian" autolimits="true" />
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" actuatorgroupdisable="3" />
   <visual>
-    <quality shadowsize="0" offsamples="0" />
+    <quality shadowsize="0" offsamples="0" numslices="12" numstacks="6" />
     <global offwidth="640" offheight="480" />
     <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6" specular="0 0 0" />
     <map znear="0.01" />

@@ -1,0 +1,158 @@
+"""The compiled multi-tick batch (``HandSimRunner.run_ticks``, ``hiro_sim.batch``) against
+ticking one period at a time: the same numbers, exactly (``==``, not ``isclose``)."""
+
+from __future__ import annotations
+
+import math
+import types
+
+import numpy as np
+import pytest
+from hiro_driver.controller import ControllerConfig, Mode
+from hiro_msgs_py.joints import NUM_JOINTS
+from hiro_sim.errors import SimError
+from hiro_sim.scripted_grasp import scripted_cup_grasp
+from hiro_sim.sim_runner import BATCH_MAX_TICKS, KEEP_ALIVE_PERIOD_S, HandSimRunner
+from hiro_sim.simulation import Simulation
+from test_fast_paths import PID_CONFIGS, _script
+
+TICKS = 1500
+EVENTS = sorted({0, 600, 800, 1000, 1200, *range(0, 500, 5), *range(800, 1000, 10)})
+"""The ticks at which ``_script`` sends something (a batch must end before each)."""
+
+
+def _same_state(a: HandSimRunner, b: HandSimRunner, where: str) -> None:
+    da, db = a.sim.data, b.sim.data
+    assert da.time == db.time, where
+    for field in ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "xpos", "xquat"):
+        assert np.array_equal(getattr(da, field), getattr(db, field)), f"{where}: {field}"
+    assert np.array_equal(a.measured, b.measured), f"{where}: reading"
+    assert np.array_equal(a.last_duties, b.last_duties), f"{where}: duties"
+    assert np.array_equal(a.controller.pid.state_block, b.controller.pid.state_block,
+                          equal_nan=True), f"{where}: PID state"
+    assert np.array_equal(a.controller._last_measured, b.controller._last_measured), where
+    ca, cb = a.controller, b.controller
+    assert (ca._last_update, ca.watchdog_trips, ca.watchdog_active) == \
+        (cb._last_update, cb.watchdog_trips, cb.watchdog_active), f"{where}: controller"
+    assert a.ticks == b.ticks, where
+    assert a.sim._next_detect == b.sim._next_detect, where
+    assert a.sim._detector == b.sim._detector, f"{where}: detector state"
+    assert a.sim.task_status() == b.sim.task_status(), f"{where}: detector status"
+
+
+def _same_noise_stream(a: HandSimRunner, b: HandSimRunner) -> None:
+    """Both generators are at the same place of the normal stream."""
+    count = 3 * NUM_JOINTS
+    (ba, ka), (bb, kb) = a.pots.take_noise(count), b.pots.take_noise(count)
+    assert np.array_equal(ba[ka:ka + count], bb[kb:kb + count])
+
+
+@pytest.mark.parametrize("config", [ControllerConfig(),
+                                    ControllerConfig(pid=PID_CONFIGS[1], max_duty=1.0),
+                                    ControllerConfig(pid=PID_CONFIGS[2], max_duty=0.3,
+                                                     position_watchdog_action="zero")])
+def test_batched_ticks_equal_single_ticks_through_every_mode(config) -> None:
+    """1500 ticks of the trajectory script (POSITION with targets, a step then silence so the
+    watchdog trips, PWM, TEACH with the glove, POSITION again), with the rail moving: one
+    runner ticks one by one, the other runs batches between the script's commands; after each
+    batch the whole state is the same."""
+    single = HandSimRunner(Simulation("cup", 3), config, seed=7)
+    batched = HandSimRunner(Simulation("cup", 3), config, seed=7)
+    rng = np.random.default_rng(0)
+    for r in (single, batched):
+        r.sim.set_rail_target(0.3)
+    sizes = []
+    k = 0
+    while k < TICKS:
+        _script(k, rng, [single, batched])
+        stop = next((e for e in EVENTS if e > k), TICKS)
+        for _ in range(k, stop):
+            single.tick()
+        while batched.ticks < stop:
+            sizes.append(batched.run_ticks(stop - batched.ticks))
+        k = stop
+        _same_state(single, batched, f"tick {k}")
+    _same_noise_stream(single, batched)
+    assert single.controller.watchdog_trips >= 1
+    # Batches really were long (and ended early at the watchdog deadline).
+    assert max(sizes) == BATCH_MAX_TICKS and len(sizes) > len(EVENTS)
+
+
+def test_batch_stops_at_the_callers_times_like_a_loop_checking_between_ticks() -> None:
+    single = HandSimRunner(Simulation("cup", 2), seed=1)
+    batched = HandSimRunner(Simulation("cup", 2), seed=1)
+    for r in (single, batched):
+        r.set_mode(Mode.POSITION)
+    stop = single.sim.time + 0.0111
+    while True:
+        single.tick()
+        if single.sim.time + 1e-9 >= stop:
+            break
+    assert batched.run_ticks(100, stop, 1e-9) == single.ticks == 6
+    _same_state(single, batched, "stop a")
+    stop_b = single.sim.time + 0.005
+    while single.sim.time + 0.001 < stop_b:
+        single.tick()
+    while batched.sim.time + 0.001 < stop_b:
+        batched.run_ticks(100, math.inf, 0.0, stop_b, 0.001)
+    _same_state(single, batched, "stop b")
+    assert batched.run_ticks(0) == 0
+    _same_state(single, batched, "n_max 0")
+    _same_noise_stream(single, batched)
+
+
+def _run_for_one_by_one(self: HandSimRunner, seconds: float, *, keep_alive: bool = True) -> None:
+    """``run_for`` as it was before batches: ``tick()`` one period at a time."""
+    end = self.sim.time + seconds - 1e-9
+    ctrl = self.controller
+    next_send = self.sim.time
+    while self.sim.time < end:
+        if keep_alive and self.sim.time >= next_send:
+            next_send += KEEP_ALIVE_PERIOD_S
+            if ctrl.mode is Mode.POSITION:
+                ctrl.set_joint_targets(ctrl.targets, self.sim.time)
+            elif ctrl.mode is Mode.PWM:
+                ctrl.set_pwm(ctrl.pwm, self.sim.time)
+        self.tick()
+
+
+def test_batched_run_for_grasps_the_cup_exactly_like_single_ticks() -> None:
+    """The scripted cup grasp (rail down, hook, lift, hold: the detector sees the cup rise
+    and succeed) through the batched ``run_for`` and through a tick-by-tick copy of it."""
+    single = HandSimRunner(Simulation("cup", 4), seed=2)
+    single.run_for = types.MethodType(_run_for_one_by_one, single)  # type: ignore[method-assign]
+    batched = HandSimRunner(Simulation("cup", 4), seed=2)
+    status_s, lift_s = scripted_cup_grasp(single)
+    status_b, lift_b = scripted_cup_grasp(batched)
+    assert status_s.success and status_s == status_b and lift_s == lift_b
+    _same_state(single, batched, "after the grasp")
+    _same_noise_stream(single, batched)
+    assert batched.sim.warnings() == single.sim.warnings() == {}
+
+
+def test_a_mujoco_reset_inside_a_batch_is_an_error(tmp_path, monkeypatch) -> None:
+    """MuJoCo resets the data on bad accelerations (a warning, not an exception): the batch
+    notices the time went wrong and raises instead of going on silently."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to ./MUJOCO_LOG.TXT
+    runner = HandSimRunner(Simulation("cup", 1), seed=1)
+    runner.set_mode(Mode.POSITION)
+    runner.run_ticks(10)
+    runner.sim.data.qvel[:] = 1e300  # blows up the next step
+    with pytest.raises(SimError, match="reset the simulation"):
+        runner.run_ticks(10)
+    assert "mjWARN_BADQVEL" in runner.sim.warnings()
+
+
+def test_the_warm_up_compiles_the_signature_the_batches_use() -> None:
+    """``HandSimRunner.__init__`` loads ``sim_ticks`` with the argument types of real batches
+    (noise on and off, every action), so no batch waits for numba."""
+    from hiro_driver import kernels
+
+    for noise in (1.0, 0.0):
+        runner = HandSimRunner(Simulation("cup", 1), noise_counts=noise)
+        runner.run_ticks(5)
+        runner.set_mode(Mode.POSITION)
+        runner.run_ticks(40)
+        runner.set_mode(Mode.PWM)
+        runner.run_ticks(5)
+    assert len(kernels.sim_ticks.signatures) == 1, kernels.sim_ticks.signatures

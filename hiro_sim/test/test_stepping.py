@@ -1,0 +1,111 @@
+"""The hand-off between the sim node's callbacks and its stepping thread (hiro_sim.stepping),
+and the compiled batch's stop on that hand-off's flag."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from hiro_sim.sim_runner import HandSimRunner
+from hiro_sim.simulation import Simulation
+from hiro_sim.stepping import Inbox, InboxClosed
+
+
+def _stepper(inbox: Inbox, stop: threading.Event) -> threading.Thread:
+    """A stand-in stepping thread: runs the jobs until ``stop``."""
+    def run() -> None:
+        while not stop.is_set() and not inbox.closed:
+            inbox.run_pending()
+            inbox.wait(0.01)
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    return thread
+
+
+def test_posted_jobs_run_in_order_on_the_stepping_side_and_raise_the_flag() -> None:
+    inbox = Inbox()
+    ran: list[int] = []
+    assert inbox.flag[0] == 0
+    for i in range(3):
+        assert inbox.post(lambda i=i: ran.append(i))
+    assert inbox.flag[0] == 1 and ran == []  # nothing runs until the stepping side asks
+    assert inbox.run_pending() == 3
+    assert ran == [0, 1, 2] and inbox.flag[0] == 0
+    assert inbox.run_pending() == 0
+
+
+def test_call_returns_the_result_or_raises_the_error_from_the_other_thread() -> None:
+    inbox, stop = Inbox(), threading.Event()
+    thread = _stepper(inbox, stop)
+    try:
+        names: list[str] = []
+        assert inbox.call(lambda: (names.append(threading.current_thread().name), 42)[1]) == 42
+        assert names and names[0] != threading.current_thread().name
+        with pytest.raises(ZeroDivisionError):
+            inbox.call(lambda: 1 / 0)
+        assert inbox.call(lambda: "still serving") == "still serving"
+    finally:
+        stop.set()
+        thread.join(5)
+
+
+def test_a_closed_inbox_drops_posts_and_fails_calls_with_the_cause() -> None:
+    inbox = Inbox()
+    cause = RuntimeError("physics blew up")
+    inbox.close(cause)
+    assert inbox.closed and inbox.flag[0] == 1  # a running batch would return
+    assert inbox.post(lambda: None) is False
+    with pytest.raises(InboxClosed) as info:
+        inbox.call(lambda: 1)
+    assert info.value.__cause__ is cause
+
+
+def test_a_call_waiting_when_the_thread_stops_fails_instead_of_hanging() -> None:
+    inbox = Inbox()  # no stepping thread: the job is never run
+    closer = threading.Timer(0.2, inbox.close)
+    closer.start()
+    t0 = time.monotonic()
+    with pytest.raises(InboxClosed):
+        inbox.call(lambda: 1)
+    assert time.monotonic() - t0 < 2.0
+    closer.join()
+
+
+def test_close_and_post_wake_a_waiting_stepping_thread() -> None:
+    inbox = Inbox()
+    woke = threading.Event()
+
+    def waiter() -> None:
+        inbox.wait(30.0)
+        woke.set()
+
+    threading.Thread(target=waiter, daemon=True).start()
+    time.sleep(0.05)
+    inbox.post(lambda: None)
+    assert woke.wait(5.0)
+    inbox.run_pending()
+    woke.clear()
+    threading.Thread(target=waiter, daemon=True).start()
+    time.sleep(0.05)
+    inbox.close()
+    assert woke.wait(5.0)
+
+
+def test_the_flag_must_be_one_int64() -> None:
+    with pytest.raises(ValueError, match="int64"):
+        Inbox(np.zeros(1))
+
+
+def test_a_raised_flag_ends_a_compiled_batch_after_one_tick() -> None:
+    sim = Simulation("cup", 3)
+    runner = HandSimRunner(sim)  # DISARMED: no watchdog deadline ends the batch
+    inbox = Inbox(runner.interrupt)
+    assert runner.run_ticks(40) == 40  # no job waiting: the whole batch
+    inbox.post(lambda: None)
+    t0 = sim.time
+    assert runner.run_ticks(40) == 1
+    assert sim.time == pytest.approx(t0 + runner.control_period)
+    inbox.run_pending()
+    assert runner.run_ticks(40) == 40
