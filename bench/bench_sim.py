@@ -22,6 +22,7 @@ Figures (each against a baseline measured in this run, on this machine):
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import re
 import signal
@@ -30,6 +31,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from typing import Any
 
 from hiro_msgs_py.ros_isolation import isolate
 
@@ -42,6 +44,31 @@ import numpy as np  # noqa: E402
 DIAGNOSTICS_HZ = 20.0
 """The ``sim`` node's diagnostics rate in the benchmark (wall time): its ``sim_time_s`` is
 how the benchmark reads the simulated time."""
+
+
+SETTLE_S = 10.0
+"""The in-process baselines with the controller run this much simulated time before they are
+timed, so they measure the steady hold the node is measured in (after its warm-up), not the
+first seconds after the keyframe."""
+
+
+@functools.cache
+def _settled_runner(timestep: float | None = None) -> object:
+    """A ``HandSimRunner`` on the cup scene in POSITION, after ``SETTLE_S`` of holding (no
+    commands: the watchdog trips and holds, as in the node); one per timestep, reused (each
+    round goes on holding where the previous one stopped)."""
+    from hiro_driver.controller import Mode
+    from hiro_sim.sim_runner import BATCH_MAX_TICKS, HandSimRunner
+    from hiro_sim.simulation import Simulation
+
+    sim = Simulation("cup", 1)
+    if timestep is not None:
+        sim.model.opt.timestep = timestep
+    runner = HandSimRunner(sim)
+    runner.set_mode(Mode.POSITION)
+    while sim.time < SETTLE_S:
+        runner.run_ticks(BATCH_MAX_TICKS)
+    return runner
 
 
 def bare_step_rate(seconds: float, timestep: float | None = None) -> float:
@@ -63,15 +90,7 @@ def bare_step_rate(seconds: float, timestep: float | None = None) -> float:
 def runner_step_rate(seconds: float, timestep: float | None = None, batched: bool = False) -> float:
     """``HandSimRunner`` alone: ``tick()`` one period at a time, or (``batched``)
     ``run_ticks`` (compiled batches of up to ``BATCH_MAX_TICKS``), physics steps per second."""
-    from hiro_driver.controller import Mode
-    from hiro_sim.sim_runner import HandSimRunner
-    from hiro_sim.simulation import Simulation
-
-    sim = Simulation("cup", 1)
-    if timestep is not None:
-        sim.model.opt.timestep = timestep
-    runner = HandSimRunner(sim)
-    runner.set_mode(Mode.POSITION)
+    runner: Any = _settled_runner(timestep)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         if batched:
@@ -85,26 +104,28 @@ def runner_step_rate(seconds: float, timestep: float | None = None, batched: boo
     return n / (time.perf_counter() - t0)
 
 
-def replay_step_rate(seconds: float, ticks: int = 4000) -> float:
-    """A bare ``mj_step`` loop that replays the motor commands the pure core produced (same
-    start state, same ``data.ctrl`` every step): the physics of the same controlled motion with
-    no control code.  MuJoCo's solver works harder when the commands change every step (the PID
-    on noisy readings) than in the plain bare loop (constant commands), so this separates the
-    physics' own response to control from the cost of the control code."""
-    from hiro_driver.controller import Mode
-    from hiro_sim.sim_runner import HandSimRunner
-    from hiro_sim.simulation import Simulation
-
-    sim = Simulation("cup", 1)
-    runner = HandSimRunner(sim)
-    runner.set_mode(Mode.POSITION)
-    m, d = sim.model, sim.data
+@functools.cache
+def _replay_commands(ticks: int) -> tuple[mujoco.MjModel, mujoco.MjData, np.ndarray]:
+    """(model, start state, ``(ticks, nu)`` motor commands) of a settled runner holding."""
+    runner: Any = _settled_runner()
+    m, d = runner.sim.model, runner.sim.data
     start = mujoco.MjData(m)
     mujoco.mj_copyData(start, m, d)
     commands = np.empty((ticks, m.nu))
     for i in range(ticks):
         runner.tick()
         commands[i] = d.ctrl
+    return m, start, commands
+
+
+def replay_step_rate(seconds: float, ticks: int = 4000) -> float:
+    """A bare ``mj_step`` loop that replays the motor commands the pure core produced while
+    holding (after ``SETTLE_S``; same start state, same ``data.ctrl`` every step): the physics
+    of the same controlled motion with no control code.  MuJoCo's solver works harder when the
+    commands change every step (the PID on noisy readings: ~3 Newton iterations per step
+    instead of 0-1 for the hand at rest) than in the plain bare loop (constant commands), so
+    this separates the physics' own response to control from the cost of the control code."""
+    m, start, commands = _replay_commands(ticks)
     replay = mujoco.MjData(m)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
@@ -244,18 +265,18 @@ def main(argv: list[str] | None = None) -> int:
           f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
     # Figure 1: bare, core and node measured alternately in `rounds` rounds (medians).
-    rounds = 3 if args.quick else 4
+    rounds = 4 if args.quick else 8
     bares: list[float] = []
     cores: list[float] = []
 
     replays: list[float] = []
     batched: list[float] = []
 
-    def baselines() -> None:
-        bares.append(bare_step_rate(secs / rounds))
+    def baselines() -> None:  # the bare loop last: next to the node's round
         cores.append(runner_step_rate(secs / rounds))
         batched.append(runner_step_rate(secs / rounds, batched=True))
         replays.append(replay_step_rate(secs / rounds))
+        bares.append(bare_step_rate(secs / rounds))
 
     quiet = ["camera_rate_hz:=0.0", "publish_rate_hz:=10.0", "clock_rate_hz:=10.0",
              "aux_rate_hz:=10.0"]
@@ -283,7 +304,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"   where the time goes: bare loop replaying the core's motor commands {replay:9.0f} "
           f"steps/s = {replay_ratio:6.1%} of bare (MuJoCo's solver on the controlled motion); "
           f"core = {med(c / r for c, r in zip(cores, replays, strict=True)):6.1%} of that replay "
-          f"({(1 / core - 1 / replay) * 1e6:.0f} us of control code per tick)")
+          f"({(1 / core - 1 / replay) * 1e6:.0f} us of control code per tick); `sim` node = "
+          f"{med(w / r for w, r in zip(wrappeds, replays, strict=True)):6.1%} of that replay "
+          f"(the ROS node + control code against the same controlled physics)")
     print("   per round, bare / core / node / replay steps/s: " + "; ".join(
         f"{b:.0f} / {c:.0f} / {w:.0f} / {r:.0f}"
         for b, c, w, r in zip(bares, cores, wrappeds, replays, strict=True)))

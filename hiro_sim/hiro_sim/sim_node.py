@@ -19,6 +19,7 @@ costs nothing while no message arrives.
 from __future__ import annotations
 
 import array
+import functools
 import math
 import threading
 import time
@@ -59,7 +60,7 @@ from hiro_sim.model_builder import CAMERA_FOVY_DEG
 from hiro_sim.sim_config import SimConfig
 from hiro_sim.sim_runner import BATCH_MAX_TICKS, HandSimRunner
 from hiro_sim.simulation import CameraThread, Simulation
-from hiro_sim.stepping import Inbox
+from hiro_sim.stepping import Inbox, PublishQueue
 
 SIM_STEP: str = "sim/step"
 """std_msgs/UInt32: advance N control periods (time_mode ``stepped``)."""
@@ -97,6 +98,7 @@ class SimNode(Node):
                                     control_rate_hz=cfg.control_rate_hz, calibration=cal,
                                     noise_counts=cfg.sensor_noise_counts, seed=seed)
         self._inbox = Inbox(self.runner.interrupt)
+        self._out = PublishQueue(self._on_publish_error)
         self._rng = np.random.default_rng()
         self._logged: set[str] = set()
         self._pending_ticks = 0
@@ -155,6 +157,7 @@ class SimNode(Node):
         self._failure: BaseException | None = None
         self._failure_signal = self.create_guard_condition(self._raise_failure)
         self._publish_clock()
+        self._out.wake()
         self._stepper = threading.Thread(target=self._run, name="hiro_sim-step", daemon=True)
         self._stepper.start()
         self.get_logger().info(
@@ -252,6 +255,7 @@ class SimNode(Node):
             self._next_clock += self._clock_period
             self._publish_clock()
         self._next_event = min(self._next_pub, self._next_aux, self._next_cam, self._next_clock)
+        self._out.wake()
 
     def _restart_schedule(self) -> None:
         """Every stream publishes at the next tick, then at its rate (simulated time)."""
@@ -267,33 +271,47 @@ class SimNode(Node):
     def _set_stamp(stamp: Time, ns: int) -> None:
         stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
 
+    # Publishing: the stepping thread captures (stamp, copies of the numbers) and queues; the
+    # publish thread (hiro_sim.stepping.PublishQueue) fills the messages it owns and publishes,
+    # in the order queued.  `_emit_*` run on the publish thread only.
     def _publish_clock(self) -> None:
+        self._out.put(functools.partial(self._emit_clock, self._stamp()))
+
+    def _emit_clock(self, stamp: int) -> None:
         msg = self._clock_msg
-        self._set_stamp(msg.clock, self._stamp())
+        self._set_stamp(msg.clock, stamp)
         self.clock_pub.publish(msg)
 
     def _publish_state(self) -> None:
+        self._out.put(functools.partial(
+            self._emit_state, self._stamp(), self.runner._measured.tobytes(),
+            self.sim.joint_velocities(self._vel_buf).tobytes(),
+            self.sim.joint_efforts(self._eff_buf).tobytes()))
+
+    def _emit_state(self, stamp: int, position: bytes, velocity: bytes, effort: bytes) -> None:
         msg = self._state_msg
-        self._set_stamp(msg.header.stamp, self._stamp())
-        msg.position = array.array("d", self.runner._measured.tobytes())
-        msg.velocity = array.array("d", self.sim.joint_velocities(self._vel_buf).tobytes())
-        msg.effort = array.array("d", self.sim.joint_efforts(self._eff_buf).tobytes())
+        self._set_stamp(msg.header.stamp, stamp)
+        msg.position = array.array("d", position)
+        msg.velocity = array.array("d", velocity)
+        msg.effort = array.array("d", effort)
         self.state_pub.publish(msg)
         self._published += 1
 
     def _publish_aux(self) -> None:
-        stamp = self._stamp()
-        sim = self.sim
-        rail_q, rail_v = sim.rail_position_velocity()
+        self._out.put(functools.partial(self._emit_aux, self._stamp(),
+                                        self.sim.rail_position_velocity(),
+                                        self.sim.object_pose_list()))
+
+    def _emit_aux(self, stamp: int, rail: tuple[float, float], pose_xyz_wxyz: list[float]) -> None:
         msg = self._rail_msg
         self._set_stamp(msg.header.stamp, stamp)
-        msg.position = array.array("d", (rail_q,))
-        msg.velocity = array.array("d", (rail_v,))
+        msg.position = array.array("d", (rail[0],))
+        msg.velocity = array.array("d", (rail[1],))
         self.rail_pub.publish(msg)
         pose = self._pose_msg
         self._set_stamp(pose.header.stamp, stamp)
         p, o = pose.pose.position, pose.pose.orientation
-        p.x, p.y, p.z, o.w, o.x, o.y, o.z = sim.object_pose_list()
+        p.x, p.y, p.z, o.w, o.x, o.y, o.z = pose_xyz_wxyz
         self.pose_pub.publish(pose)
 
     def _publish_camera(self) -> None:
@@ -310,17 +328,30 @@ class SimNode(Node):
 
     def _publish_frames(self, wait: bool) -> None:
         assert self._camera_thread is not None
-        for image, stamp, render_s in self._camera_thread.poll(wait=wait):
+        frames = self._camera_thread.poll(wait=wait)
+        for image, stamp, render_s in frames:
             self._publish_image(image, stamp, render_s)  # type: ignore[arg-type]
+        if frames:
+            self._out.wake()
 
     def _publish_image(self, image: np.ndarray, stamp: int, render_s: float) -> None:
         self._render_s.append(render_s)
         del self._render_s[:-200]
+        self._frames += 1
+        self._out.put(functools.partial(self._emit_image, image, stamp))
+
+    def _emit_image(self, image: np.ndarray, stamp: int) -> None:
         self.image_pub.publish(array_to_image(image, "rgb8", stamp_ns=stamp,
                                               frame_id=topics.CAMERA_FRAME))
         self._camera_info.header.stamp = ns_to_stamp(stamp)
         self.info_pub.publish(self._camera_info)
-        self._frames += 1
+
+    def _on_publish_error(self, err: BaseException) -> None:
+        reason = f"{type(err).__name__}: {err}"
+        if reason not in self._logged:
+            self._logged.add(reason)
+            self.get_logger().error(f"publishing failed ({reason}); further failures like it "
+                                    "are not logged")
 
     # ------------------------------------------------------------------ commands
     def _reject(self, err: Exception, reason: str) -> None:
@@ -448,13 +479,15 @@ class SimNode(Node):
             level, message = DiagnosticStatus.WARN, f"MuJoCo warnings: {warnings}"
         else:
             level, message = DiagnosticStatus.OK, f"simulating, {ctrl.mode.name}"
-        self.diag_pub.publish(diagnostic_array(
+        self._out.put(functools.partial(self.diag_pub.publish, diagnostic_array(
             f"{self.get_name()}: simulated hand", level, message, values,
-            ns_to_stamp(self._stamp()), hardware_id="mujoco"))
+            ns_to_stamp(self._stamp()), hardware_id="mujoco")))
+        self._out.wake()
 
     def destroy_node(self) -> None:
         self._inbox.close()
         self._stepper.join(timeout=10.0)
+        self._out.close()  # what the stepping thread queued goes out first
         if self._camera_thread is not None:
             self._camera_thread.close()
         self.sim.close()

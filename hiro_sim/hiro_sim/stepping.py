@@ -13,6 +13,7 @@ nothing while no message arrives (it sleeps in ``rcl_wait``).
 from __future__ import annotations
 
 import threading
+import time
 from collections import deque
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -113,3 +114,81 @@ class Inbox:
                 self._closed = cause if cause is not None else InboxClosed("closed")
             self.flag[0] = 1
             self._cv.notify_all()
+
+
+class PublishQueue:
+    """Publishing on a worker thread, in the order the stepping thread asked for it.
+
+    On this machine a ``publish`` right after a compiled batch costs 60-150 us (the DDS path
+    runs on caches the physics has just evicted; 8-15 us in a tight loop), which at 10x real
+    time is 10-25 % of the stepping thread.  So the stepping thread only captures what a
+    message must say (a stamp and copies of the numbers) and queues a job; the worker, on the
+    other core, fills the messages it owns and publishes them.  ``put`` never blocks and does
+    no system call; ``wake`` (once per group of jobs) wakes the worker if it sleeps.
+    """
+
+    def __init__(self, on_error: Callable[[BaseException], None],
+                 name: str = "hiro_sim-publish") -> None:
+        self._on_error = on_error
+        self._cv = threading.Condition()
+        self._jobs: deque[Callable[[], None]] = deque()
+        self._sleeping = False
+        self._busy = False
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def put(self, job: Callable[[], None]) -> None:
+        """Queue ``job`` (runs on the worker after every job queued before it)."""
+        self._jobs.append(job)  # deque.append is atomic; the worker pops from the left
+
+    def wake(self) -> None:
+        """Make sure the worker sees the queued jobs (call after a group of ``put``)."""
+        if self._sleeping:
+            with self._cv:
+                self._cv.notify()
+
+    def flush(self, timeout: float = 5.0) -> bool:
+        """Wait until every job queued so far has run; False on timeout."""
+        deadline = time.monotonic() + timeout
+        with self._cv:
+            self._cv.notify()
+            while self._jobs or self._busy:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or not self._thread.is_alive():
+                    return False
+                self._cv.wait(min(remaining, 0.01))
+        return True
+
+    def close(self, timeout: float = 5.0) -> None:
+        """Run what is queued, then stop the worker."""
+        self.flush(timeout)
+        with self._cv:
+            self._closed = True
+            self._cv.notify_all()
+        self._thread.join(timeout)
+
+    def _run(self) -> None:
+        jobs, cv = self._jobs, self._cv
+        while True:
+            with cv:
+                while not jobs and not self._closed:
+                    self._sleeping = True
+                    if jobs:  # queued between the test and the flag: do not sleep on it
+                        break
+                    cv.wait(1.0)  # a safety net only: wake() notifies
+                self._sleeping = False
+                if not jobs and self._closed:
+                    return
+                self._busy = True
+            try:
+                while jobs:
+                    job = jobs.popleft()
+                    try:
+                        job()
+                    except Exception as err:  # reported, publishing goes on
+                        self._on_error(err)
+            finally:
+                with cv:
+                    self._busy = False
+                    cv.notify_all()

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation
-from hiro_sim.stepping import Inbox, InboxClosed
+from hiro_sim.stepping import Inbox, InboxClosed, PublishQueue
 
 
 def _stepper(inbox: Inbox, stop: threading.Event) -> threading.Thread:
@@ -109,3 +109,38 @@ def test_a_raised_flag_ends_a_compiled_batch_after_one_tick() -> None:
     assert sim.time == pytest.approx(t0 + runner.control_period)
     inbox.run_pending()
     assert runner.run_ticks(40) == 40
+
+
+def test_publish_queue_runs_jobs_in_order_on_its_thread_and_reports_errors() -> None:
+    errors: list[BaseException] = []
+    out = PublishQueue(errors.append)
+    seen: list[tuple[int, str]] = []
+    try:
+        for i in range(500):
+            out.put(lambda i=i: seen.append((i, threading.current_thread().name)))
+            if i == 250:
+                out.put(lambda: 1 / 0)  # a failing publish is reported, the rest goes out
+            if i % 50 == 0:
+                out.wake()
+        out.wake()
+        assert out.flush(10.0)
+        assert [i for i, _ in seen] == list(range(500))
+        assert {name for _, name in seen} == {"hiro_sim-publish"}
+        assert len(errors) == 1 and isinstance(errors[0], ZeroDivisionError)
+        time.sleep(0.2)  # the worker goes to sleep; a put + wake must still be seen at once
+        t0 = time.monotonic()
+        done = threading.Event()
+        out.put(done.set)
+        out.wake()
+        assert done.wait(5.0) and time.monotonic() - t0 < 0.5  # not the 1 s safety net
+    finally:
+        out.close()
+
+
+def test_publish_queue_close_sends_what_is_queued() -> None:
+    out = PublishQueue(lambda err: None)
+    seen: list[int] = []
+    for i in range(100):
+        out.put(lambda i=i: (time.sleep(0.001), seen.append(i)))
+    out.close()  # no wake: close itself flushes
+    assert seen == list(range(100))
