@@ -347,6 +347,8 @@ class SimNode(Node):
         self.info_pub.publish(self._camera_info)
 
     def _on_publish_error(self, err: BaseException) -> None:
+        if not self.context.ok():  # shutting down: what was still queued cannot go out
+            return
         reason = f"{type(err).__name__}: {err}"
         if reason not in self._logged:
             self._logged.add(reason)
