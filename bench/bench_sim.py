@@ -41,7 +41,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-DIAGNOSTICS_HZ = 20.0
+DIAGNOSTICS_HZ = 5.0
 """The ``sim`` node's diagnostics rate in the benchmark (wall time): its ``sim_time_s`` is
 how the benchmark reads the simulated time."""
 

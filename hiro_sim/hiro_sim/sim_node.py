@@ -21,6 +21,7 @@ from __future__ import annotations
 import array
 import functools
 import math
+import statistics
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -459,7 +460,7 @@ class SimNode(Node):
     def _publish_diagnostics(self) -> None:
         ctrl = self.runner.controller
         wall = max(time.monotonic() - self._wall_start, 1e-9)
-        render = np.array(self._render_s) * 1e3 if self._render_s else np.array([np.nan])
+        render_p50_ms = statistics.median(self._render_s) * 1e3 if self._render_s else math.nan
         warnings = self.sim.warnings()
         values: dict[str, object] = {
             "task": self.sim.task.name, "seed": self.sim.seed, "mode": ctrl.mode.name,
@@ -468,7 +469,7 @@ class SimNode(Node):
             "real_time_factor": round((self.sim.time - self._sim_start) / wall, 3),
             "control_ticks": self.runner.ticks, "joint_states_published": self._published,
             "camera_frames": self._frames,
-            "render_p50_ms": round(float(np.percentile(render, 50)), 3),
+            "render_p50_ms": round(render_p50_ms, 3),
             "task_success": self.sim.task_status().success,
             "task_detail": self.sim.task_status().detail,
             "watchdog_trips": ctrl.watchdog_trips, "watchdog_active": ctrl.watchdog_active,
@@ -481,10 +482,17 @@ class SimNode(Node):
             level, message = DiagnosticStatus.WARN, f"MuJoCo warnings: {warnings}"
         else:
             level, message = DiagnosticStatus.OK, f"simulating, {ctrl.mode.name}"
-        self._out.put(functools.partial(self.diag_pub.publish, diagnostic_array(
-            f"{self.get_name()}: simulated hand", level, message, values,
-            ns_to_stamp(self._stamp()), hardware_id="mujoco")))
+        # The numbers are read here (one consistent snapshot); the message is built and sent
+        # on the publish thread (~0.5 ms of message construction).
+        self._out.put(functools.partial(self._emit_diagnostics, level, message, values,
+                                        self._stamp()))
         self._out.wake()
+
+    def _emit_diagnostics(self, level: bytes, message: str, values: dict[str, object],
+                          stamp: int) -> None:
+        self.diag_pub.publish(diagnostic_array(
+            f"{self.get_name()}: simulated hand", level, message, values, ns_to_stamp(stamp),
+            hardware_id="mujoco"))
 
     def destroy_node(self) -> None:
         self._inbox.close()

@@ -86,11 +86,8 @@ def load_model(file_name: str, directory: Path | None = None) -> mujoco.MjModel:
 
 def warning_counts(data: mujoco.MjData) -> dict[str, int]:
     """MuJoCo warnings raised so far, by name (empty when there were none)."""
-    out = {}
-    for i, w in enumerate(data.warning):
-        if w.number:
-            out[mujoco.mjtWarning(i).name] = int(w.number)
-    return out
+    counts = data.warning.number  # one array read (indexing data.warning[i] costs ~50 us each)
+    return {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(counts) if n}
 
 
 @dataclass(frozen=True)
