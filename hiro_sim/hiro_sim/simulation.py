@@ -262,9 +262,12 @@ class Simulation:
     def feed_detector(self, observations: np.ndarray) -> None:
         """Feed the success detector logged observations, oldest first: rows of
         ``hiro_sim.batch`` ``OBS_*`` columns (what ``advance`` would have fed one by one)."""
-        for row in observations:
-            self._status = self._detector.update(ObjectObservation(
-                float(row[0]), row[1:4].copy(), row[4:8].copy(), float(row[8])))
+        if not len(observations):
+            return
+        advance = self._detector.advance
+        for row in observations:  # views of the log rows: no detector keeps an observation
+            advance(ObjectObservation(float(row[0]), row[1:4], row[4:8], float(row[8])))
+        self._status = self._detector.status()  # == the last update()'s
 
     # -------------------------------------------------------------------- hand state
     def joint_positions(self, out: np.ndarray | None = None) -> np.ndarray:

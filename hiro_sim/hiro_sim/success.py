@@ -1,7 +1,9 @@
 """Per-task success detectors (pure, no MuJoCo, no ROS).
 
-Each detector is fed one observation per control tick (simulated time and the task
-object's state) and answers whether the task's success condition holds.  Thresholds are
+Each detector is fed observations of the task object (simulated time and its state, every
+``DETECTOR_PERIOD_S``) and answers whether the task's success condition holds: ``update(obs)``
+= ``advance(obs)`` (the state) then ``status()`` (success and a detail text); a batch of
+observations is fed with ``advance`` and one ``status`` at the end.  Thresholds are
 dataclass fields with documented defaults; ``hiro_sim/README.md`` lists them per task.
 
 * ``LiftDetector`` (foam_grasp, cup, wire_ball, tennis_ball, bottle_lift): the object's
@@ -48,7 +50,14 @@ class DetectorStatus:
 class SuccessDetector(Protocol):
     def reset(self, start: ObjectObservation) -> None: ...
 
-    def update(self, obs: ObjectObservation) -> DetectorStatus: ...
+    def advance(self, obs: ObjectObservation) -> None:
+        """Take one observation (the state only; cheap: no status text)."""
+
+    def status(self) -> DetectorStatus:
+        """The status after the last observation."""
+
+    def update(self, obs: ObjectObservation) -> DetectorStatus:
+        """``advance(obs)``, then ``status()``."""
 
 
 def quat_angle(q1: np.ndarray, q2: np.ndarray) -> float:
@@ -68,6 +77,8 @@ class LiftDetector:
     _done: bool = field(default=False, init=False)
     _max_lift: float = field(default=0.0, init=False)
     _longest_hold: float = field(default=0.0, init=False)
+    _lift: float = field(default=0.0, init=False)
+    _held: float = field(default=0.0, init=False)
 
     def __post_init__(self) -> None:
         if not self.lift_m > 0 or not self.hold_s >= 0:
@@ -76,9 +87,11 @@ class LiftDetector:
     def reset(self, start: ObjectObservation) -> None:
         self._rest_z = float(start.position[2])
         self._above_since, self._done, self._max_lift, self._longest_hold = None, False, 0.0, 0.0
+        self._lift, self._held = 0.0, 0.0
 
-    def update(self, obs: ObjectObservation) -> DetectorStatus:
+    def advance(self, obs: ObjectObservation) -> None:
         lift = float(obs.position[2]) - self._rest_z
+        self._lift = lift
         self._max_lift = max(self._max_lift, lift)
         if lift > self.lift_m:
             if self._above_since is None:
@@ -87,15 +100,22 @@ class LiftDetector:
                 self._done = True
         else:
             self._above_since = None
-        held = 0.0 if self._above_since is None else obs.time - self._above_since
+        self._held = held = 0.0 if self._above_since is None else obs.time - self._above_since
         self._longest_hold = max(self._longest_hold, held)
+
+    def status(self) -> DetectorStatus:
         # Success latches; the detail says so when the object was dropped afterwards.
+        held = self._held
         longest = f", longest {self._longest_hold:.2f}" if self._longest_hold > held else ""
         return DetectorStatus(
             self._done,
-            f"lift {lift * 1e3:.1f} mm (max {self._max_lift * 1e3:.1f}, need > {self.lift_m * 1e3:.0f}), "
-            f"held {held:.2f} s{longest} (need {self.hold_s:.1f})",
+            f"lift {self._lift * 1e3:.1f} mm (max {self._max_lift * 1e3:.1f}, need > "
+            f"{self.lift_m * 1e3:.0f}), held {held:.2f} s{longest} (need {self.hold_s:.1f})",
         )
+
+    def update(self, obs: ObjectObservation) -> DetectorStatus:
+        self.advance(obs)
+        return self.status()
 
 
 @dataclass
@@ -112,6 +132,9 @@ class RotationDetector:
     _turned_since: float | None = field(default=None, init=False)
     _max_angle: float = field(default=0.0, init=False)
     _done: bool = field(default=False, init=False)
+    _angle: float = field(default=0.0, init=False)
+    _shift: float = field(default=0.0, init=False)
+    _held: float = field(default=0.0, init=False)
 
     def __post_init__(self) -> None:
         if not 0 < self.angle_rad < math.pi or not self.hold_s >= 0:
@@ -122,10 +145,12 @@ class RotationDetector:
         self._start_quat = np.asarray(start.quat, dtype=float).copy()
         self._start_pos = np.asarray(start.position, dtype=float).copy()
         self._turned_since, self._max_angle, self._done = None, 0.0, False
+        self._angle, self._shift, self._held = 0.0, 0.0, 0.0
 
-    def update(self, obs: ObjectObservation) -> DetectorStatus:
+    def advance(self, obs: ObjectObservation) -> None:
         angle = quat_angle(self._start_quat, np.asarray(obs.quat, dtype=float))
         shift = float(np.linalg.norm(np.asarray(obs.position) - self._start_pos))
+        self._angle, self._shift = angle, shift
         self._max_angle = max(self._max_angle, angle)
         if angle > self.angle_rad and shift < self.max_shift_m:
             if self._turned_since is None:
@@ -134,13 +159,19 @@ class RotationDetector:
                 self._done = True
         else:
             self._turned_since = None
-        held = 0.0 if self._turned_since is None else obs.time - self._turned_since
+        self._held = 0.0 if self._turned_since is None else obs.time - self._turned_since
+
+    def status(self) -> DetectorStatus:
         return DetectorStatus(
             self._done,
-            f"rotated {math.degrees(angle):.1f} deg (max {math.degrees(self._max_angle):.1f}, "
+            f"rotated {math.degrees(self._angle):.1f} deg (max {math.degrees(self._max_angle):.1f}, "
             f"need > {math.degrees(self.angle_rad):.0f} for {self.hold_s:.1f} s, held "
-            f"{held:.2f} s), moved {shift * 1e3:.0f} mm (limit {self.max_shift_m * 1e3:.0f})",
+            f"{self._held:.2f} s), moved {self._shift * 1e3:.0f} mm (limit {self.max_shift_m * 1e3:.0f})",
         )
+
+    def update(self, obs: ObjectObservation) -> DetectorStatus:
+        self.advance(obs)
+        return self.status()
 
 
 @dataclass
@@ -159,6 +190,8 @@ class JointAngleDetector:
     _start: float = field(default=0.0, init=False)
     _baseline: float | None = field(default=None, init=False)
     _done: bool = field(default=False, init=False)
+    _moved: float = field(default=0.0, init=False)
+    _turned: float = field(default=0.0, init=False)
 
     def __post_init__(self) -> None:
         if not self.angle_rad > 0 or not self.baseline_after_s >= 0:
@@ -168,20 +201,28 @@ class JointAngleDetector:
     def reset(self, start: ObjectObservation) -> None:
         self._t0, self._start = float(start.time), float(start.hinge_angle)
         self._baseline = self._start if self.baseline_after_s == 0 else None
-        self._done = False
+        self._done, self._moved, self._turned = False, 0.0, 0.0
 
-    def update(self, obs: ObjectObservation) -> DetectorStatus:
+    def advance(self, obs: ObjectObservation) -> None:
         if self._baseline is None:
             if obs.time - self._t0 < self.baseline_after_s:
-                moved = math.degrees(float(obs.hinge_angle) - self._start)
-                return DetectorStatus(False, f"hand arriving (handle moved {moved:.1f} deg, "
-                                             f"not counted)")
+                self._moved = float(obs.hinge_angle) - self._start
+                return
             self._baseline = float(obs.hinge_angle)
-        turned = float(obs.hinge_angle) - self._baseline
-        if turned > self.angle_rad:
+        self._turned = float(obs.hinge_angle) - self._baseline
+        if self._turned > self.angle_rad:
             self._done = True
+
+    def status(self) -> DetectorStatus:
+        if self._baseline is None:
+            return DetectorStatus(False, f"hand arriving (handle moved "
+                                         f"{math.degrees(self._moved):.1f} deg, not counted)")
         return DetectorStatus(
             self._done,
-            f"handle turned {math.degrees(turned):.1f} deg by the hand "
+            f"handle turned {math.degrees(self._turned):.1f} deg by the hand "
             f"(need > {math.degrees(self.angle_rad):.0f})",
         )
+
+    def update(self, obs: ObjectObservation) -> DetectorStatus:
+        self.advance(obs)
+        return self.status()

@@ -105,3 +105,29 @@ def test_invalid_thresholds_are_rejected(bad) -> None:
 def test_invalid_rotation_and_hinge_thresholds_are_rejected(make) -> None:
     with pytest.raises(ValueError, match="must be"):
         make()
+
+
+@pytest.mark.parametrize("make", [
+    lambda: LiftDetector(lift_m=0.02, hold_s=0.3),
+    lambda: RotationDetector(hold_s=0.3),
+    lambda: JointAngleDetector(angle_rad=math.radians(20), baseline_after_s=0.2),
+])
+def test_advance_then_status_equals_update_at_every_point(make) -> None:
+    """The batched path (advance per observation, one status at the end) says exactly what
+    update() said after the same observations, wherever the batch ends."""
+    rng = np.random.default_rng(5)
+    start = ObjectObservation(0.0, np.array([0.0, 0.0, 0.5]), np.array([1.0, 0, 0, 0]), 0.0)
+    by_update, by_advance = make(), make()
+    by_update.reset(start)
+    by_advance.reset(start)
+    z, angle, hinge = 0.5, 0.0, 0.0
+    for i in range(1, 400):
+        z += rng.normal(0, 0.004)
+        angle += rng.normal(0, 0.03)
+        hinge += rng.normal(0.002, 0.01)
+        quat = np.array([math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)])
+        obs = ObjectObservation(i * 0.01, np.array([0.01 * math.sin(i), 0.0, z]), quat, hinge)
+        expected = by_update.update(obs)
+        by_advance.advance(obs)
+        if i % 7 == 0 or i == 399:  # a "batch" ends here
+            assert by_advance.status() == expected
