@@ -9,7 +9,8 @@ publishes ``joint_states`` and ``/diagnostics``; subscribes ``joint_command``, `
 (std_msgs/UInt32: advance N control periods, ``time_mode: stepped``).
 
 Every message stamp is simulated time.  One thread, the stepping thread, owns the simulation:
-it steps the physics in compiled batches and publishes everything.  The ROS callbacks run on
+it steps the physics in compiled batches and decides what is published when (a publish
+thread fills and sends the messages, ``hiro_sim.stepping.PublishQueue``).  The ROS callbacks run on
 the executor (the main thread) and only hand their work to it (``hiro_sim.stepping.Inbox``):
 commands are applied between two control ticks, services answer once the stepping thread has
 run them.  So the physics is never touched concurrently, and in ``fast`` mode the executor

@@ -65,6 +65,9 @@ def test_teach_keys_next_fail_redo_quit(ros_node, start_exe, tmp_path):
     start_exe("hiro_teach", "recorder", ["--ros-args", "-p", f"output_dir:={tmp_path}",
                                          "-p", "session_name:=t"], ready="recorder ready")
     pub = ros_node.node.create_publisher(JointState, T.JOINT_STATES, Q.to_rclpy(Q.STATE_QOS))
+    # Discovery first: an episode recorded before the recorder matched this publisher has no
+    # joint_states (seen once in a loaded full run: an episode with 0 messages).
+    assert ros_node.spin_until(lambda: pub.get_subscription_count() > 0, 20)
     seq = [0]
 
     def spin() -> None:
