@@ -215,16 +215,21 @@ class HandSimRunner:
         ``keep_alive`` re-sends the current target/duties at 100 Hz (what a streaming client
         does) so the watchdog stays quiet."""
         end = self.sim.time + seconds - 1e-9
-        ctrl = self.controller
         next_send = self.sim.time
         while self.sim.time < end:
             if keep_alive and self.sim.time >= next_send:
                 next_send += KEEP_ALIVE_PERIOD_S
-                if ctrl.mode is Mode.POSITION:
-                    ctrl.set_joint_targets(ctrl.targets, self.sim.time)
-                elif ctrl.mode is Mode.PWM:
-                    ctrl.set_pwm(ctrl.pwm, self.sim.time)
+                self.resend_command()
             self.run_ticks(BATCH_MAX_TICKS, end, 0.0, next_send if keep_alive else math.inf)
+
+    def resend_command(self) -> None:
+        """Send the current target (POSITION) or duties (PWM) again, now: a streaming
+        client's keep-alive, so the watchdog stays quiet.  Nothing in other modes."""
+        ctrl = self.controller
+        if ctrl.mode is Mode.POSITION:
+            ctrl.set_joint_targets(ctrl.targets, self.sim.time)
+        elif ctrl.mode is Mode.PWM:
+            ctrl.set_pwm(ctrl.pwm, self.sim.time)
 
     def reset(self, task: str | None = None, seed: int = 0) -> None:
         """New episode; the controller keeps its mode, targets restart at the home pose."""

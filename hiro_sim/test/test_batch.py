@@ -104,15 +104,11 @@ def test_batch_stops_at_the_callers_times_like_a_loop_checking_between_ticks() -
 def _run_for_one_by_one(self: HandSimRunner, seconds: float, *, keep_alive: bool = True) -> None:
     """``run_for`` as it was before batches: ``tick()`` one period at a time."""
     end = self.sim.time + seconds - 1e-9
-    ctrl = self.controller
     next_send = self.sim.time
     while self.sim.time < end:
         if keep_alive and self.sim.time >= next_send:
             next_send += KEEP_ALIVE_PERIOD_S
-            if ctrl.mode is Mode.POSITION:
-                ctrl.set_joint_targets(ctrl.targets, self.sim.time)
-            elif ctrl.mode is Mode.PWM:
-                ctrl.set_pwm(ctrl.pwm, self.sim.time)
+            self.resend_command()
         self.tick()
 
 
