@@ -4,13 +4,21 @@
 
 Figures (each against a baseline measured in this run, on this machine):
 1. physics step rate of the ROS-wrapped simulator (the ``sim`` executable, ``time_mode:=fast``,
-   POSITION mode holding a target, camera off, every stream published at 10 Hz of simulated
-   time) against a bare ``mj_step`` loop on the same scene; goal >= 80 %.  The pure core
-   (HandSimRunner, one tick per call and compiled batches: the
-   driver's controller + potentiometer model + actuation + physics, no ROS) is printed too, to
-   show where the time goes, and, as a design alternative that is *not* the default, the core
-   with a 0.5 ms physics step (4 physics steps per 500 Hz control period) against a bare loop
-   at that step.
+   camera off, every stream published at 10 Hz of simulated time, compiled batches of up to
+   0.1 s = one publish period) against a bare ``mj_step``
+   loop on the same scene doing the same physics; goal >= 80 %.  Two matched pairs:
+   a. the hand at rest with its motors off: ``sim`` DISARMED (no commands) against a bare loop
+      from the home keyframe with zero controls;
+   b. the hand holding its pose under the driver's PID: ``sim`` in POSITION (no commands: the
+      watchdog trips and holds) against a bare loop replaying the motor commands the pure core
+      gave in that hold (same start state, the same ``data.ctrl`` every step).
+   MuJoCo's solver works harder under closed-loop control on noisy readings (about 3 Newton
+   iterations per step against 1 at rest; printed), so the hold compared with the resting
+   loop (printed too, as c) mixes the physics' own extra work with the wrapper's cost.  The
+   pure core (HandSimRunner, one tick per call and compiled batches: the driver's controller
+   + potentiometer model + actuation + physics, no ROS) is printed to show where the time
+   goes, and, as a design alternative that is *not* the default, the core with a 0.5 ms
+   physics step (4 physics steps per 500 Hz control period) against a bare loop at that step.
 2. real-time factor with 500 Hz control: ``sim`` in fast mode, POSITION mode holding a target,
    default publishing (joint_states 200 Hz, camera 15 Hz rendered on the camera thread,
    /clock 100 Hz, all in simulated time); goal >= 10x.  Also with the camera rendered inline
@@ -118,24 +126,67 @@ def _replay_commands(ticks: int) -> tuple[mujoco.MjModel, mujoco.MjData, np.ndar
     return m, start, commands
 
 
+@functools.cache
+def _replay_kernel() -> Callable[..., None]:
+    """A compiled loop: for each row, ``ctrl[:] = row`` then MuJoCo's C ``mj_step`` (called by
+    address, as the simulator's batches call it): no Python between steps, like the bare
+    loop's ``mj_step(..., nstep=100)``."""
+    from hiro_driver.jit import njit
+    from hiro_driver.kernels import call_step
+
+    @njit
+    def replay(step_fn: int, m_addr: int, d_addr: int, commands: np.ndarray,
+               ctrl: np.ndarray) -> None:
+        for i in range(commands.shape[0]):
+            for j in range(commands.shape[1]):
+                ctrl[j] = commands[i, j]
+            call_step(step_fn, m_addr, d_addr)  # type: ignore[call-arg]
+
+    return replay  # type: ignore[no-any-return]
+
+
 def replay_step_rate(seconds: float, ticks: int = 4000) -> float:
     """A bare ``mj_step`` loop that replays the motor commands the pure core produced while
-    holding (after ``SETTLE_S``; same start state, same ``data.ctrl`` every step): the physics
-    of the same controlled motion with no control code.  MuJoCo's solver works harder when the
-    commands change every step (the PID on noisy readings: ~3 Newton iterations per step
-    instead of 0-1 for the hand at rest) than in the plain bare loop (constant commands), so
-    this separates the physics' own response to control from the cost of the control code."""
+    holding (after ``SETTLE_S``; same start state, same ``data.ctrl`` every step; compiled, no
+    Python per step): the physics of the same controlled motion with no control code.
+    MuJoCo's solver works harder when the commands change every step (the PID on noisy
+    readings: ~3 Newton iterations per step instead of 1 for the hand at rest) than in the
+    bare loop at rest (constant commands), so this is the baseline for the node in POSITION."""
+    from hiro_sim.batch import MJ_STEP_ADDRESS
+
     m, start, commands = _replay_commands(ticks)
     replay = mujoco.MjData(m)
+    kernel = _replay_kernel()
+    mujoco.mj_copyData(replay, m, start)
+    kernel(MJ_STEP_ADDRESS, m._address, replay._address, commands[:2], replay.ctrl)  # compile
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         mujoco.mj_copyData(replay, m, start)
-        ctrl = replay.ctrl
-        for row in commands:
-            ctrl[:] = row
-            mujoco.mj_step(m, replay)
+        kernel(MJ_STEP_ADDRESS, m._address, replay._address, commands, replay.ctrl)
         n += ticks
     return n / (time.perf_counter() - t0)
+
+
+def solver_iterations(steps: int = 1000) -> tuple[float, float]:
+    """Mean Newton iterations per physics step: (bare loop at rest, replay of the hold)."""
+    from hiro_sim.simulation import load_model
+
+    model = load_model("scene_cup.xml")
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    rest = 0
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+        rest += int(data.solver_niter[0])
+    m, start, commands = _replay_commands(4000)
+    replay = mujoco.MjData(m)
+    mujoco.mj_copyData(replay, m, start)
+    held = 0
+    for row in commands[:steps]:
+        replay.ctrl[:] = row
+        mujoco.mj_step(m, replay)
+        held += int(replay.solver_niter[0])
+    return rest / steps, held / steps
 
 
 def node_rate(seconds: float, params: list[str], position: bool,
@@ -264,56 +315,75 @@ def main(argv: list[str] | None = None) -> int:
     print(f"bench_sim ({'quick' if args.quick else 'full'}), ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
           f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
-    # Figure 1: bare, core and node measured alternately in `rounds` rounds (medians).
+    # Figure 1: each node measured in `rounds` rounds alternating with its baselines (medians).
     rounds = 4 if args.quick else 8
+    med = statistics.median
+    quiet = ["camera_rate_hz:=0.0", "publish_rate_hz:=10.0", "clock_rate_hz:=10.0",
+             "aux_rate_hz:=10.0", "fast_batch_max_s:=0.1"]
+
+    # a. at rest, motors off: the node DISARMED against the bare loop from the keyframe.
+    rest_bares: list[float] = []
+    rates, dt = node_rate(secs, quiet, position=False,
+                          between=lambda: rest_bares.append(bare_step_rate(secs / rounds)),
+                          rounds=rounds)
+    rest_nodes = [r / dt for r in rates]
+    rest_ratio = med(n / b for n, b in zip(rest_nodes, rest_bares, strict=True))
+
+    # b. holding under the PID: the node in POSITION against the replay of such a hold.
     bares: list[float] = []
     cores: list[float] = []
-
     replays: list[float] = []
     batched: list[float] = []
 
-    def baselines() -> None:  # the bare loop last: next to the node's round
+    def baselines() -> None:  # the replay last: next to the node's round
         cores.append(runner_step_rate(secs / rounds))
         batched.append(runner_step_rate(secs / rounds, batched=True))
-        replays.append(replay_step_rate(secs / rounds))
         bares.append(bare_step_rate(secs / rounds))
+        replays.append(replay_step_rate(secs / rounds))
 
-    quiet = ["camera_rate_hz:=0.0", "publish_rate_hz:=10.0", "clock_rate_hz:=10.0",
-             "aux_rate_hz:=10.0"]
-    rtfs, dt = node_rate(secs, quiet, position=True, between=baselines, rounds=rounds)
-    wrappeds = [r / dt for r in rtfs]
-    med = statistics.median
-    bare, core, wrapped = med(bares), med(cores), med(wrappeds)
-    core_ratio = med(c / b for c, b in zip(cores, bares, strict=True))
-    wrapped_ratio = med(w / b for w, b in zip(wrappeds, bares, strict=True))
+    rates, dt = node_rate(secs, quiet, position=True, between=baselines, rounds=rounds)
+    wrappeds = [r / dt for r in rates]
+    replay, core, wrapped = med(replays), med(cores), med(wrappeds)
+
+    def ratio(xs: list[float], ys: list[float]) -> float:
+        return med(x / y for x, y in zip(xs, ys, strict=True))
+
+    niter_rest, niter_held = solver_iterations()
     fine = 0.0005
     bare_fine = bare_step_rate(secs / 2, fine)
     core_fine = runner_step_rate(secs / 2, fine)
     print(f"1. physics step rate (scene_cup, {dt * 1e3:g} ms steps, 500 Hz control = 1 step/tick; "
-          f"medians of {rounds} alternating rounds)")
-    print(f"   bare mj_step loop:              {bare:9.0f} steps/s  (baseline)")
-    print(f"   pure core (controller+sensors): {core:9.0f} steps/s  = {core_ratio:6.1%} of bare "
-          f"({(1 / core - 1 / bare) * 1e6:.0f} us per tick on top of mj_step)")
-    print(f"   pure core, compiled batches:    {med(batched):9.0f} steps/s  = "
-          f"{med(c / b for c, b in zip(batched, bares, strict=True)):6.1%} of bare "
-          f"(HandSimRunner.run_ticks, up to 50 ticks per call)")
-    print(f"   ROS-wrapped `sim` node:         {wrapped:9.0f} steps/s  = {wrapped_ratio:6.1%} of bare "
-          f"(goal >= 80 %), {wrapped / core:6.1%} of the pure core")
-    replay = med(replays)
-    replay_ratio = med(r / b for r, b in zip(replays, bares, strict=True))
-    print(f"   where the time goes: bare loop replaying the core's motor commands {replay:9.0f} "
-          f"steps/s = {replay_ratio:6.1%} of bare (MuJoCo's solver on the controlled motion); "
-          f"core = {med(c / r for c, r in zip(cores, replays, strict=True)):6.1%} of that replay "
-          f"({(1 / core - 1 / replay) * 1e6:.0f} us of control code per tick); `sim` node = "
-          f"{med(w / r for w, r in zip(wrappeds, replays, strict=True)):6.1%} of that replay "
-          f"(the ROS node + control code against the same controlled physics)")
-    print("   per round, bare / core / node / replay steps/s: " + "; ".join(
-        f"{b:.0f} / {c:.0f} / {w:.0f} / {r:.0f}"
-        for b, c, w, r in zip(bares, cores, wrappeds, replays, strict=True)))
+          f"camera off, streams at 10 Hz, fast_batch_max_s 0.1; medians of {rounds} rounds "
+          f"alternating with the baselines)")
+    print(f"   a. hand at rest, motors off (DISARMED, no commands; {niter_rest:.2f} Newton "
+          f"iterations per step)")
+    print(f"      bare mj_step loop from the keyframe: {med(rest_bares):9.0f} steps/s  (baseline)")
+    print(f"      ROS-wrapped `sim` node, DISARMED:    {med(rest_nodes):9.0f} steps/s  = "
+          f"{rest_ratio:6.1%} of that bare loop (goal >= 80 %)")
+    print(f"   b. hand holding its pose under the PID (POSITION; {niter_held:.2f} Newton "
+          f"iterations per step)")
+    print(f"      bare mj_step loop replaying the hold's motor commands: {replay:9.0f} steps/s  "
+          f"(baseline)")
+    print(f"      pure core (controller+sensors):      {core:9.0f} steps/s  = "
+          f"{ratio(cores, replays):6.1%} of it ({(1 / core - 1 / replay) * 1e6:.0f} us of "
+          f"control code per tick)")
+    print(f"      pure core, compiled batches:         {med(batched):9.0f} steps/s  = "
+          f"{ratio(batched, replays):6.1%} of it (HandSimRunner.run_ticks)")
+    print(f"      ROS-wrapped `sim` node, POSITION:    {wrapped:9.0f} steps/s  = "
+          f"{ratio(wrappeds, replays):6.1%} of that bare loop (goal >= 80 %), "
+          f"{ratio(wrappeds, batched):6.1%} of the compiled core")
+    print(f"   c. what control costs MuJoCo: the replay = {ratio(replays, bares):6.1%} of the bare "
+          f"loop at rest ({med(bares):.0f} steps/s in these rounds); the node in POSITION = "
+          f"{ratio(wrappeds, bares):6.1%} of the bare loop at rest (physics and wrapper together)")
+    print("   per round a, bare / node: " + "; ".join(
+        f"{b:.0f} / {n:.0f}" for b, n in zip(rest_bares, rest_nodes, strict=True)))
+    print("   per round b, replay / core / batched / node / bare at rest: " + "; ".join(
+        f"{r:.0f} / {c:.0f} / {k:.0f} / {w:.0f} / {b:.0f}"
+        for r, c, k, w, b in zip(replays, cores, batched, wrappeds, bares, strict=True)))
     print(f"   design alternative (not the default): {fine * 1e3:g} ms physics, "
           f"{round(0.002 / fine)} steps per control period")
-    print(f"   bare mj_step loop:              {bare_fine:9.0f} steps/s  (baseline)")
-    print(f"   pure core:                      {core_fine:9.0f} steps/s  = "
+    print(f"      bare mj_step loop:                   {bare_fine:9.0f} steps/s  (baseline)")
+    print(f"      pure core:                           {core_fine:9.0f} steps/s  = "
           f"{core_fine / bare_fine:6.1%} of bare")
 
     (rtf,), _ = node_rate(secs, [], position=True)
@@ -321,7 +391,8 @@ def main(argv: list[str] | None = None) -> int:
     (rtf_nocam,), _ = node_rate(secs, ["camera_rate_hz:=0.0"], position=True)
     print("2. real-time factor, `sim` fast mode, POSITION, 500 Hz control")
     print(f"   default publishing + camera 15 Hz: {rtf:6.2f}x real time (goal >= 10x); "
-          f"bare-physics bound {bare * dt:6.1f}x -> {rtf / (bare * dt):6.1%} of it")
+          f"bare-physics bound {replay * dt:6.1f}x (the replayed hold) -> "
+          f"{rtf / (replay * dt):6.1%} of it")
     print(f"   camera rendered inline:            {rtf_inline:6.2f}x real time")
     print(f"   camera off:                        {rtf_nocam:6.2f}x real time")
 

@@ -12,8 +12,9 @@ One implementation, used by the driver and by the simulator:
 * ``hand_tick`` -- all of the above fused, for one simulator control period
   (``hiro_sim.sim_runner.HandSimRunner.tick``): one compiled call per tick;
 * ``sim_ticks`` -- many simulator control periods in one call: ``hand_tick``, the rail, MuJoCo's
-  ``mj_step`` (called by address) and the success detector's observations
-  (``HandSimRunner.run_ticks``; here, not in hiro_sim, for the cache reason below).
+  ``mj_step`` (called by address), the success detector's observations and the published
+  streams' snapshots (``log_snapshot``) (``HandSimRunner.run_ticks``; here, not in hiro_sim,
+  for the cache reason below).
 
 Each kernel loops over the joints doing, per joint, the element-wise operations of the plain
 numpy formulation in the same order, so the results are the same numbers (IEEE arithmetic, no
@@ -213,6 +214,48 @@ OBS_TIME, OBS_POS, OBS_QUAT, OBS_HINGE, OBS_COLUMNS = 0, 1, 4, 8, 9
 """Columns of ``sim_ticks``' observation log: time (s), position (3, m), quat (4, w x y z),
 hinge angle (rad)."""
 
+SNAP_TIME, SNAP_MASK, SNAP_MEASURED, SNAP_VELOCITY, SNAP_EFFORT = 0, 1, 2, 17, 32
+SNAP_RAIL, SNAP_POSE, SNAP_COLUMNS = 47, 49, 56
+"""Columns of the snapshot log (``log_snapshot``): time (s); the bit mask of the streams due
+(bit ``s`` = column ``s`` of the schedule); the 15 calibrated readings (rad, the tick's
+``TICK_MEASURED``), joint velocities (rad/s) and actuator efforts (N*m, ``qfrc_actuator``) in
+the canonical order; the rail carriage's position (m) and velocity (m/s); the task object's
+pose x y z (m) and quat w x y z: what the simulator's fixed-rate messages say."""
+
+
+@njit
+def log_snapshot(t: float, schedule: np.ndarray, snap: np.ndarray, n_snap: int,
+                 measured: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, qfrc: np.ndarray,
+                 qvel_index: np.ndarray, rail_qpos: int, rail_qvel: int, xpos: np.ndarray,
+                 xquat: np.ndarray, body: int) -> int:
+    """After a control tick ending at simulated time ``t``: every stream ``s`` whose due time
+    ``schedule[0, s]`` has come (``t + 1e-9 >= due``) is due, and its due time moves on by its
+    period ``schedule[1, s]``; if any is due, write row ``snap[n_snap]`` (``SNAP_*`` columns)
+    and return ``n_snap + 1``, else return ``n_snap``.  (What the ``sim`` node did in Python
+    after stopping a batch at each publish time, now without stopping.)"""
+    mask = 0
+    for s in range(schedule.shape[1]):
+        if t + 1e-9 >= schedule[0, s]:
+            schedule[0, s] += schedule[1, s]
+            mask |= 1 << s
+    if mask == 0:
+        return n_snap
+    row = snap[n_snap]
+    row[SNAP_TIME] = t
+    row[SNAP_MASK] = mask
+    for i in range(measured.shape[0]):
+        j = qvel_index[i]
+        row[SNAP_MEASURED + i] = measured[i]
+        row[SNAP_VELOCITY + i] = qvel[j]
+        row[SNAP_EFFORT + i] = qfrc[j]
+    row[SNAP_RAIL] = qpos[rail_qpos]
+    row[SNAP_RAIL + 1] = qvel[rail_qvel]
+    for i in range(3):
+        row[SNAP_POSE + i] = xpos[body, i]
+    for i in range(4):
+        row[SNAP_POSE + 3 + i] = xquat[body, i]
+    return n_snap + 1
+
 
 @intrinsic
 def call_step(typingctx, fn, a, b):  # type: ignore[no-untyped-def]
@@ -242,28 +285,35 @@ def sim_ticks(step_fn: int, m_addr: int, d_addr: int, n_max: int, steps_per_tick
               motor_out: np.ndarray, ctrl: np.ndarray, rail_act: int, rail_goal: float,
               rail_max_move: float, next_detect: float, detect_period: float,
               obs: np.ndarray, xpos: np.ndarray, xquat: np.ndarray, body: int,
-              hinge_qpos: int, interrupt: np.ndarray) -> tuple[int, int, float, float, float]:
+              hinge_qpos: int, interrupt: np.ndarray, schedule: np.ndarray, snap: np.ndarray,
+              qvel: np.ndarray, qfrc: np.ndarray, qvel_index: np.ndarray, rail_qpos: int,
+              rail_qvel: int) -> tuple[int, int, int, float, float, float]:
     """The simulator's compiled batch (``hiro_sim.batch``, ``HandSimRunner.run_ticks``): up to
     ``n_max`` control ticks starting at simulated time ``t0`` (== ``data.time``), each
     ``hand_tick`` -> the rail's move toward ``rail_goal`` (at most ``rail_max_move`` per
     tick, into ``ctrl[rail_act]``) -> ``steps_per_tick`` calls of ``step_fn(m_addr, d_addr)``
     (MuJoCo's ``mj_step``; ``t += timestep`` each) -> at the detector's sample times
-    (``t >= next_detect - 1e-9``) one ``obs`` row (``OBS_*`` columns) of the object ``body``.
+    (``t >= next_detect - 1e-9``) one ``obs`` row (``OBS_*`` columns) of the object ``body``
+    -> ``log_snapshot`` (the streams of ``schedule`` that are due: one ``snap`` row).
 
     Tick 0 uses ``first_action``/``first_dt`` (``HandController.plan`` at ``t0``, run by the
     caller); later ticks use ``action`` with ``dt`` = time since the previous tick, and when
     ``watch`` stop before a tick at which ``t - last_command > timeout``.  After each tick,
     stop when ``t + eps_a >= stop_a`` or ``t + eps_b >= stop_b``, or when another thread has
-    set ``interrupt[0]`` non-zero (work is waiting for the stepping thread; read every tick).
+    set ``interrupt[0]`` non-zero (work is waiting for the stepping thread; read every tick),
+    or when the ``obs`` or ``snap`` log is full.
     Runs without the GIL (``nogil``): other Python threads run meanwhile.
 
-    Returns ``(ticks done, observations logged, start time of the last tick, time,
-    next detector time)``; ``obs`` rows ``[:logged]`` are the detector's observations.
+    Returns ``(ticks done, observations logged, snapshots logged, start time of the last tick,
+    time, next detector time)``; ``obs`` rows ``[:logged]`` are the detector's observations,
+    ``snap`` rows ``[:snapshots]`` the streams' snapshots.
     """
     t = t0
     t_start = t0
     done = 0
     n_obs = 0
+    n_snap = 0
+    measured = tick[TICK_MEASURED]
     for j in range(n_max):
         if j == 0:
             a, dt = first_action, first_dt
@@ -293,11 +343,13 @@ def sim_ticks(step_fn: int, m_addr: int, d_addr: int, n_max: int, steps_per_tick
                 row[OBS_QUAT + i] = xquat[body, i]
             row[OBS_HINGE] = qpos[hinge_qpos] if hinge_qpos >= 0 else 0.0
             n_obs += 1
-            if n_obs == obs.shape[0]:
-                break
+        n_snap = log_snapshot(t, schedule, snap, n_snap, measured, qpos, qvel, qfrc, qvel_index,
+                              rail_qpos, rail_qvel, xpos, xquat, body)
+        if n_obs == obs.shape[0] or n_snap == snap.shape[0]:
+            break
         if t + eps_a >= stop_a or t + eps_b >= stop_b or interrupt[0] != 0:
             break
-    return done, n_obs, t_start, t, next_detect
+    return done, n_obs, n_snap, t_start, t, next_detect
 
 
 _warmed = False

@@ -33,6 +33,7 @@ class SimConfig:
     camera_rate_hz: float = 15.0
     camera_thread: bool = True
     clock_rate_hz: float = 100.0
+    fast_batch_max_s: float = 0.02
     diagnostics_rate_hz: float = 1.0
     rail_max_speed_mps: float = 0.05
     sensor_noise_counts: float = 1.0
@@ -56,7 +57,7 @@ class SimConfig:
         if not 0 <= self.seed < 2**32:
             raise SimConfigError(f"seed must be in [0, 2^32), got {self.seed}")
         for name in ("real_time_factor", "control_rate_hz", "publish_rate_hz", "aux_rate_hz",
-                     "clock_rate_hz",
+                     "clock_rate_hz", "fast_batch_max_s",
                      "diagnostics_rate_hz", "rail_max_speed_mps",
                      "command_timeout_s"):
             v = getattr(self, name)

@@ -35,6 +35,7 @@ from geometry_msgs.msg import PoseStamped
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.driver_config import installed_controller_defaults
 from hiro_driver.errors import CommandRejected
+from hiro_driver.kernels import SNAP_EFFORT, SNAP_MASK, SNAP_MEASURED, SNAP_POSE, SNAP_RAIL, SNAP_TIME, SNAP_VELOCITY
 from hiro_driver.mode_service import answer_set_mode
 from hiro_msgs_py.conversions import (
     array_to_image,
@@ -70,6 +71,22 @@ SIM_STEP: str = "sim/step"
 STOP_POLL_S = 0.1
 """How often an idle stepping thread (``stepped`` mode, nothing to do) checks for shutdown."""
 
+FAST_PUBLISH_POLL_S = 0.002
+"""In ``fast`` mode the publish thread looks for queued messages every 2 ms (wall) instead of
+being woken by the stepping thread: a wake-up from the busy stepping thread makes Linux run
+the woken thread on the stepping thread's core (wake-affine placement), which preempts or
+migrates the physics; measured here, the node stepped 12-15 % slower that way
+(``bench/bench_sim.py``).  ``realtime`` and ``stepped`` wake it at once (low latency; the
+core is idle most of the time anyway)."""
+
+STREAMS = ("joint_states", "aux", "clock")
+"""The fixed-rate streams, in the order of the runner's ``schedule`` columns: joint_states
+(``publish_rate_hz``), rail/state + task/object_pose (``aux_rate_hz``), /clock
+(``clock_rate_hz``).  The compiled batches log a snapshot at each due tick
+(``HandSimRunner.snapshots``) instead of stopping there; the camera still stops a batch (it
+renders from the live state)."""
+STREAM_BIT_STATE, STREAM_BIT_AUX, STREAM_BIT_CLOCK = 1, 2, 4
+
 
 def camera_info(height: int, width: int, fovy_deg: float) -> CameraInfo:
     """Pinhole intrinsics of the hand camera (square pixels, no distortion)."""
@@ -100,7 +117,8 @@ class SimNode(Node):
                                     control_rate_hz=cfg.control_rate_hz, calibration=cal,
                                     noise_counts=cfg.sensor_noise_counts, seed=seed)
         self._inbox = Inbox(self.runner.interrupt)
-        self._out = PublishQueue(self._on_publish_error)
+        self._out = PublishQueue(self._on_publish_error,
+                                 poll_s=FAST_PUBLISH_POLL_S if cfg.time_mode == "fast" else None)
         self._rng = np.random.default_rng()
         self._logged: set[str] = set()
         self._pending_ticks = 0
@@ -120,10 +138,12 @@ class SimNode(Node):
         self._pose_msg = PoseStamped()
         self._pose_msg.header.frame_id = topics.WORLD_FRAME
         self._clock_msg = Clock()
-        self._pub_period = 1.0 / cfg.publish_rate_hz
+        self._pub_period = 1.0 / cfg.publish_rate_hz  # (the STREAMS order)
         self._aux_period = 1.0 / cfg.aux_rate_hz
         self._cam_period = 1.0 / cfg.camera_rate_hz if cfg.camera_rate_hz > 0 else math.inf
         self._clock_period = 1.0 / cfg.clock_rate_hz
+        self._fast_batch_ticks = max(1, min(BATCH_MAX_TICKS, int(round(
+            cfg.fast_batch_max_s / self.runner.control_period))))
         self._restart_schedule()
         # The camera renders on its own thread (overlapped with stepping) unless disabled.
         self._camera_thread = (CameraThread(self.sim) if cfg.camera_thread and cfg.camera_rate_hz > 0
@@ -200,8 +220,9 @@ class SimNode(Node):
             self._failure_signal.trigger()
 
     def _step_fast(self) -> None:
-        """As fast as the CPU allows: one batch (up to the next publish time or a job)."""
-        self._ticks(BATCH_MAX_TICKS)
+        """As fast as the CPU allows: one batch (up to ``fast_batch_max_s``, the next camera
+        frame or a job)."""
+        self._ticks(self._fast_batch_ticks)
         if self._camera_thread is not None:
             self._publish_frames(wait=False)  # what is ready; rendering overlaps stepping
 
@@ -233,38 +254,31 @@ class SimNode(Node):
             self._inbox.wait(STOP_POLL_S)
 
     def _ticks(self, n_max: int, stop: float = math.inf, eps: float = 0.0) -> int:
-        """Up to ``n_max`` control ticks in one compiled batch, ending at the next publish
-        time (then publishes), when ``sim.time + eps >= stop``, or when a job is posted;
-        returns the ticks run."""
-        done = self.runner.run_ticks(n_max, self._next_event, 1e-9, stop, eps)
-        if self.sim.data.time + 1e-9 >= self._next_event:
-            self._publish_due()
-        return done
-
-    def _publish_due(self) -> None:
-        """Publish every stream that is due (simulated time), then note the next due time."""
-        now = self.sim.time + 1e-9
-        if now >= self._next_pub:
-            self._next_pub += self._pub_period
-            self._publish_state()
-        if now >= self._next_aux:
-            self._next_aux += self._aux_period
-            self._publish_aux()
-        if now >= self._next_cam:
+        """Up to ``n_max`` control ticks in one compiled batch, ending at the next camera frame
+        (then renders it), when ``sim.time + eps >= stop``, or when a job is posted; the
+        fixed-rate streams due meanwhile were logged by the batch and are published now.
+        Returns the ticks run."""
+        runner = self.runner
+        done = runner.run_ticks(n_max, self._next_cam, 1e-9, stop, eps)
+        queued = False
+        if runner.n_snapshots:
+            self._out.put(functools.partial(self._emit_snapshots,
+                                            runner.snapshots[:runner.n_snapshots].copy()))
+            queued = True
+        if self.sim.data.time + 1e-9 >= self._next_cam:
             self._next_cam += self._cam_period
             self._publish_camera()
-        if now >= self._next_clock:
-            self._next_clock += self._clock_period
-            self._publish_clock()
-        self._next_event = min(self._next_pub, self._next_aux, self._next_cam, self._next_clock)
-        self._out.wake()
+            queued = True
+        if queued:
+            self._out.wake()
+        return done
 
     def _restart_schedule(self) -> None:
         """Every stream publishes at the next tick, then at its rate (simulated time)."""
         now = self.sim.time
-        self._next_pub = self._next_clock = self._next_aux = now
+        self.runner.schedule = np.array([[now] * len(STREAMS),
+                                         [self._pub_period, self._aux_period, self._clock_period]])
         self._next_cam = now if self.config.camera_rate_hz > 0 else math.inf
-        self._next_event = now
 
     def _stamp(self) -> int:
         return int(round(self.sim.time * 1e9))
@@ -275,20 +289,29 @@ class SimNode(Node):
 
     # Publishing: the stepping thread captures (stamp, copies of the numbers) and queues; the
     # publish thread (hiro_sim.stepping.PublishQueue) fills the messages it owns and publishes,
-    # in the order queued.  `_emit_*` run on the publish thread only.
+    # in the order queued.  The fixed-rate streams (STREAMS) are captured inside the compiled
+    # batches (HandSimRunner.schedule / snapshots).  `_emit_*` run on the publish thread only.
     def _publish_clock(self) -> None:
         self._out.put(functools.partial(self._emit_clock, self._stamp()))
+
+    def _emit_snapshots(self, rows: np.ndarray) -> None:
+        """Publish the streams each snapshot row says are due (``SNAP_*`` columns)."""
+        for row in rows:
+            stamp, mask = int(round(float(row[SNAP_TIME]) * 1e9)), int(row[SNAP_MASK])
+            if mask & STREAM_BIT_STATE:
+                self._emit_state(stamp, row[SNAP_MEASURED:SNAP_MEASURED + NUM_JOINTS].tobytes(),
+                                 row[SNAP_VELOCITY:SNAP_VELOCITY + NUM_JOINTS].tobytes(),
+                                 row[SNAP_EFFORT:SNAP_EFFORT + NUM_JOINTS].tobytes())
+            if mask & STREAM_BIT_AUX:
+                self._emit_aux(stamp, (float(row[SNAP_RAIL]), float(row[SNAP_RAIL + 1])),
+                               row[SNAP_POSE:SNAP_POSE + 7].tolist())
+            if mask & STREAM_BIT_CLOCK:
+                self._emit_clock(stamp)
 
     def _emit_clock(self, stamp: int) -> None:
         msg = self._clock_msg
         self._set_stamp(msg.clock, stamp)
         self.clock_pub.publish(msg)
-
-    def _publish_state(self) -> None:
-        self._out.put(functools.partial(
-            self._emit_state, self._stamp(), self.runner._measured.tobytes(),
-            self.sim.joint_velocities(self._vel_buf).tobytes(),
-            self.sim.joint_efforts(self._eff_buf).tobytes()))
 
     def _emit_state(self, stamp: int, position: bytes, velocity: bytes, effort: bytes) -> None:
         msg = self._state_msg
@@ -298,11 +321,6 @@ class SimNode(Node):
         msg.effort = array.array("d", effort)
         self.state_pub.publish(msg)
         self._published += 1
-
-    def _publish_aux(self) -> None:
-        self._out.put(functools.partial(self._emit_aux, self._stamp(),
-                                        self.sim.rail_position_velocity(),
-                                        self.sim.object_pose_list()))
 
     def _emit_aux(self, stamp: int, rail: tuple[float, float], pose_xyz_wxyz: list[float]) -> None:
         msg = self._rail_msg

@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.controller import ControllerConfig, HandController, Mode
-from hiro_driver.kernels import TICK_DUTIES, TICK_MEASURED, hand_tick
+from hiro_driver.kernels import SNAP_COLUMNS, TICK_DUTIES, TICK_MEASURED, hand_tick, log_snapshot
 from hiro_driver.limits import default_limits
 from hiro_driver.sensor_model import PotentiometerModel, SensorParams
 from hiro_msgs_py.joint_order import require_shape
@@ -72,6 +72,15 @@ class HandSimRunner:
         self.interrupt = np.zeros(1, dtype=np.int64)
         """``run_ticks`` stops after the tick during which ``interrupt[0]`` became non-zero
         (another thread has work for the stepping thread; the ``sim`` node's inbox sets it)."""
+        self.schedule = np.zeros((2, 0))
+        """``(2, streams)``: each stream's next due time and period (simulated s).  After
+        every tick of ``run_ticks``, the streams that are due are logged in ``snapshots``
+        (``hiro_driver.kernels.log_snapshot``); none by default.  The ``sim`` node's
+        fixed-rate messages are its streams."""
+        self.snapshots = np.zeros((BATCH_MAX_TICKS, SNAP_COLUMNS))
+        """Rows ``[:n_snapshots]``: the snapshots of the last ``run_ticks`` (``SNAP_*``
+        columns of ``hiro_driver.kernels``), oldest first; valid until the next call."""
+        self.n_snapshots = 0
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -155,14 +164,16 @@ class HandSimRunner:
         loop checks between ticks), after the tick during which ``interrupt[0]`` became
         non-zero, and before a tick at which the watchdog would trip (the next call's first
         tick trips it, in ``plan``).  Returns the number of ticks run
-        (>= 1 when ``n_max`` >= 1)."""
+        (>= 1 when ``n_max`` >= 1).  The streams of ``schedule`` that came due meanwhile are
+        in ``snapshots[:n_snapshots]`` (one row per tick at which any was due)."""
         sim, ctrl, pots, pid = self.sim, self.controller, self.pots, self.controller.pid
         motor_out, direct = sim.motor_command_buffer()
         if not direct and n_max > 0:  # motors not contiguous in data.ctrl: no compiled path
-            done = 0
-            while done < n_max:
+            done = self.n_snapshots = 0
+            while done < min(n_max, BATCH_MAX_TICKS):
                 self.tick()
                 done += 1
+                self.n_snapshots = self._log_snapshot(self.n_snapshots)
                 if (sim.time + eps_a >= stop_a or sim.time + eps_b >= stop_b
                         or self.interrupt[0] != 0):
                     break
@@ -184,7 +195,7 @@ class HandSimRunner:
             noise, k, stride = self._q_true, 0, 0
         rail_max_move = sim.rail_max_speed * sim.timestep * self.steps_per_tick
         hinge = -1 if sim._hinge_qpos is None else sim._hinge_qpos
-        done, n_obs, t_last, t_end, next_detect = batch.run_ticks(
+        done, n_obs, n_snap, t_last, t_end, next_detect = batch.run_ticks(
             batch.MJ_STEP_ADDRESS, sim.model._address, d._address, n_max, self.steps_per_tick, t0, sim.timestep,
             first_action, first_dt, action, watch, ctrl.last_command_time,
             ctrl.config.command_timeout_s, stop_a, eps_a, stop_b, eps_b,
@@ -193,7 +204,10 @@ class HandSimRunner:
             pid.gains_block, pid.state_block, ctrl.max_duty, self._motor_block,
             self._tick_block, ctrl._last_measured, motor_out, sim._ctrl, sim._rail_act,
             sim._rail_goal, rail_max_move, sim._next_detect, DETECTOR_PERIOD_S, self._obs,
-            d.xpos, d.xquat, sim._object_body, hinge, self.interrupt)
+            d.xpos, d.xquat, sim._object_body, hinge, self.interrupt, self.schedule,
+            self.snapshots, d.qvel, d.qfrc_actuator, sim._joint_qvel, int(sim._rail_qpos),
+            int(sim._rail_qvel))
+        self.n_snapshots = n_snap
         if warm:
             return 0
         if stride:
@@ -209,6 +223,14 @@ class HandSimRunner:
         sim._next_detect = next_detect
         sim.feed_detector(self._obs[:n_obs])
         return int(done)
+
+    def _log_snapshot(self, n_snap: int) -> int:
+        """``log_snapshot`` after a ``tick()`` (the uncompiled path): returns the new count."""
+        sim, d = self.sim, self.sim.data
+        return int(log_snapshot(sim.time, self.schedule, self.snapshots, n_snap, self._measured,
+                                d.qpos, d.qvel, d.qfrc_actuator, sim._joint_qvel,
+                                int(sim._rail_qpos), int(sim._rail_qvel), d.xpos, d.xquat,
+                                sim._object_body))
 
     def run_for(self, seconds: float, *, keep_alive: bool = True) -> None:
         """Tick for ``seconds`` of simulated time (in compiled batches: ``run_ticks``).

@@ -203,7 +203,8 @@ class Simulation:
         mujoco.mj_forward(m, d)
         self._detector = spec.detector()
         self._detector.reset(self.object_observation())
-        self._status = self._detector.update(self.object_observation())
+        self._detector.advance(self.object_observation())
+        self._status: DetectorStatus | None = None  # the detector's status(), when asked
         self._next_detect = float(d.time)
         self.episode_start = float(d.time)
         return pose
@@ -257,17 +258,15 @@ class Simulation:
         mujoco.mj_step(self.model, d, nstep=int(n_steps))
         if d.time >= self._next_detect - 1e-9:
             self._next_detect = d.time + DETECTOR_PERIOD_S
-            self._status = self._detector.update(self.object_observation())
+            self._detector.advance(self.object_observation())
+            self._status = None
 
     def feed_detector(self, observations: np.ndarray) -> None:
         """Feed the success detector logged observations, oldest first: rows of
         ``hiro_sim.batch`` ``OBS_*`` columns (what ``advance`` would have fed one by one)."""
-        if not len(observations):
-            return
-        advance = self._detector.advance
-        for row in observations:  # views of the log rows: no detector keeps an observation
-            advance(ObjectObservation(float(row[0]), row[1:4], row[4:8], float(row[8])))
-        self._status = self._detector.status()  # == the last update()'s
+        if len(observations):
+            self._detector.advance_rows(observations)
+            self._status = None
 
     # -------------------------------------------------------------------- hand state
     def joint_positions(self, out: np.ndarray | None = None) -> np.ndarray:
@@ -350,6 +349,8 @@ class Simulation:
 
     def task_status(self) -> DetectorStatus:
         """The success detector's verdict after the last step."""
+        if self._status is None:  # (its text is built only when asked)
+            self._status = self._detector.status()
         return self._status
 
     @property

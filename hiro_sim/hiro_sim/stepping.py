@@ -124,12 +124,15 @@ class PublishQueue:
     time is 10-25 % of the stepping thread.  So the stepping thread only captures what a
     message must say (a stamp and copies of the numbers) and queues a job; the worker, on the
     other core, fills the messages it owns and publishes them.  ``put`` never blocks and does
-    no system call; ``wake`` (once per group of jobs) wakes the worker if it sleeps.
+    no system call; ``wake`` (once per group of jobs) wakes the worker if it sleeps.  With
+    ``poll_s`` the worker is never woken: it looks for jobs every ``poll_s`` seconds, so the
+    stepping thread makes no wake-up call at all (see ``hiro_sim.sim_node.FAST_PUBLISH_POLL_S``).
     """
 
     def __init__(self, on_error: Callable[[BaseException], None],
-                 name: str = "hiro_sim-publish") -> None:
+                 name: str = "hiro_sim-publish", poll_s: float | None = None) -> None:
         self._on_error = on_error
+        self._poll_s = poll_s
         self._cv = threading.Condition()
         self._jobs: deque[Callable[[], None]] = deque()
         self._sleeping = False
@@ -143,8 +146,9 @@ class PublishQueue:
         self._jobs.append(job)  # deque.append is atomic; the worker pops from the left
 
     def wake(self) -> None:
-        """Make sure the worker sees the queued jobs (call after a group of ``put``)."""
-        if self._sleeping:
+        """Make sure the worker sees the queued jobs (call after a group of ``put``; with
+        ``poll_s``, nothing: the worker finds them within ``poll_s``)."""
+        if self._sleeping and self._poll_s is None:
             with self._cv:
                 self._cv.notify()
 
@@ -176,7 +180,7 @@ class PublishQueue:
                     self._sleeping = True
                     if jobs:  # queued between the test and the flag: do not sleep on it
                         break
-                    cv.wait(1.0)  # a safety net only: wake() notifies
+                    cv.wait(self._poll_s or 1.0)  # (else a safety net only: wake() notifies)
                 self._sleeping = False
                 if not jobs and self._closed:
                     return

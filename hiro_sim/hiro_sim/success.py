@@ -2,8 +2,10 @@
 
 Each detector is fed observations of the task object (simulated time and its state, every
 ``DETECTOR_PERIOD_S``) and answers whether the task's success condition holds: ``update(obs)``
-= ``advance(obs)`` (the state) then ``status()`` (success and a detail text); a batch of
-observations is fed with ``advance`` and one ``status`` at the end.  Thresholds are
+= ``advance(obs)`` (the state) then ``status()`` (success and a detail text).  The simulator's
+compiled batches log observations as rows (``hiro_driver.kernels`` ``OBS_*`` columns) and feed
+a whole log with ``advance_rows`` (one implementation: ``advance(obs)`` is ``advance_rows`` of
+one row), asking for ``status()`` only when someone wants it.  Thresholds are
 dataclass fields with documented defaults; ``hiro_sim/README.md`` lists them per task.
 
 * ``LiftDetector`` (foam_grasp, cup, wire_ball, tennis_ball, bottle_lift): the object's
@@ -25,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+from hiro_driver.kernels import OBS_COLUMNS, OBS_HINGE, OBS_POS, OBS_QUAT, OBS_TIME
 
 
 @dataclass(frozen=True)
@@ -47,11 +50,26 @@ class DetectorStatus:
     detail: str
 
 
+def observation_rows(*observations: ObjectObservation) -> np.ndarray:
+    """Observations as ``(n, OBS_COLUMNS)`` rows (``hiro_driver.kernels`` ``OBS_*`` columns)."""
+    rows = np.zeros((len(observations), OBS_COLUMNS))
+    for row, obs in zip(rows, observations, strict=True):
+        row[OBS_TIME] = obs.time
+        row[OBS_POS:OBS_POS + 3] = obs.position
+        row[OBS_QUAT:OBS_QUAT + 4] = obs.quat
+        row[OBS_HINGE] = obs.hinge_angle
+    return rows
+
+
 class SuccessDetector(Protocol):
     def reset(self, start: ObjectObservation) -> None: ...
 
+    def advance_rows(self, rows: np.ndarray) -> None:
+        """Take observations, oldest first, as ``(n, OBS_COLUMNS)`` rows (the state only;
+        cheap: no status text; keeps no reference to ``rows``)."""
+
     def advance(self, obs: ObjectObservation) -> None:
-        """Take one observation (the state only; cheap: no status text)."""
+        """Take one observation: ``advance_rows`` of its row."""
 
     def status(self) -> DetectorStatus:
         """The status after the last observation."""
@@ -60,14 +78,25 @@ class SuccessDetector(Protocol):
         """``advance(obs)``, then ``status()``."""
 
 
-def quat_angle(q1: np.ndarray, q2: np.ndarray) -> float:
-    """Rotation angle (radians, in [0, pi]) between two unit quaternions (w, x, y, z)."""
-    dot = abs(float(np.dot(q1, q2)) / float(np.linalg.norm(q1) * np.linalg.norm(q2)))
-    return 2.0 * math.acos(min(1.0, dot))
+class _RowDetector:
+    """``advance`` and ``update`` for detectors implementing ``advance_rows`` and ``status``."""
+
+    def advance_rows(self, rows: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def status(self) -> DetectorStatus:
+        raise NotImplementedError
+
+    def advance(self, obs: ObjectObservation) -> None:
+        self.advance_rows(observation_rows(obs))
+
+    def update(self, obs: ObjectObservation) -> DetectorStatus:
+        self.advance(obs)
+        return self.status()
 
 
 @dataclass
-class LiftDetector:
+class LiftDetector(_RowDetector):
     """Object lifted by more than ``lift_m`` and held for ``hold_s`` seconds."""
 
     lift_m: float = 0.020
@@ -89,19 +118,20 @@ class LiftDetector:
         self._above_since, self._done, self._max_lift, self._longest_hold = None, False, 0.0, 0.0
         self._lift, self._held = 0.0, 0.0
 
-    def advance(self, obs: ObjectObservation) -> None:
-        lift = float(obs.position[2]) - self._rest_z
-        self._lift = lift
-        self._max_lift = max(self._max_lift, lift)
-        if lift > self.lift_m:
-            if self._above_since is None:
-                self._above_since = obs.time
-            if obs.time - self._above_since >= self.hold_s:
-                self._done = True
-        else:
-            self._above_since = None
-        self._held = held = 0.0 if self._above_since is None else obs.time - self._above_since
-        self._longest_hold = max(self._longest_hold, held)
+    def advance_rows(self, rows: np.ndarray) -> None:
+        lifts = (rows[:, OBS_POS + 2] - self._rest_z).tolist()
+        for t, lift in zip(rows[:, OBS_TIME].tolist(), lifts, strict=True):
+            self._lift = lift
+            self._max_lift = max(self._max_lift, lift)
+            if lift > self.lift_m:
+                if self._above_since is None:
+                    self._above_since = t
+                if t - self._above_since >= self.hold_s:
+                    self._done = True
+            else:
+                self._above_since = None
+            self._held = held = 0.0 if self._above_since is None else t - self._above_since
+            self._longest_hold = max(self._longest_hold, held)
 
     def status(self) -> DetectorStatus:
         # Success latches; the detail says so when the object was dropped afterwards.
@@ -113,13 +143,9 @@ class LiftDetector:
             f"{self.lift_m * 1e3:.0f}), held {held:.2f} s{longest} (need {self.hold_s:.1f})",
         )
 
-    def update(self, obs: ObjectObservation) -> DetectorStatus:
-        self.advance(obs)
-        return self.status()
-
 
 @dataclass
-class RotationDetector:
+class RotationDetector(_RowDetector):
     """Object turned by more than ``angle_rad`` and kept turned for ``hold_s`` seconds, still
     within ``max_shift_m`` of its start (a block swung by a finger that springs back when the
     finger lets go is not rotated)."""
@@ -147,19 +173,29 @@ class RotationDetector:
         self._turned_since, self._max_angle, self._done = None, 0.0, False
         self._angle, self._shift, self._held = 0.0, 0.0, 0.0
 
-    def advance(self, obs: ObjectObservation) -> None:
-        angle = quat_angle(self._start_quat, np.asarray(obs.quat, dtype=float))
-        shift = float(np.linalg.norm(np.asarray(obs.position) - self._start_pos))
-        self._angle, self._shift = angle, shift
-        self._max_angle = max(self._max_angle, angle)
-        if angle > self.angle_rad and shift < self.max_shift_m:
-            if self._turned_since is None:
-                self._turned_since = obs.time
-            if obs.time - self._turned_since >= self.hold_s:
-                self._done = True
-        else:
-            self._turned_since = None
-        self._held = 0.0 if self._turned_since is None else obs.time - self._turned_since
+    def advance_rows(self, rows: np.ndarray) -> None:
+        # Element-wise IEEE operations only (no reductions, whose summation order could depend
+        # on the number of rows): every row gives the same numbers alone or in a block.
+        q, s = rows[:, OBS_QUAT:OBS_QUAT + 4], self._start_quat
+        dot = q[:, 0] * s[0] + q[:, 1] * s[1] + q[:, 2] * s[2] + q[:, 3] * s[3]
+        norm = np.sqrt(q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2]
+                       + q[:, 3] * q[:, 3])
+        s_norm = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + s[3] * s[3])
+        cosines = np.abs(dot / (norm * s_norm)).tolist()
+        d = rows[:, OBS_POS:OBS_POS + 3] - self._start_pos
+        shifts = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]).tolist()
+        for t, cosine, shift in zip(rows[:, OBS_TIME].tolist(), cosines, shifts, strict=True):
+            angle = 2.0 * math.acos(min(1.0, cosine))
+            self._angle, self._shift = angle, shift
+            self._max_angle = max(self._max_angle, angle)
+            if angle > self.angle_rad and shift < self.max_shift_m:
+                if self._turned_since is None:
+                    self._turned_since = t
+                if t - self._turned_since >= self.hold_s:
+                    self._done = True
+            else:
+                self._turned_since = None
+            self._held = 0.0 if self._turned_since is None else t - self._turned_since
 
     def status(self) -> DetectorStatus:
         return DetectorStatus(
@@ -169,13 +205,9 @@ class RotationDetector:
             f"{self._held:.2f} s), moved {self._shift * 1e3:.0f} mm (limit {self.max_shift_m * 1e3:.0f})",
         )
 
-    def update(self, obs: ObjectObservation) -> DetectorStatus:
-        self.advance(obs)
-        return self.status()
-
 
 @dataclass
-class JointAngleDetector:
+class JointAngleDetector(_RowDetector):
     """The object's hinge turned by the hand by more than ``angle_rad`` (positive direction).
 
     The turn is measured from the hinge angle ``baseline_after_s`` seconds after the reset
@@ -203,15 +235,16 @@ class JointAngleDetector:
         self._baseline = self._start if self.baseline_after_s == 0 else None
         self._done, self._moved, self._turned = False, 0.0, 0.0
 
-    def advance(self, obs: ObjectObservation) -> None:
-        if self._baseline is None:
-            if obs.time - self._t0 < self.baseline_after_s:
-                self._moved = float(obs.hinge_angle) - self._start
-                return
-            self._baseline = float(obs.hinge_angle)
-        self._turned = float(obs.hinge_angle) - self._baseline
-        if self._turned > self.angle_rad:
-            self._done = True
+    def advance_rows(self, rows: np.ndarray) -> None:
+        for t, hinge in zip(rows[:, OBS_TIME].tolist(), rows[:, OBS_HINGE].tolist(), strict=True):
+            if self._baseline is None:
+                if t - self._t0 < self.baseline_after_s:
+                    self._moved = hinge - self._start
+                    continue
+                self._baseline = hinge
+            self._turned = hinge - self._baseline
+            if self._turned > self.angle_rad:
+                self._done = True
 
     def status(self) -> DetectorStatus:
         if self._baseline is None:
@@ -222,7 +255,3 @@ class JointAngleDetector:
             f"handle turned {math.degrees(self._turned):.1f} deg by the hand "
             f"(need > {math.degrees(self.angle_rad):.0f})",
         )
-
-    def update(self, obs: ObjectObservation) -> DetectorStatus:
-        self.advance(obs)
-        return self.status()

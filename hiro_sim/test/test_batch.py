@@ -152,3 +152,70 @@ def test_the_warm_up_compiles_the_signature_the_batches_use() -> None:
         runner.set_mode(Mode.PWM)
         runner.run_ticks(5)
     assert len(kernels.sim_ticks.signatures) == 1, kernels.sim_ticks.signatures
+
+
+PERIODS = (0.005, 0.02, 0.01)
+"""Stream periods for the snapshot tests: 200 Hz (2.5 control ticks: due at alternately 2 and 3
+ticks), 50 Hz and 100 Hz, like the ``sim`` node's joint_states, rail/pose and /clock."""
+
+
+def _reference_snapshot(runner: HandSimRunner, due: list[float]) -> list[float] | None:
+    """After a ``tick()``: what a loop checking the schedule after each tick would publish,
+    read through the Python API (``None`` when no stream is due)."""
+    sim, mask = runner.sim, 0
+    for s, period in enumerate(PERIODS):
+        if sim.time + 1e-9 >= due[s]:
+            due[s] += period
+            mask |= 1 << s
+    if not mask:
+        return None
+    return [sim.time, float(mask), *runner.measured, *sim.joint_velocities(),
+            *sim.joint_efforts(), *sim.rail_position_velocity(), *sim.object_pose_list()]
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "uncompiled-fallback"])
+def test_batches_log_each_due_stream_like_a_loop_checking_after_every_tick(compiled) -> None:
+    """The snapshots ``run_ticks`` logs (``schedule`` / ``snapshots``): a row at exactly the
+    ticks where a stream came due, the right streams in its mask, and the numbers the Python
+    API gives after that tick (``==``); batches are not cut at the due times.  Also through the
+    uncompiled path (motors not contiguous in ``data.ctrl``)."""
+    single = HandSimRunner(Simulation("cup", 3), seed=5)
+    batched = HandSimRunner(Simulation("cup", 3), seed=5)
+    if not compiled:
+        batched.sim._motor_ctrl = None  # motor_command_buffer -> (buffer, direct=False)
+    rng = np.random.default_rng(1)
+    for r in (single, batched):
+        r.sim.set_rail_target(0.3)
+    t0 = single.sim.time
+    due = [t0] * len(PERIODS)
+    batched.schedule = np.array([[t0] * len(PERIODS), list(PERIODS)])
+    expected: list[list[float]] = []
+    logged: list[np.ndarray] = []
+    sizes = []
+    k = 0
+    while k < 900:
+        _script(k, rng, [single, batched])
+        stop = next((e for e in EVENTS if e > k), 900)
+        for _ in range(k, stop):
+            single.tick()
+            row = _reference_snapshot(single, due)
+            if row is not None:
+                expected.append(row)
+        while batched.ticks < stop:
+            sizes.append(batched.run_ticks(stop - batched.ticks))
+            logged.append(batched.snapshots[:batched.n_snapshots].copy())
+        k = stop
+        _same_state(single, batched, f"tick {k}")
+    rows = np.concatenate(logged)
+    assert rows.shape == (len(expected), 56)
+    assert np.array_equal(rows, np.array(expected))
+    assert np.array_equal(batched.schedule[0], due)
+    masks = rows[:, 1].astype(int)
+    for bit, period in enumerate(PERIODS):  # the reference itself is not degenerate
+        assert abs(np.count_nonzero(masks & (1 << bit)) - 900 * 0.002 / period) <= 1
+    assert max(sizes) > 3  # not cut at every 200 Hz publish time
+
+
+def test_no_schedule_logs_nothing() -> None:
+    runner = HandSimRunner(Simulation("cup", 1), seed=1)
+    assert runner.run_ticks(30) == 30 and runner.n_snapshots == 0

@@ -65,6 +65,17 @@ def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
     assert got["pose"][-1].header.frame_id == topics.WORLD_FRAME
     assert list(got["rail"][-1].name) == [topics.RAIL_JOINT_NAME]
     assert len(got["state"][-1].name) == 15
+    # The fixed-rate streams (logged inside the compiled batches): one message per due time
+    # n / rate, stamped with the first control tick (every 2 ms, from 2 ms) at or after it:
+    # joint_states at 200 Hz of simulated time (every 2 or 3 ticks), rail/state and the object
+    # pose at 50 Hz.
+    assert ros_node.spin_until(lambda: stamp_s(got["state"]) >= 0.5 - 1e-6, 10.0)
+    assert ros_node.spin_until(lambda: stamp_s(got["pose"]) >= 0.5 - 0.02 - 1e-6, 10.0)
+    for key, rate in (("state", 200), ("rail", 50), ("pose", 50)):
+        stamps = [round((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) * 1e6)
+                  for m in got[key]]
+        expected = [max(2000, -(-(10**6 * n // rate) // 2000) * 2000) for n in range(rate)]
+        assert stamps == [t for t in expected if t <= 500_000], key
 
     # the rail follows rail/command at its speed
     rail_pub.publish(Float64(data=0.10))

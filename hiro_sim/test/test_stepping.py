@@ -144,3 +144,23 @@ def test_publish_queue_close_sends_what_is_queued() -> None:
         out.put(lambda i=i: (time.sleep(0.001), seen.append(i)))
     out.close()  # no wake: close itself flushes
     assert seen == list(range(100))
+
+
+def test_a_polling_publish_queue_finds_jobs_without_being_woken() -> None:
+    """``poll_s`` (the ``sim`` node's fast mode): ``wake`` does nothing, the worker looks for
+    jobs every ``poll_s``; jobs still run in order, within a few polls."""
+    out = PublishQueue(lambda err: None, poll_s=0.002)
+    seen: list[int] = []
+    try:
+        time.sleep(0.05)  # the worker is asleep in its poll
+        assert out._sleeping
+        for i in range(200):
+            out.put(lambda i=i: seen.append(i))
+        done = threading.Event()
+        t0 = time.monotonic()
+        out.put(done.set)
+        out.wake()  # a no-op here
+        assert done.wait(5.0) and time.monotonic() - t0 < 0.5
+        assert seen == list(range(200))
+    finally:
+        out.close()

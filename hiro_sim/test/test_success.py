@@ -12,7 +12,7 @@ from hiro_sim.success import (
     LiftDetector,
     ObjectObservation,
     RotationDetector,
-    quat_angle,
+    observation_rows,
 )
 from hiro_sim.task_scenes import task_spec
 
@@ -87,10 +87,14 @@ def test_the_faucet_task_waits_for_the_slowest_descent() -> None:
     assert slowest <= detector.baseline_after_s <= slowest + 2.0
 
 
-def test_quat_angle() -> None:
-    q0 = np.array([1.0, 0, 0, 0])
-    assert quat_angle(q0, -q0) == pytest.approx(0.0)
-    assert quat_angle(q0, obs(0, yaw=1.0).quat) == pytest.approx(1.0)
+def test_rotation_angle_is_the_angle_between_orientations() -> None:
+    """q and -q are the same orientation; a yaw of 1 rad is 57.3 deg."""
+    d = RotationDetector()
+    d.reset(obs(0.0))
+    flipped = obs(0.5)
+    assert "rotated 0.0 deg" in d.update(ObjectObservation(0.5, flipped.position,
+                                                           -flipped.quat)).detail
+    assert "rotated 57.3 deg" in d.update(obs(1.0, yaw=1.0)).detail
 
 
 @pytest.mark.parametrize("bad", [dict(lift_m=0.0), dict(hold_s=-1.0)])
@@ -131,3 +135,41 @@ def test_advance_then_status_equals_update_at_every_point(make) -> None:
         by_advance.advance(obs)
         if i % 7 == 0 or i == 399:  # a "batch" ends here
             assert by_advance.status() == expected
+
+
+@pytest.mark.parametrize("make", [
+    lambda: LiftDetector(lift_m=0.02, hold_s=0.3),
+    lambda: RotationDetector(hold_s=0.3),
+    lambda: JointAngleDetector(angle_rad=math.radians(20), baseline_after_s=0.2),
+])
+def test_a_block_of_rows_gives_exactly_what_one_observation_at_a_time_gives(make) -> None:
+    """``advance_rows`` on blocks of varying length (how the simulator's batches feed it) ends
+    in the same state, field by field with ``==``, as ``advance`` one observation at a time."""
+    rng = np.random.default_rng(9)
+    start = ObjectObservation(0.0, np.array([0.0, 0.0, 0.5]), np.array([1.0, 0, 0, 0]), 0.0)
+    single, blocked = make(), make()
+    single.reset(start)
+    blocked.reset(start)
+    observations = []
+    z, angle, hinge = 0.5, 0.0, 0.0
+    for i in range(1, 600):
+        z += rng.normal(0, 0.004)
+        angle += rng.normal(0, 0.03)
+        hinge += rng.normal(0.002, 0.01)
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        quat = np.array([math.cos(angle / 2), *(math.sin(angle / 2) * axis)])
+        observations.append(ObjectObservation(
+            i * 0.01, np.array([0.01 * math.sin(i), rng.normal(0, 0.01), z]), quat, hinge))
+    k = 0
+    while k < len(observations):
+        n = int(rng.integers(1, 40))
+        block = observations[k:k + n]
+        for o in block:
+            single.advance(o)
+        blocked.advance_rows(observation_rows(*block))
+        k += n
+        assert vars(single).keys() == vars(blocked).keys()
+        for name, value in vars(single).items():
+            assert np.array_equal(value, vars(blocked)[name]), name
+        assert single.status() == blocked.status()
