@@ -12,9 +12,11 @@ sim:
     camera_thread: true           # render on a worker thread, overlapped with the physics (the
                                   # image still shows the state at its stamp); false = inline
     clock_rate_hz: 100.0          # /clock
-    fast_batch_max_s: 0.02        # fast mode: the messages of at most this much simulated time
-                                  # are held back by one compiled batch (then published; bigger
-                                  # = faster, burstier); commands still apply at the next tick
+    fast_batch_max_s: 0.004       # fast mode: the messages of at most this much simulated time
+                                  # (2 control ticks) are held back by one compiled batch, then
+                                  # published; bigger = faster and burstier (clients closing a
+                                  # loop on joint_states see the state later); commands still
+                                  # apply at the next tick
     diagnostics_rate_hz: 1.0      # wall time
     rail_max_speed_mps: 0.05      # stepper-driven carriage speed
     sensor_noise_counts: 1.0      # potentiometer noise, ADC counts RMS (as the emulator)

@@ -33,7 +33,7 @@ class SimConfig:
     camera_rate_hz: float = 15.0
     camera_thread: bool = True
     clock_rate_hz: float = 100.0
-    fast_batch_max_s: float = 0.02
+    fast_batch_max_s: float = 0.004
     diagnostics_rate_hz: float = 1.0
     rail_max_speed_mps: float = 0.05
     sensor_noise_counts: float = 1.0
