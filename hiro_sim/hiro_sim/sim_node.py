@@ -85,7 +85,8 @@ STREAMS = ("joint_states", "aux", "clock")
 (``clock_rate_hz``).  The compiled batches log a snapshot at each due tick
 (``HandSimRunner.snapshots``) instead of stopping there; the camera still stops a batch (it
 renders from the live state)."""
-STREAM_BIT_STATE, STREAM_BIT_AUX, STREAM_BIT_CLOCK = 1, 2, 4
+STREAM_BIT_STATE, STREAM_BIT_AUX, STREAM_BIT_CLOCK = (1 << STREAMS.index(name) for name in STREAMS)
+"""Each stream's bit in a snapshot's due mask (``hiro_driver.kernels.log_snapshot``)."""
 
 
 def camera_info(height: int, width: int, fovy_deg: float) -> CameraInfo:
@@ -138,7 +139,7 @@ class SimNode(Node):
         self._pose_msg = PoseStamped()
         self._pose_msg.header.frame_id = topics.WORLD_FRAME
         self._clock_msg = Clock()
-        self._pub_period = 1.0 / cfg.publish_rate_hz  # (the STREAMS order)
+        self._pub_period = 1.0 / cfg.publish_rate_hz
         self._aux_period = 1.0 / cfg.aux_rate_hz
         self._cam_period = 1.0 / cfg.camera_rate_hz if cfg.camera_rate_hz > 0 else math.inf
         self._clock_period = 1.0 / cfg.clock_rate_hz
@@ -276,8 +277,9 @@ class SimNode(Node):
     def _restart_schedule(self) -> None:
         """Every stream publishes at the next tick, then at its rate (simulated time)."""
         now = self.sim.time
-        self.runner.schedule = np.array([[now] * len(STREAMS),
-                                         [self._pub_period, self._aux_period, self._clock_period]])
+        periods = {"joint_states": self._pub_period, "aux": self._aux_period,
+                   "clock": self._clock_period}
+        self.runner.schedule = np.array([[now] * len(STREAMS), [periods[s] for s in STREAMS]])
         self._next_cam = now if self.config.camera_rate_hz > 0 else math.inf
 
     def _stamp(self) -> int:
