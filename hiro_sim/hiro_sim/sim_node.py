@@ -76,8 +76,9 @@ FAST_PUBLISH_POLL_S = 0.002
 being woken by the stepping thread: a wake-up from the busy stepping thread makes Linux run
 the woken thread on the stepping thread's core (wake-affine placement), which preempts or
 migrates the physics; measured here, the node stepped 12-15 % slower that way
-(``bench/bench_sim.py``).  ``realtime`` and ``stepped`` wake it at once (low latency; the
-core is idle most of the time anyway)."""
+(``bench/bench_sim.py``'s ``node_rate``; ``notes/issue-5-perf.md``, "Session 5").
+``realtime`` and ``stepped`` wake it at once (low latency; the core is idle most of the time
+anyway)."""
 
 STREAMS = ("joint_states", "aux", "clock")
 """The fixed-rate streams, in the order of the runner's ``schedule`` columns: joint_states
@@ -133,7 +134,6 @@ class SimNode(Node):
         # frames); the numeric fields are assigned as array.array, rclpy's fast path.
         zeros = np.zeros(NUM_JOINTS)
         self._state_msg = arrays_to_joint_state(zeros, zeros, zeros, frame_id=cfg.frame_id)
-        self._vel_buf, self._eff_buf = np.empty(NUM_JOINTS), np.empty(NUM_JOINTS)
         self._rail_msg = JointState()
         self._rail_msg.name = [topics.RAIL_JOINT_NAME]
         self._pose_msg = PoseStamped()

@@ -95,6 +95,17 @@ class _RowDetector:
         return self.status()
 
 
+def _held_since(since: float | None, holding: bool, t: float, hold_s: float
+                ) -> tuple[float | None, bool]:
+    """A condition's hold timer at time ``t``: (the time it has held since, or None when it
+    does not hold; whether it has now held for ``hold_s``)."""
+    if not holding:
+        return None, False
+    if since is None:
+        since = t
+    return since, t - since >= hold_s
+
+
 @dataclass
 class LiftDetector(_RowDetector):
     """Object lifted by more than ``lift_m`` and held for ``hold_s`` seconds."""
@@ -123,13 +134,9 @@ class LiftDetector(_RowDetector):
         for t, lift in zip(rows[:, OBS_TIME].tolist(), lifts, strict=True):
             self._lift = lift
             self._max_lift = max(self._max_lift, lift)
-            if lift > self.lift_m:
-                if self._above_since is None:
-                    self._above_since = t
-                if t - self._above_since >= self.hold_s:
-                    self._done = True
-            else:
-                self._above_since = None
+            self._above_since, reached = _held_since(self._above_since, lift > self.lift_m, t,
+                                                     self.hold_s)
+            self._done = self._done or reached
             self._held = held = 0.0 if self._above_since is None else t - self._above_since
             self._longest_hold = max(self._longest_hold, held)
 
@@ -188,13 +195,10 @@ class RotationDetector(_RowDetector):
             angle = 2.0 * math.acos(min(1.0, cosine))
             self._angle, self._shift = angle, shift
             self._max_angle = max(self._max_angle, angle)
-            if angle > self.angle_rad and shift < self.max_shift_m:
-                if self._turned_since is None:
-                    self._turned_since = t
-                if t - self._turned_since >= self.hold_s:
-                    self._done = True
-            else:
-                self._turned_since = None
+            self._turned_since, reached = _held_since(
+                self._turned_since, angle > self.angle_rad and shift < self.max_shift_m, t,
+                self.hold_s)
+            self._done = self._done or reached
             self._held = 0.0 if self._turned_since is None else t - self._turned_since
 
     def status(self) -> DetectorStatus:
