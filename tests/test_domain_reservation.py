@@ -18,6 +18,7 @@ PROBE = "import conftest, os; print(os.environ['ROS_DOMAIN_ID'])"
 def _probe(lock_dir: Path) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "TMPDIR": str(lock_dir)}
     env.pop("HIRO_TEST_DOMAIN_ID", None)
+    env.pop("HIRO_RESERVED_DOMAIN_ID", None)  # a session of its own, not a child of this one
     return subprocess.run([sys.executable, "-c", PROBE], cwd=ROOT, env=env, text=True,
                           capture_output=True, timeout=60)
 
@@ -109,3 +110,24 @@ def test_an_explicit_domain_is_passed_by_when_others_reserve(tmp_path: Path) -> 
     finally:
         holder.kill()
         holder.wait(10)
+
+
+def test_a_child_keeps_its_parents_reserved_domain(tmp_path: Path) -> None:
+    """A process started by an isolated one (a benchmark's worker re-running the benchmark
+    module) calls ``isolate`` again and stays on its parent's domain, not on one of its own."""
+    child = ("from hiro_msgs_py.ros_isolation import isolate; print(isolate('HIRO_Y_DOMAIN_ID'))")
+    parent = ("import os, subprocess, sys; from hiro_msgs_py.ros_isolation import isolate; "
+              "mine = isolate('HIRO_X_DOMAIN_ID'); "
+              f"out = subprocess.run([sys.executable, '-c', {child!r}], text=True, capture_output=True, "
+              "timeout=60, check=True).stdout.split(); "
+              "print(mine, out[0])")
+    env = {**os.environ, "TMPDIR": str(tmp_path), "ROS_DOMAIN_ID": "0"}
+    for var in ("HIRO_X_DOMAIN_ID", "HIRO_Y_DOMAIN_ID"):
+        env.pop(var, None)
+    out = subprocess.run([sys.executable, "-c", parent], env=env, text=True, capture_output=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    mine, childs = out.stdout.split()
+    assert 1 <= int(mine) <= 100
+    assert childs == mine
+    # the child reserved nothing of its own
+    assert sorted(p.name for p in tmp_path.glob("hiro_ros_domain_*.lock")) == [f"hiro_ros_domain_{mine}.lock"]

@@ -10,7 +10,10 @@ A domain is held by an exclusive ``flock`` on ``$TMPDIR/hiro_ros_domain_<id>.loc
 life of the process (the kernel releases it when the process ends, also on a crash), so two
 test sessions, a demo and a benchmark running side by side never see each other's nodes.
 Domains above 101 are avoided: with the default port mapping their ports fall in Linux's
-ephemeral range.  Children started afterwards inherit the environment, hence the domain.
+ephemeral range.  Children started afterwards inherit the environment, hence the domain: the
+reserving process exports it as ``HIRO_RESERVED_DOMAIN_ID``, and a child that calls ``isolate``
+again (a benchmark's worker re-running the benchmark module, say) keeps its parent's domain
+instead of reserving another one.
 """
 
 from __future__ import annotations
@@ -27,6 +30,9 @@ DOMAIN_RANGE: tuple[int, int] = (1, 100)
 
 MAX_DOMAIN_ID: int = 101
 """The largest ROS_DOMAIN_ID that is safe on Linux with the default port mapping."""
+
+INHERITED_VAR: str = "HIRO_RESERVED_DOMAIN_ID"
+"""Set by ``isolate`` to the domain it chose; children of that process keep it."""
 
 _HELD: list[IO[bytes]] = []
 """Lock files held open for the life of the process (one per reservation)."""
@@ -73,22 +79,34 @@ def isolate(override_var: str, env: MutableMapping[str, str] | None = None) -> i
 
     ``override_var`` names the variable that, when set, chooses the domain explicitly (e.g.
     ``HIRO_TEST_DOMAIN_ID``); a user's own ``ROS_DOMAIN_ID`` is deliberately not reused, so
-    a run never joins the nodes of the user's other work."""
+    a run never joins the nodes of the user's other work.  A process whose parent isolated
+    itself (``INHERITED_VAR`` set and equal to the inherited ``ROS_DOMAIN_ID``) keeps that
+    domain: the parent holds its lock for as long as the child can need it."""
     env = os.environ if env is None else env
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_STATIC_PEERS", None)
     override = env.get(override_var, "").strip()
+    inherited = env.get(INHERITED_VAR, "").strip()
     if override:
-        try:
-            domain = int(override)
-        except ValueError:
-            raise DomainError(f"{override_var}={override!r} is not an integer domain id") from None
-        if not 0 <= domain <= MAX_DOMAIN_ID:
-            raise DomainError(f"{override_var}={domain} is outside 0..{MAX_DOMAIN_ID}")
+        domain = _parse_domain(override_var, override)
         # Held when free, so that processes reserving a domain pass this one by; an explicit
         # choice may be shared on purpose, so a held lock is not an error.
         _hold(domain)
+    elif inherited and inherited == env.get("ROS_DOMAIN_ID", "").strip():
+        domain = _parse_domain(INHERITED_VAR, inherited)
     else:
         domain = reserve_domain()
     env["ROS_DOMAIN_ID"] = str(domain)
+    env[INHERITED_VAR] = str(domain)
+    return domain
+
+
+def _parse_domain(var: str, text: str) -> int:
+    """``text`` (the value of ``var``) as a domain id in 0..MAX_DOMAIN_ID, else DomainError."""
+    try:
+        domain = int(text)
+    except ValueError:
+        raise DomainError(f"{var}={text!r} is not an integer domain id") from None
+    if not 0 <= domain <= MAX_DOMAIN_ID:
+        raise DomainError(f"{var}={domain} is outside 0..{MAX_DOMAIN_ID}")
     return domain
