@@ -20,8 +20,10 @@ help:
 	@echo "make bench  - run the benchmarks under bench/"
 	@echo "make lint   - ruff and mypy (tools/lint.sh; also part of make test)"
 
-$(SETUP_STAMP): requirements.txt requirements.lock tools/setup_venv.sh tools/fix_wheel_cmake.py
+$(SETUP_STAMP): requirements.txt requirements.lock tools/setup_venv.sh tools/fix_wheel_cmake.py \
+		requirements-lerobot.txt requirements-lerobot.lock tools/setup_lerobot.sh
 	tools/setup_venv.sh
+	tools/setup_lerobot.sh
 	touch $@
 
 $(BUILD_STAMP): $(SETUP_STAMP) $(PACKAGE_FILES) colcon.meta tools/build.sh

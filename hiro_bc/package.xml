@@ -22,6 +22,9 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- pure-Python rosbag2 reader/writer (pip: rosbags), as hiro_teach names it -->
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- export_lerobot: parquet tables and the AV1 video (pip: pyarrow, av) -->
+  <exec_depend>python3-pyarrow-pip</exec_depend>
+  <exec_depend>python3-av</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

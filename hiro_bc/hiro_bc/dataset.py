@@ -85,21 +85,46 @@ def select_episodes(
     return chosen
 
 
+@dataclass(frozen=True)
+class AlignedFrames:
+    """Which camera frames of an episode are kept, in what order, and their joint values.
+
+    ``order``: ``(K,)`` indices into the episode's frames in bag order (kept frames, by stamp).
+    ``stamp_ns``: ``(K,)`` int64 their stamps.  ``positions``: ``(K, 15)`` float64 radians at
+    those stamps.  ``labels``: ``(K, 15)`` uint8 step labels of the rule.
+    """
+
+    order: np.ndarray
+    stamp_ns: np.ndarray
+    positions: np.ndarray
+    labels: np.ndarray
+
+
+def align_frames(frame_ns: np.ndarray, joint_ns: np.ndarray, joint_q: np.ndarray,
+                 rule: LabelRule) -> AlignedFrames:
+    """Pair camera frames (stamps ``(F,)`` ns, bag order) with the joint stream (the one rule
+    of the training set and the LeRobot export): frames outside the joint-state time range are
+    dropped, the rest sorted by stamp, positions interpolated and labels derived at their stamps.
+    """
+    frame_ns = np.asarray(frame_ns, dtype=np.int64)
+    inside = np.flatnonzero((frame_ns >= joint_ns[0]) & (frame_ns <= joint_ns[-1]))
+    order = inside[np.argsort(frame_ns[inside], kind="stable")]
+    fns = frame_ns[order]
+    return AlignedFrames(order, fns, interpolate_positions(joint_ns, joint_q, fns),
+                         step_labels(fns, joint_ns, joint_q, rule))
+
+
 def _pair_episode(info: episode_reader.EpisodeInfo, rule: LabelRule):  # noqa: ANN202
     joint_ns, joint_q = episode_reader.read_joint_states(info.path)
     frame_ns = []
     frames = []
     for ns, rgb in episode_reader.iter_images(info.path):
-        if joint_ns[0] <= ns <= joint_ns[-1]:
-            frame_ns.append(ns)
-            frames.append(preprocessing.to_model_size(rgb))
-    if not frames:
+        frame_ns.append(ns)
+        frames.append(preprocessing.to_model_size(rgb) if joint_ns[0] <= ns <= joint_ns[-1] else None)
+    aligned = align_frames(np.asarray(frame_ns, dtype=np.int64), joint_ns, joint_q, rule)
+    if not len(aligned.order):
         raise EpisodeError(f"{info.path}: no camera frame lies within the joint_states time range")
-    order = np.argsort(np.asarray(frame_ns), kind="stable")
-    fns = np.asarray(frame_ns, dtype=np.int64)[order]
-    labels = step_labels(fns, joint_ns, joint_q, rule)
-    positions = interpolate_positions(joint_ns, joint_q, fns).astype(np.float32)
-    return [frames[i] for i in order], labels, positions
+    return [frames[i] for i in aligned.order], aligned.labels, aligned.positions.astype(np.float32)
 
 
 def build_dataset(

@@ -152,3 +152,18 @@ def count_images(path: Path) -> int:
     """Number of camera messages in the bag (from its index, without decoding)."""
     with _open(path) as episode:
         return episode.topics[_require_topic(episode, topics.CAMERA_IMAGE, path)].count
+
+
+def camera_frames_info(path: Path) -> tuple[np.ndarray, tuple[int, int]]:
+    """``(stamps_ns (F,) int64 in bag order, (height, width) of the first image)`` of the
+    camera, with the stamp rule of ``iter_images``, without decoding the pixels."""
+    with _open(path) as episode:
+        topic = _require_topic(episode, topics.CAMERA_IMAGE, path)
+        stamps, size = [], (0, 0)
+        for m in episode.messages([topic]):
+            if not stamps:
+                size = (int(m.msg.height), int(m.msg.width))
+            stamps.append(_stamp_ns(m.msg, m.log_time_ns))
+    if not stamps:
+        raise EpisodeError(f"{path}: no camera image in bag")
+    return np.asarray(stamps, dtype=np.int64), size

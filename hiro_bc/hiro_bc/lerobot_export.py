@@ -1,0 +1,256 @@
+"""Export recorded episodes as one LeRobot dataset (v3.0) folder (pure: no rclpy).
+
+Frames are the camera frames that ``hiro_bc.dataset.align_frames`` keeps (the training set's
+own pairing, so both see the same frames, positions and labels); the layout and features are
+those of ``lerobot_format``.  Every episode is checked first (topics, camera size, camera rate)
+and nothing is encoded until all agree; the folder is written under a temporary name beside
+``out`` and renamed at the end, so an error or an interrupt leaves nothing behind.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from hiro_msgs_py.joints import NUM_JOINTS
+
+from hiro_bc import episode_reader
+from hiro_bc import lerobot_format as F
+from hiro_bc.dataset import AlignedFrames, align_frames
+from hiro_bc.errors import DatasetError
+from hiro_bc.labels import LabelRule, interpolate_positions
+
+
+class ExportError(DatasetError):
+    """The episodes cannot be exported as one LeRobot dataset (mixed cameras, output exists)."""
+
+
+@dataclass(frozen=True)
+class EpisodePlan:
+    """One episode, checked and aligned, before anything is encoded."""
+
+    info: episode_reader.EpisodeInfo
+    size: tuple[int, int]  # camera (height, width), pixels
+    rate_hz: float  # camera rate from the median stamp interval of the kept frames
+    aligned: AlignedFrames
+    action: np.ndarray  # (K, 15) float64 radians, positions at stamp + rule.horizon_s
+
+
+def plan_episode(info: episode_reader.EpisodeInfo, rule: LabelRule) -> EpisodePlan:
+    """Read an episode's joint stream and camera stamps and align them (no pixels decoded)."""
+    joint_ns, joint_q = episode_reader.read_joint_states(info.path)
+    frame_ns, size = episode_reader.camera_frames_info(info.path)
+    aligned = align_frames(frame_ns, joint_ns, joint_q, rule)
+    if len(aligned.order) < 2:
+        raise ExportError(f"{info.path}: {len(aligned.order)} camera frame(s) within the "
+                          "joint_states time range; an episode needs at least 2")
+    rate = 1e9 / float(np.median(np.diff(aligned.stamp_ns)))
+    horizon_ns = np.int64(round(rule.horizon_s * 1e9))
+    action = interpolate_positions(joint_ns, joint_q, aligned.stamp_ns + horizon_ns)
+    return EpisodePlan(info, size, rate, aligned, action)
+
+
+def common_camera(plans: list[EpisodePlan]) -> tuple[tuple[int, int], int]:
+    """The ``((height, width), fps)`` all episodes share; ExportError naming two that differ."""
+    first = plans[0]
+    fps = round(first.rate_hz)
+    for plan in plans[1:]:
+        if plan.size != first.size:
+            raise ExportError(
+                f"mixed camera sizes: {first.info.key} is {first.size[1]}x{first.size[0]}, "
+                f"{plan.info.key} is {plan.size[1]}x{plan.size[0]} (export them separately)")
+        if round(plan.rate_hz) != fps:
+            raise ExportError(
+                f"mixed camera rates: {first.info.key} at {first.rate_hz:.2f} Hz, {plan.info.key} "
+                f"at {plan.rate_hz:.2f} Hz (one LeRobot dataset has one fps)")
+    if fps < 1:
+        raise ExportError(f"{first.info.key}: camera rate {first.rate_hz:.3f} Hz is below 1 Hz")
+    return first.size, fps
+
+
+@dataclass(frozen=True)
+class ExportResult:
+    """What was written: the folder, episode keys in dataset order, frames, fps."""
+
+    path: Path
+    episodes: tuple[str, ...]
+    frames: int
+    fps: int
+
+
+def export(infos: list[episode_reader.EpisodeInfo], out: Path, *, rule: LabelRule = LabelRule(),
+           progress: bool = False) -> ExportResult:
+    """Write ``infos`` (sorted by key) as a LeRobot dataset at ``out`` (must not exist)."""
+    out = Path(out)
+    if out.exists() or out.is_symlink():
+        raise ExportError(f"{out}: output folder exists; choose a new one or remove it first")
+    if not infos:
+        raise ExportError("no episodes to export")
+    plans = [plan_episode(i, rule) for i in sorted(infos, key=lambda i: i.key)]
+    (height, width), fps = common_camera(plans)
+    tmp = out.with_name(f".{out.name}.partial-{os.getpid()}")
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        tmp.mkdir(parents=True)
+        frames = _write(plans, tmp, fps, (height, width), rule, progress)
+        os.rename(tmp, out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return ExportResult(out, tuple(p.info.key for p in plans), frames, fps)
+
+
+def _write(plans: list[EpisodePlan], root: Path, fps: int, size: tuple[int, int],
+           rule: LabelRule, progress: bool) -> int:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    tasks = F.task_indices([p.info.task for p in plans])
+    data_path = root / F.DATA_PATH.format(chunk_index=0, file_index=0)
+    data_path.parent.mkdir(parents=True)
+    columns: dict[str, list[np.ndarray]] = {}
+    episode_rows: list[dict[str, Any]] = []
+    images = F.ImageStats()
+    start = 0
+    with pq.ParquetWriter(data_path, _data_schema(pa), compression="snappy") as writer:
+        for e, plan in enumerate(plans):
+            ep_images = _encode_video(plan, root, e, fps, size, progress)
+            images.merge(ep_images)
+            data = _frame_columns(plan, e, start, fps, tasks[plan.info.task])
+            writer.write_table(pa.table({k: _arrow_column(pa, v) for k, v in data.items()},
+                                        schema=_data_schema(pa)))
+            for k, v in data.items():
+                columns.setdefault(k, []).append(v)
+            stats = {k: F.vector_stats(v) for k, v in data.items()}
+            stats[F.IMAGE] = ep_images.stats()
+            episode_rows.append(_episode_row(plan, e, start, fps, stats))
+            start += len(plan.aligned.order)
+    all_stats = {k: F.vector_stats(np.concatenate(v)) for k, v in columns.items()}
+    all_stats[F.IMAGE] = images.stats()
+    _write_meta(pa, pq, root, episode_rows, tasks, all_stats, F.info_json(
+        fps=fps, height=size[0], width=size[1], episodes=len(plans), frames=start,
+        tasks=len(tasks), rule=rule, camera_rate_hz=float(np.median([p.rate_hz for p in plans]))))
+    return start
+
+
+def _frame_columns(plan: EpisodePlan, episode: int, start: int, fps: int,
+                   task_index: int) -> dict[str, np.ndarray]:
+    k = len(plan.aligned.order)
+    frame = np.arange(k, dtype=np.int64)
+    return {
+        F.STATE: plan.aligned.positions.astype(np.float32),
+        F.ACTION: plan.action.astype(np.float32),
+        F.JOINT_STEP: plan.aligned.labels.astype(np.float32),
+        F.STAMP: plan.aligned.stamp_ns.astype(np.int64),
+        "timestamp": (frame / fps).astype(np.float32),
+        "frame_index": frame,
+        "episode_index": np.full(k, episode, dtype=np.int64),
+        "index": start + frame,
+        "task_index": np.full(k, task_index, dtype=np.int64),
+    }
+
+
+def _data_schema(pa: Any) -> Any:
+    vector = pa.list_(pa.float32(), NUM_JOINTS)
+    return pa.schema([(F.STATE, vector), (F.ACTION, vector), (F.JOINT_STEP, vector),
+                      (F.STAMP, pa.int64()), ("timestamp", pa.float32()),
+                      ("frame_index", pa.int64()), ("episode_index", pa.int64()),
+                      ("index", pa.int64()), ("task_index", pa.int64())])
+
+
+def _arrow_column(pa: Any, values: np.ndarray) -> Any:
+    if values.ndim == 2:
+        return pa.FixedSizeListArray.from_arrays(pa.array(values.ravel()), values.shape[1])
+    return pa.array(values)
+
+
+def _episode_row(plan: EpisodePlan, episode: int, start: int, fps: int,
+                 stats: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
+    k = len(plan.aligned.order)
+    chunk, file = F.video_file_index(episode)
+    info = plan.info
+    return {
+        "episode_index": episode, "tasks": [info.task], "length": k,
+        "data/chunk_index": 0, "data/file_index": 0,
+        "dataset_from_index": start, "dataset_to_index": start + k,
+        f"videos/{F.IMAGE}/chunk_index": chunk, f"videos/{F.IMAGE}/file_index": file,
+        f"videos/{F.IMAGE}/from_timestamp": 0.0, f"videos/{F.IMAGE}/to_timestamp": k / fps,
+        "meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
+        "hiro/source": info.key, "hiro/success": info.success, "hiro/operator": info.operator,
+        "hiro/calibration": info.custom_data.get("hiro.calibration", ""),
+        "hiro/notes": info.custom_data.get("hiro.notes", ""),
+        **F.flat_stats_row(stats),
+    }
+
+
+def _write_meta(pa: Any, pq: Any, root: Path, rows: list[dict[str, Any]], tasks: dict[str, int],
+                stats: dict[str, dict[str, np.ndarray]], info: dict[str, Any]) -> None:
+    import json
+
+    (root / "meta/episodes/chunk-000").mkdir(parents=True)
+    pq.write_table(pa.Table.from_pylist(rows), root / F.EPISODES_PATH)
+    table = pa.table({"task_index": pa.array(list(tasks.values()), pa.int64()),
+                      "task": pa.array(list(tasks), pa.string())})
+    table = table.replace_schema_metadata({b"pandas": F.tasks_pandas_metadata()})
+    pq.write_table(table, root / F.TASKS_PATH)
+    (root / "meta/stats.json").write_text(json.dumps(F.to_json_stats(stats), indent=1))
+    (root / "meta/info.json").write_text(json.dumps(info, indent=1))
+
+
+def _encode_video(plan: EpisodePlan, root: Path, episode: int, fps: int,
+                  size: tuple[int, int], progress: bool) -> F.ImageStats:
+    """Encode the kept frames in aligned order; returns their image statistics."""
+    import av
+
+    os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1 prints its configuration at info level
+    chunk, file = F.video_file_index(episode)
+    path = root / F.VIDEO_PATH.format(video_key=F.IMAGE, chunk_index=chunk, file_index=file)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    stats = F.ImageStats()
+    bar = _progress(plan, progress)
+    try:
+        with av.open(str(path), "w") as container:
+            stream = container.add_stream(F.VIDEO_CODEC, rate=fps, options=dict(F.VIDEO_OPTIONS))
+            stream.pix_fmt = F.VIDEO_PIX_FMT
+            stream.height, stream.width = size
+            for rgb in _ordered_frames(plan, size):
+                stats.add(rgb)
+                container.mux(stream.encode(av.VideoFrame.from_ndarray(rgb, format="rgb24")))
+                if bar is not None:
+                    bar.update(1)
+            container.mux(stream.encode(None))
+    finally:
+        if bar is not None:
+            bar.close()
+    return stats
+
+
+def _ordered_frames(plan: EpisodePlan, size: tuple[int, int]) -> Iterator[np.ndarray]:
+    """The kept frames in aligned order, streaming (frames that arrive early are held)."""
+    rank = {int(i): r for r, i in enumerate(plan.aligned.order)}
+    held: dict[int, np.ndarray] = {}
+    nxt = 0
+    for i, (_, rgb) in enumerate(episode_reader.iter_images(plan.info.path)):
+        if i not in rank:
+            continue
+        if rgb.shape[:2] != size:
+            raise ExportError(f"{plan.info.path}: camera frame {i} is {rgb.shape[1]}x"
+                              f"{rgb.shape[0]}, the episode started at {size[1]}x{size[0]}")
+        held[rank[i]] = rgb
+        while nxt in held:
+            yield held.pop(nxt)
+            nxt += 1
+    if nxt != len(rank):
+        raise ExportError(f"{plan.info.path}: camera frames changed while reading the bag")
+
+
+def _progress(plan: EpisodePlan, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=len(plan.aligned.order), desc=plan.info.key, unit="frame", leave=True)
