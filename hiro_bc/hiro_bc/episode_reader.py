@@ -159,7 +159,8 @@ def camera_frames_info(path: Path) -> tuple[np.ndarray, tuple[int, int]]:
     camera, with the stamp rule of ``iter_images``, without decoding the pixels."""
     with _open(path) as episode:
         topic = _require_topic(episode, topics.CAMERA_IMAGE, path)
-        stamps, size = [], (0, 0)
+        stamps: list[int] = []
+        size = (0, 0)
         for m in episode.messages([topic]):
             if not stamps:
                 size = (int(m.msg.height), int(m.msg.width))

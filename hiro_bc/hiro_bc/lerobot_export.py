@@ -83,10 +83,12 @@ class ExportResult:
     fps: int
 
 
-def export(infos: list[episode_reader.EpisodeInfo], out: Path, *, rule: LabelRule = LabelRule(),
+def export(infos: list[episode_reader.EpisodeInfo], out: Path, *, rule: LabelRule | None = None,
            progress: bool = False) -> ExportResult:
-    """Write ``infos`` (sorted by key) as a LeRobot dataset at ``out`` (must not exist)."""
+    """Write ``infos`` (sorted by key) as a LeRobot dataset at ``out`` (must not exist);
+    ``rule`` defaults to ``LabelRule()``, the training default."""
     out = Path(out)
+    rule = rule or LabelRule()
     if out.exists() or out.is_symlink():
         raise ExportError(f"{out}: output folder exists; choose a new one or remove it first")
     if not infos:
@@ -215,6 +217,7 @@ def _encode_video(plan: EpisodePlan, root: Path, episode: int, fps: int,
     try:
         with av.open(str(path), "w") as container:
             stream = container.add_stream(F.VIDEO_CODEC, rate=fps, options=dict(F.VIDEO_OPTIONS))
+            assert isinstance(stream, av.VideoStream)  # a video codec gives a video stream
             stream.pix_fmt = F.VIDEO_PIX_FMT
             stream.height, stream.width = size
             for rgb in _ordered_frames(plan, size):
