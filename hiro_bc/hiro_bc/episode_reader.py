@@ -154,17 +154,21 @@ def count_images(path: Path) -> int:
         return episode.topics[_require_topic(episode, topics.CAMERA_IMAGE, path)].count
 
 
-def camera_frames_info(path: Path) -> tuple[np.ndarray, tuple[int, int]]:
-    """``(stamps_ns (F,) int64 in bag order, (height, width) of the first image)`` of the
-    camera, with the stamp rule of ``iter_images``, without decoding the pixels."""
+def camera_frames_info(path: Path, limit: int | None = None) -> tuple[np.ndarray, tuple[int, int], int]:
+    """``(stamps_ns (F,) int64 in bag order, (height, width) of the first image, number of
+    camera messages)`` with the stamp rule of ``iter_images``, without decoding the pixels;
+    ``limit`` stops after that many stamps."""
     with _open(path) as episode:
         topic = _require_topic(episode, topics.CAMERA_IMAGE, path)
+        count = episode.topics[topic].count
         stamps: list[int] = []
         size = (0, 0)
         for m in episode.messages([topic]):
             if not stamps:
                 size = (int(m.msg.height), int(m.msg.width))
             stamps.append(_stamp_ns(m.msg, m.log_time_ns))
+            if limit is not None and len(stamps) >= limit:
+                break
     if not stamps:
         raise EpisodeError(f"{path}: no camera image in bag")
-    return np.asarray(stamps, dtype=np.int64), size
+    return np.asarray(stamps, dtype=np.int64), size, count

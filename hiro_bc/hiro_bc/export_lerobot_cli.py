@@ -2,7 +2,7 @@
 
     export_lerobot --data DIR [DIR ...] --out DATASET_DIR [--task cup] [--include-failed]
                    [--include-unknown] [--label-rule tracking|lookahead] [--horizon-s 0.0667]
-                   [--no-progress]
+                   [--vcodec h264|libsvtav1] [--no-progress]
 
 ``--data``: sessions, episode bags, or folders of sessions.  Writes one LeRobot dataset
 (codebase version v3.0, what ``lerobot-dataset`` reads) at DATASET_DIR, which must not exist.
@@ -19,7 +19,7 @@ from hiro_bc.dataset import select_episodes
 from hiro_bc.errors import BcError
 from hiro_bc.labels import LabelRule
 from hiro_bc.lerobot_export import export
-from hiro_bc.lerobot_format import CODEBASE_VERSION
+from hiro_bc.lerobot_format import CODEBASE_VERSION, DEFAULT_VIDEO_CODEC, VIDEO_CODECS
 
 
 def parser() -> argparse.ArgumentParser:
@@ -35,6 +35,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--label-rule", choices=("tracking", "lookahead"), default=LabelRule().kind)
     p.add_argument("--horizon-s", type=float, default=LabelRule().horizon_s,
                    help="label and action horizon (s)")
+    p.add_argument("--vcodec", choices=sorted(VIDEO_CODECS), default=DEFAULT_VIDEO_CODEC,
+                   help="camera video codec (both read by LeRobot; AV1 files are ~3x smaller)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
 
@@ -46,7 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         rule = LabelRule(kind=args.label_rule, horizon_s=args.horizon_s)
         infos = select_episodes(args.data, tasks=tuple(args.task), success=success)
-        result = export(infos, args.out, rule=rule, progress=not args.no_progress)
+        result = export(infos, args.out, rule=rule, vcodec=args.vcodec,
+                        progress=not args.no_progress)
     except (BcError, ValueError) as err:
         print(f"export_lerobot: {err}", file=sys.stderr)
         return 1

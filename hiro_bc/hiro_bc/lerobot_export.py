@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 import shutil
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,35 +24,49 @@ from hiro_bc import lerobot_format as F
 from hiro_bc.dataset import AlignedFrames, align_frames
 from hiro_bc.errors import DatasetError
 from hiro_bc.labels import LabelRule, interpolate_positions
+from hiro_bc.lerobot_video import VideoWriter
 
 
 class ExportError(DatasetError):
     """The episodes cannot be exported as one LeRobot dataset (mixed cameras, output exists)."""
 
 
+RATE_FRAMES = 31
+"""Camera frames whose median interval gives an episode's rate (checked before encoding)."""
+
+
 @dataclass(frozen=True)
 class EpisodePlan:
-    """One episode, checked and aligned, before anything is encoded."""
+    """One episode, checked before anything is encoded: its joint stream and camera."""
 
     info: episode_reader.EpisodeInfo
     size: tuple[int, int]  # camera (height, width), pixels
-    rate_hz: float  # camera rate from the median stamp interval of the kept frames
+    rate_hz: float  # camera rate from the median stamp interval of the first RATE_FRAMES
+    camera_messages: int
+    joint_ns: np.ndarray  # (M,) int64
+    joint_q: np.ndarray  # (M, 15) float64 radians
+
+
+def plan_episode(info: episode_reader.EpisodeInfo) -> EpisodePlan:
+    """Read an episode's joint stream and its first camera stamps (no pixels decoded)."""
+    joint_ns, joint_q = episode_reader.read_joint_states(info.path)
+    stamps, size, count = episode_reader.camera_frames_info(info.path, limit=RATE_FRAMES)
+    if len(stamps) < 2:
+        raise ExportError(f"{info.path}: {len(stamps)} camera frame(s); an episode needs at least 2")
+    rate = 1e9 / max(float(np.median(np.diff(np.sort(stamps)))), 1.0)
+    return EpisodePlan(info, size, rate, count, joint_ns, joint_q)
+
+
+@dataclass(frozen=True)
+class EpisodeFrames:
+    """One encoded episode: the aligned frames, their actions and image statistics."""
+
     aligned: AlignedFrames
     action: np.ndarray  # (K, 15) float64 radians, positions at stamp + rule.horizon_s
+    images: F.ImageStats
 
-
-def plan_episode(info: episode_reader.EpisodeInfo, rule: LabelRule) -> EpisodePlan:
-    """Read an episode's joint stream and camera stamps and align them (no pixels decoded)."""
-    joint_ns, joint_q = episode_reader.read_joint_states(info.path)
-    frame_ns, size = episode_reader.camera_frames_info(info.path)
-    aligned = align_frames(frame_ns, joint_ns, joint_q, rule)
-    if len(aligned.order) < 2:
-        raise ExportError(f"{info.path}: {len(aligned.order)} camera frame(s) within the "
-                          "joint_states time range; an episode needs at least 2")
-    rate = 1e9 / float(np.median(np.diff(aligned.stamp_ns)))
-    horizon_ns = np.int64(round(rule.horizon_s * 1e9))
-    action = interpolate_positions(joint_ns, joint_q, aligned.stamp_ns + horizon_ns)
-    return EpisodePlan(info, size, rate, aligned, action)
+    def __len__(self) -> int:
+        return len(self.aligned.order)
 
 
 def common_camera(plans: list[EpisodePlan]) -> tuple[tuple[int, int], int]:
@@ -84,22 +98,26 @@ class ExportResult:
 
 
 def export(infos: list[episode_reader.EpisodeInfo], out: Path, *, rule: LabelRule | None = None,
-           progress: bool = False) -> ExportResult:
+           vcodec: str = F.DEFAULT_VIDEO_CODEC, progress: bool = False) -> ExportResult:
     """Write ``infos`` (sorted by key) as a LeRobot dataset at ``out`` (must not exist);
-    ``rule`` defaults to ``LabelRule()``, the training default."""
+    ``rule`` defaults to ``LabelRule()``, the training default; ``vcodec`` names a
+    ``lerobot_format.VIDEO_CODECS`` entry."""
     out = Path(out)
     rule = rule or LabelRule()
+    if vcodec not in F.VIDEO_CODECS:
+        raise ExportError(f"video codec must be one of {sorted(F.VIDEO_CODECS)}, got {vcodec!r}")
+    codec = F.VIDEO_CODECS[vcodec]
     if out.exists() or out.is_symlink():
         raise ExportError(f"{out}: output folder exists; choose a new one or remove it first")
     if not infos:
         raise ExportError("no episodes to export")
-    plans = [plan_episode(i, rule) for i in sorted(infos, key=lambda i: i.key)]
+    plans = [plan_episode(i) for i in sorted(infos, key=lambda i: i.key)]
     (height, width), fps = common_camera(plans)
     tmp = out.with_name(f".{out.name}.partial-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     try:
         tmp.mkdir(parents=True)
-        frames = _write(plans, tmp, fps, (height, width), rule, progress)
+        frames = _write(plans, tmp, fps, (height, width), rule, codec, progress)
         os.rename(tmp, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -107,7 +125,7 @@ def export(infos: list[episode_reader.EpisodeInfo], out: Path, *, rule: LabelRul
 
 
 def _write(plans: list[EpisodePlan], root: Path, fps: int, size: tuple[int, int],
-           rule: LabelRule, progress: bool) -> int:
+           rule: LabelRule, codec: F.VideoCodec, progress: bool) -> int:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -120,34 +138,37 @@ def _write(plans: list[EpisodePlan], root: Path, fps: int, size: tuple[int, int]
     start = 0
     with pq.ParquetWriter(data_path, _data_schema(pa), compression="snappy") as writer:
         for e, plan in enumerate(plans):
-            ep_images = _encode_video(plan, root, e, fps, size, progress)
-            images.merge(ep_images)
-            data = _frame_columns(plan, e, start, fps, tasks[plan.info.task])
+            chunk, file = F.video_file_index(e)
+            video = root / F.VIDEO_PATH.format(video_key=F.IMAGE, chunk_index=chunk, file_index=file)
+            frames = _export_episode(plan, video, fps, size, rule, codec, progress)
+            images.merge(frames.images)
+            data = _frame_columns(frames, e, start, fps, tasks[plan.info.task])
             writer.write_table(pa.table({k: _arrow_column(pa, v) for k, v in data.items()},
                                         schema=_data_schema(pa)))
             for k, v in data.items():
                 columns.setdefault(k, []).append(v)
             stats = {k: F.vector_stats(v) for k, v in data.items()}
-            stats[F.IMAGE] = ep_images.stats()
-            episode_rows.append(_episode_row(plan, e, start, fps, stats))
-            start += len(plan.aligned.order)
+            stats[F.IMAGE] = frames.images.stats()
+            episode_rows.append(_episode_row(plan.info, e, start, len(frames), fps, stats))
+            start += len(frames)
     all_stats = {k: F.vector_stats(np.concatenate(v)) for k, v in columns.items()}
     all_stats[F.IMAGE] = images.stats()
     _write_meta(pa, pq, root, episode_rows, tasks, all_stats, F.info_json(
         fps=fps, height=size[0], width=size[1], episodes=len(plans), frames=start,
-        tasks=len(tasks), rule=rule, camera_rate_hz=float(np.median([p.rate_hz for p in plans]))))
+        tasks=len(tasks), rule=rule, camera_rate_hz=float(np.median([p.rate_hz for p in plans])),
+        codec=codec))
     return start
 
 
-def _frame_columns(plan: EpisodePlan, episode: int, start: int, fps: int,
+def _frame_columns(frames: EpisodeFrames, episode: int, start: int, fps: int,
                    task_index: int) -> dict[str, np.ndarray]:
-    k = len(plan.aligned.order)
+    k = len(frames)
     frame = np.arange(k, dtype=np.int64)
     return {
-        F.STATE: plan.aligned.positions.astype(np.float32),
-        F.ACTION: plan.action.astype(np.float32),
-        F.JOINT_STEP: plan.aligned.labels.astype(np.float32),
-        F.STAMP: plan.aligned.stamp_ns.astype(np.int64),
+        F.STATE: frames.aligned.positions.astype(np.float32),
+        F.ACTION: frames.action.astype(np.float32),
+        F.JOINT_STEP: frames.aligned.labels.astype(np.float32),
+        F.STAMP: frames.aligned.stamp_ns.astype(np.int64),
         "timestamp": (frame / fps).astype(np.float32),
         "frame_index": frame,
         "episode_index": np.full(k, episode, dtype=np.int64),
@@ -170,11 +191,9 @@ def _arrow_column(pa: Any, values: np.ndarray) -> Any:
     return pa.array(values)
 
 
-def _episode_row(plan: EpisodePlan, episode: int, start: int, fps: int,
+def _episode_row(info: episode_reader.EpisodeInfo, episode: int, start: int, k: int, fps: int,
                  stats: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
-    k = len(plan.aligned.order)
     chunk, file = F.video_file_index(episode)
-    info = plan.info
     return {
         "episode_index": episode, "tasks": [info.task], "length": k,
         "data/chunk_index": 0, "data/file_index": 0,
@@ -203,47 +222,84 @@ def _write_meta(pa: Any, pq: Any, root: Path, rows: list[dict[str, Any]], tasks:
     (root / "meta/info.json").write_text(json.dumps(info, indent=1))
 
 
-def _encode_video(plan: EpisodePlan, root: Path, episode: int, fps: int,
-                  size: tuple[int, int], progress: bool) -> F.ImageStats:
-    """Encode the kept frames in aligned order; returns their image statistics."""
-    import av
-
-    os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1 prints its configuration at info level
-    chunk, file = F.video_file_index(episode)
-    path = root / F.VIDEO_PATH.format(video_key=F.IMAGE, chunk_index=chunk, file_index=file)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    stats = F.ImageStats()
+def _export_episode(plan: EpisodePlan, video: Path, fps: int, size: tuple[int, int],
+                    rule: LabelRule, codec: F.VideoCodec, progress: bool) -> EpisodeFrames:
+    """Encode an episode's kept frames in one pass over the bag (a second pass only when its
+    camera stamps are out of order), aligned by ``align_frames``."""
+    video.parent.mkdir(parents=True, exist_ok=True)
+    scan = _Scan(plan)
     bar = _progress(plan, progress)
     try:
-        with av.open(str(path), "w") as container:
-            stream = container.add_stream(F.VIDEO_CODEC, rate=fps, options=dict(F.VIDEO_OPTIONS))
-            assert isinstance(stream, av.VideoStream)  # a video codec gives a video stream
-            stream.pix_fmt = F.VIDEO_PIX_FMT
-            stream.height, stream.width = size
-            for rgb in _ordered_frames(plan, size):
-                stats.add(rgb)
-                container.mux(stream.encode(av.VideoFrame.from_ndarray(rgb, format="rgb24")))
-                if bar is not None:
-                    bar.update(1)
-            container.mux(stream.encode(None))
+        images = _encode(video, _in_bag_order(plan, size, scan, bar), fps, size, codec)
+        aligned = align_frames(np.asarray(scan.stamps, dtype=np.int64), plan.joint_ns,
+                               plan.joint_q, rule)
+        if scan.reordered:
+            video.unlink()
+            images = _encode(video, _in_stamp_order(plan, aligned.order, size), fps, size, codec)
+        elif scan.emitted != aligned.order.tolist():
+            raise ExportError(f"{plan.info.path}: camera frames changed while reading the bag")
     finally:
         if bar is not None:
             bar.close()
+    if len(aligned.order) < 2:
+        raise ExportError(f"{plan.info.path}: {len(aligned.order)} camera frame(s) within the "
+                          "joint_states time range; an episode needs at least 2")
+    horizon_ns = np.int64(round(rule.horizon_s * 1e9))
+    action = interpolate_positions(plan.joint_ns, plan.joint_q, aligned.stamp_ns + horizon_ns)
+    return EpisodeFrames(aligned, action, images)
+
+
+def _encode(path: Path, frames: Iterator[np.ndarray], fps: int, size: tuple[int, int],
+            codec: F.VideoCodec) -> F.ImageStats:
+    stats = F.ImageStats()
+    with VideoWriter(path, fps, size, codec) as video:
+        for rgb in frames:
+            video.add(rgb)
+            stats.add(rgb)
     return stats
 
 
-def _ordered_frames(plan: EpisodePlan, size: tuple[int, int]) -> Iterator[np.ndarray]:
-    """The kept frames in aligned order, streaming (frames that arrive early are held)."""
-    rank = {int(i): r for r, i in enumerate(plan.aligned.order)}
+@dataclass
+class _Scan:
+    """What one pass over an episode's camera saw: every stamp, the frames it passed on."""
+
+    plan: EpisodePlan
+    stamps: list[int] = field(default_factory=list)
+    emitted: list[int] = field(default_factory=list)
+    reordered: bool = False
+
+
+def _in_bag_order(plan: EpisodePlan, size: tuple[int, int], scan: _Scan, bar: Any
+                  ) -> Iterator[np.ndarray]:
+    """The frames inside the joint-state time range, in bag order, while their stamps do not
+    decrease; after a decrease it only records the remaining stamps (``scan.reordered``)."""
+    lo, hi = int(plan.joint_ns[0]), int(plan.joint_ns[-1])
+    last = lo
+    for i, (ns, rgb) in enumerate(episode_reader.iter_images(plan.info.path)):
+        scan.stamps.append(ns)
+        if bar is not None:
+            bar.update(1)
+        if scan.reordered or not lo <= ns <= hi:
+            continue
+        if ns < last:
+            scan.reordered = True
+            continue
+        _check_size(plan, i, rgb, size)
+        last = ns
+        scan.emitted.append(i)
+        yield rgb
+
+
+def _in_stamp_order(plan: EpisodePlan, order: np.ndarray, size: tuple[int, int]
+                    ) -> Iterator[np.ndarray]:
+    """The frames ``order`` names, in that order (frames that arrive early are held)."""
+    rank = {int(i): r for r, i in enumerate(order)}
     held: dict[int, np.ndarray] = {}
     nxt = 0
     for i, (_, rgb) in enumerate(episode_reader.iter_images(plan.info.path)):
-        if i not in rank:
-            continue
-        if rgb.shape[:2] != size:
-            raise ExportError(f"{plan.info.path}: camera frame {i} is {rgb.shape[1]}x"
-                              f"{rgb.shape[0]}, the episode started at {size[1]}x{size[0]}")
-        held[rank[i]] = rgb
+        if i in rank:
+            _check_size(plan, i, rgb, size)
+            held[rank[i]] = rgb
         while nxt in held:
             yield held.pop(nxt)
             nxt += 1
@@ -251,9 +307,15 @@ def _ordered_frames(plan: EpisodePlan, size: tuple[int, int]) -> Iterator[np.nda
         raise ExportError(f"{plan.info.path}: camera frames changed while reading the bag")
 
 
+def _check_size(plan: EpisodePlan, index: int, rgb: np.ndarray, size: tuple[int, int]) -> None:
+    if rgb.shape[:2] != size:
+        raise ExportError(f"{plan.info.path}: camera frame {index} is {rgb.shape[1]}x"
+                          f"{rgb.shape[0]}, the episode started at {size[1]}x{size[0]}")
+
+
 def _progress(plan: EpisodePlan, enabled: bool) -> Any:
     if not enabled:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=len(plan.aligned.order), desc=plan.info.key, unit="frame", leave=True)
+    return tqdm(total=plan.camera_messages, desc=plan.info.key, unit="frame", leave=True)

@@ -46,11 +46,28 @@ JOINT_STEP: Final = "action.joint_step"
 STAMP: Final = "stamp_ns"
 QUANTILES: Final = (0.01, 0.10, 0.50, 0.90, 0.99)
 
-# Video encoding: LeRobot's defaults (AV1 by SVT-AV1, 4:2:0, CRF 30, a key frame every 2
-# frames so random access decodes at most one extra frame); SVT-AV1 3.x's fastest preset is 10.
-VIDEO_CODEC: Final = "libsvtav1"
-VIDEO_PIX_FMT: Final = "yuv420p"
-VIDEO_OPTIONS: Final = {"g": "2", "crf": "30", "preset": "10"}
+
+
+@dataclass(frozen=True)
+class VideoCodec:
+    """How the camera is encoded: the FFmpeg encoder, its options, the codec's name in
+    ``info.json`` (what ``get_video_info`` reports), 4:2:0 chroma."""
+
+    encoder: str
+    options: dict[str, str]
+    name: str
+    pix_fmt: str = "yuv420p"
+
+
+# Both are codecs LeRobot accepts; a key frame every 2 frames (LeRobot's choice) so that random
+# access decodes at most one extra frame.  h264 is the default: at 160x320 x264's fastest preset
+# encodes ~3x faster than SVT-AV1's (docs/design.md "LeRobot export"); AV1 (LeRobot's own
+# default, CRF 30; SVT-AV1 3.x's fastest preset is 10) makes files ~3x smaller.
+VIDEO_CODECS: Final = {
+    "h264": VideoCodec("libx264", {"g": "2", "crf": "23", "preset": "ultrafast"}, "h264"),
+    "libsvtav1": VideoCodec("libsvtav1", {"g": "2", "crf": "30", "preset": "10"}, "av1"),
+}
+DEFAULT_VIDEO_CODEC: Final = "h264"
 
 FEATURES_DOC: Final = {
     STATE: "joint positions (rad, canonical order) linearly interpolated at the frame stamp",
@@ -66,7 +83,7 @@ def video_file_index(episode: int) -> tuple[int, int]:
     return divmod(episode, CHUNKS_SIZE)
 
 
-def features(height: int, width: int, fps: int) -> dict[str, dict[str, Any]]:
+def features(height: int, width: int, fps: int, codec: VideoCodec) -> dict[str, dict[str, Any]]:
     """The ``info.json`` features (dtype, shape, names; the video's ``info``)."""
     joints = list(JOINT_NAMES)
     scalar = {"shape": [1], "names": None}
@@ -76,8 +93,8 @@ def features(height: int, width: int, fps: int) -> dict[str, dict[str, Any]]:
         JOINT_STEP: {"dtype": "float32", "shape": [NUM_JOINTS], "names": joints},
         IMAGE: {"dtype": "video", "shape": [height, width, 3],
                 "names": ["height", "width", "channels"],
-                "info": {"video.height": height, "video.width": width, "video.codec": "av1",
-                         "video.pix_fmt": VIDEO_PIX_FMT, "video.is_depth_map": False,
+                "info": {"video.height": height, "video.width": width, "video.codec": codec.name,
+                         "video.pix_fmt": codec.pix_fmt, "video.is_depth_map": False,
                          "video.fps": fps, "video.channels": 3, "has_audio": False}},
         STAMP: {"dtype": "int64", **scalar},
         "timestamp": {"dtype": "float32", **scalar},
@@ -89,7 +106,7 @@ def features(height: int, width: int, fps: int) -> dict[str, dict[str, Any]]:
 
 
 def info_json(*, fps: int, height: int, width: int, episodes: int, frames: int, tasks: int,
-              rule: LabelRule, camera_rate_hz: float) -> dict[str, Any]:
+              rule: LabelRule, camera_rate_hz: float, codec: VideoCodec) -> dict[str, Any]:
     """``meta/info.json``; ``hiro`` carries the label rule and what each feature means."""
     return {
         "codebase_version": CODEBASE_VERSION, "robot_type": ROBOT_TYPE,
@@ -97,7 +114,7 @@ def info_json(*, fps: int, height: int, width: int, episodes: int, frames: int, 
         "chunks_size": CHUNKS_SIZE, "data_files_size_in_mb": 100, "video_files_size_in_mb": 200,
         "fps": fps, "splits": {"train": f"0:{episodes}"},
         "data_path": DATA_PATH, "video_path": VIDEO_PATH,
-        "features": features(height, width, fps),
+        "features": features(height, width, fps, codec),
         "hiro": {"label_rule": rule.to_dict(), "camera_rate_hz": camera_rate_hz,
                  "features": FEATURES_DOC},
     }
@@ -130,8 +147,14 @@ class ImageStats:
 
     def add(self, rgb: np.ndarray) -> None:
         """Count one ``(H, W, 3)`` uint8 frame."""
+        import cv2
+
+        # OpenCV's histogram is ~7x faster than bincount over a strided channel; its float32
+        # counts are exact below 2**24 pixels a frame.
+        exact = rgb.shape[0] * rgb.shape[1] < 1 << 24
         for c in range(3):
-            self.hist[c] += np.bincount(rgb[:, :, c].ravel(), minlength=256)
+            self.hist[c] += (cv2.calcHist([rgb], [c], None, [256], [0, 256]).ravel().astype(np.int64)
+                             if exact else np.bincount(rgb[:, :, c].ravel(), minlength=256))
         self.frames += 1
 
     def merge(self, other: ImageStats) -> None:

@@ -30,7 +30,8 @@ def _header(ns: int):  # noqa: ANN202
 
 def write_bag(path: Path, *, frames: int = 12, rate_hz: float = 15.0, size: tuple[int, int] = (16, 32),
               success: str = "true", task: str = "cup", joints: bool = True, camera: bool = True,
-              finalise: bool = True, bad_frame: int | None = None) -> Path:
+              finalise: bool = True, bad_frame: int | None = None, swap: tuple[int, int] | None = None
+              ) -> Path:
     """An episode bag: joint_states at 100 Hz around ``frames`` camera frames at ``rate_hz``."""
     store = bag_io.make_typestore()
     t = store.types
@@ -45,6 +46,9 @@ def write_bag(path: Path, *, frames: int = 12, rate_hz: float = 15.0, size: tupl
     end_ns = t0 + int((frames + 1) / rate_hz * 1e9)
     events = [(t0 + i * 10_000_000, 0, i) for i in range(int((end_ns - t0) / 1e7) + 1)]
     events += [(t0 + int((i + 0.5) / rate_hz * 1e9), 1, i) for i in range(frames)]
+    stamps = {i: t0 + int((i + 0.5) / rate_hz * 1e9) for i in range(frames)}
+    if swap is not None:  # header stamps out of bag order (receive times stay in order)
+        stamps[swap[0]], stamps[swap[1]] = stamps[swap[1]], stamps[swap[0]]
     for ns, kind, i in sorted(events):
         if kind == 0 and joints:
             q = 0.1 * np.sin(i / 20 + np.arange(15)) + 0.002 * i
@@ -54,7 +58,7 @@ def write_bag(path: Path, *, frames: int = 12, rate_hz: float = 15.0, size: tupl
         elif kind == 1 and camera:
             h, wd = (size[0] // 2, size[1]) if i == bad_frame else size
             img = np.full((h, wd, 3), (i * 17) % 256, dtype=np.uint8)
-            msg = t[IMG](header=_header(ns), height=h, width=wd, encoding="rgb8", is_bigendian=0,
+            msg = t[IMG](header=_header(stamps[i]), height=h, width=wd, encoding="rgb8", is_bigendian=0,
                          step=wd * 3, data=img.reshape(-1))
             w.write("/camera/image_raw", ns, bytes(store.serialize_cdr(msg, IMG)))
     if finalise:
@@ -171,3 +175,21 @@ def test_image_stats_equal_numpy_over_all_pixels():
     for name in ("min", "max", "mean", "std", "q01", "q10", "q50", "q90", "q99"):
         np.testing.assert_allclose(got[name].reshape(3), want[name], rtol=0, atol=1e-12,
                                    err_msg=name)
+
+
+def test_frames_with_stamps_out_of_bag_order_are_sorted(tmp_path, capsys):
+    import av
+
+    write_bag(tmp_path / "s" / "episode_0000", swap=(3, 6))
+    rc, text = run_export(capsys, "--data", str(tmp_path / "s"), "--out", str(tmp_path / "ds"))
+    assert rc == 0, text
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(tmp_path / "ds" / F.DATA_PATH.format(chunk_index=0, file_index=0))
+    stamps = table.column(F.STAMP).to_numpy()
+    assert (np.diff(stamps) > 0).all() and len(stamps) == 12
+    video = tmp_path / "ds" / F.VIDEO_PATH.format(video_key=F.IMAGE, chunk_index=0, file_index=0)
+    with av.open(str(video)) as container:
+        grey = [float(f.to_ndarray(format="rgb24").mean()) for f in container.decode(video=0)]
+    order = [0, 1, 2, 6, 4, 5, 3, 7, 8, 9, 10, 11]  # the bag's frames by header stamp
+    np.testing.assert_allclose(grey, [(i * 17) % 256 for i in order], atol=2.0)

@@ -2,10 +2,11 @@
 installed ``export_lerobot``, loaded by the ``lerobot-dataset`` package's ``LeRobotDataset``
 (in .venv-lerobot, offline) and compared with the bags.
 
-Numbers are compared exactly: the expected state/action are computed here from the bag read
-through hiro_teach's reader (not hiro_bc's), at the kept frames' stamps.  Images: AV1 (CRF 30,
-4:2:0) is lossy; each decoded frame must be within ``MAX_MEAN_ABS_ERROR`` grey levels (mean
-over its pixels) of the published frame and ``MIN_PSNR_DB``.
+The session is exported twice, with each video codec.  Numbers are compared exactly: the
+expected state/action are computed here from the bag read through hiro_teach's reader (not
+hiro_bc's), at the kept frames' stamps.  Images: both codecs are lossy (4:2:0); each decoded
+frame must be within ``CODEC_ERROR[codec]`` of the published frame: (mean absolute error in grey
+levels over its pixels, PSNR in dB).
 """
 
 from __future__ import annotations
@@ -35,8 +36,7 @@ REPO = Path(__file__).resolve().parents[2]
 LEROBOT_PYTHON = REPO / ".venv-lerobot" / "bin" / "python"
 CHECK = Path(__file__).with_name("lerobot_loader_check.py")
 CAMERA_HZ, JOINT_HZ = 15.0, 100.0
-MAX_MEAN_ABS_ERROR = 3.0  # grey levels, per frame
-MIN_PSNR_DB = 35.0
+CODEC_ERROR = {"h264": (2.5, 36.0), "libsvtav1": (3.0, 32.0)}  # (max mean abs error, min PSNR dB)
 EPISODES = (("cup", True, 3.0), ("cup", False, 1.5), ("ball", True, 2.5))
 
 
@@ -104,12 +104,13 @@ def expected_episode(bag: Path, rule: LabelRule) -> dict[str, np.ndarray]:
             "action.joint_step": step_labels(cam, jt, traj.position, rule).astype(np.float32)}
 
 
-def load_with_lerobot(dataset: Path, tmp_path: Path) -> tuple[dict[str, np.ndarray], dict]:
+def load_with_lerobot(dataset: Path, work: Path) -> tuple[dict[str, np.ndarray], dict]:
     if not LEROBOT_PYTHON.is_file():
         pytest.fail(f"{LEROBOT_PYTHON} missing: run tools/setup_lerobot.sh (make setup does)")
-    env = {"PATH": os.environ["PATH"], "HOME": str(tmp_path), "HF_HOME": str(tmp_path / "hf"),
+    work.mkdir()
+    env = {"PATH": os.environ["PATH"], "HOME": str(work), "HF_HOME": str(work / "hf"),
            "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1"}
-    out = tmp_path / "loaded.npz"
+    out = work / "loaded.npz"
     proc = subprocess.run([str(LEROBOT_PYTHON), str(CHECK), str(dataset), str(out)], env=env,
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -120,16 +121,21 @@ def load_with_lerobot(dataset: Path, tmp_path: Path) -> tuple[dict[str, np.ndarr
 def test_recorded_session_loads_in_lerobot_equal_to_the_bags(ros_node, start_exe, tmp_path):
     frames = record_session(ros_node, start_exe, tmp_path / "rec")
     session = tmp_path / "rec" / "s1"
-    dataset = tmp_path / "lerobot_ds"
-    proc = subprocess.run([str(executable_path("hiro_bc", "export_lerobot")), "--data",
-                           str(session), "--out", str(dataset)],
-                          capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    for key in ("s1/episode_0000", "s1/episode_0002"):  # one progress bar per episode
-        assert f"{key}: 100%" in proc.stderr
-    assert "s1/episode_0001" not in proc.stderr  # the failed episode is left out
+    for codec in F.VIDEO_CODECS:
+        dataset = tmp_path / f"lerobot_{codec}"
+        proc = subprocess.run([str(executable_path("hiro_bc", "export_lerobot")), "--data",
+                               str(session), "--out", str(dataset), "--vcodec", codec],
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        for key in ("s1/episode_0000", "s1/episode_0002"):  # one progress bar per episode
+            assert f"{key}: 100%" in proc.stderr
+        assert "s1/episode_0001" not in proc.stderr  # the failed episode is left out
+        check_dataset(dataset, codec, session, frames, tmp_path / codec)
 
-    loaded, meta = load_with_lerobot(dataset, tmp_path)
+
+def check_dataset(dataset: Path, codec: str, session: Path, frames: dict[int, np.ndarray],
+                  work: Path) -> None:
+    loaded, meta = load_with_lerobot(dataset, work)
     print(meta["repr"])
     rule = LabelRule()
     want = [expected_episode(session / f"episode_{i:04d}", rule) for i in (0, 2)]
@@ -138,6 +144,7 @@ def test_recorded_session_loads_in_lerobot_equal_to_the_bags(ros_node, start_exe
     assert meta["episodes"]["length"] == lengths
     assert meta["codebase_version"] == F.CODEBASE_VERSION and meta["fps"] == 15
     assert meta["video_keys"] == [F.IMAGE]
+    assert meta["features"][F.IMAGE]["info"]["video.codec"] == F.VIDEO_CODECS[codec].name
     feats = meta["features"]
     for key in (F.STATE, F.ACTION, F.JOINT_STEP):
         assert feats[key]["names"] == list(JOINT_NAMES) and meta["shapes"][key] == [15]
@@ -150,7 +157,8 @@ def test_recorded_session_loads_in_lerobot_equal_to_the_bags(ros_node, start_exe
     assert meta["episodes"]["hiro/calibration"] == ["offsets: [0.1, 0.2]\n"] * 2
 
     ep = loaded["episode_index"]
-    codec: list[tuple[float, float]] = []
+    errors: list[tuple[float, float]] = []
+    max_mae, min_psnr = CODEC_ERROR[codec]
     for e, w in enumerate(want):
         rows = ep == e
         assert (loaded["frame_index"][rows] == np.arange(lengths[e])).all()
@@ -163,10 +171,10 @@ def test_recorded_session_loads_in_lerobot_equal_to_the_bags(ros_node, start_exe
             got = loaded["images_uint8"][rows][i].transpose(1, 2, 0).astype(np.float64)
             mae = np.abs(got - src).mean()
             psnr = 10 * np.log10(255.0**2 / max(((got - src) ** 2).mean(), 1e-12))
-            assert mae <= MAX_MEAN_ABS_ERROR and psnr >= MIN_PSNR_DB, (e, i, mae, psnr)
-            codec.append((mae, psnr))
-    print(f"AV1 codec error over {len(codec)} frames: mean abs error <= "
-          f"{max(c[0] for c in codec):.2f} levels, PSNR >= {min(c[1] for c in codec):.1f} dB")
+            assert mae <= max_mae and psnr >= min_psnr, (codec, e, i, mae, psnr)
+            errors.append((mae, psnr))
+    print(f"{codec} codec error over {len(errors)} frames: mean abs error <= "
+          f"{max(c[0] for c in errors):.2f} levels, PSNR >= {min(c[1] for c in errors):.1f} dB")
 
     stats = meta["stats"]
     for key in (F.STATE, F.ACTION, F.JOINT_STEP, F.STAMP, "timestamp", "frame_index",
@@ -184,5 +192,5 @@ def test_recorded_session_loads_in_lerobot_equal_to_the_bags(ros_node, start_exe
         np.testing.assert_allclose(got, source[name], rtol=1e-9, atol=0, err_msg=name)
     for name in ("mean", "std"):  # the stored image stats describe the decoded video too
         got = np.asarray(stats[F.IMAGE][name]).reshape(3)
-        np.testing.assert_allclose(got, decoded[name], rtol=0, atol=MAX_MEAN_ABS_ERROR / 255)
+        np.testing.assert_allclose(got, decoded[name], rtol=0, atol=max_mae / 255)
     assert stats[F.IMAGE]["count"] == [sum(lengths)]
