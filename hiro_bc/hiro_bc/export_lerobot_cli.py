@@ -25,9 +25,9 @@ from hiro_bc.lerobot_format import CODEBASE_VERSION, DEFAULT_VIDEO_CODEC, VIDEO_
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="export_lerobot", description=__doc__.split("\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--out", type=Path, required=True, help="dataset folder to create")
     p.add_argument("--data", type=Path, nargs="+", required=True,
                    help="session folders, episode bags, or folders of sessions")
-    p.add_argument("--out", type=Path, required=True, help="dataset folder to create")
     p.add_argument("--task", action="append", default=[], help="keep only this task (repeatable)")
     p.add_argument("--include-failed", action="store_true", help="also export failed episodes")
     p.add_argument("--include-unknown", action="store_true",
