@@ -32,7 +32,11 @@ class ExportError(DatasetError):
 
 
 RATE_FRAMES = 31
-"""Camera frames whose median interval gives an episode's rate (checked before encoding)."""
+"""Camera frames whose mean rate gives an episode's rate, checked before encoding (the whole
+episode's mean rate is checked after)."""
+RATE_TOLERANCE = 0.1
+"""Episodes whose camera rates differ from the dataset's fps by more than this fraction are
+"mixed rates" (publishers run late under load: 14.4 Hz is a 15 Hz camera)."""
 
 
 @dataclass(frozen=True)
@@ -41,7 +45,7 @@ class EpisodePlan:
 
     info: episode_reader.EpisodeInfo
     size: tuple[int, int]  # camera (height, width), pixels
-    rate_hz: float  # camera rate from the median stamp interval of the first RATE_FRAMES
+    rate_hz: float  # mean camera rate over the first RATE_FRAMES frames
     camera_messages: int
     joint_ns: np.ndarray  # (M,) int64
     joint_q: np.ndarray  # (M, 15) float64 radians
@@ -53,7 +57,7 @@ def plan_episode(info: episode_reader.EpisodeInfo) -> EpisodePlan:
     stamps, size, count = episode_reader.camera_frames_info(info.path, limit=RATE_FRAMES)
     if len(stamps) < 2:
         raise ExportError(f"{info.path}: {len(stamps)} camera frame(s); an episode needs at least 2")
-    rate = 1e9 / max(float(np.median(np.diff(np.sort(stamps)))), 1.0)
+    rate = mean_rate_hz(stamps)
     return EpisodePlan(info, size, rate, count, joint_ns, joint_q)
 
 
@@ -69,21 +73,29 @@ class EpisodeFrames:
         return len(self.aligned.order)
 
 
+def mean_rate_hz(stamps_ns: np.ndarray) -> float:
+    """Frames per second over the span of ``stamps_ns`` (at least 2 stamps)."""
+    span = float(np.max(stamps_ns) - np.min(stamps_ns))
+    return (len(stamps_ns) - 1) * 1e9 / max(span, 1.0)
+
+
 def common_camera(plans: list[EpisodePlan]) -> tuple[tuple[int, int], int]:
     """The ``((height, width), fps)`` all episodes share; ExportError naming two that differ."""
     first = plans[0]
-    fps = round(first.rate_hz)
-    for plan in plans[1:]:
+    fps = round(float(np.median([p.rate_hz for p in plans])))
+    if fps < 1:
+        raise ExportError(f"{first.info.key}: camera rate {first.rate_hz:.3f} Hz is below 1 Hz")
+    for plan in plans:
         if plan.size != first.size:
             raise ExportError(
                 f"mixed camera sizes: {first.info.key} is {first.size[1]}x{first.size[0]}, "
                 f"{plan.info.key} is {plan.size[1]}x{plan.size[0]} (export them separately)")
-        if round(plan.rate_hz) != fps:
+        other = max(plans, key=lambda p: abs(p.rate_hz - plan.rate_hz))
+        if abs(plan.rate_hz / fps - 1) > RATE_TOLERANCE:
             raise ExportError(
-                f"mixed camera rates: {first.info.key} at {first.rate_hz:.2f} Hz, {plan.info.key} "
-                f"at {plan.rate_hz:.2f} Hz (one LeRobot dataset has one fps)")
-    if fps < 1:
-        raise ExportError(f"{first.info.key}: camera rate {first.rate_hz:.3f} Hz is below 1 Hz")
+                f"mixed camera rates: {other.info.key} at {other.rate_hz:.2f} Hz, {plan.info.key} "
+                f"at {plan.rate_hz:.2f} Hz (one LeRobot dataset has one fps; export them "
+                "separately)")
     return first.size, fps
 
 
@@ -244,6 +256,10 @@ def _export_episode(plan: EpisodePlan, video: Path, fps: int, size: tuple[int, i
     if len(aligned.order) < 2:
         raise ExportError(f"{plan.info.path}: {len(aligned.order)} camera frame(s) within the "
                           "joint_states time range; an episode needs at least 2")
+    rate = mean_rate_hz(aligned.stamp_ns)
+    if abs(rate / fps - 1) > RATE_TOLERANCE:
+        raise ExportError(f"{plan.info.path}: camera at {rate:.2f} Hz over the episode, the "
+                          f"dataset's fps is {fps} (mixed camera rates; export it separately)")
     horizon_ns = np.int64(round(rule.horizon_s * 1e9))
     action = interpolate_positions(plan.joint_ns, plan.joint_q, aligned.stamp_ns + horizon_ns)
     return EpisodeFrames(aligned, action, images)

@@ -30,8 +30,8 @@ def _header(ns: int):  # noqa: ANN202
 
 def write_bag(path: Path, *, frames: int = 12, rate_hz: float = 15.0, size: tuple[int, int] = (16, 32),
               success: str = "true", task: str = "cup", joints: bool = True, camera: bool = True,
-              finalise: bool = True, bad_frame: int | None = None, swap: tuple[int, int] | None = None
-              ) -> Path:
+              finalise: bool = True, bad_frame: int | None = None, swap: tuple[int, int] | None = None,
+              slow_after: int | None = None) -> Path:
     """An episode bag: joint_states at 100 Hz around ``frames`` camera frames at ``rate_hz``."""
     store = bag_io.make_typestore()
     t = store.types
@@ -43,10 +43,13 @@ def write_bag(path: Path, *, frames: int = 12, rate_hz: float = 15.0, size: tupl
     if camera:
         w.add_topic(TopicSpec("/camera/image_raw", IMG))
     t0 = 10**18
-    end_ns = t0 + int((frames + 1) / rate_hz * 1e9)
+    # frame i at (i + 0.5) periods; from ``slow_after`` on, every second period only
+    at = [i + 0.5 + max(0, i - slow_after) if slow_after is not None else i + 0.5
+          for i in range(frames)]
+    stamps = {i: t0 + int(a / rate_hz * 1e9) for i, a in enumerate(at)}
+    end_ns = t0 + int((at[-1] + 0.5) / rate_hz * 1e9)
     events = [(t0 + i * 10_000_000, 0, i) for i in range(int((end_ns - t0) / 1e7) + 1)]
-    events += [(t0 + int((i + 0.5) / rate_hz * 1e9), 1, i) for i in range(frames)]
-    stamps = {i: t0 + int((i + 0.5) / rate_hz * 1e9) for i in range(frames)}
+    events += [(stamps[i], 1, i) for i in range(frames)]
     if swap is not None:  # header stamps out of bag order (receive times stay in order)
         stamps[swap[0]], stamps[swap[1]] = stamps[swap[1]], stamps[swap[0]]
     for ns, kind, i in sorted(events):
@@ -105,6 +108,13 @@ def test_mixed_cameras(tmp_path, capsys, kwargs, message):
     rc, text = run_export(capsys, "--data", str(tmp_path / "s"), "--out", str(tmp_path / "ds"))
     assert rc == 1
     assert message in text and "s/episode_0000" in text and "s/episode_0001" in text
+    assert_nothing_written(tmp_path / "ds")
+
+
+def test_camera_slowing_down_within_an_episode(tmp_path, capsys):
+    write_bag(tmp_path / "s" / "episode_0000", frames=80, slow_after=40)  # 15 Hz, then 7.5 Hz
+    rc, text = run_export(capsys, "--data", str(tmp_path / "s"), "--out", str(tmp_path / "ds"))
+    assert rc == 1 and "mixed camera rates" in text and "the dataset's fps is 15" in text
     assert_nothing_written(tmp_path / "ds")
 
 
