@@ -2,9 +2,11 @@
 
 Frames are the camera frames that ``hiro_bc.dataset.align_frames`` keeps (the training set's
 own pairing, so both see the same frames, positions and labels); the layout and features are
-those of ``lerobot_format``.  Every episode is checked first (topics, camera size, camera rate)
-and nothing is encoded until all agree; the folder is written under a temporary name beside
-``out`` and renamed at the end, so an error or an interrupt leaves nothing behind.
+those of ``lerobot_format``.  Every episode is checked first (topics, camera size, the rate of
+its first frames) and nothing is encoded until all agree; each episode is then read once (twice
+only when its camera stamps are out of bag order) while its video encodes, and its whole-episode
+rate is checked.  The folder is written under a temporary name beside ``out`` and renamed at
+the end, so an error or an interrupt leaves nothing behind.
 """
 
 from __future__ import annotations
