@@ -28,7 +28,7 @@ class FakeRail:
 
 def test_specs_take_the_rail_motion_from_the_rail_source() -> None:
     """The real source: hiro_sim.rail_profile (the profile the wearer's demonstrations follow)."""
-    rail_profile = pytest.importorskip("hiro_sim.rail_profile")
+    from hiro_sim import rail_profile
     specs = cl.episode_specs({"bc": "x.pt"}, rail_profile.make_rail_profile, tasks=["cup"],
                              episodes_per_task=2, seed=1001)
     for spec in specs:

@@ -88,8 +88,7 @@ def test_policy_publishes_steps_from_images(tmp_path: Path, start_exe, ros_node)
     h = Harness(ros_node)
     assert ros_node.spin_until(lambda: h.pub.get_subscription_count() > 0, 20)
     sent = h.stream(3.0)
-    ros_node.spin_for(0.5)
-    assert len(h.steps) >= 0.5 * sent, (len(h.steps), sent, proc.output()[-2000:])
+    assert ros_node.spin_until(lambda: len(h.steps) >= 0.5 * sent, 5), (len(h.steps), sent, proc.output()[-2000:])
     msg = h.steps[-1]
     from hiro_msgs_py.conversions import joint_step_to_array
     from hiro_msgs_py.joints import JOINT_NAMES
@@ -101,21 +100,23 @@ def test_policy_publishes_steps_from_images(tmp_path: Path, start_exe, ros_node)
     v = h.values(running[-1])
     assert float(v["latency_p99_ms"]) >= float(v["latency_p50_ms"]) > 0
     assert int(v["steps_published"]) > 0
-    # images stop: the node says it is stale (and, publishing per image, sends nothing)
-    count = len(h.steps)
+    # images stop: the node says it is stale; every step it published (its own count) arrived
     h.diagnostics.clear()
     assert ros_node.spin_until(lambda: any(h.values(s)["state"] == "stale" for s in h.diagnostics), 5)
-    assert len(h.steps) == count
+    stale = next(s for s in h.diagnostics if h.values(s)["state"] == "stale")
+    count = int(h.values(stale)["steps_published"])
+    assert ros_node.spin_until(lambda: len(h.steps) >= count, 5) and len(h.steps) == count
     assert "no camera image for" in proc.wait_for_output(r"stale: no camera image for [\d.]+ s").group(0)
     # images stamped too long ago are not acted upon either
     h.stream(1.0, stamp_offset_s=2.0)
-    ros_node.spin_for(0.3)
-    assert len(h.steps) == count
     proc.wait_for_output(r"image stamped [\d.]+ s ago")
-    # fresh images again: publishing resumes
+    # fresh images again: publishing resumes, and every step since the stale report is one of
+    # a fresh image (none for the old-stamped ones, none while stale)
+    fresh_ns = ros_node.node.get_clock().now().nanoseconds
     h.stream(1.0)
-    ros_node.spin_for(0.3)
-    assert len(h.steps) > count
+    assert ros_node.spin_until(lambda: len(h.steps) > count, 5)
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in h.steps[count:]]
+    assert min(stamps) >= fresh_ns, (min(stamps), fresh_ns)
 
 
 def test_threshold_parameter(tmp_path: Path, start_exe, ros_node) -> None:
@@ -139,12 +140,16 @@ def test_non_finite_output_stops_publishing(tmp_path: Path, start_exe, ros_node)
                      ready="policy ready", timeout=60)
     h = Harness(ros_node)
     assert ros_node.spin_until(lambda: h.pub.get_subscription_count() > 0, 20)
-    h.stream(1.5)
-    ros_node.spin_for(0.8)
-    assert h.steps == []
+    sent = h.stream(1.5)
     proc.wait_for_output(r"fault: network output is not finite")
-    faults = [s for s in h.diagnostics if h.values(s)["state"] == "fault"]
-    assert faults and faults[-1].level == b"\x02" and "not finite" in faults[-1].message
+    # a fault report after the images stopped: the node's own count says it published nothing
+    h.diagnostics.clear()
+    assert ros_node.spin_until(lambda: any(h.values(s)["state"] == "fault" for s in h.diagnostics), 5)
+    fault = next(s for s in h.diagnostics if h.values(s)["state"] == "fault")
+    assert fault.level == b"\x02" and "not finite" in fault.message
+    v = h.values(fault)
+    assert 0 < int(v["images_received"]) <= sent and v["steps_published"] == "0", v
+    assert h.steps == []
 
 
 def test_other_preprocessing_refuses_to_start(tmp_path: Path, start_exe) -> None:

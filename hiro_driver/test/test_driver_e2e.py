@@ -217,8 +217,8 @@ def test_port_drop_and_board_reset_come_back_disarmed(rig: Rig) -> None:
     assert rig.levels[-1] == 2 and d["mode"] == "DISARMED"
     assert rig.driver.popen.poll() is None
     d = rig.wait_diag(lambda d: d["connected"] == "True" and int(d["reconnects"]) >= 1, 10.0)
-    assert d["mode"] == "DISARMED" and "link lost" in d["mode_reason"] or \
-        d["mode_reason"] == "link (re)connected"
+    assert d["mode"] == "DISARMED"
+    assert "link lost" in d["mode_reason"] or d["mode_reason"] == "link (re)connected", d["mode_reason"]
     n = len(rig.states)
     assert rig.ros.spin_until(lambda: len(rig.states) > n + 50, 5.0)  # streaming again
     assert rig.emu("status")["mode"] == "DISARMED"

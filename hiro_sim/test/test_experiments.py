@@ -1,5 +1,6 @@
-"""The paper's measurements in quick mode: each writes its CSV, Markdown and PNG with
-numbers in physically plausible ranges (nothing here knows the expected results)."""
+"""The paper's measurements in quick mode: each writes its CSV, Markdown and PNG, and gives
+the figures measured on this model in quick mode (``<experiment> --out DIR --quick``), within
+the stated margin (MARGIN: platform arithmetic and solver noise, not a change of the model)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,9 @@ import numpy as np
 import pytest
 from hiro_sim.experiments import fingertip_force, grasp_taxonomy, repeatability
 from hiro_sim.experiments.rig import PALM_UP_QUAT, HandRig, rig_xml
+
+MARGIN = 0.10
+"""Relative margin on a measured figure (a model change moves these by more)."""
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
@@ -28,7 +32,7 @@ def _outputs(out: Path, name: str) -> list[dict[str, str]]:
 
 def test_lift_angle_raises_the_fingertip_30_mm() -> None:
     angle = repeatability.lift_angle(0.030)
-    assert 0.2 < angle < 1.2  # 0.0535 m finger: asin(30/53.5) = 34 deg
+    assert np.degrees(angle) == pytest.approx(34.1, abs=0.05)  # 0.0535 m finger: asin(30/53.5)
     # the rig (palm up) really lifts the unloaded tip by 30 mm at that angle
     rig = HandRig(rig_xml(palm_quat=PALM_UP_QUAT))
     z0 = rig.tip("middle")[2]
@@ -42,12 +46,17 @@ def test_repeatability_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert repeatability.main(["--out", str(tmp_path), "--quick", "--payloads", "600", "1500"]) == 0
     rows = _outputs(tmp_path, "repeatability")
     assert [r["payload_g"] for r in rows] == ["600", "1500"]
+    # measured (quick, 3 cycles): 600 g std 7.22 / max 9.29 mm, lifted to 16.5 of 30 mm;
+    # 1500 g std 0.040 / max 0.049 mm, lifted 0.25 mm (the finger barely leaves its rest)
+    measured = {"600": (7.22, 9.29, 16.46), "1500": (0.040, 0.049, 0.25)}
     for r in rows:
         assert r["cycles"] == "3"
-        std, mx = float(r["std_dev_mm"]), float(r["max_dev_mm"])
-        assert 0.0 <= std <= mx < 40.0
-        assert -2.0 < float(r["lift_reached_mm"]) < 40.0
-        assert r["paper_std_dev_mm"] in ("0.14", "0.11")
+        std, mx, lift = measured[r["payload_g"]]
+        assert float(r["std_dev_mm"]) == pytest.approx(std, rel=MARGIN, abs=0.005), r
+        assert float(r["max_dev_mm"]) == pytest.approx(mx, rel=MARGIN, abs=0.005), r
+        assert float(r["lift_reached_mm"]) == pytest.approx(lift, rel=MARGIN, abs=0.05), r
+        assert r["lifted"] == "False"
+    assert [r["paper_std_dev_mm"] for r in rows] == ["0.14", "0.11"]
     assert "[repeatability] 600 g" in capsys.readouterr().out
 
 
@@ -59,18 +68,18 @@ def test_repeatability_rejects_bad_arguments(tmp_path: Path) -> None:
 def test_fingertip_force_quick(tmp_path: Path) -> None:
     assert fingertip_force.main(["--out", str(tmp_path), "--quick"]) == 0
     rows = _outputs(tmp_path, "fingertip_force")
-    force = float(rows[0]["value"])
-    # 0.784 N*m over a ~35-54 mm lever: a few newtons to a few tens
-    assert 1.0 < force < 60.0, rows[0]
-    bottle = [r for r in rows if r["measurement"].startswith("3 kg bottle, thumb")]
-    assert bottle and bottle[0]["value"] in ("True", "False")
+    by_name = {r["measurement"]: r["value"] for r in rows}
+    # measured: 6.84 N (paper 15 N); the 3 kg bottle is not held (max lift 8.6 mm)
+    assert float(by_name["static force, middle, full duty on mcp_pitch+pip"]) == pytest.approx(6.84, rel=MARGIN)
+    assert by_name["3 kg bottle, thumb+index+middle, PID"] == "False"
+    assert float(by_name["3 kg bottle, max lift"]) == pytest.approx(8.6, rel=MARGIN, abs=0.5)
 
 
-@pytest.mark.parametrize("name", ["tripod", "medium_wrap", "fixed_hook"])
-def test_grasp_object_placement_touches_the_fingers(name: str) -> None:
+@pytest.mark.parametrize(("name", "radius_mm"), [("tripod", 17.0), ("medium_wrap", 10.0), ("fixed_hook", 6.7)])
+def test_grasp_object_placement_touches_the_fingers(name: str, radius_mm: float) -> None:
     g = {t.name: t for t in grasp_taxonomy.GRASP_TYPES}[name]
     placement = grasp_taxonomy.place_object(g)
-    assert placement.feasible and 0.004 <= placement.radius < 0.06
+    assert placement.feasible and placement.radius * 1e3 == pytest.approx(radius_mm, abs=0.1)
 
 
 def test_grasp_taxonomy_lists_28_distinct_types() -> None:
@@ -90,11 +99,11 @@ def test_grasp_taxonomy_quick_subset(tmp_path: Path) -> None:
     rows = _outputs(tmp_path, "grasp_taxonomy")
     attempts, total = rows[:-1], rows[-1]
     assert [r["grasp"] for r in attempts] == names
-    held = sum(r["held"] == "True" for r in attempts)
-    assert total["held"] == f"{held}/3"
-    for r in attempts:
-        if r["slip_mm"]:
-            assert float(r["slip_mm"]) >= 0.0 and not math.isnan(float(r["slip_mm"]))
+    # measured (quick): none of the three held; the tip pinch's object would be too small
+    assert [r["result"] for r in attempts] == ["dropped", "dropped", "no object fits (radius 3.8 mm)"]
+    assert [r["held"] for r in attempts] == ["False"] * 3 and total["held"] == "0/3"
+    for r in attempts[:2]:  # dropped: it fell off the hand (metres, not a slip of millimetres)
+        assert float(r["slip_mm"]) > 1000.0 and not math.isnan(float(r["slip_mm"]))
 
 
 def test_grasp_taxonomy_rejects_unknown_types(tmp_path: Path) -> None:
@@ -107,5 +116,8 @@ def test_grasp_taxonomy_all_28_quick(tmp_path: Path) -> None:
     assert grasp_taxonomy.main(["--out", str(tmp_path), "--quick"]) == 0
     rows = _outputs(tmp_path, "grasp_taxonomy")
     assert len(rows) == 29
-    held = int(rows[-1]["held"].split("/")[0])
-    assert 0 <= held <= 28
+    # measured (quick): 6 of 28 held (adducted_thumb, light_tool, index_finger_extension,
+    # sphere_3_finger, fixed_hook, ventral; the full run drops sphere_3_finger); margin 1 type
+    held = [r["grasp"] for r in rows[:-1] if r["held"] == "True"]
+    assert abs(len(held) - 6) <= 1, held
+    assert rows[-1]["held"] == f"{len(held)}/28"

@@ -24,7 +24,10 @@ def test_yaml_defaults_are_valid_and_complete() -> None:
     assert not set(params) & set(CONTROLLER_PARAMETERS), "controller defaults belong to the driver"
     merged = {**{k: driver[k] for k in CONTROLLER_PARAMETERS}, **params}
     assert set(merged) == set(SimConfig.__dataclass_fields__)
-    assert SimConfig(**merged) == SimConfig(**merged)
+    cfg = SimConfig(**merged)  # validates
+    for name, value in merged.items():  # and keeps every value as the YAML gives it
+        got = getattr(cfg, name)
+        assert (list(got) if isinstance(got, tuple) else got) == value, name
 
 
 def test_controller_defaults_are_the_drivers() -> None:

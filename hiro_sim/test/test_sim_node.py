@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import pytest
 
 pytestmark = pytest.mark.e2e
@@ -53,8 +55,27 @@ def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
     # current while rail/state and joint_states are still being delivered, so wait for the
     # readings of the last step before checking them.
 
-    # stepped: nothing moves until asked; 250 control periods = 0.5 s simulated
-    ros_node.spin_for(0.3)
+    def advance(ticks: int) -> None:
+        """Step ``ticks`` control periods; wait until /clock, joint_states and rail/state reach them."""
+        target = clock_s() + ticks * 0.002
+        step_pub.publish(UInt32(data=ticks))
+        assert ros_node.spin_until(lambda: clock_s() >= target - 1e-6, 20.0)
+        assert ros_node.spin_until(lambda: stamp_s(got["state"]) >= target - 0.01
+                                   and stamp_s(got["rail"]) >= target - 0.03, 10.0)
+
+    def advance_until(taken: Callable[[], bool], what: str) -> None:
+        """Step 20 ms at a time until the node shows it has taken ``what`` (a command on another
+        topic than sim/step: the two arrive in no fixed order)."""
+        for _ in range(100):
+            advance(10)
+            if taken():
+                return
+        pytest.fail(f"the sim never acted on {what}")
+
+    # stepped: nothing moves until asked; 250 control periods = 0.5 s simulated.  The node is
+    # up and matched (a service answered) before the check that it published nothing.
+    assert ros_node.spin_until(lambda: node.count_publishers(topics.JOINT_STATES) > 0, 10.0)
+    assert ros_node.call(status, GetTaskStatus.Request()).success
     assert not got["state"]
     step_pub.publish(UInt32(data=250))
     assert ros_node.spin_until(lambda: got["clock"] and clock_s() >= 0.5 - 1e-6, 10.0)
@@ -78,20 +99,20 @@ def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
         assert stamps == [t for t in expected if t <= 500_000], key
 
     # the rail follows rail/command at its speed
+    rail0 = got["rail"][-1].position[0]
+    assert abs(rail0 - 0.10) > 0.02, rail0
     rail_pub.publish(Float64(data=0.10))
-    ros_node.spin_for(0.2)
-    step_pub.publish(UInt32(data=1000))  # 2 s
-    assert ros_node.spin_until(lambda: clock_s() >= 2.5 - 1e-6, 20.0)
-    assert ros_node.spin_until(lambda: stamp_s(got["rail"]) >= 2.5 - 0.03, 10.0)
+    advance_until(lambda: abs(got["rail"][-1].position[0] - rail0) > 1e-4, "rail/command")
+    advance(1000)  # 2 s
     assert abs(got["rail"][-1].position[0] - 0.10) < 0.003
 
     # TEACH: the wearer's targets move the fingers
     assert ros_node.call(set_mode, SetMode.Request(mode=SetMode.Request.MODE_TEACH)).success
+    pip0 = joint_positions(got["state"][-1])[JOINT_INDEX["index_pip"]]
     wearer_pub.publish(JointState(name=["index_pip"], position=[0.8]))
-    ros_node.spin_for(0.2)
-    step_pub.publish(UInt32(data=300))
-    assert ros_node.spin_until(lambda: clock_s() >= 3.1 - 1e-6, 20.0)
-    assert ros_node.spin_until(lambda: stamp_s(got["state"]) >= 3.1 - 0.01, 10.0)
+    advance_until(lambda: joint_positions(got["state"][-1])[JOINT_INDEX["index_pip"]] - pip0 > 0.01,
+                  "wearer/joint_targets")
+    advance(300)
     q = joint_positions(got["state"][-1])
     assert abs(q[JOINT_INDEX["index_pip"]] - 0.8) < 0.05, q
 

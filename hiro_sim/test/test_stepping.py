@@ -111,6 +111,14 @@ def test_a_raised_flag_ends_a_compiled_batch_after_one_tick() -> None:
     assert runner.run_ticks(40) == 40
 
 
+def wait_asleep(out: PublishQueue, timeout: float = 5.0) -> None:
+    """Wait until the queue's worker has found no job and gone to sleep (fail after ``timeout``)."""
+    deadline = time.monotonic() + timeout
+    while not out._sleeping:
+        assert time.monotonic() < deadline, f"the publish worker did not go to sleep in {timeout} s"
+        time.sleep(0.001)
+
+
 def test_publish_queue_runs_jobs_in_order_on_its_thread_and_reports_errors() -> None:
     errors: list[BaseException] = []
     out = PublishQueue(errors.append)
@@ -127,7 +135,7 @@ def test_publish_queue_runs_jobs_in_order_on_its_thread_and_reports_errors() -> 
         assert [i for i, _ in seen] == list(range(500))
         assert {name for _, name in seen} == {"hiro_sim-publish"}
         assert len(errors) == 1 and isinstance(errors[0], ZeroDivisionError)
-        time.sleep(0.2)  # the worker goes to sleep; a put + wake must still be seen at once
+        wait_asleep(out)  # a put + wake must still be seen at once
         t0 = time.monotonic()
         done = threading.Event()
         out.put(done.set)
@@ -152,8 +160,7 @@ def test_a_polling_publish_queue_finds_jobs_without_being_woken() -> None:
     out = PublishQueue(lambda err: None, poll_s=0.002)
     seen: list[int] = []
     try:
-        time.sleep(0.05)  # the worker is asleep in its poll
-        assert out._sleeping
+        wait_asleep(out)  # the worker is asleep in its poll
         for i in range(200):
             out.put(lambda i=i: seen.append(i))
         done = threading.Event()

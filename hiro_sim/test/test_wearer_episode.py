@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hiro_sim.experiments.wearer_success import count_successes
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation
 from hiro_sim.wearer import VirtualWearer, run_episode
@@ -34,26 +35,24 @@ def test_in_process_wearer_episode_moves_hand_and_rail_in_teach() -> None:
     assert runner.controller.update(runner.sim.time, runner.measured).tolist() == [0.0] * 15
 
 
-def test_in_process_wearer_lifts_the_cup() -> None:
-    """The glove (force-limited to the motors' 0.784 N*m) hooks the mug's handle and the rail
-    lifts it: the task's own detector (> 20 mm, held 2 s) says success for each seed."""
-    runner = HandSimRunner(Simulation("cup", seed=3))
-    details = []
-    for seed in (3, 4, 5):
-        runner.reset("cup", seed)
-        result = run_episode(runner, VirtualWearer("cup", seed))
-        details.append((seed, result.success, result.detail))
-    assert all(ok for _, ok, _ in details), details
+README_SUCCESSES_SEEDS_1_10 = {"cup": 10, "foam_grasp": 10, "wire_ball": 5, "foam_rotate": 8, "faucet": 7}
+"""The in-process wearer's successes over seeds 1-10 that hiro_sim/README.md states
+(``python -m hiro_sim.experiments.wearer_success --seeds 1-10``)."""
+
+RATE_MARGIN = 1
+"""Episodes of the 10 by which a measured count may differ from the README's."""
 
 
-@pytest.mark.parametrize(("task", "seed"), [("wire_ball", 6), ("foam_rotate", 3), ("faucet", 2)])
-def test_in_process_wearer_succeeds_on_the_other_tasks(task: str, seed: int) -> None:
-    """The hook (wire ball), the three lower fingers' strokes (foam) and the little finger's
-    regrasp strokes (faucet) succeed by the task's own detector (README: 7/10, 8/10, 7/10)."""
-    runner = HandSimRunner(Simulation(task, seed=seed))
-    runner.reset(task, seed)
-    result = run_episode(runner, VirtualWearer(task, seed))
-    assert result.success, result.detail
+@pytest.mark.slow
+@pytest.mark.parametrize("task", list(README_SUCCESSES_SEEDS_1_10))
+def test_in_process_wearer_success_rate_is_the_readmes(task: str) -> None:
+    """The glove (force-limited to the motors' 0.784 N*m) hooks the mug's handle, the foam's
+    lip and the wire ball, turns the foam and the faucet: the task's own detector counts the
+    successes over seeds 1-10, which must be the rate the README states."""
+    results = count_successes(task, range(1, 11))
+    ok = sum(r.success for r in results)
+    assert abs(ok - README_SUCCESSES_SEEDS_1_10[task]) <= RATE_MARGIN, \
+        [(r.seed, r.success, r.detail) for r in results]
 
 
 def test_faucet_fails_when_the_fingers_do_not_move(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -80,11 +79,14 @@ def test_wearer_node_drives_the_sim_node(start_exe) -> None:
     wearer = start_exe("hiro_sim", "wearer",
                        ["--ros-args", "-p", "tasks:=[cup]", "-p", "episodes_per_task:=1",
                         "-p", "record:=false", "-p", "seed:=4"], ready=None)
+    # seed 4 plans episode seed 4001, a success in-process (lift 55.5 mm, held 4.6 s); fast
+    # mode keeps the in-process outcome
     wearer.wait_for_output(r"\[wearer\] done: cup [01]/1", timeout=90.0)
     out = wearer.output()
     for phase in ("approaching", "grasping", "lifting", "holding"):
         assert f"[cup 1/1] {phase} ..." in out
-    assert re.search(r"\[cup 1/1\] (success|failure) \(lift", out)
+    assert re.search(r"\[cup 1/1\] success \(lift", out), out[-2000:]
+    assert "[wearer] done: cup 1/1" in out
     assert wearer.popen.wait(timeout=10) == 0
 
 
@@ -107,13 +109,14 @@ def test_wearer_records_through_the_recorder(start_exe, tmp_path: Path) -> None:
     # Read the bag back: a demonstration like one on the real hand.
     from hiro_teach.bag_io import list_episodes, open_episode
 
+    # seed 2 plans episode seed 2001, a success in-process (lift 59.6 mm, held 4.3 s)
     outcome = re.search(r"\[foam_grasp 1/1\] (success|failure)", wearer.output())
-    assert outcome
+    assert outcome and outcome.group(1) == "success", wearer.output()[-2000:]
     (episode_dir,) = list_episodes(tmp_path / "wearer_test")
     with open_episode(episode_dir) as episode:
         meta = episode.metadata
         assert (meta.task, meta.operator) == ("foam_grasp", "virtual_wearer")
-        assert meta.success == ("true" if outcome.group(1) == "success" else "false")
+        assert meta.success == "true"
         assert episode.topics["/joint_states"].count > 100
         assert episode.topics["/camera/image_raw"].count > 10
         assert episode.topics["/rail/state"].count > 100

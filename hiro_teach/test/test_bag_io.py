@@ -192,12 +192,16 @@ def test_config_validation_shows_bad_value():
 
 @pytest.fixture
 def small_disk(tmp_path):
-    """A real 3 MiB tmpfs (needs root; skipped otherwise)."""
+    """A real 3 MiB tmpfs.  Mounting needs root: as root (CI runs as root) or with HIRO_CI set
+    (``.ci/run``), a failed mount fails the test; only a non-root run outside CI skips it."""
     mnt = tmp_path / "disk"
     mnt.mkdir()
-    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=3m", "tmpfs", str(mnt)],
-                      capture_output=True).returncode != 0:
-        pytest.skip("cannot mount a tmpfs here (not root?)")
+    mount = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=3m", "tmpfs", str(mnt)],
+                           capture_output=True, text=True)
+    if mount.returncode != 0:
+        if os.geteuid() == 0 or os.environ.get("HIRO_CI"):
+            pytest.fail(f"cannot mount a 3 MiB tmpfs for the disk-full test: {mount.stderr.strip()}")
+        pytest.skip("mounting a tmpfs needs root (the test runs in CI, as root)")
     try:
         yield mnt
     finally:

@@ -117,6 +117,28 @@ def record(ros_node, pubs: Publishers, n: int, period: float = 0.01) -> None:  #
         ros_node.spin_for(period)
 
 
+class RecorderStatus:
+    """The recorder's latest ``/diagnostics`` values (``written <topic>`` counts the open episode)."""
+
+    def __init__(self, node) -> None:  # noqa: ANN001
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.values: dict[str, str] = {}
+        node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self._on_diag,
+                                 Q.to_rclpy(Q.DIAGNOSTICS_QOS))
+
+    def _on_diag(self, msg) -> None:  # noqa: ANN001
+        for s in msg.status:
+            if s.name == RECORDER_STATUS:
+                self.values = {kv.key: kv.value for kv in s.values}
+
+    def wait_written(self, ros_node, pubs: Publishers, timeout: float = 15.0) -> None:  # noqa: ANN001
+        """Wait until the recorder reports every message the test published as written."""
+        want = {f"written /{topic}": str(len(sent)) for topic, sent in pubs.sent.items()}
+        ok = ros_node.spin_until(lambda: all(self.values.get(k) == n for k, n in want.items()), timeout)
+        assert ok, f"the recorder did not report {want}; last diagnostics: {self.values}"
+
+
 def start_episode(ros_node, start_cli, task: str = "cup"):  # noqa: ANN001
     from hiro_interfaces.srv import StartEpisode
 
@@ -129,14 +151,15 @@ def start_episode(ros_node, start_cli, task: str = "cup"):  # noqa: ANN001
 def test_read_back_equals_published_and_mcap_reader(ros_node, start_exe, tmp_path):
     from hiro_interfaces.srv import StopEpisode
 
-    proc = start_recorder(start_exe, tmp_path)
+    proc = start_recorder(start_exe, tmp_path, "-p", "diagnostics_rate_hz:=5.0")
     pubs = Publishers(ros_node.node)
+    status = RecorderStatus(ros_node.node)
     start_cli, stop_cli, _ = clients(ros_node)
     wait_matched(ros_node, pubs)
     res = start_episode(ros_node, start_cli)
     assert res.episode_index == 0
     record(ros_node, pubs, 150)
-    ros_node.spin_for(0.5)  # let the last messages arrive before stopping
+    status.wait_written(ros_node, pubs)  # every message arrived before stopping
     stop = ros_node.call(stop_cli, StopEpisode.Request(success_label=True, notes="good"))
     assert stop.success, stop.message
     assert stop.dropped_count == 0
@@ -184,13 +207,14 @@ def test_read_back_equals_published_and_mcap_reader(ros_node, start_exe, tmp_pat
 def test_sigkill_then_recover_and_earlier_episodes_intact(ros_node, start_exe, tmp_path):
     from hiro_interfaces.srv import StopEpisode
 
-    proc = start_recorder(start_exe, tmp_path, "-p", "flush_period_s:=0.5")
+    proc = start_recorder(start_exe, tmp_path, "-p", "flush_period_s:=0.5", "-p", "diagnostics_rate_hz:=5.0")
     pubs = Publishers(ros_node.node)
+    status = RecorderStatus(ros_node.node)
     start_cli, stop_cli, _ = clients(ros_node)
     wait_matched(ros_node, pubs)
     start_episode(ros_node, start_cli)
     record(ros_node, pubs, 50)
-    ros_node.spin_for(0.3)
+    status.wait_written(ros_node, pubs)
     assert ros_node.call(stop_cli, StopEpisode.Request(success_label=False)).success
     first_sent = {t: list(v) for t, v in pubs.sent.items()}
     for v in pubs.sent.values():
@@ -237,8 +261,9 @@ def test_sigkill_then_recover_and_earlier_episodes_intact(ros_node, start_exe, t
 def test_sigterm_finalises_and_discard(ros_node, start_exe, tmp_path):
     from std_srvs.srv import Trigger
 
-    proc = start_recorder(start_exe, tmp_path, "-p", "storage:=sqlite3")
+    proc = start_recorder(start_exe, tmp_path, "-p", "storage:=sqlite3", "-p", "diagnostics_rate_hz:=5.0")
     pubs = Publishers(ros_node.node)
+    status = RecorderStatus(ros_node.node)
     start_cli, _, discard_cli = clients(ros_node)
     wait_matched(ros_node, pubs)
     start_episode(ros_node, start_cli)
@@ -248,8 +273,8 @@ def test_sigterm_finalises_and_discard(ros_node, start_exe, tmp_path):
     for v in pubs.sent.values():
         v.clear()
     record(ros_node, pubs, 60)
-    ros_node.spin_for(0.5)
-    assert proc.stop(signal.SIGTERM) is not None
+    status.wait_written(ros_node, pubs)
+    assert proc.stop(signal.SIGTERM) == 0  # finalised and exited cleanly, not escalated to SIGKILL
     assert "finalised episode 0" in proc.output()
     bag = tmp_path / "s1" / "episode_0000"
     with bag_io.open_episode(bag) as ep:

@@ -1,8 +1,8 @@
 """Record a commanded motion of the hand, then ``replay`` the episode through its PID.
 
 Backends, as separate processes: hiro_driver's ``mcu_emulator`` + ``driver``, and hiro_sim's
-``sim``; with hiro_teach's ``recorder`` and ``replay``.  Each test is skipped while its backend
-is not installed.  Also runs ``episodes`` on the recorded session.
+``sim``; with hiro_teach's ``recorder`` and ``replay``.  A backend that is not installed fails
+its test.  Also runs ``episodes`` on the recorded session.
 """
 
 from __future__ import annotations
@@ -25,16 +25,6 @@ from hiro_teach import bag_io
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
 
-def _installed(pkg: str, exe: str) -> bool:
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
-
-    try:
-        return (Path(get_package_prefix(pkg)) / "lib" / pkg / exe).is_file()
-    except PackageNotFoundError:
-        return False
-
-
-@pytest.mark.skipif(not _installed("hiro_driver", "driver"), reason="hiro_driver not built")
 def test_record_driver_then_replay_reports_tracking_error(ros_node, start_exe, tmp_path):
     link, control = str(tmp_path / "mcu"), str(tmp_path / "mcu.sock")
     start_exe("hiro_driver", "mcu_emulator", ["--link", link, "--control", control,
@@ -44,7 +34,6 @@ def test_record_driver_then_replay_reports_tracking_error(ros_node, start_exe, t
     record_and_replay(ros_node, start_exe, tmp_path, max_rms_deg=5.0)
 
 
-@pytest.mark.skipif(not _installed("hiro_sim", "sim"), reason="hiro_sim not built")
 def test_record_sim_then_replay_reports_tracking_error(ros_node, start_exe, tmp_path):
     from sensor_msgs.msg import JointState
 
