@@ -11,12 +11,10 @@ Every step is an installed executable in its own process, over real DDS:
    ``hiro_bc closed_loop`` for the cup with the never-step baseline on the same seeds.
 
 The counts are printed (``pytest -s`` shows them) and the policy's cup successes must exceed
-the baseline's.  About 7 minutes on a quiet 2-core machine; training slows ~8x at load 7,
-hence the long timeouts.  Sized from failures: with 4 epochs x 8 steps the policy stepped each
-PIP on about a third of the frames and lifted the mug in 0-1 of 2 episodes (a CI failure);
-12 x 10 reaches a training loss near 0.06.  With 4 demonstrations the policy still stopped
-curling at ~60 degrees on one of the 2 evaluation seeds in 3 of 3 runs (an object pose the 4
-demonstrations did not cover), hence 8 demonstrations and 3 evaluation episodes.
+the baseline's.  About 7 minutes on a quiet 2-core machine; training slows ~8x on a loaded
+one, hence the long timeouts.  The schedule (12 epochs x 10 steps: a training loss near 0.06),
+8 demonstrations and 3 evaluation episodes are what the policy needs to learn the whole curl
+over the seeded object poses; with 4 x 8 steps or 4 demonstrations it stops curling part-way.
 """
 
 from __future__ import annotations

@@ -89,7 +89,7 @@ def test_a_users_own_domain_is_not_reused(tmp_path: Path) -> None:
 
 
 def test_an_explicit_domain_is_passed_by_when_others_reserve(tmp_path: Path) -> None:
-    """A process on an explicit domain (CI's 42) holds its lock, so a session that reserves
+    """A process on an explicit domain (e.g. HIRO_TEST_DOMAIN_ID=42) holds its lock, so a session that reserves
     one starting from that domain takes another."""
     code = ("import os, sys, time; from hiro_msgs_py.ros_isolation import isolate; "
             "isolate('HIRO_X_DOMAIN_ID'); print('held', flush=True); time.sleep(30)")

@@ -3,8 +3,8 @@
 Every test session, benchmark and demo run calls ``isolate`` before it creates a ROS context:
 
 * discovery stays on loopback (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, no static peers);
-* ``ROS_DOMAIN_ID`` is the value of an explicit override variable when one is set (CI pins
-  its domain this way), else a domain in 1..100 that no other process on this machine holds.
+* ``ROS_DOMAIN_ID`` is the value of an explicit override variable when one is set (to pin
+  a run to a domain), else a domain in 1..100 that no other process on this machine holds.
 
 A domain is held by an exclusive ``flock`` on ``$TMPDIR/hiro_ros_domain_<id>.lock`` for the
 life of the process (the kernel releases it when the process ends, also on a crash), so two

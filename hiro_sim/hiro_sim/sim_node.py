@@ -76,7 +76,7 @@ FAST_PUBLISH_POLL_S = 0.002
 being woken by the stepping thread: a wake-up from the busy stepping thread makes Linux run
 the woken thread on the stepping thread's core (wake-affine placement), which preempts or
 migrates the physics; measured here, the node stepped 12-15 % slower that way
-(``bench/bench_sim.py``'s ``node_rate``; ``notes/issue-5-perf.md``, "Session 5").
+(``bench/bench_sim.py``'s ``node_rate``; ``docs/design.md``, "The simulator's threads").
 ``realtime`` and ``stepped`` wake it at once (low latency; the core is idle most of the time
 anyway)."""
 
