@@ -29,6 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_report import BenchReport, Figure
 from hiro_msgs_py.ros_isolation import isolate
 
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
@@ -265,6 +266,20 @@ def main() -> int:
         print(f"   training.train() epoch, end to end: {full.history[-1].samples_per_s:.1f} samples/s "
               f"({full.history[-1].samples_per_s / base:.2f} of the baseline)")
     print(f"\nload average at end {os.getloadavg()[0]:.1f}")
+
+    command = "python bench/bench_bc.py" + (" --quick" if args.quick else "") + ("" if args.with_sim else " --no-sim")
+    report = BenchReport("bench_bc", command, quick=args.quick)
+    report.add(Figure(f"inference latency p99 (preprocessing + network), {what} on the other core",
+                      p(loaded, 99), "ms", "<= 11", bool(p(loaded, 99) <= 11.0), f"p99 with the {what} stopped (ms)",
+                      p(idle, 99), f"p50 {p(loaded, 50):.2f} ms; {len(loaded)} frames; inference threads {args.threads}"))
+    report.add(Figure("training throughput, real pipeline / synthetic in-memory loop", float(real / base), "ratio",
+                      ">= 0.80", bool(real / base >= 0.8), "synthetic in-memory loop (samples/s)", float(base),
+                      f"real {real:.1f} samples/s; batch {batch}; {args.train_threads} threads"))
+    report.add(Figure("training.train() epoch, end to end / synthetic loop",
+                      float(full.history[-1].samples_per_s / base), "ratio",
+                      baseline="synthetic in-memory loop (samples/s)", baseline_value=float(base),
+                      note=f"{full.history[-1].samples_per_s:.1f} samples/s"))
+    report.write()
     return 0
 
 

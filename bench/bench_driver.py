@@ -30,6 +30,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_report import BenchReport, Figure
 from hiro_msgs_py.ros_isolation import isolate
 
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
@@ -268,6 +269,31 @@ def main() -> int:
     print(f"[6] CPU                      driver {cpu_d:.1f} %, emulator {cpu_e:.1f} % of one core "
           f"({os.cpu_count()} cores)")
     print(f"    load average at the end {os.getloadavg()[0]:.1f} (other processes share the cores)")
+
+    report = BenchReport("bench_driver", "python bench/bench_driver.py" + (" --quick" if args.quick else ""),
+                         quick=args.quick)
+    report.add(Figure("STATE frames parsed / wire limit", float(rate / limit), "ratio", ">= 0.90",
+                      bool(rate / limit >= 0.9),
+                      f"wire limit at {baud} baud (frames/s)", limit, f"{rate:.0f} frames/s over {link_s:g} s"))
+    report.add(Figure("round trip p99, wire-paced stream", float(p99), "ms", "<= 3.5", bool(p99 <= 3.5),
+                      "state period at the wire limit (ms)", float(per), f"p50 {p50:.2f} ms, n={rt.size}"))
+    report.add(Figure("round trip p99, 1 kHz stream (driver's own)", float(d["latency_p99_ms"]), "ms",
+                      baseline="state period (ms)", baseline_value=1.0,
+                      note=f"p50 {float(d['latency_p50_ms']):.2f} ms, last 4000 commands"))
+    received = n / elapsed
+    report.add(Figure("joint_states received / configured rate", float(received / 200.0), "ratio", ">= 0.99",
+                      bool(received / 200.0 >= 0.99), "configured publish rate (Hz)", 200.0,
+                      f"{received:.1f} /s over {elapsed:.0f} s; the driver's own count {published:.1f} /s"))
+    report.add(Figure("control jitter p99, driver / bare sleep loop", float(jit / bare_p99), "ratio", "<= 2",
+                      bool(jit / bare_p99 <= 2.0), "bare 400 Hz sleep loop p99 (ms), same window", float(bare_p99),
+                      f"driver {jit:.3f} ms"))
+    report.add(Figure("PWM zero after commands stop, max", float(zl.max()), "ms", "<= 100", bool(zl.max() <= 100),
+                      "host watchdog (ms)", 50.0, f"median {np.median(zl):.1f} ms over {zl.size} trials")
+               if np.isfinite(zl.max()) else
+               Figure("PWM zero after commands stop, trials over 1 s", float(np.sum(~np.isfinite(zl))), "trials",
+                      "0", False, "host watchdog (ms)", 50.0, f"{zl.size} trials"))
+    report.add(Figure("CPU, driver", float(cpu_d), "% of one core", note=f"emulator {cpu_e:.1f} %"))
+    report.write()
     return 0
 
 

@@ -22,6 +22,7 @@ import sys
 import time
 from pathlib import Path
 
+from bench_report import BenchReport, Figure
 from hiro_msgs_py.ros_isolation import isolate
 
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
@@ -31,7 +32,7 @@ from hiro_kinematics.fk import fk_reference, forward_kinematics  # noqa: E402
 from hiro_kinematics.hand_model import load_hand_model  # noqa: E402
 
 
-def bench_fk(n: int, n_loop: int, repeats: int) -> None:
+def bench_fk(n: int, n_loop: int, repeats: int) -> list[Figure]:
     hand = load_hand_model()
     rng = np.random.default_rng(0)
     q = rng.uniform(hand.lower_limits, hand.upper_limits, size=(n, 15))
@@ -62,6 +63,16 @@ def bench_fk(n: int, n_loop: int, repeats: int) -> None:
     print(f"  1e6 configurations: {scaled:.2f} s with rotations, {pos_only * 1e6 / n:.2f} s positions only "
           f"(goal <= 1.5 s){'' if n == 1_000_000 else ' (scaled from N)'}")
     print(f"  max |batched - pure-Python| = {err:.2e} m")
+    speedup = per_python / per_batched
+    return [
+        Figure("batched FK speed-up over the pure-Python per-sample loop", float(speedup), "x", ">= 15",
+               bool(speedup >= 15),
+               "pure-Python per-sample loop (us/config), same inputs", float(per_python * 1e6),
+               f"batched {per_batched * 1e6:.3f} us/config; per-sample calls {per_single / per_batched:.0f}x slower"),
+        Figure("batched FK, 1e6 configurations (poses)", float(scaled), "s", "<= 1.5", bool(scaled <= 1.5),
+               note=f"N = {n}{'' if n == 1_000_000 else ', scaled to 1e6'}; positions only "
+               f"{pos_only * 1e6 / n:.2f} s"),
+    ]
 
 
 def _time(fn) -> float:  # type: ignore[no-untyped-def]
@@ -70,7 +81,7 @@ def _time(fn) -> float:  # type: ignore[no-untyped-def]
     return time.perf_counter() - t0
 
 
-def bench_service(calls: int) -> None:
+def bench_service(calls: int) -> list[Figure]:
     import rclpy
     from ament_index_python.packages import get_package_prefix
     from hiro_msgs_py.conversions import arrays_to_joint_state
@@ -121,6 +132,9 @@ def bench_service(calls: int) -> None:
               f"(goal p99 <= 2.5 ms)")
         print(f"  rejected request   : p50 {b50:.3f} ms  p99 {b99:.3f} ms (transport baseline)")
         print(f"  ratio FK / baseline: p50 {p50 / b50:.2f}x  p99 {p99 / b99:.2f}x")
+        return [Figure("forward_kinematics service round trip p99", float(p99), "ms", "<= 2.5", bool(p99 <= 2.5),
+                       "p99 of a request rejected before any kinematics (ms)", float(b99),
+                       f"p50 {p50:.3f} ms; {calls} calls to the fk_server process")]
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -141,11 +155,14 @@ def main() -> int:
     print(f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} cpu_count={os.cpu_count()} "
           f"loadavg={os.getloadavg()[0]:.2f}")
     if args.quick:
-        bench_fk(100_000, 300, 2)
-        bench_service(200)
+        figures = bench_fk(100_000, 300, 2) + bench_service(200)
     else:
-        bench_fk(1_000_000, 2000, 3)
-        bench_service(1000)
+        figures = bench_fk(1_000_000, 2000, 3) + bench_service(1000)
+    report = BenchReport("bench_kinematics", "python bench/bench_kinematics.py" + (" --quick" if args.quick else ""),
+                         quick=args.quick)
+    for figure in figures:
+        report.add(figure)
+    report.write()
     return 0
 
 

@@ -41,6 +41,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from bench_report import BenchReport, Figure
 from hiro_msgs_py.ros_isolation import isolate
 
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
@@ -402,6 +403,29 @@ def main(argv: list[str] | None = None) -> int:
     print(f"   model's visual settings: {ours * 1e3:7.2f} ms  = {ours / default:6.1%} of baseline "
           f"(goal <= 11 ms)")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
+
+    report = BenchReport("bench_sim", "python bench/bench_sim.py" + (" --quick" if args.quick else ""),
+                         quick=args.quick)
+    bare_rest = "bare mj_step loop from the keyframe, motors off (same scene, same rounds)"
+    bare_hold = "bare mj_step loop replaying the hold's motor commands (same rounds)"
+    report.add(Figure("sim node DISARMED / bare loop at rest", float(rest_ratio), "ratio", ">= 0.80",
+                      bool(rest_ratio >= 0.8), bare_rest, float(med(rest_bares)),
+                      f"node {med(rest_nodes):.0f} steps/s; medians of {rounds} rounds"))
+    hold_ratio = float(ratio(wrappeds, replays))
+    report.add(Figure("sim node POSITION / bare replay of the hold", hold_ratio, "ratio", ">= 0.80",
+                      bool(hold_ratio >= 0.8), bare_hold, float(replay),
+                      f"node {wrapped:.0f} steps/s; medians of {rounds} rounds"))
+    report.add(Figure("pure core, one tick per call / bare replay", float(ratio(cores, replays)), "ratio",
+                      baseline=bare_hold, baseline_value=float(replay), note=f"core {core:.0f} steps/s"))
+    report.add(Figure("pure core, compiled batches / bare replay", float(ratio(batched, replays)), "ratio",
+                      baseline=bare_hold, baseline_value=float(replay), note=f"batches {med(batched):.0f} steps/s"))
+    report.add(Figure("real-time factor, fast mode, default publishing + camera 15 Hz", float(rtf), "x real time",
+                      ">= 10", bool(rtf >= 10.0), "bare-physics bound (replayed hold x time step)", float(replay * dt)))
+    report.add(Figure("real-time factor, camera rendered inline", float(rtf_inline), "x real time"))
+    report.add(Figure("real-time factor, camera off", float(rtf_nocam), "x real time"))
+    report.add(Figure("camera render 160 x 320, model's visual settings", float(ours * 1e3), "ms", "<= 11",
+                      bool(ours * 1e3 <= 11.0), "MuJoCo default visuals (same camera, same run)", float(default * 1e3)))
+    report.write()
     return 0
 
 

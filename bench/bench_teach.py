@@ -38,6 +38,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_report import BenchReport, Figure
 from hiro_msgs_py.ros_isolation import isolate
 
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
@@ -154,8 +155,9 @@ def recorder_path(root: Path, items) -> tuple[float, float]:  # noqa: ANN001
     return elapsed, write_s
 
 
-def throughput(root: Path, seconds: float, rounds: int) -> None:
-    """Print the recorder's write throughput against a bare rosbags Writer (same run)."""
+def throughput(root: Path, seconds: float, rounds: int) -> Figure:
+    """Print the recorder's write throughput against a bare rosbags Writer (same run); returns
+    the headline ratio as a figure."""
     items = demo_mix(seconds)
     mb = sum(len(d) for _, _, d in items) / 1e6
     print(f"demo mix: {seconds:.0f} s = {len(items)} messages, {mb:.1f} MB; {rounds} rounds "
@@ -186,6 +188,10 @@ def throughput(root: Path, seconds: float, rounds: int) -> None:
           f"session.yaml, fsyncs) vs bare open+close {fixed_b:.0f} ms; whole-episode ratio for "
           f"this {seconds:.0f} s episode: median {whole[len(whole) // 2]:.2f} "
           f"(rounds {', '.join(f'{r:.2f}' for r in whole)})")
+    return Figure("write throughput, recorder / bare rosbags Writer (writes)", float(ratio), "ratio", ">= 0.50",
+                  bool(ratio >= 0.5), "bare rosbags Writer, same messages (msg/s, best round)", float(len(items) / b_w),
+                  f"recorder {len(items) / m_w:.0f} msg/s; median of {rounds} interleaved rounds; "
+                  f"{seconds:.0f} s demo mix")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -525,16 +531,19 @@ def main() -> int:
     if args.counter:
         run_counter()
         return 0
-    # The throughput part takes a few seconds in either mode; a shorter mix (4 s of messages,
-    # ~0.1 s of writing per timing) made --quick measure scheduler noise and per-episode fixed
-    # costs (medians 0.40-0.69 on the same code), so --quick shortens only the live recording.
+    # The throughput part takes a few seconds in either mode: a shorter mix (~0.1 s of writing
+    # per timing) would time scheduler noise and per-episode fixed costs, so --quick shortens
+    # only the live recording.
     seconds = args.seconds or 20.0
     live_seconds = args.live_seconds or (10.0 if args.quick else 60.0)
     root = Path(tempfile.mkdtemp(prefix="bench_teach_"))
+    report = BenchReport("bench_teach", " ".join(["python bench/bench_teach.py", *sys.argv[1:]]),
+                         quick=args.quick)
     try:
         if not args.skip_throughput:
-            throughput(root, seconds, 5)
+            report.add(throughput(root, seconds, 5))
         if args.skip_live:
+            report.write()
             return 0
         print(f"live recording over DDS, {live_seconds:.0f} s ...", flush=True)
         load0 = os.getloadavg()
@@ -561,8 +570,22 @@ def main() -> int:
               f"{load1[1]:.2f} (5 min)")
         print(f"  recorder CPU {res['recorder_cpu'] * 100:.1f} % of a core; bare raw subscriber "
               f"{res['counter_cpu'] * 100:.1f} %; ratio {res['recorder_cpu'] / max(res['counter_cpu'], 1e-9):.2f}")
+        # A best-effort camera (the default test camera) may lose frames in DDS, counted; the
+        # reliable topics must lose nothing.
+        reliable = [t for t in RATES if args.camera_reliable or not t.startswith("/camera/")]
+        lost_reliable = sum(res["published"][t] - res["recorded"][t] for t in reliable)
+        report.add(Figure(f"messages lost on reliable topics, live recording over DDS ({live_seconds:.0f} s)",
+                          float(lost_reliable), "messages", "== 0", lost_reliable == 0,
+                          "messages published on those topics", float(sum(res["published"][t] for t in reliable)),
+                          f"lost in total {lost_total} (best-effort camera included); queue drops "
+                          f"{res['dropped']}; DDS reported {sum(res['dds_lost'].values())}"))
+        report.add(Figure("recorder CPU / bare raw subscriber of the same topics",
+                          float(res["recorder_cpu"] / max(res["counter_cpu"], 1e-9)), "ratio",
+                          baseline="bare raw subscriber (% of a core)", baseline_value=float(res["counter_cpu"] * 100),
+                          note=f"recorder {res['recorder_cpu'] * 100:.1f} % of a core"))
     finally:
         shutil.rmtree(root, ignore_errors=True)
+    report.write()
     return 0
 
 
