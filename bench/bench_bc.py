@@ -271,7 +271,8 @@ def main() -> int:
     report = BenchReport("bench_bc", command, quick=args.quick)
     report.add(Figure(f"inference latency p99 (preprocessing + network), {what} on the other core",
                       p(loaded, 99), "ms", "<= 11", bool(p(loaded, 99) <= 11.0), f"p99 with the {what} stopped (ms)",
-                      p(idle, 99), f"p50 {p(loaded, 50):.2f} ms; {len(loaded)} frames; inference threads {args.threads}"))
+                      p(idle, 99),
+                      f"p50 {p(loaded, 50):.2f} ms; {len(loaded)} frames; inference threads {args.threads}"))
     report.add(Figure("training throughput, real pipeline / synthetic in-memory loop", float(real / base), "ratio",
                       ">= 0.80", bool(real / base >= 0.8), "synthetic in-memory loop (samples/s)", float(base),
                       f"real {real:.1f} samples/s; batch {batch}; {args.train_threads} threads"))
