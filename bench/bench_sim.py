@@ -281,16 +281,17 @@ def node_rate(seconds: float, params: list[str], position: bool,
 
 def render_times(frames: int, default_frames: int) -> tuple[float, float]:
     """Median render time (s) of the model's camera: (model settings, MuJoCo defaults)."""
-    from hiro_sim.model_builder import CAMERA_NAME
+    from hiro_sim.hand_mjcf import CAMERA_NAME
     from hiro_sim.simulation import model_dir
 
     text = (model_dir() / "scene_cup.xml").read_text()
+    includes = {p.name: p.read_bytes() for p in model_dir().glob("hiro_hand_*.xml")}
     default_text = re.sub(r'<quality [^>]*/>', '<quality shadowsize="4096" offsamples="4" />',
                           text) \
                        .replace('castshadow="false"', 'castshadow="true"')
     out = []
     for xml, n in ((text, frames), (default_text, default_frames)):
-        model = mujoco.MjModel.from_xml_string(xml)
+        model = mujoco.MjModel.from_xml_string(xml, includes)
         data = mujoco.MjData(model)
         mujoco.mj_resetDataKeyframe(model, data, 0)
         mujoco.mj_forward(model, data)

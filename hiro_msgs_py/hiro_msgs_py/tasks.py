@@ -1,7 +1,10 @@
 """The paper's tasks and the behaviour-cloning success rates it reports (pure data).
 
 Task names are shared by the simulator (scenes and success detectors), the virtual wearer,
-the recorder's episode metadata, training and the evaluation table.
+the recorder's episode metadata, training and the evaluation table.  ``BC_TASKS`` is the one
+list of the paper's behaviour-cloning tasks; the simulator's task registry
+(``hiro_sim.tasks``, one module per task, the paper's other set-ups too) holds one module for
+each of them.
 """
 
 from __future__ import annotations
@@ -22,17 +25,6 @@ PAPER_BC_SUCCESS: Final[dict[str, float]] = {
 
 PAPER_BC_MEAN_REPORTED: Final[float] = 0.722
 """The mean the paper states.  Its five per-task rates average 0.754; we print both."""
-
-TASK_DESCRIPTIONS: Final[dict[str, str]] = {
-    "foam_grasp": "approach the egg-crate foam piece from 100 mm above, hook it and lift it",
-    "cup": "approach the cup from 100 mm above, grasp and lift it",
-    "wire_ball": "approach the wire ball from 100 mm above, grasp and lift it",
-    "foam_rotate": "starting close to the foam block, rotate it in hand",
-    "faucet": "approach the faucet, grasp its handle and unscrew (rotate) it",
-    "tennis_ball": "grasp a tennis ball",
-    "bottle_lift": "lift a 3 kg bottle with three fingers",
-}
-"""Every simulator task (the five BC tasks plus the paper's other set-ups)."""
 
 APPROACH_HEIGHT_M: Final[float] = 0.100
 """The hand starts 100 mm above the object and descends on the rail (paper, Sec. V-B)."""

@@ -1,7 +1,7 @@
 # Parameter defaults of the `sim` node (hiro_sim.sim_config.SimConfig validates them).
 sim:
   ros__parameters:
-    task: cup                     # one of hiro_sim.task_scenes.TASKS (select_task changes it)
+    task: cup                     # one of hiro_sim.tasks.TASKS (select_task changes it)
     seed: 1                       # object pose randomisation and sensor noise
     time_mode: realtime           # realtime | fast | stepped (sim/step: N control periods)
     real_time_factor: 1.0         # realtime mode: simulated seconds per wall second

@@ -2,7 +2,8 @@
 # The node runs on simulated time (use_sim_time is set to true unless given on the command line).
 wearer:
   ros__parameters:
-    tasks: [foam_grasp, cup, wire_ball, foam_rotate, faucet]   # any of hiro_sim.task_scenes.TASKS
+    # tasks: the default is hiro_msgs_py.tasks.BC_TASKS (the paper's five, in its order);
+    #        override with any of hiro_sim.tasks.TASKS, e.g. -p "tasks:=[cup, faucet]"
     episodes_per_task: 3
     seed: 1                       # episode seeds: seed * 1000 + 100 * task_number + k
     record: true                  # call recorder/start_episode and recorder/stop_episode

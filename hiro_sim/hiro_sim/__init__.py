@@ -1,9 +1,10 @@
 """hiro_sim: a MuJoCo model of the HIRO Hand on its rail, behind the driver's ROS interface.
 
-Pure modules (no rclpy): ``model_builder`` (MJCF generated from hiro_kinematics' hand
-description), ``actuation`` (PWM duty -> wire -> joint torque), ``task_scenes`` (the paper's
-objects and their randomisation), ``success`` (per-task success detectors), ``simulation``
-(the physics core).  ``sim_node`` is the thin ROS glue of the ``sim`` executable.
+Pure modules (no rclpy): ``tasks`` (the registry: one module per task, with its object,
+timing, the wearer's synergy and its success detector), ``objects`` (the task objects'
+geometry and MJCF), ``hand_mjcf`` / ``scene_mjcf`` / ``model_builder`` (the generated model
+files), ``actuation`` (PWM duty -> wire -> joint torque), ``success`` (success detectors),
+``simulation`` (the physics core).  ``sim_node`` is the thin ROS glue of the ``sim`` executable.
 """
 
 import os as _os

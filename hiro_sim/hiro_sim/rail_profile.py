@@ -6,10 +6,10 @@ follows it when it records demonstrations, and the closed-loop policy evaluation
 
 Paper, Sec. V-B: "The HIRO Hand is positioned 100 mm above the object and lowered until the
 object is in contact."  So an episode is, in rail coordinates (``rail`` joint of the scene,
-metres; 0 = the open hand's lowest point on the table top, see ``model_builder.SceneLayout``)::
+metres; 0 = the open hand's lowest point on the table top, see ``scene_layout.SceneLayout``)::
 
     settle   hold the start height  (object height + hiro_msgs_py.tasks.APPROACH_HEIGHT_M,
-             or + task_scenes.CLOSE_START_HEIGHT_M for foam_rotate)
+             or + the task's own start height, e.g. 10 mm for foam_rotate)
     descend  down to the grasp height (the task's ``grasp_gap_m``: how high the open hand's
              lowest point stays above the table when it grips) at the descent speed
     dwell    hold while the fingers close (and, for foam_rotate / faucet, manipulate)
@@ -20,54 +20,25 @@ Variation (seeded, documented, all uniform): every phase duration is scaled by
 ``1 + U(-timing, +timing)``, the descent and lift speeds by ``1 + U(-speed, +speed)``, and the
 grasp height shifted by ``U(-depth_m, +depth_m)`` (never below 0).  The same (task, seed)
 always gives the same profile; ``seed=None`` gives the nominal profile.  Speeds never exceed
-the carriage's ``task_scenes.RAIL_MAX_SPEED_MPS``.
+the carriage's ``rig_setup.RAIL_MAX_SPEED_MPS``.  Each task's nominal timing is its
+``TaskSpec.timing`` (``hiro_sim.tasks``).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
 import numpy.typing as npt
-from hiro_msgs_py.joints import JOINT_STEP_RAD
-from hiro_msgs_py.tasks import CAMERA_RATE_HZ
 
 from hiro_sim.errors import TaskError
-from hiro_sim.task_scenes import RAIL_MAX_SPEED_MPS, RAIL_TRAVEL_M, task_spec
+from hiro_sim.rig_setup import RAIL_MAX_SPEED_MPS, RAIL_TRAVEL_M
+from hiro_sim.tasks import TaskSpec, task_spec
+from hiro_sim.tasks.spec import POLICY_FULL_CURL_S, RailTiming
 
 PHASES: Final[tuple[str, ...]] = ("settle", "descend", "dwell", "lift", "hold")
 """The phases of every profile, in order (a phase may last 0 s)."""
-
-
-@dataclass(frozen=True)
-class RailTiming:
-    """Nominal timing of one task's profile.
-
-    ``settle_s``, ``dwell_s``, ``hold_s``: phase durations, s.  ``descend_speed`` and
-    ``lift_speed``: m/s (<= RAIL_MAX_SPEED_MPS).  ``grasp_gap_m``: the rail target while the
-    fingers close, m (the gap between the open hand's lowest point and the table; the scenes
-    mount the hand beside the object, so the gap is small for every object).
-    ``lift_m``: how far the carriage rises after the dwell (0: no lift).
-    """
-
-    settle_s: float = 0.5
-    descend_speed: float = 0.035
-    grasp_gap_m: float = 0.008
-    dwell_s: float = 2.0
-    lift_m: float = 0.060
-    lift_speed: float = 0.030
-    hold_s: float = 3.0
-
-    def __post_init__(self) -> None:
-        for name in ("settle_s", "dwell_s", "hold_s", "lift_m", "grasp_gap_m"):
-            if not getattr(self, name) >= 0.0:
-                raise TaskError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("descend_speed", "lift_speed"):
-            value = getattr(self, name)
-            if not 0.0 < value <= RAIL_MAX_SPEED_MPS:
-                raise TaskError(f"{name} must be in (0, {RAIL_MAX_SPEED_MPS}] m/s, got {value}")
 
 
 @dataclass(frozen=True)
@@ -82,40 +53,6 @@ class RailVariation:
         if not (0.0 <= self.timing < 1.0 and 0.0 <= self.speed < 1.0 and self.depth_m >= 0.0):
             raise TaskError(f"variation must have 0 <= timing, speed < 1 and depth_m >= 0, "
                             f"got {self}")
-
-
-POLICY_FULL_CURL_S: Final[float] = math.radians(90.0) / (JOINT_STEP_RAD * CAMERA_RATE_HZ)
-"""How long a behaviour-cloning policy needs to curl a joint through 90 degrees, s: one
-``JOINT_STEP_RAD`` step per camera frame (6 s at 1 degree and 15 Hz)."""
-
-HOOK_DWELL_S: Final[float] = 1.25 * POLICY_FULL_CURL_S + 1.0
-"""Rail dwell of the hook tasks (cup, wire ball, foam; ``wearer.HOOK_TASKS``), s: long enough
-for a behaviour-cloning policy to curl the hook fully (POLICY_FULL_CURL_S, with the wearer's
-own timing variation on top) and settle 1 s; a shorter dwell lifts a half-hooked mug."""
-
-TASK_TIMING: Final[dict[str, RailTiming]] = {
-    # The egg-crate foam (80 mm tall): 4 mm up, all four fingers (13-67 mm above the hand's
-    # lowest point) hook its lip, and curl as slowly as around the mug's handle.
-    "foam_grasp": RailTiming(grasp_gap_m=0.004, dwell_s=HOOK_DWELL_S),
-    "cup": RailTiming(grasp_gap_m=0.020, dwell_s=HOOK_DWELL_S),
-    # The hand comes down to the table (the middle and ring fingers at the ball's equator)
-    # and hooks the nearest wire as slowly as the mug's handle.
-    "wire_ball": RailTiming(grasp_gap_m=0.0, dwell_s=HOOK_DWELL_S),
-    # Starts 10 mm above the foam; descends onto it, rotates it during a long dwell, no lift.
-    # The hand comes down to the table (gap 0): the little and ring fingers at the block's
-    # lower and upper half, the middle finger at its top edge.
-    "foam_rotate": RailTiming(settle_s=0.3, descend_speed=0.02, grasp_gap_m=0.0, dwell_s=6.0,
-                              lift_m=0.0, hold_s=1.0),
-    # Down until the little finger is at the cross handle's levers (89 mm: the lever centre
-    # 102 mm above the table minus the little finger's 13 mm above the hand's lowest point);
-    # unscrew during the dwell (regrasp strokes), no lift.
-    "faucet": RailTiming(grasp_gap_m=0.089, dwell_s=8.0, lift_m=0.0, hold_s=1.0),
-    "tennis_ball": RailTiming(dwell_s=2.0),
-    # 3 kg: close slowly and firmly, lift slowly.
-    "bottle_lift": RailTiming(grasp_gap_m=0.015, dwell_s=3.0, lift_m=0.040,
-                              lift_speed=0.015),
-}
-"""Nominal timing per simulator task (every task of task_scenes.TASKS)."""
 
 
 @dataclass(frozen=True)
@@ -181,13 +118,12 @@ def make_rail_profile(task: str, seed: int | None = None, *,
                       variation: RailVariation | None = None) -> RailProfile:
     """The rail profile of ``task`` for ``seed`` (None: nominal, no variation).
 
-    Start height = object height + the task's start height (task_scenes); grasp height =
-    the task's ``grasp_gap_m`` (varied), within [0, start height].
+    Start height = object height + the task's start height; grasp height = the task's
+    ``grasp_gap_m`` (its ``TaskSpec.timing`` unless ``timing`` is given, varied), within
+    [0, start height].
     """
     spec = task_spec(task)
-    base = timing or TASK_TIMING.get(spec.name)
-    if base is None:
-        raise TaskError(f"no rail timing for task {spec.name!r}; known: {sorted(TASK_TIMING)}")
+    base = timing or spec.timing
     var = variation or RailVariation()
     if seed is None:
         scale = np.ones(4)
@@ -223,13 +159,17 @@ def _task_key(name: str) -> int:
     return sum((i + 1) * ord(c) for i, c in enumerate(name))
 
 
-def latest_dwell_start(task: str, variation: RailVariation | None = None) -> float:
+def latest_dwell_start(task: str | TaskSpec, variation: RailVariation | None = None) -> float:
     """The latest time (s since the episode start) any seed's profile of ``task`` reaches the
     grasp height: slowest settle and descent within ``variation``, deepest grasp height."""
-    spec = task_spec(task)
-    base = TASK_TIMING[spec.name]
+    spec = task_spec(task) if isinstance(task, str) else task
+    base = spec.timing
     var = variation or RailVariation()
     start = spec.obj.height + spec.start_height
     grasp = max(0.0, base.grasp_gap_m - var.depth_m)
     v_down = min(base.descend_speed * (1.0 - var.speed), RAIL_MAX_SPEED_MPS)
     return base.settle_s * (1.0 + var.timing) + (start - grasp) / v_down
+
+
+__all__ = ["PHASES", "POLICY_FULL_CURL_S", "RailProfile", "RailTiming", "RailVariation",
+           "latest_dwell_start", "make_rail_profile"]

@@ -11,7 +11,7 @@ from hiro_driver.driver_config import DriverConfig, controller_config_from
 from hiro_driver.errors import ConfigError
 
 from hiro_sim.errors import SimConfigError
-from hiro_sim.task_scenes import TASKS
+from hiro_sim.tasks import TASKS
 
 TIME_MODES: Final[tuple[str, ...]] = ("realtime", "fast", "stepped")
 """``realtime``: simulated time follows the wall clock (times ``real_time_factor``);

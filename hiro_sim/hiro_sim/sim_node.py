@@ -59,7 +59,7 @@ from hiro_interfaces.msg import JointStep
 from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
 from hiro_msgs_py import topics
 from hiro_sim.errors import SimError
-from hiro_sim.model_builder import CAMERA_FOVY_DEG
+from hiro_sim.hand_mjcf import CAMERA_FOVY_DEG
 from hiro_sim.sim_config import SimConfig
 from hiro_sim.sim_runner import BATCH_MAX_TICKS, HandSimRunner
 from hiro_sim.simulation import CameraThread, Simulation

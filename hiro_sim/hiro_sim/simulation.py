@@ -35,21 +35,12 @@ from hiro_msgs_py.topics import PALM_FRAME, RAIL_JOINT_NAME  # noqa: E402
 
 from hiro_sim.actuation import MOTOR_NAMES, MotorCommands  # noqa: E402
 from hiro_sim.errors import ModelLoadError, SimConfigError  # noqa: E402
-from hiro_sim.model_builder import (  # noqa: E402
-    CAMERA_NAME,
-    FINGERTIP_SITE,
-    GLOVE_GROUP,
-    source_model_dir,
-)
+from hiro_sim.hand_mjcf import CAMERA_NAME, FINGERTIP_SITE, GLOVE_GROUP  # noqa: E402
+from hiro_sim.model_builder import source_model_dir  # noqa: E402
+from hiro_sim.objects import ObjectPose, sample_pose  # noqa: E402
+from hiro_sim.rig_setup import RAIL_MAX_SPEED_MPS, RAIL_TRAVEL_M  # noqa: E402
 from hiro_sim.success import DetectorStatus, ObjectObservation  # noqa: E402
-from hiro_sim.task_scenes import (  # noqa: E402
-    RAIL_MAX_SPEED_MPS,
-    RAIL_TRAVEL_M,
-    ObjectPose,
-    TaskSpec,
-    sample_pose,
-    task_spec,
-)
+from hiro_sim.tasks import TaskSpec, task_spec  # noqa: E402
 
 DETECTOR_PERIOD_S = 0.01
 """The success detector samples the object every 10 ms of simulated time (cheap enough for
@@ -144,7 +135,7 @@ class Simulation:
         self._camera = self._id("camera", CAMERA_NAME)
         obj = spec.obj
         self._object_body = self._id("body", obj.name)
-        if obj.shape == "faucet":
+        if obj.geometry.hinged:
             hinge = self._id("joint", f"{obj.name}_handle")
             self._hinge_qpos: int | None = int(m.jnt_qposadr[hinge])
             self._free_qpos: int | None = None

@@ -216,7 +216,7 @@ class JointAngleDetector(_RowDetector):
 
     The turn is measured from the hinge angle ``baseline_after_s`` seconds after the reset
     (the faucet's: when the rail has brought the hand down to the handle, see
-    ``task_scenes``), so whatever the descent does to the handle does not count: only the
+    ``hiro_sim.tasks.faucet``), so whatever the descent does to the handle does not count: only the
     fingers' manipulation at the grasp height does.  Success latches.
     """
 

@@ -13,7 +13,7 @@ observed pose, the way a person would:
   measured angle lags its target by more than ``contact_lag_rad`` is blocked by the object, so
   the wearer stops advancing it and only squeezes ``squeeze_rad`` beyond where it stopped
   (contact is felt, not scripted);
-* **manipulate** (``TASK_SWEEPS``; foam_rotate: middle, ring and little push the block's
+* **manipulate** (the task's ``TaskSpec.sweep``; foam_rotate: middle, ring and little push the block's
   near end away in repeated strokes so it turns about the vertical; faucet: the little finger's
   regrasp strokes (curl, raise, uncurl beyond a lever, extend) push the cross handle round in
   the unscrewing direction);
@@ -41,112 +41,9 @@ import numpy.typing as npt
 from hiro_kinematics.hand_model import HandModel, load_hand_model
 from hiro_msgs_py.joints import JOINT_INDEX, NUM_FINGERS, NUM_JOINTS
 
-from hiro_sim.errors import SimConfigError, TaskError
-from hiro_sim.rail_profile import POLICY_FULL_CURL_S, RailProfile, make_rail_profile
-from hiro_sim.task_scenes import TASKS
-
-
-def _shape(**fingers: tuple[float, float, float]) -> np.ndarray:
-    """A hand shape from per-finger ``(roll, pitch, pip)`` in DEGREES -> ``(15,)`` radians."""
-    q = np.zeros(NUM_JOINTS)
-    for finger, (roll, pitch, pip) in fingers.items():
-        base = JOINT_INDEX[f"{finger}_mcp_roll"]
-        q[base: base + 3] = np.radians((roll, pitch, pip))
-    return q
-
-
-@dataclass(frozen=True)
-class Synergy:
-    """A task's grasp in joint space: ``open`` (approach pre-shape) and ``close`` (the grasp the
-    wearer closes toward), each ``(15,)`` rad, canonical order."""
-
-    open: np.ndarray
-    close: np.ndarray
-
-    def __post_init__(self) -> None:
-        for name in ("open", "close"):
-            arr = np.asarray(getattr(self, name), dtype=np.float64)
-            if arr.shape != (NUM_JOINTS,) or not np.all(np.isfinite(arr)):
-                raise SimConfigError(f"synergy {name} must be 15 finite angles, got {arr}")
-
-
-_WRAP = dict(thumb=(0, 55, 50), index=(0, 60, 75), middle=(0, 60, 75), ring=(0, 60, 75),
-             little=(0, 60, 75))
-_HOOK = _shape(thumb=(0, 0, 0), index=(0, 0, 90), middle=(0, 0, 90), ring=(0, 0, 90),
-               little=(0, 0, 90))
-"""The hook (cup, wire ball, foam): MCP pitch 0, PIP fully curled (the coupled DIP follows)."""
-_OPEN = dict(thumb=(0, 10, 5), index=(0, 5, 5), middle=(0, 5, 5), ring=(0, 5, 5), little=(0, 5, 5))
-
-TASK_SYNERGIES: Final[dict[str, Synergy]] = {
-    # The egg-crate foam: the four fingers hook its lip like the mug's handle.
-    "foam_grasp": Synergy(np.zeros(NUM_JOINTS), _HOOK),
-    # The mug: the four fingers hook its handle (MCP pitch ~0, PIP fully curled, the coupled
-    # DIP follows), the thumb stays out of the way -- the grasp scripted_grasp.py also uses.
-    "cup": Synergy(np.zeros(NUM_JOINTS), _HOOK),
-    # The wire ball: the four fingers hook its nearest wire like the mug's handle.
-    "wire_ball": Synergy(np.zeros(NUM_JOINTS), _HOOK),
-    "tennis_ball": Synergy(_shape(**_OPEN), _shape(**{**_WRAP, "thumb": (10, 65, 50)})),
-    # Three fingers (thumb, index, middle) for the 3 kg bottle, as in the paper's Fig. 6b.
-    "bottle_lift": Synergy(_shape(**_OPEN),
-                           _shape(thumb=(0, 60, 55), index=(0, 70, 80), middle=(0, 70, 80))),
-    # foam_rotate and faucet: the hand stays open; the sweeping fingers do the work (see
-    # TASK_SWEEPS).
-    "foam_rotate": Synergy(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)),
-    "faucet": Synergy(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)),
-}
-"""The grasp synergy of every simulator task."""
-
-HOOK_CURL_S: Final[float] = 0.8 * POLICY_FULL_CURL_S
-"""How long the wearer takes to curl a hook (``HOOK_TASKS``) from open to 90 degrees, s, at a
-constant speed (see ``VirtualWearer.closure``): just faster than a behaviour-cloning policy can
-follow (``rail_profile.POLICY_FULL_CURL_S``, one 1-degree step per camera frame), even at the
-slowest seeded timing (x1.15), so every frame of the curl is labelled a step.  Measured: with a
-2.5 s minimum-jerk curl the trained policy lifted the mug half-curled and lost it (it had seen
-the half-curled hook in only a few frames); with a 6 s minimum-jerk curl the slow start gave the
-arrival frames (hand at the grasp height, fingers still open) mostly "no step" labels, and a
-policy trained on them never started curling (0 steps in 2 episodes)."""
-
-
-@dataclass(frozen=True)
-class Sweep:
-    """A task's manipulation: regrasp-and-sweep strokes of some fingers during the dwell.
-
-    Each of ``cycles`` strokes takes ``fingers`` from their grasp pose through ``keyframes``
-    (each ``(roll, pitch, pip)`` in DEGREES, the same for every sweeping finger) and back to
-    the grasp pose, one minimum-jerk segment per keyframe; the other fingers keep the grasp.
-    A stroke that pushes (a lever, the foam's end) and a return that lifts the finger off the
-    object or curls it out of the way make a ratchet that turns the object one way.
-    """
-
-    fingers: tuple[str, ...]
-    keyframes: tuple[tuple[float, float, float], ...]
-    cycles: int = 3
-
-    def __post_init__(self) -> None:
-        if not self.fingers or not self.keyframes or self.cycles < 1:
-            raise SimConfigError(f"a sweep needs fingers, keyframes and cycles >= 1, got {self}")
-        for f in self.fingers:
-            if f"{f}_mcp_roll" not in JOINT_INDEX:
-                raise SimConfigError(f"unknown finger {f!r} in {self}")
-        for k in self.keyframes:
-            if len(k) != 3 or not all(math.isfinite(v) for v in k):
-                raise SimConfigError(f"sweep keyframes must be (roll, pitch, pip) degrees, got {k}")
-
-
-TASK_SWEEPS: Final[dict[str, Sweep]] = {
-    # Middle, ring and little (the hand rests on the table beside the block, whose near end
-    # lies along the fingers and far end beyond the fingertips) push the near end away: the
-    # block turns about the vertical, its far end swinging past the fingertips into free
-    # space (so it stays turned when the fingers let go); six flex-and-return strokes.
-    "foam_rotate": Sweep(("middle", "ring", "little"), ((0.0, 90.0, 45.0),), cycles=6),
-    # The little finger (at the levers' height) strokes the cross handle round from the far
-    # side: curl (PIP), raise the curled finger (MCP), uncurl beyond a lever (PIP), then the
-    # push: extend the MCP so the finger's back sweeps that lever toward the wrist, which
-    # turns the handle the unscrewing way (+z).  Curled, the finger passes inside the levers.
-    "faucet": Sweep(("little",), ((0.0, 0.0, 90.0), (0.0, 90.0, 90.0), (0.0, 90.0, 0.0)),
-                    cycles=4),
-}
-"""The manipulation of every task that has one (the others only grasp and lift)."""
+from hiro_sim.errors import SimConfigError
+from hiro_sim.rail_profile import RailProfile, make_rail_profile
+from hiro_sim.tasks import task_spec
 
 GLOVE_LAG_S: Final[float] = 0.035
 """How far (in time) the glove's finger trails a moving target in free air, s: the simulator's
@@ -156,24 +53,9 @@ STOPPED_FRACTION: Final[float] = 0.3
 """A lagging joint is felt as blocked only while it moves slower than this fraction of the
 planned speed (it has stopped against the object)."""
 
-HOOK_TASKS: Final[frozenset[str]] = frozenset({"cup", "wire_ball", "foam_grasp"})
-"""Tasks whose grasp is a hook closed to the joint limits whatever is felt (the mug's handle,
-the wire ball's nearest wire and the egg-crate foam's lip lie inside the curled fingers): the
-glove's force limit (the motors' 0.784 N*m) bounds the squeeze, so the wearer does not stop on
-contact."""
-
-TASK_CLOSE_S: Final[dict[str, float]] = {"bottle_lift": 2.0,
-                                         **{task: HOOK_CURL_S for task in sorted(HOOK_TASKS)}}
-"""Tasks the wearer closes more slowly than ``WearerConfig.close_s``: every hook in
-``HOOK_CURL_S`` (a fast sweep also pushes the mug away), the 3 kg bottle in 2 s."""
-
 MAX_READING_AGE_S: Final[float] = 0.1
 """A joint reading older than this (s of episode time; a starved node on a loaded machine, a
 sim far faster than real time) is not used to feel contact: the wearer keeps to the plan."""
-
-MANIPULATION: Final[dict[str, str]] = {"foam_rotate": "rotating", "faucet": "unscrewing"}
-"""Tasks with a manipulation (regrasp-and-sweep cycles) during the dwell, and its phase name."""
-
 
 @dataclass(frozen=True)
 class WearerConfig:
@@ -185,7 +67,7 @@ class WearerConfig:
     stiffness turns it into grip torque).  ``timing_jitter`` / ``amplitude_jitter``: relative
     half-widths; ``finger_lag_s``: max start lag of a finger, s.  ``roll_per_m``: MCP roll lean
     per metre of lateral object offset, rad/m.  The manipulation strokes are the task's
-    ``TASK_SWEEPS`` entry, scaled like the grasp amplitude.
+    ``TaskSpec.sweep``, scaled like the grasp amplitude.
     """
 
     close_s: float = 1.2
@@ -249,8 +131,7 @@ class VirtualWearer:
 
     def __init__(self, task: str, seed: int | None = 0, offset: ObjectOffset | None = None,
                  config: WearerConfig | None = None, hand: HandModel | None = None) -> None:
-        if task not in TASKS:
-            raise TaskError(f"unknown task {task!r}; known tasks: {sorted(TASKS)}")
+        self.spec = task_spec(task)
         self.task = task
         self.seed = seed
         self.offset = offset or ObjectOffset()
@@ -259,7 +140,7 @@ class VirtualWearer:
         self.lower, self.upper = hand.lower_limits, hand.upper_limits
         self.rail: RailProfile = make_rail_profile(task, seed)
         cfg = self.config
-        synergy = TASK_SYNERGIES[task]
+        synergy = self.spec.synergy
         if seed is None:
             close_scale, lags, amp = 1.0, np.zeros(NUM_FINGERS), np.ones(NUM_JOINTS)
             self.amplitude_scale = 1.0
@@ -269,7 +150,7 @@ class VirtualWearer:
             lags = rng.uniform(0.0, cfg.finger_lag_s, NUM_FINGERS)
             amp = 1.0 + rng.uniform(-cfg.amplitude_jitter, cfg.amplitude_jitter, NUM_JOINTS)
         self.amplitude_scale = float(np.mean(amp))
-        self.close_s = TASK_CLOSE_S.get(task, cfg.close_s) * close_scale
+        self.close_s = (self.spec.close_s or cfg.close_s) * close_scale
         self.finger_lags = np.repeat(lags, 3)  # (15,) per joint
         lean = float(np.clip(cfg.roll_per_m * self.offset.lateral, -0.15, 0.15))
         roll = np.zeros(NUM_JOINTS)
@@ -296,9 +177,9 @@ class VirtualWearer:
     # ------------------------------------------------------------------ open-loop plan
     def closure(self, t: float) -> np.ndarray:
         """``(15,)`` closing fraction in [0, 1] of each joint at ``t``: minimum-jerk, except
-        for the hooks (HOOK_TASKS), curled at a constant speed (see HOOK_CURL_S)."""
+        for the hooks (``TaskSpec.hook``), curled at a constant speed (``tasks.hook``)."""
         x = (t - self.close_start - self.finger_lags) / self.close_s
-        return np.clip(x, 0.0, 1.0) if self.task in HOOK_TASKS else _smooth(x)
+        return np.clip(x, 0.0, 1.0) if self.spec.hook else _smooth(x)
 
     def planned_targets(self, t: float) -> np.ndarray:
         """``(15,)`` rad: the wearer's plan at ``t`` when nothing blocks the fingers."""
@@ -309,7 +190,7 @@ class VirtualWearer:
     def _manipulation(self, t: float, grasp: np.ndarray) -> np.ndarray:
         """The grasp ``(15,)`` rad with the sweeping fingers moved along the task's sweep at
         ``t`` (unchanged outside the dwell's manipulation window)."""
-        sweep = TASK_SWEEPS.get(self.task)
+        sweep = self.spec.sweep
         if sweep is None:
             return grasp
         start = self.close_start + self.close_s + self.config.finger_lag_s
@@ -348,7 +229,7 @@ class VirtualWearer:
         plan = self.planned_targets(t)
         closing = self.closure(t) > 0.0
         tm = t if measured_t is None else min(float(measured_t), t)
-        feels = self.task not in MANIPULATION and self.task not in HOOK_TASKS
+        feels = self.spec.sweep is None and not self.spec.hook
         if measured is not None and feels and t - tm <= MAX_READING_AGE_S:
             q = np.asarray(measured, dtype=np.float64).reshape(NUM_JOINTS)
             plan_m = self.planned_targets(tm)
@@ -391,9 +272,9 @@ class VirtualWearer:
         if rail_phase in ("settle", "descend"):
             return "approaching"
         if rail_phase == "dwell":
-            kind = MANIPULATION.get(self.task)
-            if kind is not None and t > self.close_start + self.close_s:
-                return kind
+            sweep = self.spec.sweep
+            if sweep is not None and t > self.close_start + self.close_s:
+                return sweep.phase
             return "grasping"
         return "lifting" if rail_phase == "lift" else "holding"
 
@@ -403,8 +284,7 @@ def offset_from_world(task: str, observed_xyz: npt.ArrayLike, observed_yaw: floa
     """The wearer's view of the object: world offset from its nominal place, expressed in the
     hand's terms.  ``palm_rotation``: ``(3, 3)`` palm frame in world (columns = palm axes);
     palm +y is the thumb side, +x the fingers' direction."""
-    if task not in TASKS:
-        raise TaskError(f"unknown task {task!r}; known tasks: {sorted(TASKS)}")
+    task_spec(task)  # TaskError for an unknown task
     delta = np.asarray(observed_xyz, dtype=np.float64) - np.asarray(nominal_xyz, dtype=np.float64)
     rot = np.asarray(palm_rotation, dtype=np.float64).reshape(3, 3)
     in_palm = rot.T @ delta
@@ -418,8 +298,8 @@ def yaw_of(quat_wxyz: npt.ArrayLike) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-__all__ = ["MANIPULATION", "TASK_SWEEPS", "TASK_SYNERGIES", "ObjectOffset", "Sweep", "Synergy",
-           "VirtualWearer", "WearerCommand", "WearerConfig", "offset_from_world", "yaw_of"]
+__all__ = ["EpisodeResult", "ObjectOffset", "PlannedEpisode", "VirtualWearer", "WearerCommand",
+           "WearerConfig", "episode_plan", "offset_from_world", "run_episode", "yaw_of"]
 
 
 @dataclass(frozen=True)
@@ -495,9 +375,8 @@ def episode_plan(tasks: list[str] | tuple[str, ...], episodes_per_task: int,
                  seed: int) -> list[PlannedEpisode]:
     """Every (task, episode) in order with its seed: ``seed * 1000 + 100 * task_number + k``
     (never 0, which ``select_task`` reads as 'draw one')."""
-    unknown = [t for t in tasks if t not in TASKS]
-    if unknown:
-        raise TaskError(f"unknown tasks {unknown}; known tasks: {sorted(TASKS)}")
+    for task in tasks:
+        task_spec(task)  # TaskError for an unknown task
     if episodes_per_task < 1:
         raise SimConfigError(f"episodes_per_task must be >= 1, got {episodes_per_task}")
     if seed < 0:

@@ -37,6 +37,7 @@ from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_array
 from hiro_msgs_py.errors import HiroError
 from hiro_msgs_py.node_utils import declare_config
 from hiro_msgs_py.qos import COMMAND_QOS, STATE_QOS, to_rclpy
+from hiro_msgs_py.tasks import BC_TASKS
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -46,8 +47,8 @@ from std_msgs.msg import Float64
 from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode, StartEpisode, StopEpisode
 from hiro_msgs_py import topics
 from hiro_sim.errors import SimConfigError
-from hiro_sim.model_builder import PALM_MOUNT_ROT, SceneLayout
-from hiro_sim.task_scenes import TASKS, task_spec
+from hiro_sim.scene_layout import PALM_MOUNT_ROT, SceneLayout
+from hiro_sim.tasks import TASKS, task_spec
 from hiro_sim.wearer import PlannedEpisode, VirtualWearer, episode_plan, offset_from_world, yaw_of
 
 TEACH = SetMode.Request.MODE_TEACH
@@ -62,8 +63,7 @@ GRACE_S = 0.5
 class WearerNodeConfig:
     """Parameters of the ``wearer`` node (defaults in ``config/wearer.yaml``)."""
 
-    tasks: list[str] = field(default_factory=lambda: ["foam_grasp", "cup", "wire_ball",
-                                                      "foam_rotate", "faucet"])
+    tasks: list[str] = field(default_factory=lambda: list(BC_TASKS))
     episodes_per_task: int = 3
     seed: int = 1
     record: bool = True
@@ -284,10 +284,7 @@ class WearerNode(Node):
         assert self._pose is not None
         layout = SceneLayout.for_task(self._hand, task_spec(e.task))
         _, xyz, yaw = self._pose
-        nominal = np.asarray(layout.object_pos, dtype=np.float64)
-        obj = task_spec(e.task).obj
-        if obj.shape == "faucet":  # task/object_pose is the handle, on top of the base
-            nominal = nominal + (0.0, 0.0, 2.0 * obj.size[3])
+        nominal = np.asarray(layout.tracked_pos, dtype=np.float64)
         offset = offset_from_world(e.task, xyz, yaw, nominal, PALM_MOUNT_ROT)
         self._wearer = VirtualWearer(e.task, e.seed, offset, hand=self._hand)
         self._t0_ns = self._now_ns()

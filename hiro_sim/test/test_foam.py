@@ -1,4 +1,4 @@
-"""The egg-crate foam of foam_grasp: its profile (task_scenes.EggCrate), the generated model's
+"""The egg-crate foam of foam_grasp: its profile (objects.EggCrate), the generated model's
 geoms against that one source of its sizes, its contacts, and the wearer's hook lifting it."""
 
 from __future__ import annotations
@@ -9,15 +9,21 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES
 from hiro_sim.errors import TaskError
-from hiro_sim.rail_profile import HOOK_DWELL_S, TASK_TIMING, make_rail_profile
+from hiro_sim.hand_mjcf import SimPhysics
+from hiro_sim.objects import Box, ObjectSpec
+from hiro_sim.rail_profile import make_rail_profile
+from hiro_sim.rig_setup import TABLE_TOP_Z
+from hiro_sim.scene_layout import PALM_MOUNT_ROT, SceneLayout, grasp_point
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation, load_model
-from hiro_sim.task_scenes import FOAM, FOAM_CRATE, FOAM_ROTATE, TASKS, EggCrate, ObjectSpec
-from hiro_sim.wearer import HOOK_CURL_S, HOOK_TASKS, TASK_CLOSE_S, VirtualWearer, run_episode
-
-from hiro_sim import model_builder as mb
+from hiro_sim.tasks import TASKS
+from hiro_sim.tasks.foam_grasp import FOAM, FOAM_CRATE
+from hiro_sim.tasks.foam_rotate import FOAM_ROTATE
+from hiro_sim.tasks.hook import HOOK_CURL_S, HOOK_DWELL_S, HOOK_SYNERGY
+from hiro_sim.wearer import VirtualWearer, run_episode
 
 
 def test_egg_crate_profile_counts_and_cut_edges() -> None:
@@ -66,7 +72,8 @@ def test_model_foam_geoms_match_the_spec() -> None:
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     mujoco.mj_forward(model, data)
-    crate = EggCrate(*FOAM.size)
+    crate = FOAM_CRATE
+    assert FOAM.geometry is FOAM_CRATE
     body = model.body("foam").id
     geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body]
     names = [model.geom(g).name for g in geoms]
@@ -91,12 +98,12 @@ def test_model_foam_geoms_match_the_spec() -> None:
         crate.length / 2 - crate.lip, abs=1e-6)
     assert model.body_mass[body] == pytest.approx(FOAM.mass, rel=1e-6)
     # resting on the table, the hooked end where offset_xy puts it
-    layout = mb.SceneLayout.for_task(mb.load_hand_model(), TASKS["foam_grasp"])
-    grasp = mb.PALM_MOUNT_ROT @ mb.grasp_point(mb.load_hand_model(), crate.base / 2)
+    layout = SceneLayout.for_task(load_hand_model(), TASKS["foam_grasp"])
+    grasp = PALM_MOUNT_ROT @ grasp_point(load_hand_model(), crate.base / 2)
     end = data.xpos[body] + data.xmat[body].reshape(3, 3) @ (crate.length / 2, 0, 0)
     assert np.allclose(end[:2], grasp[:2] + np.asarray(FOAM.offset_xy), atol=1e-9)
     assert data.xpos[body][2] == pytest.approx(layout.object_pos[2])
-    assert lo[2] + data.xpos[body][2] == pytest.approx(mb.TABLE_TOP_Z, abs=1e-9)
+    assert lo[2] + data.xpos[body][2] == pytest.approx(TABLE_TOP_Z, abs=1e-9)
 
 
 def test_foam_friction_pairs_cover_every_foam_and_finger_geom() -> None:
@@ -109,33 +116,35 @@ def test_foam_friction_pairs_cover_every_foam_and_finger_geom() -> None:
     assert pairs == {frozenset((f, h)) for f in foam for h in fingers}
     assert np.allclose(model.pair_solref, FOAM.solref)
     assert np.allclose(model.pair_solreffriction, FOAM.solref_friction)
-    assert np.allclose(model.pair_friction[:, :2], max(FOAM.friction, mb.SimPhysics().finger_friction))
+    assert np.allclose(model.pair_friction[:, :2], max(FOAM.friction, SimPhysics().finger_friction))
     for other in ("cup", "wire_ball", "foam_rotate", "faucet"):
         assert load_model(f"scene_{other}.xml").npair == 0
 
 
 def test_foam_rotate_keeps_its_own_block() -> None:
     """foam_rotate's object is still the 80 x 50 x 50 mm, 30 g block it succeeded with."""
-    assert FOAM_ROTATE == ObjectSpec("foam", "box", (0.040, 0.025, 0.025), 0.030,
+    assert FOAM_ROTATE == ObjectSpec("foam", Box(0.040, 0.025, 0.025), 0.030,
                                      (0.93, 0.85, 0.55, 1.0), friction=1.2, solref=(0.02, 1.0),
-                                     offset_xy=(0.055, -0.005), jitter_xy=0.005,
+                                     material="foam", offset_xy=(0.055, -0.005), jitter_xy=0.005,
                                      jitter_yaw=math.radians(15.0))
     model = load_model("scene_foam_rotate.xml")
-    assert np.allclose(model.geom_size[model.geom("foam_geom").id], FOAM_ROTATE.size)
+    assert np.allclose(model.geom_size[model.geom("foam_geom").id], (0.040, 0.025, 0.025))
 
 
 def test_foam_is_a_hook_task_timed_like_the_mug() -> None:
     """One source for the hook figures: the foam curls in HOOK_CURL_S at constant speed and
     dwells HOOK_DWELL_S, like the cup and the wire ball."""
-    assert "foam_grasp" in HOOK_TASKS
-    for task in HOOK_TASKS:
-        assert TASK_CLOSE_S[task] == HOOK_CURL_S
-        assert TASK_TIMING[task].dwell_s == HOOK_DWELL_S
+    hooks = {name for name, spec in TASKS.items() if spec.hook}
+    assert hooks == {"foam_grasp", "cup", "wire_ball"}
+    for task in hooks:
+        assert TASKS[task].close_s == HOOK_CURL_S
+        assert TASKS[task].timing.dwell_s == HOOK_DWELL_S
+        assert TASKS[task].synergy is HOOK_SYNERGY
     w = VirtualWearer("foam_grasp", None)
     t = np.linspace(w.close_start + 0.5, w.close_start + w.close_s - 0.5, 20)
     pip = np.array([w.planned_targets(float(x))[8] for x in t])  # middle PIP
     assert np.allclose(np.diff(pip), np.diff(pip)[0])  # constant speed
-    assert make_rail_profile("foam_grasp", None).grasp_height == TASK_TIMING["foam_grasp"].grasp_gap_m
+    assert make_rail_profile("foam_grasp", None).grasp_height == TASKS["foam_grasp"].timing.grasp_gap_m
 
 
 @pytest.mark.parametrize("seed", [1, 2])

@@ -12,8 +12,18 @@ from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, FINGERS_WITH_DIP, JOINT_INDEX, JOINT_NAMES
 from hiro_sim.actuation import MOTOR_NAMES, RATED_TORQUE_NM, joint_torques, mix_duties
+from hiro_sim.coupling_fit import coupling_fit
+from hiro_sim.hand_mjcf import (
+    FINGERTIP_SITE,
+    GLOVE_GROUP,
+    HAND_ACTUATION_FILE,
+    HAND_BODY_FILE,
+    SimPhysics,
+    build_hand_xml,
+)
+from hiro_sim.scene_mjcf import build_scene_xml
 from hiro_sim.simulation import load_model, warning_counts
-from hiro_sim.task_scenes import TASKS
+from hiro_sim.tasks import TASKS
 
 from hiro_sim import model_builder as mb
 
@@ -31,6 +41,31 @@ def test_check_mode_reports_stale_files(tmp_path) -> None:
     assert mb.main(["--out", str(tmp_path), "--check"]) == 0
     (tmp_path / "scene_cup.xml").write_text("<mujoco/>")
     assert mb.stale_files(tmp_path) == ["scene_cup.xml"]
+
+
+def _arrays(model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    return {name: value for name in dir(model) if not name.startswith("_")
+            and isinstance(value := getattr(model, name), np.ndarray)}
+
+
+@pytest.mark.parametrize("task", [None, *TASKS])
+def test_the_files_include_the_one_hand_and_compile_to_the_inline_model(task: str | None) -> None:
+    """hiro_hand.xml and every scene <include> the hand's two fragments instead of writing the
+    hand again, and compile to exactly the model of the self-contained (inline) text."""
+    if task is None:
+        name, inline = "hiro_hand.xml", build_hand_xml(HAND)
+    else:
+        name, inline = f"scene_{task}.xml", build_scene_xml(task, HAND, include=False)
+    text = (mb.source_model_dir() / name).read_text()
+    assert f'<include file="{HAND_BODY_FILE}" />' in text
+    assert f'<include file="{HAND_ACTUATION_FILE}" />' in text
+    assert "_mcp_roll" not in text and "_glove" not in text  # no joint or actuator of the hand
+    assert '<key name="home"' in text
+    included = _arrays(load_model(name))
+    expected = _arrays(mujoco.MjModel.from_xml_string(inline))
+    assert included.keys() == expected.keys()
+    differing = [k for k in expected if not np.array_equal(included[k], expected[k])]
+    assert differing == []
 
 
 @pytest.mark.parametrize("file_name", ["hiro_hand.xml", *[f"scene_{t}.xml" for t in TASKS]])
@@ -74,7 +109,7 @@ def test_fingertips_match_hiro_kinematics_fk(dip: str, tol_m: float) -> None:
     """MuJoCo fingertip sites vs hiro_kinematics.fk in the palm frame, 200 random poses."""
     model = load_model("hiro_hand.xml")
     data = mujoco.MjData(model)
-    tips = [model.site(mb.FINGERTIP_SITE.format(finger=f)).id for f in FINGER_NAMES]
+    tips = [model.site(FINGERTIP_SITE.format(finger=f)).id for f in FINGER_NAMES]
     configs = _random_configs(200)
     expected = fingertip_positions(HAND, configs)
     worst = 0.0
@@ -104,7 +139,7 @@ def test_coupling_polynomial_error_is_small_and_measured() -> None:
         if finger.coupling is None:
             continue
         pip = finger.limits[2]
-        fit = mb.coupling_fit(finger.coupling, pip.lower, pip.upper)
+        fit = coupling_fit(finger.coupling, pip.lower, pip.upper)
         assert fit.coefs[0] == 0.0  # lambda(0) = 0 exactly
         assert fit.max_error_rad < math.radians(0.2), fit.max_error_rad
         grid = np.linspace(pip.lower, pip.upper, 50)
@@ -158,14 +193,14 @@ def test_mujoco_joint_torques_equal_duty_times_rated_torque() -> None:
 
 def test_glove_group_is_disabled_by_default() -> None:
     model = load_model("scene_cup.xml")
-    assert model.opt.disableactuator & (1 << mb.GLOVE_GROUP)
+    assert model.opt.disableactuator & (1 << GLOVE_GROUP)
 
 
 def test_motor_constants_come_from_the_emulator_plant() -> None:
     from hiro_driver.plant import PlantParams
 
     p = PlantParams()
-    phys = mb.SimPhysics()
+    phys = SimPhysics()
     assert phys.motor_damping == pytest.approx(RATED_TORQUE_NM / p.v_max)
     assert phys.motor_armature / phys.motor_damping == pytest.approx(p.tau_m)
     assert phys.spring_stiffness / RATED_TORQUE_NM == pytest.approx(p.k_spring)

@@ -11,10 +11,11 @@ from hiro_driver.errors import CommandRejected
 from hiro_msgs_py.joints import JOINT_INDEX
 from hiro_msgs_py.tasks import APPROACH_HEIGHT_M, BC_TASKS, CAMERA_HEIGHT_PX, CAMERA_WIDTH_PX
 from hiro_sim.errors import SimConfigError, TaskError
+from hiro_sim.objects import sample_pose
 from hiro_sim.scripted_grasp import scripted_cup_grasp
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation
-from hiro_sim.task_scenes import TASKS, sample_pose
+from hiro_sim.tasks import TASKS
 
 
 def test_every_bc_task_has_a_scene() -> None:

@@ -14,7 +14,7 @@ from hiro_sim.success import (
     RotationDetector,
     observation_rows,
 )
-from hiro_sim.task_scenes import task_spec
+from hiro_sim.tasks import task_spec
 
 
 def obs(t: float, z: float = 0.0, yaw: float = 0.0, hinge: float = 0.0, x: float = 0.0):

@@ -10,13 +10,11 @@ from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import JOINT_INDEX
 from hiro_msgs_py.tasks import APPROACH_HEIGHT_M, BC_TASKS
 from hiro_sim.errors import SimConfigError, TaskError
-from hiro_sim.rail_profile import PHASES, TASK_TIMING, RailTiming, make_rail_profile
-from hiro_sim.task_scenes import RAIL_MAX_SPEED_MPS, RAIL_TRAVEL_M, TASKS, task_spec
+from hiro_sim.rail_profile import PHASES, RailTiming, make_rail_profile
+from hiro_sim.rig_setup import RAIL_MAX_SPEED_MPS, RAIL_TRAVEL_M
+from hiro_sim.tasks import TASKS, Sweep, task_spec
 from hiro_sim.wearer import (
-    MANIPULATION,
-    TASK_SWEEPS,
     ObjectOffset,
-    Sweep,
     VirtualWearer,
     episode_plan,
     offset_from_world,
@@ -27,7 +25,7 @@ ALL_TASKS = tuple(TASKS)
 
 
 def test_every_task_has_timing_and_the_bc_tasks_come_first() -> None:
-    assert set(TASK_TIMING) == set(TASKS)
+    assert all(isinstance(spec.timing, RailTiming) for spec in TASKS.values())
     assert ALL_TASKS[: len(BC_TASKS)] == BC_TASKS
 
 
@@ -56,7 +54,7 @@ def test_rail_profile_is_deterministic_and_varies_with_the_seed() -> None:
     others = {make_rail_profile("cup", s).times for s in range(6)}
     assert len(others) == 6
     nominal = make_rail_profile("cup", None)
-    assert nominal.grasp_height == pytest.approx(TASK_TIMING["cup"].grasp_gap_m)
+    assert nominal.grasp_height == pytest.approx(TASKS["cup"].timing.grasp_gap_m)
 
 
 def test_rail_timing_rejects_bad_values() -> None:
@@ -91,7 +89,7 @@ def test_wearer_script_within_joint_limits_and_deterministic(task: str) -> None:
     assert not np.array_equal(a, b), "the seed must vary the demonstration"
 
 
-@pytest.mark.parametrize("task", sorted(MANIPULATION))
+@pytest.mark.parametrize("task", sorted(n for n, spec in TASKS.items() if spec.sweep))
 def test_manipulation_tasks_move_during_the_dwell(task: str) -> None:
     w = VirtualWearer(task, 2)
     t, q, _ = w.script(50.0)
@@ -103,7 +101,8 @@ def test_manipulation_tasks_move_during_the_dwell(task: str) -> None:
 
 def test_the_faucet_stroke_goes_through_its_keyframes_and_only_moves_its_finger() -> None:
     w = VirtualWearer("faucet", None)
-    sweep = TASK_SWEEPS["faucet"]
+    sweep = TASKS["faucet"].sweep
+    assert sweep is not None
     t, q, _ = w.script(200.0)
     start = w.close_start + w.close_s + w.config.finger_lag_s
     window = q[(t > start) & (t < w.rail.phase_end("dwell"))]
@@ -119,9 +118,10 @@ def test_the_faucet_stroke_goes_through_its_keyframes_and_only_moves_its_finger(
 
 @pytest.mark.parametrize("bad", [dict(fingers=()), dict(keyframes=()), dict(cycles=0),
                                  dict(fingers=("pinky",)), dict(keyframes=((0.0, 1.0),)),
-                                 dict(keyframes=((0.0, math.nan, 0.0),))])
+                                 dict(keyframes=((0.0, math.nan, 0.0),)), dict(phase="")])
 def test_bad_sweeps_are_rejected(bad) -> None:
-    args = dict(fingers=("little",), keyframes=((0.0, 90.0, 0.0),), cycles=2) | bad
+    args = dict(fingers=("little",), keyframes=((0.0, 90.0, 0.0),), phase="rotating",
+                cycles=2) | bad
     with pytest.raises(SimConfigError):
         Sweep(**args)
 

@@ -59,7 +59,7 @@ def test_in_process_wearer_succeeds_on_the_other_tasks(task: str, seed: int) -> 
 def test_faucet_fails_when_the_fingers_do_not_move(monkeypatch: pytest.MonkeyPatch) -> None:
     """The same faucet episodes (rail profile, open hand) without the fingers' strokes: the
     descent to the handle and the dwell must not count as unscrewing."""
-    monkeypatch.delitem(wearer_module.TASK_SWEEPS, "faucet")
+    monkeypatch.setattr(wearer_module.VirtualWearer, "_manipulation", lambda self, t, grasp: grasp)
     runner = HandSimRunner(Simulation("faucet", seed=1))
     for seed in (1, 2, 3):
         runner.reset("faucet", seed)

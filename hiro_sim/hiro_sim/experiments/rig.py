@@ -2,7 +2,7 @@
 driver's own controller (pure: MuJoCo + numpy).
 
 ``Simulation`` loads only the task scenes, so the rigs build their model from the same
-generator (``model_builder.build_hand_xml``: palm fixed in the world) and add a fixture with
+generator (``hand_mjcf.build_hand_xml``: palm fixed in the world) and add a fixture with
 ElementTree: a payload at a fingertip, a force plate, or a grasp object on a removable support.
 The control path is the simulator's: joint duties from ``hiro_driver.controller.HandController``
 (the PID with the driver's defaults, POSITION or PWM mode) -> ``actuation.mix_duties`` -> the
@@ -32,7 +32,7 @@ from hiro_msgs_py.topics import PALM_FRAME
 
 from hiro_sim.actuation import MOTOR_NAMES, mix_duties
 from hiro_sim.errors import ModelLoadError
-from hiro_sim.model_builder import FINGERTIP_SITE, build_hand_xml
+from hiro_sim.hand_mjcf import FINGERTIP_SITE, build_hand_xml
 
 CONTROL_RATE_HZ = 500.0
 """Rate of the controller loop in the rigs (the simulator's control rate), Hz."""

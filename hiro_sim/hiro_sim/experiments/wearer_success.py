@@ -17,7 +17,7 @@ from hiro_msgs_py.tasks import BC_TASKS
 
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation
-from hiro_sim.task_scenes import TASKS
+from hiro_sim.tasks import TASKS
 from hiro_sim.wearer import EpisodeResult, VirtualWearer, run_episode
 
 

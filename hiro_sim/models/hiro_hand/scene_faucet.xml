@@ -38,92 +38,9 @@
       <joint name="rail" type="slide" axis="0 0 1" range="0 0.45" damping="1" />
       <geom name="carriage_geom" type="box" size="0.03 0.04 0.015" pos="-0.06 0 0" mass="0.5" material="rail" contype="0" conaffinity="0" />
       <geom name="base_connector" type="box" size="0.03 0.02 0.02" pos="-0.02 0 -0.02" mass="0.05" material="rail" contype="0" conaffinity="0" />
-      <body name="hiro_palm" pos="0 0 -0.04" childclass="hand" quat="0.70710678 0.70710678 0 0">
-        <geom name="palm_geom" type="box" size="0.045 0.04 0.01" mass="0.25" material="palm" />
-        <camera name="hand_camera" pos="-0.06 0 -0.02" xyaxes="0.70710678 0 0.70710678 0 1 0" fovy="60" />
-        <site name="hiro_camera_optical" pos="-0.06 0 -0.02" size="0.004" group="4" />
-        <body name="thumb_knuckle" pos="0 0.04 -0.01" quat="0.35355339 0.85355339 0.35355339 0.14644661" childclass="hand">
-          <joint name="thumb_mcp_roll" type="hinge" axis="0 0 1" range="-0.34906585 0.34906585" stiffness="0.02352" springref="0" />
-          <geom name="thumb_knuckle_geom" type="capsule" size="0.0085" fromto="0 0 0 0.013 0 0" mass="0.008" />
-          <body name="thumb_proximal" pos="0.013 0 0" quat="0.70710678 0.70710678 0 0">
-            <joint name="thumb_mcp_pitch" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
-            <geom name="thumb_proximal_geom" type="capsule" size="0.0085" fromto="0 0 0 0.02 0 0" mass="0.009" />
-            <body name="thumb_distal" pos="0.02 0 0" quat="1 0 0 0">
-              <joint name="thumb_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" damping="0.098" armature="0.00196" />
-              <geom name="thumb_distal_geom" type="capsule" size="0.008" fromto="0 0 0 0.018 0 0" mass="0.007" />
-              <site name="thumb_tip" pos="0.018 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
-            </body>
-          </body>
-        </body>
-        <body name="index_knuckle" pos="0.045 0.027 -0.01" quat="0 0.99939083 0.034899497 0" childclass="hand">
-          <joint name="index_mcp_roll" type="hinge" axis="0 0 1" range="-0.34906585 0.34906585" stiffness="0.02352" springref="0" />
-          <geom name="index_knuckle_geom" type="capsule" size="0.008" fromto="0 0 0 0.013 0 0" mass="0.006" />
-          <body name="index_proximal" pos="0.013 0 0" quat="0.70710678 0.70710678 0 0">
-            <joint name="index_mcp_pitch" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
-            <geom name="index_proximal_geom" type="capsule" size="0.0075" fromto="0 0 0 0.017 0 0" mass="0.007" />
-            <body name="index_intermediate" pos="0.017 0 0" quat="1 0 0 0">
-              <joint name="index_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" damping="0.098" armature="0.00196" />
-              <geom name="index_intermediate_geom" type="capsule" size="0.007" fromto="0 0 0 0.016 0 0" mass="0.006" />
-              <body name="index_distal" pos="0.016 0 0" quat="1 0 0 0">
-                <joint name="index_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.00098" />
-                <geom name="index_distal_geom" type="capsule" size="0.0065" fromto="0 0 0 0.016 0 0" mass="0.005" />
-                <site name="index_tip" pos="0.016 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
-              </body>
-            </body>
-          </body>
-        </body>
-        <body name="middle_knuckle" pos="0.045 0.009 -0.01" quat="0 1 0 0" childclass="hand">
-          <joint name="middle_mcp_roll" type="hinge" axis="0 0 1" range="-0.34906585 0.34906585" stiffness="0.02352" springref="0" />
-          <geom name="middle_knuckle_geom" type="capsule" size="0.008" fromto="0 0 0 0.013 0 0" mass="0.006" />
-          <body name="middle_proximal" pos="0.013 0 0" quat="0.70710678 0.70710678 0 0">
-            <joint name="middle_mcp_pitch" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
-            <geom name="middle_proximal_geom" type="capsule" size="0.0075" fromto="0 0 0 0.018 0 0" mass="0.008" />
-            <body name="middle_intermediate" pos="0.018 0 0" quat="1 0 0 0">
-              <joint name="middle_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" damping="0.098" armature="0.00196" />
-              <geom name="middle_intermediate_geom" type="capsule" size="0.007" fromto="0 0 0 0.0175 0 0" mass="0.006" />
-              <body name="middle_distal" pos="0.0175 0 0" quat="1 0 0 0">
-                <joint name="middle_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.00098" />
-                <geom name="middle_distal_geom" type="capsule" size="0.0065" fromto="0 0 0 0.018 0 0" mass="0.005" />
-                <site name="middle_tip" pos="0.018 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
-              </body>
-            </body>
-          </body>
-        </body>
-        <body name="ring_knuckle" pos="0.045 -0.009 -0.01" quat="0 0.99939083 -0.034899497 0" childclass="hand">
-          <joint name="ring_mcp_roll" type="hinge" axis="0 0 1" range="-0.34906585 0.34906585" stiffness="0.02352" springref="0" />
-          <geom name="ring_knuckle_geom" type="capsule" size="0.008" fromto="0 0 0 0.013 0 0" mass="0.006" />
-          <body name="ring_proximal" pos="0.013 0 0" quat="0.70710678 0.70710678 0 0">
-            <joint name="ring_mcp_pitch" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
-            <geom name="ring_proximal_geom" type="capsule" size="0.0075" fromto="0 0 0 0.017 0 0" mass="0.007" />
-            <body name="ring_intermediate" pos="0.017 0 0" quat="1 0 0 0">
-              <joint name="ring_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" damping="0.098" armature="0.00196" />
-              <geom name="ring_intermediate_geom" type="capsule" size="0.007" fromto="0 0 0 0.0165 0 0" mass="0.006" />
-              <body name="ring_distal" pos="0.0165 0 0" quat="1 0 0 0">
-                <joint name="ring_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.00098" />
-                <geom name="ring_distal_geom" type="capsule" size="0.0065" fromto="0 0 0 0.017 0 0" mass="0.005" />
-                <site name="ring_tip" pos="0.017 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
-              </body>
-            </body>
-          </body>
-        </body>
-        <body name="little_knuckle" pos="0.045 -0.027 -0.01" quat="0 0.99756405 -0.069756474 0" childclass="hand">
-          <joint name="little_mcp_roll" type="hinge" axis="0 0 1" range="-0.34906585 0.34906585" stiffness="0.02352" springref="0" />
-          <geom name="little_knuckle_geom" type="capsule" size="0.007" fromto="0 0 0 0.013 0 0" mass="0.005" />
-          <body name="little_proximal" pos="0.013 0 0" quat="0.70710678 0.70710678 0 0">
-            <joint name="little_mcp_pitch" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
-            <geom name="little_proximal_geom" type="capsule" size="0.0065" fromto="0 0 0 0.014 0 0" mass="0.006" />
-            <body name="little_intermediate" pos="0.014 0 0" quat="1 0 0 0">
-              <joint name="little_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" damping="0.098" armature="0.00196" />
-              <geom name="little_intermediate_geom" type="capsule" size="0.006" fromto="0 0 0 0.013 0 0" mass="0.005" />
-              <body name="little_distal" pos="0.013 0 0" quat="1 0 0 0">
-                <joint name="little_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.00098" />
-                <geom name="little_distal_geom" type="capsule" size="0.0055" fromto="0 0 0 0.014 0 0" mass="0.004" />
-                <site name="little_tip" pos="0.014 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
-              </body>
-            </body>
-          </body>
-        </body>
-      </body>
+      <frame pos="0 0 -0.04" quat="0.70710678 0.70710678 0 0">
+        <include file="hiro_hand_body.xml" />
+      </frame>
     </body>
     <body name="faucet_base" pos="0.050175154 0.078 0.4">
       <geom name="faucet_base_geom" type="cylinder" size="0.025 0.04" pos="0 0 0.04" rgba="0.75 0.75 0.78 1" friction="1.2 0.01 0.001" solref="0.004 1" class="world" />
@@ -135,85 +52,8 @@
       </body>
     </body>
   </worldbody>
-  <tendon>
-    <fixed name="thumb_mcp_left" damping="0.196" armature="0.00392">
-      <joint joint="thumb_mcp_pitch" coef="0.5" />
-      <joint joint="thumb_mcp_roll" coef="0.5" />
-    </fixed>
-    <fixed name="thumb_mcp_right" damping="0.196" armature="0.00392">
-      <joint joint="thumb_mcp_pitch" coef="0.5" />
-      <joint joint="thumb_mcp_roll" coef="-0.5" />
-    </fixed>
-    <fixed name="index_mcp_left" damping="0.196" armature="0.00392">
-      <joint joint="index_mcp_pitch" coef="0.5" />
-      <joint joint="index_mcp_roll" coef="0.5" />
-    </fixed>
-    <fixed name="index_mcp_right" damping="0.196" armature="0.00392">
-      <joint joint="index_mcp_pitch" coef="0.5" />
-      <joint joint="index_mcp_roll" coef="-0.5" />
-    </fixed>
-    <fixed name="middle_mcp_left" damping="0.196" armature="0.00392">
-      <joint joint="middle_mcp_pitch" coef="0.5" />
-      <joint joint="middle_mcp_roll" coef="0.5" />
-    </fixed>
-    <fixed name="middle_mcp_right" damping="0.196" armature="0.00392">
-      <joint joint="middle_mcp_pitch" coef="0.5" />
-      <joint joint="middle_mcp_roll" coef="-0.5" />
-    </fixed>
-    <fixed name="ring_mcp_left" damping="0.196" armature="0.00392">
-      <joint joint="ring_mcp_pitch" coef="0.5" />
-      <joint joint="ring_mcp_roll" coef="0.5" />
-    </fixed>
-    <fixed name="ring_mcp_right" damping="0.196" armature="0.00392">
-      <joint joint="ring_mcp_pitch" coef="0.5" />
-      <joint joint="ring_mcp_roll" coef="-0.5" />
-    </fixed>
-    <fixed name="little_mcp_left" damping="0.196" armature="0.00392">
-      <joint joint="little_mcp_pitch" coef="0.5" />
-      <joint joint="little_mcp_roll" coef="0.5" />
-    </fixed>
-    <fixed name="little_mcp_right" damping="0.196" armature="0.00392">
-      <joint joint="little_mcp_pitch" coef="0.5" />
-      <joint joint="little_mcp_roll" coef="-0.5" />
-    </fixed>
-  </tendon>
-  <equality>
-    <joint name="index_coupling" joint1="index_dip" joint2="index_pip" polycoef="0 1.1380771 -0.32593598 0.11612888 -0.016097032" solref="0.005 1" />
-    <joint name="middle_coupling" joint1="middle_dip" joint2="middle_pip" polycoef="0 1.1380771 -0.32593598 0.11612888 -0.016097032" solref="0.005 1" />
-    <joint name="ring_coupling" joint1="ring_dip" joint2="ring_pip" polycoef="0 1.1380771 -0.32593598 0.11612888 -0.016097032" solref="0.005 1" />
-    <joint name="little_coupling" joint1="little_dip" joint2="little_pip" polycoef="0 1.1380771 -0.32593598 0.11612888 -0.016097032" solref="0.005 1" />
-  </equality>
+  <include file="hiro_hand_actuation.xml" />
   <actuator>
-    <motor name="thumb_mcp_left_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="thumb_mcp_left" />
-    <motor name="thumb_mcp_right_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="thumb_mcp_right" />
-    <motor name="thumb_pip_motor" gear="0.784" ctrlrange="-1 1" group="0" joint="thumb_pip" />
-    <motor name="index_mcp_left_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="index_mcp_left" />
-    <motor name="index_mcp_right_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="index_mcp_right" />
-    <motor name="index_pip_motor" gear="0.784" ctrlrange="-1 1" group="0" joint="index_pip" />
-    <motor name="middle_mcp_left_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="middle_mcp_left" />
-    <motor name="middle_mcp_right_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="middle_mcp_right" />
-    <motor name="middle_pip_motor" gear="0.784" ctrlrange="-1 1" group="0" joint="middle_pip" />
-    <motor name="ring_mcp_left_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="ring_mcp_left" />
-    <motor name="ring_mcp_right_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="ring_mcp_right" />
-    <motor name="ring_pip_motor" gear="0.784" ctrlrange="-1 1" group="0" joint="ring_pip" />
-    <motor name="little_mcp_left_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="little_mcp_left" />
-    <motor name="little_mcp_right_motor" gear="0.784" ctrlrange="-1 1" group="0" tendon="little_mcp_right" />
-    <motor name="little_pip_motor" gear="0.784" ctrlrange="-1 1" group="0" joint="little_pip" />
-    <position name="thumb_mcp_roll_glove" joint="thumb_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="thumb_mcp_pitch_glove" joint="thumb_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="thumb_pip_glove" joint="thumb_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="index_mcp_roll_glove" joint="index_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="index_mcp_pitch_glove" joint="index_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="index_pip_glove" joint="index_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="middle_mcp_roll_glove" joint="middle_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="middle_mcp_pitch_glove" joint="middle_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="middle_pip_glove" joint="middle_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="ring_mcp_roll_glove" joint="ring_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="ring_mcp_pitch_glove" joint="ring_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="ring_pip_glove" joint="ring_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="little_mcp_roll_glove" joint="little_mcp_roll" kp="16.666667" kv="0.5" ctrlrange="-0.34906585 0.34906585" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="little_mcp_pitch_glove" joint="little_mcp_pitch" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
-    <position name="little_pip_glove" joint="little_pip" kp="16.666667" kv="0.5" ctrlrange="0 1.5707963" forcelimited="true" forcerange="-0.784 0.784" group="3" />
     <position name="rail_stepper" joint="rail" kp="30000" kv="600" ctrlrange="0 0.45" group="1" />
   </actuator>
   <keyframe>
