@@ -13,9 +13,11 @@ from hiro_msgs_py.joints import FINGERS_WITH_DIP, JOINT_INDEX
 
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.success import DetectorStatus
+from hiro_sim.tasks import task_spec
 
-GRASP_GAP_M = 0.02
-"""Rail position for the grasp: the open hand's lowest point 20 mm above the table."""
+GRASP_GAP_M = task_spec("cup").timing.grasp_gap_m
+"""Rail position for the grasp: the cup task's (the open hand's lowest point 20 mm above the
+table)."""
 
 HOOK_PITCH_RAD = 0.0
 """MCP pitch of the hook (the PIPs do the hooking)."""

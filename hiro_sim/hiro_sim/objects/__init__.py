@@ -2,6 +2,7 @@
 object, each with its sizes, its resting pose and its MJCF.  A task module picks one."""
 
 from hiro_sim.objects.base import (
+    FreeObject,
     ObjectGeometry,
     ObjectPose,
     ObjectSpec,
@@ -16,5 +17,5 @@ from hiro_sim.objects.mug import MUG_ARM_Z, Mug
 from hiro_sim.objects.primitives import Box, Cylinder, Sphere
 
 __all__ = ["CAGE_SEGMENTS", "FAUCET_HANDLE_HEIGHT", "MUG_ARM_Z", "Box", "Cage", "Cylinder",
-           "EggCrate", "Faucet", "Mug", "ObjectGeometry", "ObjectPose", "ObjectSpec", "Sphere",
+           "EggCrate", "Faucet", "FreeObject", "Mug", "ObjectGeometry", "ObjectPose", "ObjectSpec", "Sphere",
            "egg_crate_bump_vertices", "free_body", "geom_common", "sample_pose"]

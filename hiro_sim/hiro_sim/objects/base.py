@@ -100,9 +100,20 @@ def free_body(world: ET.Element, obj: ObjectSpec, pos: tuple[float, float, float
     return body
 
 
-def free_home_qpos(pos: tuple[float, float, float], yaw: float) -> list[float]:
-    """A free body's keyframe qpos: position, then the quaternion of ``yaw`` about +z."""
-    return [*pos, math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]
+class FreeObject:
+    """What the objects on one free body share: the tracked body is the placed one, the
+    fingers close on its origin (unless a subclass says otherwise), and its keyframe qpos is
+    the position and the quaternion of its yaw about +z."""
+
+    hinged = False
+    tracked_offset = (0.0, 0.0, 0.0)
+
+    @property
+    def grasped_feature(self) -> tuple[float, float]:
+        return (0.0, 0.0)
+
+    def home_qpos(self, pos: tuple[float, float, float], yaw: float) -> list[float]:
+        return [*pos, math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]
 
 
 @dataclass(frozen=True)

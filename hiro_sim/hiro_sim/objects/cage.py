@@ -10,14 +10,14 @@ from typing import Final
 import numpy as np
 
 from hiro_sim.mjcf import AttrValue, sub
-from hiro_sim.objects.base import ObjectSpec, free_body, free_home_qpos
+from hiro_sim.objects.base import FreeObject, ObjectSpec, free_body
 
 CAGE_SEGMENTS: Final[int] = 24
 """Straight capsules per meridian circle of a wire cage (15 degrees each)."""
 
 
 @dataclass(frozen=True)
-class Cage:
+class Cage(FreeObject):
     """A ball of ``radius`` made of ``wires`` meridian circles of wire of ``wire_radius``, m.
 
     The body origin is on the wire nearest the palm at the equator (what the curled fingers
@@ -28,9 +28,6 @@ class Cage:
     radius: float
     wire_radius: float
     wires: int
-    hinged = False
-    grasped_feature = (0.0, 0.0)
-    tracked_offset = (0.0, 0.0, 0.0)
 
     @property
     def height(self) -> float:
@@ -64,6 +61,3 @@ class Cage:
                 sub(body, "geom", name=f"{obj.name}_wire{k}_{i}", type="capsule",
                     size=(wire_r,), fromto=(*p0, *p1), mass=mass, material="wire",
                     **geom_common)
-
-    def home_qpos(self, pos: tuple[float, float, float], yaw: float) -> list[float]:
-        return free_home_qpos(pos, yaw)

@@ -13,11 +13,11 @@ import numpy as np
 
 from hiro_sim.errors import TaskError
 from hiro_sim.mjcf import AttrValue, sub
-from hiro_sim.objects.base import ObjectSpec, free_body, free_home_qpos
+from hiro_sim.objects.base import FreeObject, ObjectSpec, free_body
 
 
 @dataclass(frozen=True)
-class EggCrate:
+class EggCrate(FreeObject):
     """The profile of an egg-crate (convoluted) foam piece, metres; the single source of its
     sizes and the geometry of the foam_grasp object.
 
@@ -79,9 +79,6 @@ class EggCrate:
         the hooked end (the lip's edge) is ``length / 2`` along +x."""
         return self.length / 2.0, 0.0
 
-    hinged = False
-    tracked_offset = (0.0, 0.0, 0.0)
-
     def bump_centres(self) -> list[tuple[float, float, int, int]]:
         """``(x, z, cut_x, cut_z)`` of every bump's foot centre in the piece's frame (origin
         at the centre of the base slab, +x toward the hooked end, +y the bumpy face), m.
@@ -99,9 +96,6 @@ class EggCrate:
     def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec,
                  pos: tuple[float, float, float], geom_common: dict[str, AttrValue]) -> None:
         add_egg_crate(self, world, asset, obj, pos, geom_common)
-
-    def home_qpos(self, pos: tuple[float, float, float], yaw: float) -> list[float]:
-        return free_home_qpos(pos, yaw)
 
 
 EGG_CRATE_RINGS: Final[int] = 4

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import Final
 
 from hiro_sim.mjcf import AttrValue, sub
-from hiro_sim.objects.base import ObjectSpec, free_body, free_home_qpos
+from hiro_sim.objects.base import FreeObject, ObjectSpec, free_body
 
 MUG_ARM_Z: Final[float] = 0.9
 """Height of the mug handle's two arms above / below the mug's centre, as a fraction of its
@@ -18,7 +18,7 @@ off the hook)."""
 
 
 @dataclass(frozen=True)
-class Mug:
+class Mug(FreeObject):
     """An upright mug (``radius``, ``half_height``) whose handle is a vertical bar of
     ``bar_radius`` held ``gap`` off its side by two arms, m.  The body origin is the bar's
     axis (what the fingers grasp); the cup stands beyond it, away from the palm (+y)."""
@@ -27,9 +27,6 @@ class Mug:
     half_height: float
     bar_radius: float
     gap: float
-    hinged = False
-    grasped_feature = (0.0, 0.0)
-    tracked_offset = (0.0, 0.0, 0.0)
 
     @property
     def height(self) -> float:
@@ -57,6 +54,3 @@ class Mug:
             sub(body, "geom", name=f"{obj.name}_handle_arm{k}", type="box",
                 size=(bar_r, (gap + bar_r) / 2 + 0.002, bar_r), pos=(0, (gap + bar_r) / 2, z),
                 mass=0.05 * obj.mass, rgba=obj.rgba, **geom_common)
-
-    def home_qpos(self, pos: tuple[float, float, float], yaw: float) -> list[float]:
-        return free_home_qpos(pos, yaw)

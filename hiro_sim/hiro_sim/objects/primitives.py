@@ -3,23 +3,37 @@
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass
 
 from hiro_sim.mjcf import AttrValue, sub
-from hiro_sim.objects.base import ObjectSpec, free_body, free_home_qpos
+from hiro_sim.objects.base import FreeObject, ObjectSpec, free_body
 
 
-class _Primitive:
-    """The shared part: a free body with one ``<type>`` geom of ``size``."""
+class _Primitive(FreeObject):
+    """A free body with one ``type`` geom whose MuJoCo size is the dataclass's fields.
+
+    ``up_axis``: the size entry that is the half height (the body origin rests that high
+    above the table); ``palm_axis``: the size entry toward the palm (the reach)."""
 
     type: str
-    hinged = False
-    grasped_feature = (0.0, 0.0)
-    tracked_offset = (0.0, 0.0, 0.0)
+    up_axis: int
+    palm_axis: int
 
     @property
     def size(self) -> tuple[float, ...]:
-        raise NotImplementedError
+        return tuple(float(v) for v in astuple(self))  # type: ignore[call-overload]
+
+    @property
+    def height(self) -> float:
+        return 2 * self.size[self.up_axis]
+
+    @property
+    def reach(self) -> float:
+        return self.size[self.palm_axis]
+
+    @property
+    def rest_z(self) -> float:
+        return self.size[self.up_axis]
 
     def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec,
                  pos: tuple[float, float, float], geom_common: dict[str, AttrValue]) -> None:
@@ -32,9 +46,6 @@ class _Primitive:
             attrs["rgba"] = obj.rgba
         sub(body, "geom", **attrs)
 
-    def home_qpos(self, pos: tuple[float, float, float], yaw: float) -> list[float]:
-        return free_home_qpos(pos, yaw)
-
 
 @dataclass(frozen=True)
 class Box(_Primitive):
@@ -44,23 +55,7 @@ class Box(_Primitive):
     half_x: float
     half_y: float
     half_z: float
-    type = "box"
-
-    @property
-    def size(self) -> tuple[float, ...]:
-        return (self.half_x, self.half_y, self.half_z)
-
-    @property
-    def height(self) -> float:
-        return 2 * self.half_z
-
-    @property
-    def reach(self) -> float:
-        return self.half_y
-
-    @property
-    def rest_z(self) -> float:
-        return self.half_z
+    type, up_axis, palm_axis = "box", 2, 1
 
 
 @dataclass(frozen=True)
@@ -69,23 +64,7 @@ class Cylinder(_Primitive):
 
     radius: float
     half_height: float
-    type = "cylinder"
-
-    @property
-    def size(self) -> tuple[float, ...]:
-        return (self.radius, self.half_height)
-
-    @property
-    def height(self) -> float:
-        return 2 * self.half_height
-
-    @property
-    def reach(self) -> float:
-        return self.radius
-
-    @property
-    def rest_z(self) -> float:
-        return self.half_height
+    type, up_axis, palm_axis = "cylinder", 1, 0
 
 
 @dataclass(frozen=True)
@@ -93,20 +72,4 @@ class Sphere(_Primitive):
     """A ball of ``radius``, m."""
 
     radius: float
-    type = "sphere"
-
-    @property
-    def size(self) -> tuple[float, ...]:
-        return (self.radius,)
-
-    @property
-    def height(self) -> float:
-        return 2 * self.radius
-
-    @property
-    def reach(self) -> float:
-        return self.radius
-
-    @property
-    def rest_z(self) -> float:
-        return self.radius
+    type, up_axis, palm_axis = "sphere", 0, 0

@@ -15,15 +15,9 @@ BOTTLE: Final[ObjectSpec] = ObjectSpec(
     friction=1.2)
 """A 90 mm wide, 220 mm tall bottle of 3 kg."""
 
+# 3 kg: close slowly (2 s) and firmly, lift slowly.
 TASK: Final[TaskSpec] = TaskSpec(
-    name="bottle_lift",
-    description="lift a 3 kg bottle with three fingers",
-    obj=BOTTLE,
-    start_height=APPROACH_HEIGHT_M,
-    detector=LiftDetector,
-    # 3 kg: close slowly and firmly, lift slowly.
-    timing=RailTiming(grasp_gap_m=0.015, dwell_s=3.0, lift_m=0.040, lift_speed=0.015),
-    synergy=Synergy(hand_shape(**OPEN_PRESHAPE),
-                    hand_shape(thumb=(0, 60, 55), index=(0, 70, 80), middle=(0, 70, 80))),
-    close_s=2.0,
-)
+    "bottle_lift", "lift a 3 kg bottle with three fingers", BOTTLE, APPROACH_HEIGHT_M,
+    LiftDetector, RailTiming(grasp_gap_m=0.015, dwell_s=3.0, lift_m=0.040, lift_speed=0.015),
+    Synergy(hand_shape(**OPEN_PRESHAPE),
+            hand_shape(thumb=(0, 60, 55), index=(0, 70, 80), middle=(0, 70, 80))), close_s=2.0)

@@ -4,12 +4,9 @@ from __future__ import annotations
 
 from typing import Final
 
-from hiro_msgs_py.tasks import APPROACH_HEIGHT_M
-
 from hiro_sim.objects import Mug, ObjectSpec
-from hiro_sim.success import LiftDetector
-from hiro_sim.tasks.hook import HOOK_CURL_S, HOOK_DWELL_S, HOOK_SYNERGY
-from hiro_sim.tasks.spec import RailTiming, TaskSpec
+from hiro_sim.tasks.hook import hook_task
+from hiro_sim.tasks.spec import TaskSpec
 
 CUP: Final[ObjectSpec] = ObjectSpec(
     "cup", Mug(radius=0.030, half_height=0.040, bar_radius=0.002, gap=0.020), 0.080,
@@ -21,16 +18,8 @@ one.  Placed 2 mm toward the fingertips and 3 mm toward the palm of the grasp po
 sits inside that hook when the PIPs curl instead of in the distal phalanges' sweep (which
 pushes a thicker bar off the fingertips)."""
 
-TASK: Final[TaskSpec] = TaskSpec(
-    name="cup",
-    description="approach the cup from 100 mm above, grasp and lift it",
-    obj=CUP,
-    start_height=APPROACH_HEIGHT_M,
-    detector=LiftDetector,
-    timing=RailTiming(grasp_gap_m=0.020, dwell_s=HOOK_DWELL_S),
-    # The four fingers hook the handle, the thumb stays out of the way: the grasp
-    # scripted_grasp.py also uses.
-    synergy=HOOK_SYNERGY,
-    hook=True,
-    close_s=HOOK_CURL_S,
-)
+# The four fingers hook the handle, the thumb stays out of the way (the grasp
+# scripted_grasp.py also uses).
+TASK: Final[TaskSpec] = hook_task(
+    "cup", "approach the cup from 100 mm above, grasp and lift it",
+    CUP, grasp_gap_m=0.020)

@@ -37,22 +37,17 @@ def faucet_detector() -> JointAngleDetector:
                               + FAUCET_BASELINE_MARGIN_S)
 
 
+# Down until the little finger is at the cross handle's levers (89 mm: the lever centre 102 mm
+# above the table minus the little finger's 13 mm above the hand's lowest point); unscrew
+# during the dwell, no lift.  The hand stays open; the little finger (at the levers' height)
+# strokes the cross handle round from the far side: curl (PIP), raise the curled finger (MCP),
+# uncurl beyond a lever (PIP), then the push: extend the MCP so the finger's back sweeps that
+# lever toward the wrist, which turns the handle the unscrewing way (+z).  Curled, the finger
+# passes inside the levers.
 TASK: Final[TaskSpec] = TaskSpec(
-    name="faucet",
-    description="approach the faucet, grasp its handle and unscrew (rotate) it",
-    obj=FAUCET,
-    start_height=APPROACH_HEIGHT_M,
-    detector=faucet_detector,
-    # Down until the little finger is at the cross handle's levers (89 mm: the lever centre
-    # 102 mm above the table minus the little finger's 13 mm above the hand's lowest point);
-    # unscrew during the dwell (regrasp strokes), no lift.
-    timing=RailTiming(grasp_gap_m=0.089, dwell_s=8.0, lift_m=0.0, hold_s=1.0),
-    # The hand stays open; the sweeping little finger does the work.
-    synergy=Synergy(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)),
-    # The little finger (at the levers' height) strokes the cross handle round from the far
-    # side: curl (PIP), raise the curled finger (MCP), uncurl beyond a lever (PIP), then the
-    # push: extend the MCP so the finger's back sweeps that lever toward the wrist, which
-    # turns the handle the unscrewing way (+z).  Curled, the finger passes inside the levers.
+    "faucet", "approach the faucet, grasp its handle and unscrew (rotate) it", FAUCET,
+    APPROACH_HEIGHT_M, faucet_detector,
+    RailTiming(grasp_gap_m=0.089, dwell_s=8.0, lift_m=0.0, hold_s=1.0),
+    Synergy(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)),
     sweep=Sweep(("little",), ((0.0, 0.0, 90.0), (0.0, 90.0, 90.0), (0.0, 90.0, 0.0)),
-                phase="unscrewing", cycles=4),
-)
+                phase="unscrewing", cycles=4))

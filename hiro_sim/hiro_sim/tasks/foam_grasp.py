@@ -4,12 +4,9 @@ from __future__ import annotations
 
 from typing import Final
 
-from hiro_msgs_py.tasks import APPROACH_HEIGHT_M
-
 from hiro_sim.objects import EggCrate, ObjectSpec
-from hiro_sim.success import LiftDetector
-from hiro_sim.tasks.hook import HOOK_CURL_S, HOOK_DWELL_S, HOOK_SYNERGY
-from hiro_sim.tasks.spec import RailTiming, TaskSpec
+from hiro_sim.tasks.hook import hook_task
+from hiro_sim.tasks.spec import TaskSpec
 
 FOAM_CRATE: Final[EggCrate] = EggCrate(length=0.035, height=0.080, base=0.0055,
                                        bump_height=0.012, pitch=0.020, lip=0.015)
@@ -31,16 +28,7 @@ as soft as its contact, and a 0.02 s friction lets the hooked lip creep out of t
 through its open side (toward the wrist) while held.  Placement jitter +-5 mm, yaw +-0.05 rad
 (+-2.9 deg).  A real piece this size weighs ~1-2 g; 20 g makes the lift harder, not easier."""
 
-TASK: Final[TaskSpec] = TaskSpec(
-    name="foam_grasp",
-    description="approach the egg-crate foam piece from 100 mm above, hook it and lift it",
-    obj=FOAM,
-    start_height=APPROACH_HEIGHT_M,
-    detector=LiftDetector,
-    # 4 mm up, all four fingers (13-67 mm above the hand's lowest point) hook the lip, and
-    # curl as slowly as around the mug's handle.
-    timing=RailTiming(grasp_gap_m=0.004, dwell_s=HOOK_DWELL_S),
-    synergy=HOOK_SYNERGY,
-    hook=True,
-    close_s=HOOK_CURL_S,
-)
+# 4 mm up: all four fingers (13-67 mm above the hand's lowest point) hook the lip.
+TASK: Final[TaskSpec] = hook_task(
+    "foam_grasp", "approach the egg-crate foam piece from 100 mm above, hook it and lift it",
+    FOAM, grasp_gap_m=0.004)

@@ -24,22 +24,16 @@ handle to hook).  The hand starts close to it (paper), so it stands 55 mm toward
 fingertips and 5 mm nearer the palm than the grasp point (its near end along the fingers, its
 far end beyond the fingertips, free to swing round), placement jitter +-5 mm, yaw +-15 deg."""
 
+# Starts 10 mm above the foam; descends onto it, rotates it during a long dwell, no lift.
+# The hand comes down to the table (gap 0): the little and ring fingers at the block's lower
+# and upper half, the middle finger at its top edge.  The hand stays open; middle, ring and
+# little (the block's near end lies along the fingers, its far end beyond the fingertips) push
+# the near end away: the block turns about the vertical, its far end swinging past the
+# fingertips into free space (so it stays turned when the fingers let go); six flex-and-return
+# strokes.
 TASK: Final[TaskSpec] = TaskSpec(
-    name="foam_rotate",
-    description="starting close to the foam block, rotate it in hand",
-    obj=FOAM_ROTATE,
-    start_height=CLOSE_START_HEIGHT_M,
-    detector=RotationDetector,
-    # Starts 10 mm above the foam; descends onto it, rotates it during a long dwell, no lift.
-    # The hand comes down to the table (gap 0): the little and ring fingers at the block's
-    # lower and upper half, the middle finger at its top edge.
-    timing=RailTiming(settle_s=0.3, descend_speed=0.02, grasp_gap_m=0.0, dwell_s=6.0,
-                      lift_m=0.0, hold_s=1.0),
-    # The hand stays open; the sweeping fingers do the work.
-    synergy=Synergy(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)),
-    # Middle, ring and little (the hand rests on the table beside the block, whose near end
-    # lies along the fingers and far end beyond the fingertips) push the near end away: the
-    # block turns about the vertical, its far end swinging past the fingertips into free
-    # space (so it stays turned when the fingers let go); six flex-and-return strokes.
-    sweep=Sweep(("middle", "ring", "little"), ((0.0, 90.0, 45.0),), phase="rotating", cycles=6),
-)
+    "foam_rotate", "starting close to the foam block, rotate it in hand", FOAM_ROTATE,
+    CLOSE_START_HEIGHT_M, RotationDetector,
+    RailTiming(settle_s=0.3, descend_speed=0.02, grasp_gap_m=0.0, dwell_s=6.0, lift_m=0.0,
+               hold_s=1.0), Synergy(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)),
+    sweep=Sweep(("middle", "ring", "little"), ((0.0, 90.0, 45.0),), phase="rotating", cycles=6))

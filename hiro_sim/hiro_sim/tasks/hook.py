@@ -10,8 +10,11 @@ from typing import Final
 
 import numpy as np
 from hiro_msgs_py.joints import NUM_JOINTS
+from hiro_msgs_py.tasks import APPROACH_HEIGHT_M
 
-from hiro_sim.tasks.spec import POLICY_FULL_CURL_S, Synergy, hand_shape
+from hiro_sim.objects import ObjectSpec
+from hiro_sim.success import LiftDetector
+from hiro_sim.tasks.spec import POLICY_FULL_CURL_S, RailTiming, Synergy, TaskSpec, hand_shape
 
 HOOK_SYNERGY: Final[Synergy] = Synergy(
     np.zeros(NUM_JOINTS),
@@ -32,4 +35,15 @@ HOOK_DWELL_S: Final[float] = 1.25 * POLICY_FULL_CURL_S + 1.0
 hook fully (POLICY_FULL_CURL_S, with the wearer's own timing variation on top) and settle
 1 s; a shorter dwell lifts a half-hooked object."""
 
-__all__ = ["HOOK_CURL_S", "HOOK_DWELL_S", "HOOK_SYNERGY"]
+
+
+def hook_task(name: str, description: str, obj: ObjectSpec, grasp_gap_m: float) -> TaskSpec:
+    """A hook task: the hand starts ``APPROACH_HEIGHT_M`` above ``obj``, comes down to
+    ``grasp_gap_m``, curls the hook (``HOOK_SYNERGY``) at a constant speed in ``HOOK_CURL_S``
+    during a ``HOOK_DWELL_S`` dwell, lifts, and succeeds by the lift detector."""
+    return TaskSpec(name, description, obj, APPROACH_HEIGHT_M, LiftDetector,
+                    RailTiming(grasp_gap_m=grasp_gap_m, dwell_s=HOOK_DWELL_S), HOOK_SYNERGY,
+                    hook=True, close_s=HOOK_CURL_S)
+
+
+__all__ = ["HOOK_CURL_S", "HOOK_DWELL_S", "HOOK_SYNERGY", "hook_task"]

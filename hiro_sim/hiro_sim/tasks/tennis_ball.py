@@ -16,13 +16,7 @@ TENNIS_BALL: Final[ObjectSpec] = ObjectSpec(
 """A 67 mm, 58 g ball with a soft contact."""
 
 TASK: Final[TaskSpec] = TaskSpec(
-    name="tennis_ball",
-    description="grasp a tennis ball",
-    obj=TENNIS_BALL,
-    start_height=APPROACH_HEIGHT_M,
-    detector=LiftDetector,
-    timing=RailTiming(dwell_s=2.0),
-    synergy=Synergy(hand_shape(**OPEN_PRESHAPE),
-                    hand_shape(thumb=(10, 65, 50), index=(0, 60, 75), middle=(0, 60, 75),
-                               ring=(0, 60, 75), little=(0, 60, 75))),
-)
+    "tennis_ball", "grasp a tennis ball", TENNIS_BALL, APPROACH_HEIGHT_M, LiftDetector,
+    RailTiming(dwell_s=2.0),
+    Synergy(hand_shape(**OPEN_PRESHAPE), hand_shape(thumb=(10, 65, 50), index=(0, 60, 75),
+            middle=(0, 60, 75), ring=(0, 60, 75), little=(0, 60, 75))))

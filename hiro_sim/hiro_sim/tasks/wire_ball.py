@@ -4,12 +4,9 @@ from __future__ import annotations
 
 from typing import Final
 
-from hiro_msgs_py.tasks import APPROACH_HEIGHT_M
-
 from hiro_sim.objects import Cage, ObjectSpec
-from hiro_sim.success import LiftDetector
-from hiro_sim.tasks.hook import HOOK_CURL_S, HOOK_DWELL_S, HOOK_SYNERGY
-from hiro_sim.tasks.spec import RailTiming, TaskSpec
+from hiro_sim.tasks.hook import hook_task
+from hiro_sim.tasks.spec import TaskSpec
 
 WIRE_BALL: Final[ObjectSpec] = ObjectSpec(
     "wire_ball", Cage(radius=0.040, wire_radius=0.0015, wires=3), 0.030, (0.6, 0.6, 0.65, 1.0),
@@ -19,16 +16,8 @@ apart), one facing the palm.  Its nearest wire is placed like the mug's handle b
 the hook the curled fingers make; the wire's curvature toward the poles keeps it in the hook
 as the rail lifts."""
 
-TASK: Final[TaskSpec] = TaskSpec(
-    name="wire_ball",
-    description="approach the wire ball from 100 mm above, grasp and lift it",
-    obj=WIRE_BALL,
-    start_height=APPROACH_HEIGHT_M,
-    detector=LiftDetector,
-    # The hand comes down to the table (the middle and ring fingers at the ball's equator)
-    # and hooks the nearest wire as slowly as the mug's handle.
-    timing=RailTiming(grasp_gap_m=0.0, dwell_s=HOOK_DWELL_S),
-    synergy=HOOK_SYNERGY,
-    hook=True,
-    close_s=HOOK_CURL_S,
-)
+# The hand comes down to the table (the middle and ring fingers at the ball's equator)
+# and hooks the nearest wire.
+TASK: Final[TaskSpec] = hook_task(
+    "wire_ball", "approach the wire ball from 100 mm above, grasp and lift it",
+    WIRE_BALL, grasp_gap_m=0.0)
