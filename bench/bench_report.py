@@ -16,8 +16,10 @@ report: it calls ``fail`` instead, which says so on stderr and exits non-zero.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import json
+import math
 import os
 import sys
 from dataclasses import asdict, dataclass, field
@@ -53,8 +55,15 @@ class BenchReport:
     figures: list[Figure] = field(default_factory=list)
 
     def add(self, figure: Figure) -> Figure:
-        """Record ``figure`` (its value must be finite) and return it."""
-        if figure.value != figure.value or figure.value in (float("inf"), float("-inf")):
+        """Record ``figure`` (its value must be finite; numpy scalars become Python numbers, so
+        the report stays plain JSON) and return it."""
+        figure = dataclasses.replace(
+            figure,
+            value=float(figure.value),
+            met=None if figure.met is None else bool(figure.met),
+            baseline_value=None if figure.baseline_value is None else float(figure.baseline_value),
+        )
+        if not math.isfinite(figure.value):
             raise ValueError(f"{self.bench}: figure {figure.name!r} is not finite ({figure.value})")
         self.figures.append(figure)
         return figure
