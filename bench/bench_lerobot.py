@@ -9,7 +9,7 @@ libsvtav1``) is measured in the same rounds.  Also: each codec's error against t
 frames (decoded with PyAV), and the bytes per frame (video and table).
 
 The bags are real rosbag2 MCAP bags written by ``hiro_bc.synthetic`` (160x320 rgb8 at 15 Hz,
-joint states at 200 Hz).  ``--quick``: 2 episodes of 60 frames, 2 rounds (default 4 x 150, 3).
+joint states at 200 Hz).  ``--quick``: 2 episodes of 60 frames, 2 rounds (default 4 x 150, 5).
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="2 episodes of 60 frames, 2 rounds")
     args = ap.parse_args()
-    n_episodes, n_frames, rounds = (2, 60, 2) if args.quick else (4, 150, 3)
+    n_episodes, n_frames, rounds = (2, 60, 2) if args.quick else (4, 150, 5)
     report = BenchReport("bench_lerobot", "python bench/bench_lerobot.py"
                          + (" --quick" if args.quick else ""), quick=args.quick)
     with tempfile.TemporaryDirectory(prefix="bench_lerobot_") as tmp:

@@ -1,9 +1,10 @@
 """Load an exported dataset with the ``lerobot-dataset`` package's ``LeRobotDataset`` (offline).
 
 Run by the export tests with the interpreter of ``.venv-lerobot`` (tools/setup_lerobot.sh),
-never imported by the suite:  ``python lerobot_loader_check.py DATASET_DIR OUT.npz``.  Writes
-every item's tensors (``dataset[i]`` for all i) and the metadata LeRobot parsed into OUT.npz
-(arrays) and OUT.json (summary, ``repr(dataset)``), for the test to compare with the bags.
+never imported by the suite:  ``python lerobot_loader_check.py DATASET_DIR OUT.npz [...]``
+(pairs).  Writes every item's tensors (``dataset[i]`` for all i) and the metadata LeRobot
+parsed into OUT.npz (arrays) and OUT.json (summary, ``repr(dataset)``), for the test to compare
+with the bags.
 
 Two environment shims, both outside LeRobot's reading logic:
 
@@ -93,4 +94,7 @@ def main(root: Path, out: Path) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(Path(sys.argv[1]), Path(sys.argv[2])))
+    args = sys.argv[1:]
+    if not args or len(args) % 2:
+        sys.exit("usage: lerobot_loader_check.py DATASET_DIR OUT.npz [DATASET_DIR OUT.npz ...]")
+    sys.exit(max(main(Path(d), Path(o)) for d, o in zip(args[::2], args[1::2], strict=True)))

@@ -104,23 +104,30 @@ def expected_episode(bag: Path, rule: LabelRule) -> dict[str, np.ndarray]:
             "action.joint_step": step_labels(cam, jt, traj.position, rule).astype(np.float32)}
 
 
-def load_with_lerobot(dataset: Path, work: Path) -> tuple[dict[str, np.ndarray], dict]:
+def load_with_lerobot(datasets: list[Path], work: Path) -> list[tuple[dict[str, np.ndarray], dict]]:
+    """Each dataset as LeRobotDataset sees it (one loader process for all)."""
     if not LEROBOT_PYTHON.is_file():
         pytest.fail(f"{LEROBOT_PYTHON} missing: run tools/setup_lerobot.sh (make setup does)")
     work.mkdir()
     env = {"PATH": os.environ["PATH"], "HOME": str(work), "HF_HOME": str(work / "hf"),
            "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1"}
-    out = work / "loaded.npz"
-    proc = subprocess.run([str(LEROBOT_PYTHON), str(CHECK), str(dataset), str(out)], env=env,
-                          capture_output=True, text=True, timeout=300)
+    outs = [work / f"loaded_{d.name}.npz" for d in datasets]
+    pairs = [str(x) for d, o in zip(datasets, outs, strict=True) for x in (d, o)]
+    proc = subprocess.run([str(LEROBOT_PYTHON), str(CHECK), *pairs], env=env,
+                          capture_output=True, text=True, timeout=400)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    with np.load(out) as arrays:
-        return dict(arrays), json.loads(out.with_suffix(".json").read_text())
+    loaded = []
+    for out in outs:
+        with np.load(out) as arrays:
+            loaded.append((dict(arrays), json.loads(out.with_suffix(".json").read_text())))
+    return loaded
 
 
+@pytest.mark.timeout(900)  # a recording, two exports and the loader: minutes on a busy machine
 def test_recorded_session_loads_in_lerobot_equal_to_the_bags(ros_node, start_exe, tmp_path):
     frames = record_session(ros_node, start_exe, tmp_path / "rec")
     session = tmp_path / "rec" / "s1"
+    datasets = []
     for codec in F.VIDEO_CODECS:
         dataset = tmp_path / f"lerobot_{codec}"
         proc = subprocess.run([str(executable_path("hiro_bc", "export_lerobot")), "--data",
@@ -130,12 +137,14 @@ def test_recorded_session_loads_in_lerobot_equal_to_the_bags(ros_node, start_exe
         for key in ("s1/episode_0000", "s1/episode_0002"):  # one progress bar per episode
             assert f"{key}: 100%" in proc.stderr
         assert "s1/episode_0001" not in proc.stderr  # the failed episode is left out
-        check_dataset(dataset, codec, session, frames, tmp_path / codec)
+        datasets.append(dataset)
+    results = load_with_lerobot(datasets, tmp_path / "loader")
+    for codec, (loaded, meta) in zip(F.VIDEO_CODECS, results, strict=True):
+        check_dataset(loaded, meta, codec, session, frames)
 
 
-def check_dataset(dataset: Path, codec: str, session: Path, frames: dict[int, np.ndarray],
-                  work: Path) -> None:
-    loaded, meta = load_with_lerobot(dataset, work)
+def check_dataset(loaded: dict[str, np.ndarray], meta: dict, codec: str, session: Path,
+                  frames: dict[int, np.ndarray]) -> None:
     print(meta["repr"])
     rule = LabelRule()
     want = [expected_episode(session / f"episode_{i:04d}", rule) for i in (0, 2)]
