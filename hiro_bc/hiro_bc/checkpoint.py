@@ -12,6 +12,12 @@ A checkpoint is a ``torch.save`` of a plain dict::
 It is read back with ``torch.load(weights_only=True)``: the unpickler only builds tensors and
 plain containers, so a file that tries to run code is refused (CheckpointError) instead of
 executing it.  The configuration is JSON text, never pickled objects.
+
+What loads a checkpoint also refuses one it cannot use as it is: other preprocessing constants
+(``preprocessing.require_same``), another action (``require_action``: the policy raises a joint
+by ``JointStep.STEP_RAD`` per step, so a model whose labels meant steps of another size would
+command other motions), and, for ``train --resume``, another model or label rule
+(``require_resumable``).
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from hiro_msgs_py.joints import JOINT_STEP_RAD
 
 from hiro_bc import preprocessing
 from hiro_bc.errors import CheckpointError
@@ -106,9 +113,16 @@ def load_checkpoint(path: Path) -> Checkpoint:
         state = payload["model_state"]
     except (KeyError, TypeError, json.JSONDecodeError) as err:
         raise CheckpointError(f"{path}: malformed checkpoint ({err})") from err
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"{path}: checkpoint meta is not a mapping")
     missing = [k for k in REQUIRED_META if k not in meta]
     if missing or not isinstance(state, dict):
         raise CheckpointError(f"{path}: checkpoint meta lacks {missing}")
+    try:
+        ModelConfig.from_dict(meta["model"])
+        LabelRule.from_dict(meta["label_rule"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise CheckpointError(f"{path}: malformed model config or label rule ({err!r})") from err
     bad = [k for k, v in state.items()
            if not isinstance(v, torch.Tensor) or (v.is_floating_point() and not torch.isfinite(v).all())]
     if bad:
@@ -116,10 +130,35 @@ def load_checkpoint(path: Path) -> Checkpoint:
     return Checkpoint(meta=meta, model_state=state, optimizer_state=payload.get("optimizer_state"))
 
 
-def load_model(path: Path, device: str = "cpu") -> tuple[BcNet, Checkpoint]:
-    """Load a checkpoint, refuse other preprocessing, rebuild the network in eval mode."""
+def require_action(ckpt: Checkpoint, path: Path) -> None:
+    """CheckpointError unless the checkpoint's steps are the ``JOINT_STEP_RAD`` steps that
+    ``joint_step`` carries (its label rule's ``step_rad``)."""
+    step = ckpt.label_rule.step_rad
+    if abs(step - JOINT_STEP_RAD) > 1e-12:
+        raise CheckpointError(f"{path}: trained on steps of {step!r} rad; joint_step raises a "
+                              f"joint by {JOINT_STEP_RAD!r} rad (1 degree): refusing it")
+
+
+def require_resumable(path: Path, model_cfg: ModelConfig, rule: LabelRule) -> Checkpoint:
+    """Load ``path`` for ``train --resume``: CheckpointError (PreprocessingMismatch) unless its
+    preprocessing, model config and label rule are the ones this run trains with."""
     ckpt = load_checkpoint(path)
     preprocessing.require_same(ckpt.meta["preprocessing"])
+    if ckpt.model_config != model_cfg:
+        raise CheckpointError(f"{path}: model config {ckpt.meta['model']} != this run's "
+                              f"{model_cfg.to_dict()}; refusing to resume")
+    if ckpt.label_rule != rule:
+        raise CheckpointError(f"{path}: label rule {ckpt.meta['label_rule']} != this run's "
+                              f"{rule.to_dict()}; refusing to resume")
+    return ckpt
+
+
+def load_model(path: Path, device: str = "cpu") -> tuple[BcNet, Checkpoint]:
+    """Load a checkpoint, refuse other preprocessing or another action, rebuild the network in
+    eval mode."""
+    ckpt = load_checkpoint(path)
+    preprocessing.require_same(ckpt.meta["preprocessing"])
+    require_action(ckpt, Path(path))
     try:
         model = build_model(ckpt.model_config)
         model.load_state_dict(ckpt.model_state, strict=True)

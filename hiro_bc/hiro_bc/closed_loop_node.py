@@ -47,6 +47,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from hiro_bc import closed_loop as cl
+from hiro_bc.checkpoint import load_model
 from hiro_bc.errors import BcError
 from hiro_interfaces.msg import JointStep
 from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
@@ -91,6 +92,7 @@ class ClosedLoopConfig:
             raise BcError("checkpoint is required: -p checkpoint:=RUN/best.pt")
         if not Path(self.checkpoint).expanduser().is_file():
             raise BcError(f"checkpoint {self.checkpoint!r} is not a file")
+        load_model(Path(self.checkpoint).expanduser())  # refuse it now, not once the sim is up
         unknown = [t for t in self.tasks if t not in BC_TASKS]
         if not self.tasks or unknown:
             raise BcError(f"tasks must be a non-empty list of {list(BC_TASKS)}, got {list(self.tasks)}")

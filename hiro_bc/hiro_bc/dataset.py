@@ -86,6 +86,7 @@ def select_episodes(
 
 
 def _pair_episode(info: episode_reader.EpisodeInfo, rule: LabelRule):  # noqa: ANN202
+    episode_reader.check_task(info)
     joint_ns, joint_q = episode_reader.read_joint_states(info.path)
     frame_ns = []
     frames = []
@@ -138,6 +139,9 @@ def _write_cache(infos, rule: LabelRule, target: Path, fp: str, progress: bool) 
             iterator = tqdm(infos, desc="decoding episodes", unit="ep")
         for e, info in enumerate(iterator):
             ep_frames, ep_labels, ep_pos = _pair_episode(info, rule)
+            if len(ep_frames) > counts[e]:  # ``frames`` was sized from the metadata's counts
+                raise EpisodeError(f"{info.path}: holds more camera images than its "
+                                   f"metadata.yaml counts ({counts[e]}); refusing the episode")
             for f in ep_frames:
                 frames[n] = f
                 n += 1

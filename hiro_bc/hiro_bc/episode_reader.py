@@ -10,6 +10,10 @@ writes); a namespaced hand's ``/left/camera/image_raw`` is found too.
 Bags are opened through ``hiro_teach.bag_io`` (the recorder's own reader: typestore with
 hiro_interfaces, killed-bag detection); its errors become ``EpisodeError``.  Times are integer
 nanoseconds: the message header stamp, or the bag's receive time where the stamp is zero.
+
+A bag recorded in the simulator also holds the simulator's own ``/diagnostics`` (hardware id
+``mujoco``, key ``task``): ``check_task`` refuses an episode whose ``hiro.task`` says otherwise
+(a renamed or edited bag would teach the policy one task's motions under another's name).
 """
 
 from __future__ import annotations
@@ -146,6 +150,33 @@ def iter_images(path: Path) -> Iterator[tuple[int, np.ndarray]]:
             elif msg.encoding == "mono8":
                 img = np.repeat(img[:, :, None], 3, axis=2)
             yield _stamp_ns(msg, m.log_time_ns), np.ascontiguousarray(img)
+
+
+SIM_HARDWARE_ID = "mujoco"
+"""``hardware_id`` of the simulator's ``/diagnostics`` status (``hiro_sim.sim_node``)."""
+
+
+def recorded_task(path: Path) -> str | None:
+    """The task the simulator reported in the bag's last ``/diagnostics`` status of its own;
+    None for a bag without them (the real hand's driver does not know the task)."""
+    task = None
+    with _open(path) as episode:
+        topic = episode.resolve_topic(topics.DIAGNOSTICS)
+        if topic is None:
+            return None
+        for m in episode.messages([topic]):
+            for status in m.msg.status:
+                if status.hardware_id == SIM_HARDWARE_ID:
+                    task = next((kv.value for kv in status.values if kv.key == "task"), task)
+    return task
+
+
+def check_task(info: EpisodeInfo) -> None:
+    """EpisodeError when the simulator's recorded task is not the bag's ``hiro.task``."""
+    task = recorded_task(info.path)
+    if task is not None and task != info.task:
+        raise EpisodeError(f"{info.path}: metadata says task {info.task!r} but the simulator "
+                           f"recorded in it ran {task!r}; refusing the episode")
 
 
 def count_images(path: Path) -> int:

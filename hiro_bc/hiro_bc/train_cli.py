@@ -16,6 +16,7 @@ import json
 import sys
 from pathlib import Path
 
+from hiro_bc.checkpoint import require_resumable
 from hiro_bc.dataset import build_dataset, format_label_stats, label_stats, select_episodes, split_by_episode
 from hiro_bc.errors import BcError
 from hiro_bc.labels import LabelRule
@@ -66,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
                           threads=args.threads, prior_bias=args.prior_bias)
         model_cfg = ModelConfig(arch=args.arch, loss=args.loss)
         rule = LabelRule(kind=args.label_rule, horizon_s=args.horizon_s)
+        if args.resume is not None:  # refuse an unusable checkpoint before decoding any bag
+            require_resumable(args.resume, model_cfg, rule)
         success = ("true", "unknown") if args.include_unknown else ("true",)
         infos = select_episodes(args.data, tasks=tuple(args.task), success=success)
         dataset = build_dataset(infos, rule, args.cache_dir, progress=not args.no_progress)

@@ -30,8 +30,7 @@ def test_refuses_a_missing_checkpoint(tmp_path: Path) -> None:
 
 
 def test_exits_non_zero_when_no_simulator_runs(tmp_path: Path) -> None:
-    ckpt = tmp_path / "any.pt"
-    ckpt.write_bytes(b"not read before the simulator answers")
+    ckpt = pip_stepping_checkpoint(tmp_path / "any.pt")  # a usable one: refused files stop earlier
     res = closed_loop(["-p", f"checkpoint:={ckpt}", "-p", "tasks:=[cup]", "-p", "service_timeout_s:=2.0",
                        "-p", f"output_dir:={tmp_path / 'out'}"], timeout=60)
     assert res.returncode == 1, res.stdout + res.stderr

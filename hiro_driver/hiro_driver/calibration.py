@@ -113,9 +113,12 @@ class Calibration:
         except (KeyError, TypeError, ValueError) as err:
             raise ConfigError(f"{where}: each joint needs numeric offset, scale, sign ({err})") \
                 from err
+        bits = body.get("adc_bits", 12)
+        if isinstance(bits, bool) or not isinstance(bits, int) or not 1 <= bits <= 24:
+            raise ConfigError(f"{where}: adc_bits must be an integer in [1, 24], got {bits!r}")
         try:
             return cls(np.array(cols["offset"]), np.array(cols["scale"]), np.array(cols["sign"]),
-                       int(body.get("adc_bits", 12)))
+                       bits)
         except ConfigError as err:
             raise ConfigError(f"{where}: {err}") from err
 

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Final
 
+from hiro_driver.calibration import Calibration
 from hiro_driver.controller import ControllerConfig
 from hiro_driver.driver_config import DriverConfig, controller_config_from
 from hiro_driver.errors import ConfigError
@@ -75,6 +76,11 @@ class SimConfig:
             self.controller_config()
         except ConfigError as err:
             raise SimConfigError(str(err)) from err
+        if self.calibration_file:  # refused before the model is built, with the file's reason
+            try:
+                Calibration.load(self.calibration_file)
+            except ConfigError as err:
+                raise SimConfigError(str(err)) from err
 
     def controller_config(self) -> ControllerConfig:
         """The driver's ControllerConfig built from these parameters."""
