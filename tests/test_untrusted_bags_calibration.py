@@ -10,7 +10,6 @@ executable a good file and sees it get past loading it.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import pytest
@@ -18,6 +17,7 @@ import yaml
 
 from tests.untrusted import (
     BadFile,
+    assert_refused,
     bad_calibrations,
     poison_metadata,
     run_to_exit,
@@ -27,14 +27,6 @@ from tests.untrusted import (
 )
 
 pytestmark = pytest.mark.e2e
-
-
-def assert_refused(bad: BadFile, code: int, output: str, exe: str) -> None:
-    assert code != 0, f"{exe} accepted {bad.name} ({bad.path}):\n{output[-3000:]}"
-    assert re.search(bad.reason, output), f"{exe} on {bad.name}: reason not given:\n{output[-3000:]}"
-    assert "Traceback" not in output, f"{exe} on {bad.name}: a traceback, not a refusal:\n{output}"
-    if bad.marker is not None:
-        assert not bad.marker.exists(), f"{exe} ran the payload in {bad.path}"
 
 
 def assert_yaml_payload_is_live(bad: BadFile, text: str) -> None:
@@ -56,7 +48,7 @@ def bad_bags(folder: Path) -> list[BadFile]:
     marker = folder / "pwned_by_metadata"
     return [
         BadFile("truncated mcap", truncate_storage(episode("truncated")),
-                r"cannot open bag: .*truncated/episode_0000.*ReaderError"),
+                r"truncated/episode_0000: cannot open bag: ReaderError: File end magic is invalid"),
         BadFile("no camera topic", episode("no_camera", drop=("camera/image_raw",)),
                 r"no topic 'camera/image_raw' in bag"),
         BadFile("no joint_states topic", episode("no_joints", drop=("joint_states",)),

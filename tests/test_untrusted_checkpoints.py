@@ -8,14 +8,13 @@ given that good checkpoint get past loading it (the control of each test).
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import pytest
 import torch
 
 from hiro_msgs_py import launch
-from tests.untrusted import BadFile, bad_checkpoints, run_to_exit, write_sim_episode
+from tests.untrusted import BadFile, assert_refused, bad_checkpoints, run_to_exit, write_sim_episode
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
@@ -52,14 +51,6 @@ def train_args(base: Path, data: Path, out: Path) -> list[str]:
     return ["--data", str(data), "--out", str(out), "--steps-per-epoch", "2", "--batch-size", "8",
             "--threads", "1", "--val-fraction", "0.34", "--cache-dir", str(base / "cache"),
             "--no-progress"]
-
-
-def assert_refused(bad: BadFile, code: int, output: str, exe: str) -> None:
-    assert code != 0, f"{exe} accepted {bad.name} ({bad.path}):\n{output[-3000:]}"
-    assert re.search(bad.reason, output), f"{exe} on {bad.name}: reason not given:\n{output[-3000:]}"
-    assert "Traceback" not in output, f"{exe} on {bad.name}: a traceback, not a refusal:\n{output}"
-    if bad.marker is not None:
-        assert not bad.marker.exists(), f"{exe} ran the payload of {bad.path}"
 
 
 def assert_payload_is_live(bads: list[BadFile]) -> None:

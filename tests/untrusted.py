@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -48,6 +49,15 @@ def run_to_exit(start_exe: Callable[..., Any], package: str, exe: str, args: lis
         raise AssertionError(f"{package} {exe} {args} still running after {timeout} s:\n"
                              f"{proc.tail()}") from err
     return int(code), proc.output()
+
+
+def assert_refused(bad: BadFile, code: int, output: str, exe: str) -> None:
+    """``exe`` exited non-zero on ``bad``, gave its reason, no traceback, and left no mark."""
+    assert code != 0, f"{exe} accepted {bad.name} ({bad.path}):\n{output[-3000:]}"
+    assert re.search(bad.reason, output), f"{exe} on {bad.name}: reason not given:\n{output[-3000:]}"
+    assert "Traceback" not in output, f"{exe} on {bad.name}: a traceback, not a refusal:\n{output}"
+    if bad.marker is not None:
+        assert not bad.marker.exists(), f"{exe} ran the payload in {bad.path}"
 
 
 # -- checkpoints -----------------------------------------------------------------------------

@@ -91,8 +91,8 @@ def _open(path: Path) -> Iterator[bag_io.Episode]:
         episode = bag_io.open_episode(path)
     except NeedsRecoveryError as err:
         raise EpisodeError(str(err)) from err
-    except BagError as err:
-        raise EpisodeError(f"cannot open bag: {err}") from err
+    except BagError as err:  # its message names the bag and the problem
+        raise EpisodeError(str(err)) from err
     try:
         yield episode
     except BagError as err:
