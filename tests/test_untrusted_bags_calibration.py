@@ -117,6 +117,7 @@ def default_calibration() -> Path:
     return default_calibration_path()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("package", "exe", "args", "ready"), [
     ("hiro_driver", "driver", ["-p", "port:=/dev/null/no_such_port"], r"driver on /dev/null"),
     ("hiro_sim", "sim", ["-p", "time_mode:=fast", "-p", "camera_rate_hz:=0.0"], r"sim ready"),
