@@ -7,6 +7,11 @@ transaction), flushes the file to the OS and, with ``fsync``, to the disk.  Afte
 (or power loss with ``fsync``) at most the last ``flush_period_s`` (+ the queue latency) is
 lost; :mod:`hiro_teach.recovery` turns the killed file back into a finalised bag.
 
+A write that fails (disk full, read-only file system) leaves the writer *failed*, not closed:
+:meth:`EpisodeWriter.salvage` cuts the file back to the last flush and finalises it there, so
+the episode is readable with every message that was safely on disk; what it cut off is counted
+in :attr:`EpisodeWriter.lost`.
+
 Relies on rosbags 0.11's storage writers (``McapWriter.close_chunk``/``.bio``/``.chunk``,
 ``Sqlite3Writer.conn``); ``test_episode_writer`` fails if a rosbags update changes them.
 """
@@ -15,18 +20,22 @@ from __future__ import annotations
 
 import errno
 import os
+import sqlite3
 import time
-from dataclasses import dataclass
+from collections import defaultdict
+from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import yaml
 
 from hiro_teach.bag_io import SIDECAR_NAME, make_typestore
-from hiro_teach.errors import DiskFullError, RecorderError
+from hiro_teach.errors import DiskFullError, OutputReadOnlyError, RecorderError
 
 STORAGES = ("mcap", "sqlite3")
 _DISK_FULL_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG}
+_READ_ONLY_ERRNOS = {errno.EROFS, errno.EACCES, errno.EPERM}
 
 
 @dataclass(frozen=True)
@@ -47,8 +56,27 @@ class TopicSpec:
             raise ValueError(f"message type must look like 'pkg/msg/Type', got {self.msgtype!r}")
 
 
-def _is_disk_full(err: OSError) -> bool:
-    return err.errno in _DISK_FULL_ERRNOS
+def output_error(path: Path, what: str, err: OSError) -> RecorderError:
+    """The precise error for an OSError on the output folder (raise it ``from err``)."""
+    if err.errno in _DISK_FULL_ERRNOS:
+        return DiskFullError(f"{path}: disk full, {what} ({err.strerror})")
+    if err.errno in _READ_ONLY_ERRNOS:
+        return OutputReadOnlyError(f"{path}: output not writable, {what} ({err.strerror})")
+    return RecorderError(f"{path}: {what} ({err.strerror or err})")
+
+
+@dataclass
+class _SafePoint:
+    """What the bag held at its last successful flush (everything before it is on disk)."""
+
+    offset: int  # MCAP: file size; sqlite3: unused
+    n_chunks: int
+    channel_stats: dict[int, int]
+    time_span: tuple[int, int, int, int]  # storage start/end, writer min/max (ns)
+    writer_counts: dict[int, int]
+    counts: dict[str, int] = field(default_factory=dict)
+    message_count: int = 0
+    bytes_written: int = 0
 
 
 class EpisodeWriter:
@@ -85,6 +113,10 @@ class EpisodeWriter:
         self._writer: Any = None
         self._last_flush = time.monotonic()
         self._closed = False
+        self._failed: OSError | None = None
+        self._safe: _SafePoint | None = None
+        self.lost: dict[str, int] = {}
+        """Messages written after the last flush that :meth:`salvage` cut off, per topic."""
 
     # -- lifetime ---------------------------------------------------------------------------
     def open(self) -> None:
@@ -98,14 +130,12 @@ class EpisodeWriter:
             self._write_sidecar()
             self._flush_to_disk()
         except WriterError as err:
-            raise RecorderError(f"{self.path}: {err}") from None
+            raise RecorderError(f"{self.path}: {err}") from err
         except OSError as err:
             self._abort_quietly()
-            if _is_disk_full(err):
-                raise DiskFullError(f"{self.path}: disk full, cannot start episode "
-                                    f"({err.strerror})") from None
-            raise RecorderError(f"{self.path}: cannot create bag ({err.strerror})") from None
+            raise output_error(self.path, "cannot start episode", err) from err
         self._last_flush = time.monotonic()
+        self._mark_safe()
 
     def _write_sidecar(self) -> None:
         sidecar = {
@@ -148,7 +178,7 @@ class EpisodeWriter:
             raise RecorderError(f"topic {topic!r} was not added to {self.path}")
         try:
             self._writer.write(conn, log_time_ns, data)
-        except OSError as err:
+        except (OSError, sqlite3.OperationalError) as err:
             self._fail(err)
         self.message_count += 1
         self.counts[topic] += 1
@@ -174,8 +204,9 @@ class EpisodeWriter:
             else:
                 storage.conn.commit()
             self._flush_to_disk()
-        except OSError as err:
+        except (OSError, sqlite3.OperationalError) as err:
             self._fail(err)
+        self._mark_safe()
 
     def _flush_to_disk(self) -> None:
         storage = self._writer.storage
@@ -197,8 +228,10 @@ class EpisodeWriter:
             (self.path / SIDECAR_NAME).unlink(missing_ok=True)
             if self.fsync:
                 _fsync_dir(self.path)
-        except OSError as err:
-            self._fail(err)
+        except (OSError, sqlite3.Error) as err:
+            self._abort_quietly()
+            self._closed = True
+            raise _write_error(err, self.path, "cannot finalise the bag") from err
         self._closed = True
 
     def abort(self) -> None:
@@ -206,6 +239,73 @@ class EpisodeWriter:
         if self._writer is not None and not self._closed:
             self._abort_quietly()
         self._closed = True
+
+    @property
+    def failed(self) -> bool:
+        """A write or flush failed; :meth:`salvage` or :meth:`abort` the bag."""
+        return self._failed is not None and not self._closed
+
+    def salvage(self, custom_data: dict[str, str] | None = None) -> None:
+        """Finalise a failed bag at its last flush: readable, with what was safely written.
+
+        Messages after that flush are cut off and counted in :attr:`lost` (and taken out of
+        ``counts``).  Needs a little free space for the summary and ``metadata.yaml``; raises
+        DiskFullError / OutputReadOnlyError (the bag is then aborted, for ``recover``).
+        """
+        if not self.failed or self._safe is None:
+            raise RecorderError(f"{self.path}: only a failed bag can be salvaged")
+        safe = self._safe
+        self.lost = {t: n - safe.counts.get(t, 0) for t, n in self.counts.items()
+                     if n > safe.counts.get(t, 0)}
+        self.counts = {t: safe.counts.get(t, 0) for t in self.counts}
+        self.message_count, self.bytes_written = safe.message_count, safe.bytes_written
+        try:
+            self._rewind(safe)
+        except (OSError, sqlite3.Error) as err:
+            self._abort_quietly()
+            self._closed = True
+            raise _write_error(err, self.path, "cannot cut the bag back to its last flush") \
+                from err
+        self._failed = None
+        self.close(custom_data)
+
+    def _mark_safe(self) -> None:
+        writer = self._writer
+        storage = writer.storage
+        mcap = self.storage == "mcap"
+        self._safe = _SafePoint(
+            offset=storage.bio.tell() if mcap else 0,
+            n_chunks=len(storage.chunks) if mcap else 0,
+            channel_stats=dict(storage.channel_stats) if mcap else {},
+            time_span=((storage.message_start_time, storage.message_end_time) if mcap
+                       else (0, 0)) + (writer.min_timestamp, writer.max_timestamp),
+            writer_counts=dict(writer.counts), counts=dict(self.counts),
+            message_count=self.message_count, bytes_written=self.bytes_written)
+
+    def _rewind(self, safe: _SafePoint) -> None:
+        """Put the storage back to ``safe``: truncate the file, forget later chunks/messages."""
+        writer = self._writer
+        storage = writer.storage
+        writer.counts = {cid: safe.writer_counts.get(cid, 0) for cid in writer.counts}
+        writer.min_timestamp, writer.max_timestamp = safe.time_span[2:]
+        if self.storage == "sqlite3":
+            storage.conn.rollback()
+            return
+        from rosbags.rosbag2.storage_mcap import PendingChunk
+
+        try:  # the buffer may still hold bytes a failed flush could not write: drop them
+            storage.bio.close()
+        except OSError:
+            pass
+        bio = storage.path.open("r+b")
+        bio.truncate(safe.offset)
+        bio.seek(safe.offset)
+        storage.bio = bio
+        del storage.chunks[safe.n_chunks:]
+        storage.channel_stats = {cid: safe.channel_stats.get(cid, 0)
+                                 for cid in storage.channel_stats}
+        storage.message_start_time, storage.message_end_time = safe.time_span[:2]
+        storage.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
 
     def _abort_quietly(self) -> None:
         try:
@@ -216,20 +316,30 @@ class EpisodeWriter:
 
     @property
     def is_open(self) -> bool:
-        return self._writer is not None and not self._closed
+        return self._writer is not None and not self._closed and self._failed is None
 
     def _require_open(self) -> None:
         if not self.is_open:
             raise RecorderError(f"{self.path}: bag is not open")
 
-    def _fail(self, err: OSError) -> None:
-        self._abort_quietly()
-        self._closed = True
-        if _is_disk_full(err):
-            raise DiskFullError(
-                f"{self.path}: disk full ({err.strerror}) after {self.message_count} messages; "
-                "episode aborted (run `recover` on it), earlier episodes are intact") from None
-        raise RecorderError(f"{self.path}: write failed ({err.strerror}); episode aborted") from None
+    def _fail(self, err: OSError | sqlite3.Error) -> NoReturn:
+        """Mark the bag failed (keep its state for :meth:`salvage`) and raise the precise error."""
+        self._failed = err if isinstance(err, OSError) else OSError(errno.EIO, str(err))
+        safe = self._safe.message_count if self._safe is not None else 0
+        raise _write_error(err, self.path, f"write failed after {self.message_count} messages "
+                           f"({safe} flushed)") from err
+
+
+def _write_error(err: OSError | sqlite3.Error, path: Path, what: str) -> RecorderError:
+    """sqlite3 reports a full disk as ``OperationalError('database or disk is full')``."""
+    if isinstance(err, OSError):
+        return output_error(path, what, err)
+    text = str(err)
+    if "full" in text:
+        return DiskFullError(f"{path}: disk full, {what} (sqlite3: {text})")
+    if "readonly" in text or "read-only" in text:
+        return OutputReadOnlyError(f"{path}: output not writable, {what} (sqlite3: {text})")
+    return RecorderError(f"{path}: {what} (sqlite3: {text})")
 
 
 def _fsync_dir(path: Path) -> None:

@@ -30,3 +30,7 @@ class RecorderError(TeachError):
 
 class DiskFullError(RecorderError):
     """The disk (or the file size limit) is full while writing an episode."""
+
+
+class OutputReadOnlyError(RecorderError):
+    """The output folder cannot be written (read-only file system, no permission)."""

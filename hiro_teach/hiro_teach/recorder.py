@@ -5,6 +5,10 @@ subscription callbacks with each message's CDR bytes and receive time; ``offer``
 the message into a bounded queue (never blocks, counts a drop when the queue is full).  One
 writer thread owns every bag: it writes, flushes every ``flush_period_s`` and runs the episode
 control operations in queue order, so a stop finalises exactly what was offered before it.
+
+When the disk fills (or the folder turns read-only) the open bag is closed at its last flush,
+readable, with every later message counted as dropped; new episodes are refused with the reason
+until :class:`~hiro_teach.output_space.SpaceReserve` finds room again.
 """
 
 from __future__ import annotations
@@ -22,100 +26,24 @@ from typing import Any
 
 import yaml
 
-from hiro_msgs_py import topics as T
 from hiro_teach import __version__
 from hiro_teach.bag_io import EpisodeMetadata, episode_dir_name, list_episodes
-from hiro_teach.episode_writer import STORAGES, EpisodeWriter, TopicSpec
-from hiro_teach.errors import DiskFullError, RecorderError, TeachError
+from hiro_teach.episode_writer import EpisodeWriter, TopicSpec, output_error
+from hiro_teach.errors import DiskFullError, OutputReadOnlyError, RecorderError, TeachError
+from hiro_teach.output_space import SpaceReserve
+from hiro_teach.recorder_config import DEFAULT_TOPICS, KNOWN_TYPES, RecorderConfig, parse_topic_entry
+from hiro_teach.recorder_diagnostics import ERROR, OK, WARN, RecorderStats, diagnostic_values
+from hiro_teach.recovery import recover_episode
 
-KNOWN_TYPES: dict[str, str] = {
-    T.JOINT_STATES: "sensor_msgs/msg/JointState",
-    T.CAMERA_IMAGE: "sensor_msgs/msg/Image",
-    T.CAMERA_INFO: "sensor_msgs/msg/CameraInfo",
-    T.JOINT_COMMAND: "sensor_msgs/msg/JointState",
-    T.JOINT_STEP: "hiro_interfaces/msg/JointStep",
-    T.RAIL_STATE: "sensor_msgs/msg/JointState",
-    T.RAIL_COMMAND: "std_msgs/msg/Float64",
-    T.DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
-    T.PWM_COMMAND: "std_msgs/msg/Float64MultiArray",
-    T.WEARER_TARGETS: "sensor_msgs/msg/JointState",
-    T.TASK_OBJECT_POSE: "geometry_msgs/msg/PoseStamped",
-}
-"""ROS types of the HIRO topics (the recorder needs no graph lookup for these)."""
-
-DEFAULT_TOPICS: tuple[str, ...] = (
-    T.JOINT_STATES, T.CAMERA_IMAGE, T.CAMERA_INFO, T.JOINT_COMMAND, T.JOINT_STEP,
-    T.RAIL_STATE, T.DIAGNOSTICS,
-)
+__all__ = ["DEFAULT_TOPICS", "ERROR", "KNOWN_TYPES", "OK", "WARN", "EpisodeResult", "Recorder",
+           "RecorderConfig", "RecorderStats", "diagnostic_values", "parse_topic_entry",
+           "software_version"]
 
 IDLE_SLEEP_S = 0.02
 """How long the writer thread sleeps on an empty queue while recording (s)."""
 
 SESSION_FILE = "session.yaml"
 DISCARDED_DIR = ".discarded"
-
-
-def parse_topic_entry(entry: str) -> tuple[str, str | None]:
-    """``"name"`` or ``"name=pkg/msg/Type"`` -> (name, type or the known type or None)."""
-    name, _, msgtype = entry.partition("=")
-    name, msgtype = name.strip(), msgtype.strip()
-    if not name:
-        raise ValueError(f"empty topic name in topics entry {entry!r}")
-    if msgtype and msgtype.count("/") != 2:
-        raise ValueError(f"topic type must look like 'pkg/msg/Type' in {entry!r}")
-    return name, msgtype or KNOWN_TYPES.get(name)
-
-
-@dataclass(frozen=True)
-class RecorderConfig:
-    """The recorder node's parameters (defaults in ``share/hiro_teach/config/recorder.yaml``).
-
-    output_dir: parent of session folders ("~" expanded).  session_name: "" = local time
-    ``YYYYmmdd_HHMMSS``; an existing session is continued (new episodes numbered after the
-    last one, nothing overwritten).  topics: entries ``name`` or ``name=pkg/msg/Type``.
-    storage: "mcap" or "sqlite3".  queue_size: messages buffered for the writer thread.
-    flush_period_s: the most a SIGKILL loses (s).  fsync: also survive power loss.
-    calibration_file: the driver's calibration YAML copied into each bag ("" = none).
-    default_task/default_operator: used when a StartEpisode request leaves them empty.
-    diagnostics_rate_hz: how often the node publishes its ``/diagnostics`` (Hz, 0.1-10).
-    """
-
-    output_dir: str = "~/hiro_demos"
-    session_name: str = ""
-    topics: list[str] = field(default_factory=lambda: list(DEFAULT_TOPICS))
-    storage: str = "mcap"
-    queue_size: int = 2000
-    flush_period_s: float = 0.5
-    fsync: bool = True
-    calibration_file: str = ""
-    default_task: str = ""
-    default_operator: str = ""
-    diagnostics_rate_hz: float = 1.0
-
-    def __post_init__(self) -> None:
-        if not self.output_dir:
-            raise ValueError("output_dir must not be empty")
-        if "/" in self.session_name or self.session_name in (".", ".."):
-            raise ValueError(f"session_name must be a plain folder name, got {self.session_name!r}")
-        if self.storage not in STORAGES:
-            raise ValueError(f"storage must be one of {STORAGES}, got {self.storage!r}")
-        if self.queue_size < 10:
-            raise ValueError(f"queue_size must be >= 10, got {self.queue_size}")
-        if not 0.05 <= self.flush_period_s <= 1.0:
-            raise ValueError(f"flush_period_s must be in [0.05, 1.0] s, got {self.flush_period_s}")
-        if not 0.1 <= self.diagnostics_rate_hz <= 10.0:
-            raise ValueError(f"diagnostics_rate_hz must be in [0.1, 10] Hz, got "
-                             f"{self.diagnostics_rate_hz}")
-        if not self.topics:
-            raise ValueError("topics must name at least one topic")
-        for entry in self.topics:
-            parse_topic_entry(entry)
-        if self.calibration_file and not Path(self.calibration_file).expanduser().is_file():
-            raise ValueError(f"calibration_file {self.calibration_file!r} does not exist")
-
-    def session_dir(self) -> Path:
-        name = self.session_name or datetime.now().strftime("%Y%m%d_%H%M%S")
-        return Path(self.output_dir).expanduser() / name
 
 
 @dataclass
@@ -132,35 +60,6 @@ class EpisodeResult:
     lost: dict[str, int] = field(default_factory=dict)
     """Messages DDS reported lost before they reached the recorder (``message_lost`` events:
     a best-effort sample or a reliable one the publisher's history overwrote), per topic."""
-
-
-@dataclass(frozen=True)
-class RecorderStats:
-    """A snapshot of the recorder for its ``/diagnostics`` (see :meth:`Recorder.stats`).
-
-    Counts are of the open episode (or the last one when idle); ``received`` counts every
-    message offered while recording (written + dropped + still queued).
-    """
-
-    state: str  # "idle" | "recording"
-    episode: int | None
-    queue_depth: int
-    queue_capacity: int
-    received: dict[str, int]
-    written: dict[str, int]
-    dropped: dict[str, int]
-    lost: dict[str, int]
-    bytes_written: int
-    write_rate_msg_s: float  # messages written per second since the previous snapshot
-    write_rate_bytes_s: float
-    last_flush_age_s: float | None  # None when no episode is open
-    flush_period_s: float
-    error: str  # the last write error ("" = none)
-    disk_full: bool
-    max_wakeup_delay_s: float = 0.0
-    """The longest the writer thread woke up late from a short sleep in this episode (s): how
-    long this process was descheduled.  A stall longer than a publisher's history (depth /
-    rate) loses reliable messages in DDS; see ``messages_lost_dds``."""
 
 
 @dataclass
@@ -207,6 +106,9 @@ class Recorder:
         self._lost: dict[str, int] = {}
         self._last_error = ""
         self._disk_full = False
+        self._space = SpaceReserve(self.session_dir)
+        self._blocked = ""  # why new episodes are refused ("" = they are not)
+        self._unfinalised: list[Path] = []  # bags a read-only folder kept from being finalised
         self._max_wakeup_delay = 0.0
         self._rate_mark = (time.monotonic(), 0, 0)  # (t, messages, bytes) of the last stats()
         self._last_writer: EpisodeWriter | None = None
@@ -259,7 +161,7 @@ class Recorder:
             lost=dict(self._lost), bytes_written=n_bytes,
             write_rate_msg_s=(n_msgs - m0) / dt, write_rate_bytes_s=(n_bytes - b0) / dt,
             last_flush_age_s=flush_age, flush_period_s=self.config.flush_period_s,
-            error=self._last_error, disk_full=self._disk_full,
+            error=self._blocked_now() or self._last_error, disk_full=self._disk_full,
             max_wakeup_delay_s=self._max_wakeup_delay)
 
     @property
@@ -287,6 +189,13 @@ class Recorder:
             if self._active is not None:
                 raise RecorderError(f"episode {self._active.index} is recording; stop or "
                                     "discard it first")
+            try:
+                self._space.ensure()
+            except RecorderError as err:
+                self._block(err)
+                raise
+            self._blocked = ""
+            self._recover_unfinalised()
             index = self.next_index()
             path = self.session_dir / episode_dir_name(index)
             meta = EpisodeMetadata(
@@ -305,7 +214,11 @@ class Recorder:
                 for spec in topics:
                     writer.add_topic(spec)
 
-            self._control(open_bag, timeout)
+            try:
+                self._control(open_bag, timeout)
+            except (DiskFullError, OutputReadOnlyError) as err:
+                self._block(err)
+                raise
             self._active = _Active(index, path, writer, meta)
             self._last_writer = writer
             self._dropped, self._received, self._lost = {}, {}, {}
@@ -347,11 +260,19 @@ class Recorder:
             def drop_bag() -> None:
                 active.writer.abort()
                 target = self.session_dir / DISCARDED_DIR
-                target.mkdir(exist_ok=True)
                 stamp = datetime.now().strftime("%Y%m%d_%H%M%S_%f")
-                shutil.move(str(active.path), str(target / f"{active.path.name}_{stamp}"))
+                try:
+                    target.mkdir(exist_ok=True)
+                    shutil.move(str(active.path), str(target / f"{active.path.name}_{stamp}"))
+                except OSError as err:
+                    raise output_error(active.path, "cannot discard the episode", err) from err
 
-            self._control(drop_bag, timeout)
+            try:
+                self._control(drop_bag, timeout)
+            except TeachError as err:  # the bag stays where it is, listed, with this error
+                active.error = active.error or str(err)
+                self._finish(active, "unknown")
+                raise
             return self._finish(active, "discarded")
 
     def close(self, timeout: float = 30.0) -> EpisodeResult | None:
@@ -430,17 +351,63 @@ class Recorder:
                 continue
             try:
                 if item is not None:
-                    active.writer.write(*item)
+                    try:
+                        active.writer.write(*item)
+                    except TeachError:  # not in the bag: dropped (a flush failure is "lost")
+                        active.dropped[item[0]] = active.dropped.get(item[0], 0) + 1
+                        raise
                 active.writer.maybe_flush()
             except TeachError as err:
-                # Disk full or a failed write: the episode is aborted (what was flushed stays
-                # recoverable), every later message of it is counted as dropped.
-                active.error = self._last_error = str(err)
-                self._disk_full = isinstance(err, DiskFullError)
-                level = "disk full" if self._disk_full else "write failed"
-                self.log.error(f"{level}: {err}")
-                if item is not None:
-                    active.dropped[item[0]] = active.dropped.get(item[0], 0) + 1
+                self._on_write_error(active, err)
+
+    def _on_write_error(self, active: _Active, err: TeachError) -> None:
+        """A write failed: close the bag at its last flush (readable), count what it lost, and
+        refuse new episodes while the disk is full or the folder read-only."""
+        writer = active.writer
+        self._disk_full = isinstance(err, DiskFullError)
+        outcome = ""
+        if writer.failed:
+            if self._disk_full:
+                self._space.release()  # its room holds the summary and metadata.yaml
+            try:
+                writer.salvage({"hiro.success": "unknown", "hiro.error": str(err),
+                                "hiro.stop_time": datetime.now().astimezone().isoformat(),
+                                "hiro.dropped_count": str(sum(self._dropped_total(active).values())),
+                                "hiro.dds_lost_count": str(sum(self._lost.values()))})
+                outcome = (f"; episode closed readable with {writer.message_count} messages, "
+                           f"{sum(writer.lost.values())} written after the last flush lost")
+            except TeachError as why:
+                writer.abort()
+                self._unfinalised.append(active.path)
+                outcome = (f"; {writer.message_count} flushed messages left unfinalised ({why}), "
+                           "recovered when the folder is writable again")
+            for topic, n in writer.lost.items():
+                active.dropped[topic] = active.dropped.get(topic, 0) + n
+        active.error = self._last_error = f"{err}{outcome}"
+        if isinstance(err, (DiskFullError, OutputReadOnlyError)):
+            self._blocked = active.error
+        self.log.error(active.error)
+
+    def _block(self, err: RecorderError) -> None:
+        self._blocked = str(err)
+        self._disk_full = isinstance(err, DiskFullError)
+        self.log.error(f"new episodes refused: {err}")
+
+    def _blocked_now(self) -> str:
+        """The reason new episodes are refused, re-checked (cheaply) while idle."""
+        if self._blocked and self._active is None and not self._space.problem():
+            self.log.info(f"{self.session_dir}: writable with room again; episodes accepted")
+            self._blocked = self._last_error = ""
+            self._disk_full = False
+        return self._blocked
+
+    def _recover_unfinalised(self) -> None:
+        for path in list(self._unfinalised):
+            self._unfinalised.remove(path)
+            try:
+                self.log.info(recover_episode(path).summary())
+            except (TeachError, OSError, ValueError) as err:
+                self.log.error(f"{path}: cannot recover ({err}); run `recover` on it")
 
     def _write_session_file(self, active: _Active, label: str, result: EpisodeResult) -> None:
         path = self.session_dir / SESSION_FILE
@@ -481,62 +448,3 @@ def software_version() -> str:
     except PackageNotFoundError:
         rosbags = "?"
     return f"hiro_teach {__version__}, rosbags {rosbags}"
-
-
-OK, WARN, ERROR = 0, 1, 2
-"""``diagnostic_msgs/DiagnosticStatus`` levels (bytes 0/1/2), without importing the message."""
-
-
-def diagnostic_values(stats: RecorderStats, cpu_fraction: float | None
-                      ) -> tuple[int, str, dict[str, str]]:
-    """The recorder's health as ``(level, message, key/values)`` for ``/diagnostics``.
-
-    ERROR: a write error or a full disk (the episode was aborted).  WARN: any message dropped
-    by the recorder's queue or reported lost by DDS, or (while recording) a flush older than
-    2 x ``flush_period_s`` (the writer thread is stuck or the disk is slow).  ``cpu_fraction``:
-    the process's CPU use since the previous report, in cores (1.0 = one core busy).
-    """
-    dropped, lost = sum(stats.dropped.values()), sum(stats.lost.values())
-    episode = "-" if stats.episode is None else str(stats.episode)
-    values: dict[str, str] = {
-        "state": stats.state, "episode": episode,
-        "queue_depth": str(stats.queue_depth), "queue_capacity": str(stats.queue_capacity),
-        "messages_received": str(sum(stats.received.values())),
-        "messages_written": str(sum(stats.written.values())),
-        "messages_dropped": str(dropped), "messages_lost_dds": str(lost),
-        "bytes_written": str(stats.bytes_written),
-        "write_rate_msg_s": f"{stats.write_rate_msg_s:.1f}",
-        "write_rate_mb_s": f"{stats.write_rate_bytes_s / 1e6:.3f}",
-        "last_flush_age_s": "-" if stats.last_flush_age_s is None
-        else f"{stats.last_flush_age_s:.3f}",
-        "flush_period_s": f"{stats.flush_period_s:g}",
-        "cpu_percent": "-" if cpu_fraction is None else f"{cpu_fraction * 100:.1f}",
-        "max_wakeup_delay_s": f"{stats.max_wakeup_delay_s:.3f}",
-        "error": stats.error or "none",
-    }
-    for topic in sorted(set(stats.received) | set(stats.written) | set(stats.dropped)
-                        | set(stats.lost)):
-        values[f"written {topic}"] = str(stats.written.get(topic, 0))
-        values[f"dropped {topic}"] = str(stats.dropped.get(topic, 0))
-        values[f"lost_dds {topic}"] = str(stats.lost.get(topic, 0))
-    stale = (stats.state == "recording" and stats.last_flush_age_s is not None
-             and stats.last_flush_age_s > 2 * stats.flush_period_s)
-    if stats.error:
-        level = ERROR
-        message = ("disk full: " if stats.disk_full else "write error: ") + stats.error
-    elif dropped or lost or stale:
-        level = WARN
-        parts = []
-        if dropped:
-            parts.append(f"{dropped} dropped (queue full)")
-        if lost:
-            parts.append(f"{lost} lost in DDS")
-        if stale:
-            parts.append(f"last flush {stats.last_flush_age_s:.2f} s ago "
-                         f"(> 2 x {stats.flush_period_s:g} s)")
-        message = f"{stats.state} episode {episode}: " + ", ".join(parts)
-    else:
-        level = OK
-        message = (f"recording episode {episode}" if stats.state == "recording"
-                   else "idle")
-    return level, message, values

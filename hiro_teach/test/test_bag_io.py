@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -192,15 +193,15 @@ def test_config_validation_shows_bad_value():
 
 @pytest.fixture
 def small_disk(tmp_path):
-    """A real 3 MiB tmpfs.  Mounting needs root: as root (CI runs as root) or with HIRO_CI set
+    """A real 8 MiB tmpfs.  Mounting needs root: as root (CI runs as root) or with HIRO_CI set
     (``.ci/run``), a failed mount fails the test; only a non-root run outside CI skips it."""
     mnt = tmp_path / "disk"
     mnt.mkdir()
-    mount = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=3m", "tmpfs", str(mnt)],
+    mount = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(mnt)],
                            capture_output=True, text=True)
     if mount.returncode != 0:
         if os.geteuid() == 0 or os.environ.get("HIRO_CI"):
-            pytest.fail(f"cannot mount a 3 MiB tmpfs for the disk-full test: {mount.stderr.strip()}")
+            pytest.fail(f"cannot mount an 8 MiB tmpfs for the disk-full test: {mount.stderr.strip()}")
         pytest.skip("mounting a tmpfs needs root (the test runs in CI, as root)")
     try:
         yield mnt
@@ -219,13 +220,16 @@ def test_full_disk_is_a_clear_error_and_earlier_episodes_stay(small_disk):
     assert not first.error
     rec.start_episode(specs)
     image = img_bytes(1, 1)
-    for i in range(40):  # 40 x 150 kB > 3 MiB
+    for i in range(60):  # 60 x 150 kB > the 6 MiB left after the reserve
         rec.offer("/camera/image_raw", 100 + i, image)
+    deadline = time.monotonic() + 10
+    while not rec.stats().error and time.monotonic() < deadline:
+        time.sleep(0.05)
+    level, message, values = diagnostic_values(rec.stats(), None)  # ERROR while it lasts
+    assert level == ERROR and message.startswith("disk full: ") and "episode_0001" in message
     result = rec.stop_episode(success=True)
     assert "disk full" in result.error and "episode_0001" in result.error
     assert "\n" not in result.error
-    level, message, values = diagnostic_values(rec.stats(), None)
-    assert level == ERROR and message.startswith("disk full: ") and "episode_0001" in message
     rec.close()
     with bag_io.open_episode(small_disk / "s" / "episode_0000") as ep:
         assert ep.message_count == 20 and ep.metadata.success == "true"
