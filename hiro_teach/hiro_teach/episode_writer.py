@@ -144,8 +144,15 @@ class EpisodeWriter:
             "custom_data": self.custom_data,
         }
         tmp = self.path / f"{SIDECAR_NAME}.tmp"
-        tmp.write_text(yaml.safe_dump(sidecar, sort_keys=True))
+        with tmp.open("w") as f:
+            f.write(yaml.safe_dump(sidecar, sort_keys=True))
+            if self.fsync:  # `recover` needs it after a crash as much as the storage file
+                f.flush()
+                os.fsync(f.fileno())
         tmp.replace(self.path / SIDECAR_NAME)
+        if self.fsync:  # the sidecar's name, and the bag directory's own in the session
+            _fsync_dir(self.path)
+            _fsync_dir(self.path.parent)
 
     def add_topic(self, spec: TopicSpec) -> None:
         """Register a topic (once); its message definition goes into the bag."""

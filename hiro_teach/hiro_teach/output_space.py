@@ -9,6 +9,7 @@ not start (too little free space, not writable), or "" when it may.
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 from pathlib import Path
@@ -17,13 +18,15 @@ from hiro_teach.episode_writer import output_error
 from hiro_teach.errors import RecorderError
 
 RESERVE_NAME = ".hiro_reserve"
+PROBE_NAME = ".hiro_write_probe"
 
 RESERVE_BYTES = 2 * 1024 * 1024
 """Kept for closing a bag on a full disk: an MCAP chunk index is 61 + 10 x topics bytes, so
 2 MiB closes a bag of about 16,000 flushes or 1 MiB chunks with 7 topics (plus metadata)."""
 
-MIN_FREE_BYTES = 1024 * 1024
-"""Free space (beyond the reserve) a new episode needs to start."""
+MIN_FREE_BYTES = 4 * 1024 * 1024
+"""Free space (beyond the reserve) a new episode needs to start: under a second of the camera
+(320 x 160 RGB at 30 Hz is 4.6 MB/s), so an episode never starts on a disk that is full."""
 
 
 class SpaceReserve:
@@ -40,7 +43,9 @@ class SpaceReserve:
 
         Raises DiskFullError (with the free and needed bytes) or OutputReadOnlyError.
         """
+        folder = self.path.parent
         try:
+            _write_probe(folder)
             have = self.path.stat().st_size if self.path.is_file() else 0
             if have < self.reserve_bytes:
                 fd = os.open(self.path, os.O_WRONLY | os.O_CREAT, 0o644)
@@ -52,12 +57,12 @@ class SpaceReserve:
             free = shutil.disk_usage(self.path.parent).free
         except OSError as err:
             self.release()
-            raise output_error(self.path.parent, "cannot start an episode", err) from err
+            raise output_error(folder, "cannot start an episode", err) from err
         if free < self.min_free_bytes:
             raise output_error(
-                self.path.parent, f"cannot start an episode: {free} bytes free, needs "
+                folder, f"cannot start an episode: {free} bytes free, needs "
                 f"{self.min_free_bytes} beyond the {self.reserve_bytes}-byte reserve",
-                OSError(28, os.strerror(28)))
+                OSError(errno.ENOSPC, os.strerror(errno.ENOSPC)))
 
     def release(self) -> int:
         """Delete the reserve (the disk is full: its room closes the bag); bytes freed."""
@@ -75,10 +80,27 @@ class SpaceReserve:
             usage = shutil.disk_usage(folder)
         except OSError as err:
             return str(RecorderError(f"{folder}: {err.strerror}"))
-        if not os.access(folder, os.W_OK):
-            return f"{folder}: output not writable"
-        have = self.path.stat().st_size if self.path.is_file() else 0
+        try:
+            _write_probe(folder)
+        except OSError as err:
+            return str(output_error(folder, "cannot start an episode", err))
+        try:
+            have = self.path.stat().st_size if self.path.is_file() else 0
+        except OSError:
+            have = 0
         need = self.min_free_bytes + max(0, self.reserve_bytes - have)
         if usage.free < need:
             return f"{folder}: disk full, {usage.free} bytes free, needs {need}"
         return ""
+
+
+def _write_probe(folder: Path) -> None:
+    """Create, write and delete a small file: ``os.access`` says "writable" on a file system
+    the kernel has turned read-only after an error (``emergency_ro``)."""
+    probe = folder / PROBE_NAME
+    fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        os.write(fd, b"hiro")
+    finally:
+        os.close(fd)
+        probe.unlink(missing_ok=True)

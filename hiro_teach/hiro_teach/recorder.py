@@ -403,11 +403,14 @@ class Recorder:
 
     def _recover_unfinalised(self) -> None:
         for path in list(self._unfinalised):
-            self._unfinalised.remove(path)
             try:
                 self.log.info(recover_episode(path).summary())
-            except (TeachError, OSError, ValueError) as err:
+            except OSError as err:  # still not writable there: try again at the next start
+                self.log.error(f"{path}: cannot recover yet ({err.strerror})")
+                continue
+            except (TeachError, ValueError) as err:
                 self.log.error(f"{path}: cannot recover ({err}); run `recover` on it")
+            self._unfinalised.remove(path)
 
     def _write_session_file(self, active: _Active, label: str, result: EpisodeResult) -> None:
         path = self.session_dir / SESSION_FILE
