@@ -30,7 +30,7 @@ from typing import Any, NoReturn
 
 import yaml
 
-from hiro_teach.bag_io import SIDECAR_NAME, make_typestore
+from hiro_teach.bag_io import META_PREFIX, SIDECAR_NAME, make_typestore
 from hiro_teach.errors import DiskFullError, OutputReadOnlyError, RecorderError
 
 STORAGES = ("mcap", "sqlite3")
@@ -274,7 +274,8 @@ class EpisodeWriter:
             raise _write_error(err, self.path, "cannot cut the bag back to its last flush") \
                 from err
         self._failed = None
-        self.close(custom_data)
+        lost = {f"{META_PREFIX}lost_unflushed_count": str(sum(self.lost.values()))}
+        self.close({**(custom_data or {}), **lost})
 
     def _mark_safe(self) -> None:
         writer = self._writer

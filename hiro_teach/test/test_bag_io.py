@@ -237,7 +237,7 @@ def test_full_disk_is_a_clear_error_and_earlier_episodes_stay(small_disk):
         w = EpisodeWriter(small_disk / "s" / "big", fsync=False)
         w.open()
         w.add_topic(TopicSpec("/camera/image_raw", IMG))
-        for i in range(40):
+        for i in range(60):  # more than the whole 8 MiB
             w.write("/camera/image_raw", i, image)
             w.flush()
 
