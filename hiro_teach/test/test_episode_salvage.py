@@ -1,52 +1,36 @@
-"""Pure: an :class:`EpisodeWriter` that hits a real full disk is cut back to its last flush and
-finalised there: readable, every message in it intact, the cut-off ones counted (both storages).
+"""Pure, on a real 8 MiB tmpfs (``small_disk`` of test_bag_io): an :class:`EpisodeWriter` that
+hits a full disk is cut back to its last flush and finalised there: readable, every message in
+it intact, the cut-off ones counted (both storages).
 """
 
 from __future__ import annotations
 
-import os
 import sqlite3
-import subprocess
 from pathlib import Path
 
 import pytest
 from hiro_teach.episode_writer import EpisodeWriter, TopicSpec
 from hiro_teach.errors import DiskFullError, RecorderError
 from hiro_teach.output_space import SpaceReserve
-from test_bag_io import IMG, JS, img_bytes, js_bytes
+from test_bag_io import IMG, JS, img_bytes, js_bytes, small_disk
 
 from hiro_teach import bag_io
 
-
-@pytest.fixture
-def tiny_disk(tmp_path: Path):  # noqa: ANN201
-    """A real 4 MiB tmpfs (root or HIRO_CI: a failed mount fails; otherwise it skips)."""
-    mnt = tmp_path / "disk"
-    mnt.mkdir()
-    out = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)],
-                         capture_output=True, text=True)
-    if out.returncode != 0:
-        if os.geteuid() == 0 or os.environ.get("HIRO_CI"):
-            pytest.fail(f"cannot mount a 4 MiB tmpfs: {out.stderr.strip()}")
-        pytest.skip("mounting a tmpfs needs root (the test runs in CI, as root)")
-    try:
-        yield mnt
-    finally:
-        subprocess.run(["umount", "-l", str(mnt)], check=False)
+__all__ = ["small_disk"]  # the fixture, imported
 
 
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
-def test_a_full_disk_is_salvaged_at_the_last_flush(tiny_disk: Path, storage: str) -> None:
-    reserve = SpaceReserve(tiny_disk, reserve_bytes=512 * 1024, min_free_bytes=1024 * 1024)
+def test_a_full_disk_is_salvaged_at_the_last_flush(small_disk: Path, storage: str) -> None:
+    reserve = SpaceReserve(small_disk, reserve_bytes=512 * 1024, min_free_bytes=1024 * 1024)
     reserve.ensure()
-    writer = EpisodeWriter(tiny_disk / "episode_0000", storage=storage, fsync=True,
+    writer = EpisodeWriter(small_disk / "episode_0000", storage=storage, fsync=True,
                            custom_data={"hiro.task": "cup"})
     writer.open()
     writer.add_topic(TopicSpec("/joint_states", JS))
     writer.add_topic(TopicSpec("/camera/image_raw", IMG))
     sent: list[tuple[str, bytes]] = []
     with pytest.raises(DiskFullError, match="disk full.*write failed after") as info:
-        for i in range(1000):  # 1000 x 150 kB: far more than 4 MiB
+        for i in range(1000):  # 1000 x 150 kB: more than the whole disk
             data = js_bytes(i, i + 1)
             writer.write("/joint_states", i + 1, data)
             sent.append(("/joint_states", data))
@@ -65,19 +49,19 @@ def test_a_full_disk_is_salvaged_at_the_last_flush(tiny_disk: Path, storage: str
     kept, lost = writer.message_count, sum(writer.lost.values())
     assert kept > 0 and lost > 0 and kept + lost == written_before
     assert kept % 6 == 0  # cut exactly at a flush (3 steps of 2 messages each)
-    with bag_io.open_episode(tiny_disk / "episode_0000") as ep:
+    with bag_io.open_episode(small_disk / "episode_0000") as ep:
         assert ep.metadata.task == "cup" and ep.storage == storage
         assert ep.message_count == kept == sum(writer.counts.values())
         assert ep.custom_data["hiro.lost_unflushed_count"] == str(lost)
         got = [(m.topic, m.raw) for m in ep.messages(raw=True)]
     assert sorted(got) == sorted(sent[:kept])  # every message intact, none after the flush
-    assert not (tiny_disk / "episode_0000" / bag_io.SIDECAR_NAME).exists()
+    assert not (small_disk / "episode_0000" / bag_io.SIDECAR_NAME).exists()
     print(f"{storage}: kept {kept}, lost {lost} after the last flush")
 
 
-def test_a_start_is_refused_with_the_free_and_needed_bytes(tiny_disk: Path) -> None:
-    reserve = SpaceReserve(tiny_disk, reserve_bytes=512 * 1024, min_free_bytes=8 * 1024 * 1024)
+def test_a_start_is_refused_with_the_free_and_needed_bytes(small_disk: Path) -> None:
+    reserve = SpaceReserve(small_disk, reserve_bytes=512 * 1024, min_free_bytes=8 * 1024 * 1024)
     with pytest.raises(DiskFullError, match=r"bytes free, needs 8388608 beyond the 524288"):
         reserve.ensure()
     assert "disk full" in reserve.problem()
-    assert SpaceReserve(tiny_disk, 512 * 1024, 1024 * 1024).problem() == ""
+    assert SpaceReserve(small_disk, 512 * 1024, 1024 * 1024).problem() == ""
