@@ -12,8 +12,11 @@ A write that fails (disk full, read-only file system) leaves the writer *failed*
 the episode is readable with every message that was safely on disk; what it cut off is counted
 in :attr:`EpisodeWriter.lost`.
 
-Relies on rosbags 0.11's storage writers (``McapWriter.close_chunk``/``.bio``/``.chunk``,
-``Sqlite3Writer.conn``); ``test_episode_writer`` fails if a rosbags update changes them.
+Relies on rosbags 0.11's storage writers (``McapWriter.close_chunk``/``.bio``/``.chunk``, and
+for :meth:`EpisodeWriter.salvage` ``.chunks``/``.channel_stats``/``.message_start_time``/
+``.message_end_time``, ``PendingChunk``, ``Writer.counts``/``.min_timestamp``/``.max_timestamp``;
+``Sqlite3Writer.conn``); ``test_bag_io`` and ``test_episode_salvage`` fail if a rosbags update
+changes them.
 """
 
 from __future__ import annotations

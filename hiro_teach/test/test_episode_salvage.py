@@ -19,8 +19,10 @@ from hiro_teach import bag_io
 __all__ = ["small_disk"]  # the fixture, imported
 
 
+@pytest.mark.parametrize("flush_every", [3, 0])  # 0: the disk fills before the first flush
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
-def test_a_full_disk_is_salvaged_at_the_last_flush(small_disk: Path, storage: str) -> None:
+def test_a_full_disk_is_salvaged_at_the_last_flush(small_disk: Path, storage: str,
+                                                   flush_every: int) -> None:
     reserve = SpaceReserve(small_disk, reserve_bytes=512 * 1024, min_free_bytes=1024 * 1024)
     reserve.ensure()
     writer = EpisodeWriter(small_disk / "episode_0000", storage=storage, fsync=True,
@@ -37,7 +39,7 @@ def test_a_full_disk_is_salvaged_at_the_last_flush(small_disk: Path, storage: st
             data = img_bytes(i, i + 1)
             writer.write("/camera/image_raw", i + 1, data)
             sent.append(("/camera/image_raw", data))
-            if i % 3 == 2:
+            if flush_every and i % flush_every == flush_every - 1:
                 writer.flush()
     assert isinstance(info.value.__cause__, (OSError, sqlite3.Error))  # raised from its cause
     assert writer.failed and not writer.is_open
@@ -47,8 +49,8 @@ def test_a_full_disk_is_salvaged_at_the_last_flush(small_disk: Path, storage: st
     written_before = writer.message_count
     writer.salvage({"hiro.success": "unknown"})
     kept, lost = writer.message_count, sum(writer.lost.values())
-    assert kept > 0 and lost > 0 and kept + lost == written_before
-    assert kept % 6 == 0  # cut exactly at a flush (3 steps of 2 messages each)
+    assert lost > 0 and kept + lost == written_before
+    assert kept % 6 == 0 and (kept > 0) == bool(flush_every)  # cut exactly at a flush
     with bag_io.open_episode(small_disk / "episode_0000") as ep:
         assert ep.metadata.task == "cup" and ep.storage == storage
         assert ep.message_count == kept == sum(writer.counts.values())
@@ -56,7 +58,7 @@ def test_a_full_disk_is_salvaged_at_the_last_flush(small_disk: Path, storage: st
         got = [(m.topic, m.raw) for m in ep.messages(raw=True)]
     assert sorted(got) == sorted(sent[:kept])  # every message intact, none after the flush
     assert not (small_disk / "episode_0000" / bag_io.SIDECAR_NAME).exists()
-    print(f"{storage}: kept {kept}, lost {lost} after the last flush")
+    print(f"{storage}, flush every {flush_every}: kept {kept}, lost {lost} after the last flush")
 
 
 def test_a_start_is_refused_with_the_free_and_needed_bytes(small_disk: Path) -> None:
