@@ -22,6 +22,11 @@ one and prints the answer) or at start-up with flags:
 
 Times ``t`` are ``time.monotonic()`` seconds (CLOCK_MONOTONIC, the same in every process).
 SIGUSR1 resets the board; SIGUSR2 disconnects for 2 s.
+
+``--firmware ELF`` puts the board's real firmware (``hiro_driver/firmware``, on a simulated
+ATmega2560: ``hiro_driver.hil``) in place of the Python model, behind the same pty and
+control socket; the firmware then sets the STATE rate and the emulator forwards its output
+every ``1 / FIRMWARE_POLL_HZ`` s.
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ import sys
 import time
 import tty
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from hiro_msgs_py.joints import JOINT_INDEX, JOINT_NAMES
@@ -49,13 +54,28 @@ from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.realtime import set_thread_priority
 from hiro_driver.sensor_model import SensorParams
 
+if TYPE_CHECKING:
+    from hiro_driver.hil.board import SimulatedBoard
+
+FIRMWARE_POLL_HZ = 2000.0
+"""With --firmware: how often the plant is stepped and the simulated MCU's output forwarded."""
+
 
 class Emulator:
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
         cal_path = Path(args.calibration) if args.calibration else default_calibration_path()
-        self.board = Board(Calibration.load(cal_path), time.monotonic(),
-                           sensor=SensorParams(noise_counts=args.noise), seed=args.seed)
+        self.board: Board | SimulatedBoard
+        if args.firmware:
+            from hiro_driver.hil.board import SimulatedBoard
+
+            self.board = SimulatedBoard(Calibration.load(cal_path), time.monotonic(),
+                                        sensor=SensorParams(noise_counts=args.noise),
+                                        seed=args.seed, elf=Path(args.firmware),
+                                        speed=args.sim_speed)
+        else:
+            self.board = Board(Calibration.load(cal_path), time.monotonic(),
+                               sensor=SensorParams(noise_counts=args.noise), seed=args.seed)
         self.rng = random.Random(args.seed)
         self.drop_rate = args.drop_rate
         self.corrupt_rate = args.corrupt_rate
@@ -146,7 +166,8 @@ class Emulator:
             self.control.setblocking(False)
             print(f"mcu_emulator: control {self.args.control}", flush=True)
         print("mcu_emulator: ready", flush=True)
-        period = 1.0 / self.args.state_rate if self.args.state_rate > 0 else 0.0
+        rate = FIRMWARE_POLL_HZ if self.args.firmware else self.args.state_rate
+        period = 1.0 / rate if rate > 0 else 0.0
         next_state = time.monotonic()
         while self.running:
             now = time.monotonic()
@@ -306,8 +327,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--control", default="", help="control socket path (JSON lines)")
     p.add_argument("--ctl", default="", help="with --control: send this JSON (or a bare "
                                              "command name) to a running emulator, print answer")
-    p.add_argument("--state-rate", type=float, default=1000.0,
+    p.add_argument("--state-rate", type=float, default=proto.BOARD_STATE_RATE_HZ,
                    help="STATE frames per second (0: as fast as --baud allows)")
+    p.add_argument("--firmware", default="", help="run this firmware .elf on a simulated "
+                                                  "ATmega2560 instead of the board model")
+    p.add_argument("--sim-speed", type=float, default=1.0,
+                   help="with --firmware: simulated time per wall-clock time (0: unpaced)")
     p.add_argument("--baud", type=int, default=proto.DEFAULT_BAUD)
     p.add_argument("--calibration", default="", help="pot mounting (default: installed file)")
     p.add_argument("--noise", type=float, default=1.0, help="pot noise, ADC counts RMS")
@@ -346,6 +371,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         emu.run()
     finally:
+        close = getattr(emu.board, "close", None)
+        if close is not None:
+            close()
         if args.control:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(args.control)

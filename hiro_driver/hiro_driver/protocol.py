@@ -36,6 +36,8 @@ DEFAULT_BAUD: Final[int] = 1_000_000
 DUTY_SCALE: Final[int] = 10_000
 """A duty of 1.0 (100 % PWM) is sent as 10000; -1.0 as -10000."""
 DEFAULT_WATCHDOG_MS: Final[int] = 100
+BOARD_STATE_RATE_HZ: Final[float] = 500.0
+"""The reference board's fixed STATE rate (the firmware's HIRO_STATE_PERIOD_US)."""
 
 
 class MsgType(enum.IntEnum):

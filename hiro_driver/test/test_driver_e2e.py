@@ -60,8 +60,20 @@ class Rig:
         self.pwm_pub.publish(Float64MultiArray(data=[float(d) for d in duties]))
 
 
+@pytest.fixture(params=["model", "firmware"])
+def backend(request: pytest.FixtureRequest) -> list[str]:
+    """The board behind the pty: the Python model, or the real firmware on a simulated
+    ATmega2560 (``mcu_emulator --firmware``, hiro_driver.hil)."""
+    if request.param == "model":
+        return []
+    from hiro_driver.hil.build import ensure_built
+
+    elf, _ = ensure_built()
+    return ["--firmware", str(elf)]
+
+
 @pytest.fixture
-def rig(start_exe: Any, ros_node: Any, tmp_path: Path) -> Rig:
+def rig(start_exe: Any, ros_node: Any, tmp_path: Path, backend: list[str]) -> Rig:
     from diagnostic_msgs.msg import DiagnosticArray
     from hiro_msgs_py.conversions import joint_positions
     from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, to_rclpy
@@ -72,7 +84,7 @@ def rig(start_exe: Any, ros_node: Any, tmp_path: Path) -> Rig:
 
     link, control = str(tmp_path / "mcu"), str(tmp_path / "mcu.sock")
     emulator = start_exe("hiro_driver", "mcu_emulator",
-                         ["--link", link, "--control", control, "--seed", "7"],
+                         ["--link", link, "--control", control, "--seed", "7", *backend],
                          ready=r"mcu_emulator: ready")
     driver = start_exe("hiro_driver", "driver",
                        # link_timeout 1 s (default 0.25): this test machine is shared and

@@ -1,0 +1,273 @@
+/* HIRO board firmware for the Arduino Mega 2560: the hardware around hiro_board.c.
+ * UART0 at 1 Mbaud with interrupt-driven rings, the ADC interrupt scanning A0-A14, the PWM
+ * timers set up once, the H-bridge direction and standby pins, STATE at a fixed rate and the
+ * AVR's hardware watchdog (a hung loop resets the MCU; the host sees the reset). */
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/sleep.h>
+#include <avr/wdt.h>
+#include <string.h>
+#include <util/atomic.h>
+
+#include "hiro_board.h"
+#include "hiro_pins.h"
+
+#define RX_RING 256 /* a power of two; 2.5 ms of wire at 1 Mbaud */
+#define TX_RING 256 /* a power of two: uint8_t indices wrap by themselves */
+#define ADC_SAMPLES 4 /* 4 x 10 bits summed: the 12-bit scale of the protocol */
+
+static volatile uint8_t rx_buf[RX_RING];
+static volatile uint8_t rx_head, rx_tail;
+static volatile uint8_t tx_buf[TX_RING];
+static volatile uint8_t tx_head, tx_tail;
+static volatile uint32_t clock_overflows;
+static volatile uint16_t state_clock_us;
+static volatile uint8_t state_due;
+static volatile uint16_t adc_sum[HIRO_ADC_CHANNELS];
+static uint16_t adc_hist[ADC_SAMPLES * HIRO_ADC_CHANNELS]; /* slot-major */
+static uint8_t adc_channel, adc_index;
+static volatile uint8_t adc_primed; /* every slot of the history sampled once */
+
+/* Counters a test can read from the simulated MCU's RAM (symbol hiro_stats). */
+struct hiro_stats {
+    uint32_t rx_bytes;
+    uint32_t rx_overruns;
+    uint32_t tx_dropped;
+    uint32_t states_sent;
+};
+volatile struct hiro_stats hiro_stats;
+struct hiro_board hiro_board;
+static int16_t applied[HIRO_NUM_JOINTS];
+static uint8_t applied_stby;
+
+/* Keep the watchdog off while the C runtime starts (it stays on after a watchdog reset). */
+uint8_t hiro_reset_cause __attribute__((section(".noinit")));
+void hiro_early_init(void) __attribute__((naked, used, section(".init3")));
+void hiro_early_init(void)
+{
+    hiro_reset_cause = MCUSR;
+    MCUSR = 0;
+    wdt_disable();
+}
+
+/* ------------------------------------------------------------------ clock */
+ISR(TIMER0_OVF_vect)
+{
+    uint16_t t = (uint16_t)(state_clock_us + 128);
+    clock_overflows++;
+    if (t >= HIRO_STATE_PERIOD_US) { /* STATE every period on average, on a 128 us grid */
+        t = (uint16_t)(t - HIRO_STATE_PERIOD_US);
+        state_due = 1;
+    }
+    state_clock_us = t;
+}
+
+static uint32_t now_us(void)
+{
+    uint32_t ovf;
+    uint8_t t;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+        ovf = clock_overflows;
+        t = TCNT0;
+        if ((TIFR0 & _BV(TOV0)) && t < 255)
+            ovf++; /* the overflow happened but its interrupt has not run yet */
+    }
+    return (ovf << 7) + (t >> 1); /* 256 ticks of 0.5 us per overflow */
+}
+
+/* ------------------------------------------------------------------- UART */
+ISR(USART0_RX_vect)
+{
+    uint8_t b = UDR0;
+    uint8_t next = (uint8_t)(rx_head + 1);
+    if (next == rx_tail) {
+        hiro_stats.rx_overruns++;
+        return;
+    }
+    rx_buf[rx_head] = b;
+    rx_head = next;
+}
+
+ISR(USART0_UDRE_vect)
+{
+    if (tx_tail == tx_head) {
+        UCSR0B &= (uint8_t)~_BV(UDRIE0);
+        return;
+    }
+    UDR0 = tx_buf[tx_tail];
+    tx_tail++;
+}
+
+void hiro_tx(const uint8_t *data, uint8_t n)
+{
+    uint8_t head = tx_head;
+    uint8_t used = (uint8_t)(head - tx_tail);
+    if ((uint16_t)used + n >= TX_RING) { /* never block the loop: a whole frame is dropped */
+        hiro_stats.tx_dropped++;
+        return;
+    }
+    while (n--) {
+        tx_buf[head++] = *data++;
+    }
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+        tx_head = head;
+        UCSR0B |= _BV(UDRIE0);
+    }
+}
+
+static void uart_init(void)
+{
+    UCSR0A = _BV(U2X0);
+    UBRR0 = (uint16_t)(HIRO_F_CPU / 8 / HIRO_BAUD - 1);
+    UCSR0C = _BV(UCSZ01) | _BV(UCSZ00); /* 8N1 */
+    UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
+}
+
+/* -------------------------------------------------------------------- ADC */
+static void adc_start(uint8_t ch)
+{
+    ADMUX = _BV(REFS0) | (ch & 0x07); /* AVCC reference */
+    ADCSRB = ch >= 8 ? _BV(MUX5) : 0;
+    ADCSRA = _BV(ADEN) | _BV(ADSC) | _BV(ADIE) | _BV(ADPS2) | _BV(ADPS1) | _BV(ADPS0); /* 16 MHz / 128 */
+}
+
+ISR(ADC_vect)
+{
+    uint16_t v = ADC;
+    uint8_t ch = adc_channel, k = adc_index;
+    adc_sum[ch] = (uint16_t)(adc_sum[ch] - adc_hist[k] + v); /* the last 4 samples of ch */
+    adc_hist[k] = v;
+    if (++k == ADC_SAMPLES * HIRO_ADC_CHANNELS) {
+        k = 0;
+        adc_primed = 1;
+    }
+    if (++ch == HIRO_ADC_CHANNELS)
+        ch = 0;
+    adc_index = k;
+    adc_channel = ch;
+    ADMUX = _BV(REFS0) | (ch & 0x07);
+    ADCSRB = ch >= 8 ? _BV(MUX5) : 0;
+    ADCSRA = _BV(ADEN) | _BV(ADSC) | _BV(ADIE) | _BV(ADPS2) | _BV(ADPS1) | _BV(ADPS0);
+}
+
+/* ----------------------------------------------------------------- motors */
+#define SET_OUTPUT(port, bit) DDR##port |= _BV(bit)
+#define PIN_HIGH(port, bit) PORT##port |= _BV(bit)
+#define PIN_LOW(port, bit) PORT##port &= (uint8_t)~_BV(bit)
+#define DDR_OF(port) DDR##port
+#define PWM_OCR(t, ch) OCR##t##ch
+/* duty (0..10000) -> compare value (0..TOP), by multiply and shift instead of a division */
+#define OCR_FROM_DUTY(t, d) \
+    ((uint16_t)(((uint32_t)(d) * (uint32_t)((HIRO_TIMER_TOP(t) * 65536UL) / 10000UL) + 32768UL) >> 16))
+
+static void pwm_init(void)
+{
+    /* timer 0: fast PWM, prescaler 8, OC0B; its overflow is the clock */
+    TCCR0A = _BV(COM0B1) | _BV(WGM01) | _BV(WGM00);
+    TCCR0B = _BV(CS01);
+    TIMSK0 = _BV(TOIE0);
+    /* timer 2: fast PWM, prescaler 8, OC2A and OC2B */
+    TCCR2A = _BV(COM2A1) | _BV(COM2B1) | _BV(WGM21) | _BV(WGM20);
+    TCCR2B = _BV(CS21);
+    /* timers 1, 3, 4, 5: fast PWM mode 14 (TOP = ICRn), no prescaler, channels A, B, C */
+#define TIMER16(n)                                                                   \
+    ICR##n = HIRO_TIMER_TOP(n);                                                      \
+    TCCR##n##A = _BV(COM##n##A1) | _BV(COM##n##B1) | _BV(COM##n##C1) | _BV(WGM##n##1); \
+    TCCR##n##B = _BV(WGM##n##3) | _BV(WGM##n##2) | _BV(CS##n##0)
+    TIMER16(1);
+    TIMER16(3);
+    TIMER16(4);
+    TIMER16(5);
+#define MOTOR_PINS_INIT(m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2) \
+    SET_OUTPUT(pp, pb);                                              \
+    SET_OUTPUT(p1, b1);                                              \
+    SET_OUTPUT(p2, b2);
+    HIRO_MOTORS(MOTOR_PINS_INIT)
+    SET_OUTPUT(J, HIRO_STBY_BIT);
+    /* PWM pins 2 and 3 are also INT4/INT5: edge- instead of level-sensed (their interrupts
+     * stay masked either way; a simulator then need not poll a low level every cycle) */
+    EICRB = _BV(ISC41) | _BV(ISC40) | _BV(ISC51) | _BV(ISC50);
+}
+
+static void apply_outputs(void)
+{
+    int16_t motor[HIRO_NUM_JOINTS];
+    uint8_t stby = hiro_board.mode == HIRO_DRIVE;
+    hiro_board_motor_duties(&hiro_board, motor);
+    if (stby == applied_stby && !memcmp(motor, applied, sizeof motor))
+        return;
+    if (!stby)
+        PIN_LOW(J, HIRO_STBY_BIT); /* drivers off first */
+#define MOTOR_APPLY(m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2) \
+    {                                                            \
+        int16_t d = motor[m];                                    \
+        PWM_OCR(t, ch) = OCR_FROM_DUTY(t, d < 0 ? -d : d);       \
+        if (d > 0) {                                             \
+            PIN_LOW(p2, b2);                                     \
+            PIN_HIGH(p1, b1);                                    \
+        } else if (d < 0) {                                      \
+            PIN_LOW(p1, b1);                                     \
+            PIN_HIGH(p2, b2);                                    \
+        } else {                                                 \
+            PIN_LOW(p1, b1);                                     \
+            PIN_LOW(p2, b2);                                     \
+        }                                                        \
+    }
+    HIRO_MOTORS(MOTOR_APPLY)
+    if (stby)
+        PIN_HIGH(J, HIRO_STBY_BIT);
+    memcpy(applied, motor, sizeof motor);
+    applied_stby = stby;
+}
+
+/* ------------------------------------------------------------------- main */
+int main(void)
+{
+    uart_init();
+    pwm_init();
+    hiro_board_reset(&hiro_board, 0);
+    adc_start(0);
+    sei();
+    hiro_board.boot_us = now_us();
+    hiro_board.last_command_us = hiro_board.boot_us;
+    wdt_enable(WDTO_60MS);
+    set_sleep_mode(SLEEP_MODE_IDLE);
+    for (;;) {
+        uint8_t work = 0;
+        wdt_reset();
+        while (rx_tail != rx_head) {
+            uint8_t b = rx_buf[rx_tail];
+            rx_tail++;
+            hiro_stats.rx_bytes++;
+            hiro_board_rx(&hiro_board, b, now_us());
+            work = 1;
+        }
+        if (state_due) {
+            uint32_t now = now_us();
+            uint8_t i;
+            state_due = 0;
+            ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+            {
+                for (i = 0; i < HIRO_NUM_JOINTS; i++)
+                    hiro_board.adc[i] = adc_sum[i];
+            }
+            hiro_board.adc_valid = adc_primed;
+            hiro_board_tick(&hiro_board, now);
+            hiro_board_send_state(&hiro_board, now);
+            hiro_stats.states_sent++;
+            work = 1;
+        }
+        if (work)
+            apply_outputs();
+        cli();
+        if (rx_tail == rx_head && !state_due) {
+            sleep_enable();
+            sei();
+            sleep_cpu(); /* the next interrupt (clock, ADC, UART) wakes the loop */
+            sleep_disable();
+        }
+        sei();
+    }
+}

@@ -1,0 +1,161 @@
+"""``SimulatedBoard``: the board's firmware in simulation behind the interface of
+``hiro_driver.board.Board`` (what ``mcu_emulator`` drives), so that ``mcu_emulator --firmware
+ELF`` serves the same pty and control socket with the real firmware in place of the model.
+
+Bytes from the host go onto the simulated MCU's UART; what its UART sends comes back out.
+The plant is the emulator's: 15 ``HandPlant`` joints (springs, deadband, limits, the wearer in
+TEACH, injected jams) and the same ``PotentiometerModel``, whose readings are put on A0..A14 as
+voltages.  The plant is driven by the motor duties read back from the PWM, direction and
+standby pins, turned back into joint space by the tendon model of the MCP wires
+(``pitch = (left + right) / 2``, ``roll = (left - right) / 2``, ``hiro_sim.actuation``).
+
+The fields the emulator's control socket reports are observed, not modelled: ``mode``,
+``faults`` and ``hello_done`` from the STATE frames the firmware sends, ``history`` (and so
+``pwm_log``, ``frames``, ``last_pwm``) from the frames on the wire to the board, and the
+board's bad-frame counters from the firmware's own parser in the MCU's RAM.
+"""
+
+from __future__ import annotations
+
+import collections
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from hiro_msgs_py.joints import NUM_JOINTS
+
+from hiro_driver import protocol as proto
+from hiro_driver.board import ReceivedFrame
+from hiro_driver.calibration import Calibration
+from hiro_driver.hil.mcu import AVCC_MV, SimulatedMcu, symbol_address
+from hiro_driver.plant import HandPlant, PlantParams
+from hiro_driver.protocol import BoardMode, Fault
+from hiro_driver.sensor_model import PotentiometerModel, SensorParams
+
+MAX_BACKLOG_S = 0.02
+"""UART output older than this when the emulator collects it is dropped (a stalled link)."""
+
+_PARSER_STATS_OFFSET = proto.MAX_PAYLOAD + proto.OVERHEAD + 1
+"""``struct hiro_board`` starts with its parser: ``buf[71]``, ``n``, then the four u32 stats."""
+
+
+@dataclass
+class McuParserStats:
+    frames: int = 0
+    crc_errors: int = 0
+    length_errors: int = 0
+    bytes_skipped: int = 0
+
+
+class McuParser:
+    """``parser.stats`` of the firmware, read from the simulated MCU's RAM on each access."""
+
+    def __init__(self, mcu: SimulatedMcu) -> None:
+        self._mcu = mcu
+        board, _ = symbol_address(mcu.elf, "hiro_board")
+        self._address = board + _PARSER_STATS_OFFSET
+
+    @property
+    def stats(self) -> McuParserStats:
+        return McuParserStats(*struct.unpack("<4I", self._mcu.read_memory(self._address, 16)))
+
+
+def unmix(motor: np.ndarray) -> np.ndarray:
+    """Motor duties ``(15,)`` (left, right, pip per finger; any scale) -> joint duties
+    (roll, pitch, pip), the inverse of the firmware's mixing where no motor saturates."""
+    out = np.empty(NUM_JOINTS)
+    left, right = motor[0::3].astype(np.float64), motor[1::3].astype(np.float64)
+    out[0::3] = (left - right) / 2.0
+    out[1::3] = (left + right) / 2.0
+    out[2::3] = motor[2::3]
+    return out
+
+
+class SimulatedBoard:
+    def __init__(self, mounting: Calibration, now: float, plant: PlantParams | None = None,
+                 sensor: SensorParams | None = None, seed: int | None = None,
+                 history: int = 8192, elf: Path | None = None, speed: float = 1.0) -> None:
+        self.plant = HandPlant(plant)
+        self.pots = PotentiometerModel(mounting, sensor, seed)
+        self.mcu = SimulatedMcu(elf, speed)
+        self.parser = McuParser(self.mcu)
+        self.history: collections.deque[ReceivedFrame] = collections.deque(maxlen=history)
+        self.rx_counts: collections.Counter[str] = collections.Counter()
+        self.wearer = np.full(NUM_JOINTS, np.nan)
+        self.last_advance = now
+        self.reset(now, power_cycle=False)
+
+    # ------------------------------------------------------------ lifecycle
+    def reset(self, now: float, power_cycle: bool = True) -> None:
+        """A (re)boot of the MCU; what is known of it is forgotten until its next STATE."""
+        if power_cycle:
+            self.mcu.reset()
+        self.mode = BoardMode.DISARMED
+        self.faults = Fault.RESET
+        self.hello_done = False
+        self.last_state: proto.State | None = None
+        self._to_board = proto.FrameParser()
+        self._from_board = proto.FrameParser()
+
+    def close(self) -> None:
+        self.mcu.close()
+
+    # ---------------------------------------------------------------- input
+    def receive(self, data: bytes, now: float) -> bytes:
+        """Bytes from the host onto the MCU's RX line; its answers come with ``state_frame``."""
+        for frame in self._to_board.feed(data):
+            self._record(frame, now)
+        self.mcu.uart_write(data)
+        return b""
+
+    def _record(self, frame: proto.Frame, now: float) -> None:
+        kind = proto.MsgType(frame.type)
+        self.rx_counts[kind.name] += 1
+        record = ReceivedFrame(now, frame.type)
+        if kind is proto.MsgType.PWM:
+            record.duty = proto.unpack_pwm(frame.payload) / proto.DUTY_SCALE
+        self.history.append(record)
+
+    # ------------------------------------------------------------- dynamics
+    def joint_duties(self) -> np.ndarray:
+        """Joint-space duties ``(15,)`` in [-1, 1] the pins drive now (0 with STBY low)."""
+        out = self.mcu.outputs
+        if not out.stby:
+            return np.zeros(NUM_JOINTS)
+        return unmix(out.duty) / proto.DUTY_SCALE
+
+    def advance(self, now: float) -> None:
+        """Integrates the plant to ``now`` with the duties on the pins and puts the
+        potentiometer voltages on the ADC inputs."""
+        if now <= self.last_advance:
+            return
+        dt = now - self.last_advance
+        self.last_advance = now
+        applied = self.joint_duties()
+        wearer = self.wearer if not self.mcu.outputs.stby else None  # drivers off: TEACH
+        self.plant.step(applied, dt, wearer)
+        counts = self.pots.read_float(self.plant.q)  # 12-bit scale: 4 x the 10-bit ADC
+        ten_bit = np.clip(counts / 4.0, 0.0, 1023.0)
+        self.mcu.set_adc_mv((np.floor(ten_bit) + 0.5) * AVCC_MV / 1023.0)
+
+    def state_frame(self, now: float) -> bytes:
+        """What the MCU sent since the last call (STATE, HELLO_ACK, FAULT frames)."""
+        data = self.mcu.take_uart(MAX_BACKLOG_S)
+        for frame in self._from_board.feed(data):
+            if frame.type == proto.MsgType.STATE:
+                st = proto.State.unpack(frame.payload)
+                self.last_state = st
+                self.mode = st.mode
+                self.faults = Fault(st.faults)
+                self.hello_done = bool(st.status & proto.STATUS_HELLO_DONE)
+        return data
+
+    def take_fault_frames(self) -> bytes:
+        return b""  # the firmware sends its FAULT frames itself, within state_frame's bytes
+
+    def last_pwm(self) -> np.ndarray | None:
+        for rec in reversed(self.history):
+            if rec.duty is not None:
+                return rec.duty
+        return None
