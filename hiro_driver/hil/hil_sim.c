@@ -7,6 +7,7 @@
  *   in  'u' n:u8 bytes[n]      bytes for UART0's RX line (fed at the wire rate, none lost)
  *   in  'a' 15 x u16           millivolts on A0..A14 (AVCC = 5000 mV)
  *   in  'r'                    power-cycle the MCU
+ *   in  'p' n:u16              deliver at most n RX bytes per simulated ms (0: the wire rate)
  *   in  'm' addr:u16 n:u8      read n bytes of data memory -> out 'm' n bytes
  *   in  'q'                    quit
  *   out 'u' n:u8 bytes[n]      bytes the MCU sent on UART0's TX line
@@ -107,9 +108,13 @@ static void on_uart_out(avr_irq_t *irq, uint32_t value, void *param)
         flush_tx();
 }
 
+static uint16_t rx_per_ms;      /* 0: as fast as the UART takes them */
+static double rx_budget;         /* bytes that may still be delivered under rx_per_ms */
+
 static void feed_uart(void)
 {
-    while (uart_xon && rx_tail != rx_head) {
+    while (uart_xon && rx_tail != rx_head && (!rx_per_ms || rx_budget >= 1.0)) {
+        rx_budget -= 1.0;
         uint8_t b = rx_queue[rx_tail & (sizeof rx_queue - 1)];
         rx_tail++;
         avr_raise_irq(uart_in, b);
@@ -318,9 +323,12 @@ static int handle_input(void)
         need = tag == 'u' ? (pos + 1 < in_n ? 2u + in_buf[pos + 1] : 2u)
                : tag == 'a' ? 1u + 2 * HIRO_ADC_CHANNELS
                : tag == 'm' ? 4u
+               : tag == 'p' ? 3u
                             : 1u;
         if (in_n - pos < need)
             break;
+        if (tag == 'u' && rx_head - rx_tail + in_buf[pos + 1] > sizeof rx_queue)
+            break; /* the line is busy: keep the rest (and stop reading stdin) until it drains */
         if (tag == 'u') {
             uint8_t n = in_buf[pos + 1], k;
             for (k = 0; k < n; k++)
@@ -339,6 +347,9 @@ static int handle_input(void)
             out_bytes("m", 1);
             out_bytes(&n, 1);
             out_bytes(avr->data + addr, n);
+        } else if (tag == 'p') {
+            rx_per_ms = (uint16_t)(in_buf[pos + 1] | (in_buf[pos + 2] << 8));
+            rx_budget = 0.0;
         } else if (tag == 'q') {
             running = 0;
         } else {
@@ -355,8 +366,10 @@ static int handle_input(void)
 static int read_input(int timeout_ms)
 {
     struct pollfd pfd = {STDIN_FILENO, POLLIN, 0};
+    if (in_n == sizeof in_buf) /* full: the pipe holds the writer back */
+        return handle_input();
     if (poll(&pfd, 1, timeout_ms) <= 0)
-        return 1;
+        return in_n ? handle_input() : 1;
     ssize_t r = read(STDIN_FILENO, in_buf + in_n, sizeof in_buf - in_n);
     if (r <= 0)
         return r < 0 && (errno == EINTR || errno == EAGAIN);
@@ -430,6 +443,12 @@ int main(int argc, char **argv)
             }
         }
         report_outputs();
+        if (rx_per_ms) {
+            rx_budget += (double)rx_per_ms * SLICE_CYCLES / (HIRO_F_CPU / 1000);
+            if (rx_budget > 64.0)
+                rx_budget = 64.0;
+            feed_uart();
+        }
         if (avr->cycle >= next_report) {
             flush_tx();
             out_bytes("t", 1);

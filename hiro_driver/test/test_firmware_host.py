@@ -20,10 +20,10 @@ from hypothesis import given, settings
 from test_protocol import frames_st, random_frames
 
 from hiro_driver import protocol as proto
+from hiro_driver.hil.board import PARSER_STATS_OFFSET
 from hiro_driver.hil.build import ensure_built
 
 N = 15
-STATS_OFFSET = proto.MAX_PAYLOAD + proto.OVERHEAD + 1
 
 
 @functools.cache
@@ -71,7 +71,7 @@ class CParser:
             pos += 3 + n
 
     def stats(self) -> tuple[int, ...]:
-        return struct.unpack_from("<4I", self.mem.raw, STATS_OFFSET)
+        return struct.unpack_from("<4I", self.mem.raw, PARSER_STATS_OFFSET)
 
 
 def py_stats(p: FrameParser) -> tuple[int, ...]:

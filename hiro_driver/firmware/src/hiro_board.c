@@ -133,7 +133,12 @@ uint32_t hiro_board_bad_frames(const struct hiro_board *b)
 
 void hiro_board_rx(struct hiro_board *b, uint8_t byte, uint32_t now_us)
 {
-    uint32_t bad = hiro_board_bad_frames(b);
+    uint32_t bad;
+    if (!b->parser.n && byte != HIRO_START0) { /* the parser's first step, cheaply */
+        b->parser.stats.bytes_skipped++;
+        return;
+    }
+    bad = hiro_board_bad_frames(b);
     b->rx_now_us = now_us;
     hiro_parser_feed(&b->parser, byte, on_frame, b);
     if (hiro_board_bad_frames(b) != bad)

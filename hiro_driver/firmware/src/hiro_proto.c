@@ -61,52 +61,57 @@ uint8_t hiro_encode(uint8_t *out, uint8_t type, uint8_t seq, const uint8_t *payl
 
 void hiro_parser_init(struct hiro_parser *p) { memset(p, 0, sizeof *p); }
 
-static void drop(struct hiro_parser *p, uint8_t count)
-{
-    p->n = (uint8_t)(p->n - count);
-    memmove(p->buf, p->buf + count, p->n);
-}
-
 uint8_t hiro_parser_feed(struct hiro_parser *p, uint8_t byte, hiro_frame_cb on_frame,
                          void *ctx)
 {
     uint8_t frames = 0;
-    p->buf[p->n++] = byte; /* room: a full buffer (HIRO_MAX_FRAME) is always decided below */
+    if (p->start + p->n == sizeof p->buf) { /* at the end: move the undecided bytes down */
+        memmove(p->buf, p->buf + p->start, p->n);
+        p->start = 0;
+    }
+    p->buf[p->start + p->n++] = byte; /* n < HIRO_MAX_FRAME: a full frame is decided below */
     while (p->n) {
-        if (p->buf[0] != HIRO_START0 || (p->n >= 2 && p->buf[1] != HIRO_START1)) {
+        const uint8_t *b = p->buf + p->start;
+        if (b[0] != HIRO_START0 || (p->n >= 2 && b[1] != HIRO_START1)) {
             p->stats.bytes_skipped++;
-            drop(p, 1);
+            p->start++;
+            p->n--;
             continue;
         }
         if (p->n < HIRO_HEADER_LEN)
             break;
-        uint8_t len = p->buf[2];
+        uint8_t len = b[2];
         if (len > HIRO_MAX_PAYLOAD) {
             p->stats.length_errors++;
             p->stats.bytes_skipped++;
-            drop(p, 1);
+            p->start++;
+            p->n--;
             continue;
         }
         uint8_t total = (uint8_t)(HIRO_OVERHEAD + len);
         if (p->n < total)
             break;
-        uint8_t bad_crc = hiro_crc16(p->buf + 2, (uint16_t)(len + 3)) !=
-                          hiro_get_u16(p->buf + HIRO_HEADER_LEN + len);
-        if (bad_crc || !hiro_length_ok(p->buf[3], len)) {
+        uint8_t bad_crc = hiro_crc16(b + 2, (uint16_t)(len + 3)) !=
+                          hiro_get_u16(b + HIRO_HEADER_LEN + len);
+        if (bad_crc || !hiro_length_ok(b[3], len)) {
             /* unknown type or a length that type never has: a corruption the CRC missed */
             if (bad_crc)
                 p->stats.crc_errors++;
             else
                 p->stats.length_errors++;
             p->stats.bytes_skipped++;
-            drop(p, 1);
+            p->start++;
+            p->n--;
             continue;
         }
-        struct hiro_frame f = {p->buf[3], p->buf[4], len, p->buf + HIRO_HEADER_LEN};
+        struct hiro_frame f = {b[3], b[4], len, b + HIRO_HEADER_LEN};
         p->stats.frames++;
         frames++;
         on_frame(ctx, &f);
-        drop(p, total);
+        p->start = (uint8_t)(p->start + total);
+        p->n = (uint8_t)(p->n - total);
     }
+    if (!p->n)
+        p->start = 0;
     return frames;
 }

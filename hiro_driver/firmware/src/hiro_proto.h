@@ -66,7 +66,8 @@ struct hiro_parser_stats {
 /* Streaming parser: hunts 0xA5 0x5A, waits for the whole frame, accepts it when the CRC, the
  * type and the length agree, else drops one byte and hunts again (as protocol.py). */
 struct hiro_parser {
-    uint8_t buf[HIRO_MAX_FRAME];
+    uint8_t buf[2 * HIRO_MAX_FRAME]; /* the bytes not yet decided: buf[start .. start + n) */
+    uint8_t start;
     uint8_t n;
     struct hiro_parser_stats stats;
 };

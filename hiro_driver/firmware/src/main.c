@@ -13,11 +13,13 @@
 #include "hiro_pins.h"
 
 #define RX_RING 256 /* a power of two; 2.5 ms of wire at 1 Mbaud */
+#define RX_BATCH 32 /* bytes parsed per loop pass (0.32 ms of wire) */
 #define TX_RING 256 /* a power of two: uint8_t indices wrap by themselves */
 #define ADC_SAMPLES 4 /* 4 x 10 bits summed: the 12-bit scale of the protocol */
 
 static volatile uint8_t rx_buf[RX_RING];
 static volatile uint8_t rx_head, rx_tail;
+volatile uint8_t hiro_rx_lost; /* bytes lost to a full RX ring (saturates at 255) */
 static volatile uint8_t tx_buf[TX_RING];
 static volatile uint8_t tx_head, tx_tail;
 static volatile uint32_t clock_overflows;
@@ -31,7 +33,6 @@ static volatile uint8_t adc_primed; /* every slot of the history sampled once */
 /* Counters a test can read from the simulated MCU's RAM (symbol hiro_stats). */
 struct hiro_stats {
     uint32_t rx_bytes;
-    uint32_t rx_overruns;
     uint32_t tx_dropped;
     uint32_t states_sent;
 };
@@ -77,16 +78,46 @@ static uint32_t now_us(void)
 }
 
 /* ------------------------------------------------------------------- UART */
-ISR(USART0_RX_vect)
+/* The RX interrupt comes every 10 us at 1 Mbaud: written out so that it saves 4 registers
+ * instead of the compiler's 11 (about 45 cycles instead of 80).  Equivalent C:
+ *     uint8_t head = rx_head; rx_buf[head] = UDR0; head++;
+ *     if (head != rx_tail) rx_head = head; else if (hiro_rx_lost != 255) hiro_rx_lost++; */
+ISR(USART0_RX_vect, ISR_NAKED)
 {
-    uint8_t b = UDR0;
-    uint8_t next = (uint8_t)(rx_head + 1);
-    if (next == rx_tail) {
-        hiro_stats.rx_overruns++;
-        return;
-    }
-    rx_buf[rx_head] = b;
-    rx_head = next;
+    __asm__ __volatile__(
+        "push r24\n\t"
+        "in r24, __SREG__\n\t"
+        "push r24\n\t"
+        "push r30\n\t"
+        "push r31\n\t"
+        "lds r30, %[head]\n\t"
+        "ldi r31, 0\n\t"
+        "subi r30, lo8(-(%[buf]))\n\t"
+        "sbci r31, hi8(-(%[buf]))\n\t"
+        "lds r24, %[udr]\n\t"
+        "st Z, r24\n\t"
+        "lds r30, %[head]\n\t"
+        "inc r30\n\t"
+        "lds r31, %[tail]\n\t"
+        "cp r30, r31\n\t"
+        "breq 1f\n\t"
+        "sts %[head], r30\n\t"
+        "rjmp 2f\n"
+        "1:\n\t"
+        "lds r24, %[lost]\n\t"
+        "cpi r24, 255\n\t"
+        "breq 2f\n\t"
+        "inc r24\n\t"
+        "sts %[lost], r24\n"
+        "2:\n\t"
+        "pop r31\n\t"
+        "pop r30\n\t"
+        "pop r24\n\t"
+        "out __SREG__, r24\n\t"
+        "pop r24\n\t"
+        "reti\n\t" ::[head] "i"(&rx_head),
+        [tail] "i"(&rx_tail), [buf] "i"(rx_buf), [lost] "i"(&hiro_rx_lost),
+        [udr] "n"(_SFR_MEM_ADDR(UDR0)));
 }
 
 ISR(USART0_UDRE_vect)
@@ -237,11 +268,17 @@ int main(void)
     for (;;) {
         uint8_t work = 0;
         wdt_reset();
-        while (rx_tail != rx_head) {
-            uint8_t b = rx_buf[rx_tail];
-            rx_tail++;
-            hiro_stats.rx_bytes++;
-            hiro_board_rx(&hiro_board, b, now_us());
+        if (rx_tail != rx_head) {
+            /* a batch at a time, so that STATE and the watchdog are served under any input */
+            uint32_t now = now_us();
+            uint8_t count = 0;
+            while (rx_tail != rx_head && count < RX_BATCH) {
+                uint8_t b = rx_buf[rx_tail];
+                rx_tail++;
+                hiro_board_rx(&hiro_board, b, now);
+                count++;
+            }
+            hiro_stats.rx_bytes += count;
             work = 1;
         }
         if (state_due) {

@@ -36,8 +36,9 @@ from hiro_driver.sensor_model import PotentiometerModel, SensorParams
 MAX_BACKLOG_S = 0.02
 """UART output older than this when the emulator collects it is dropped (a stalled link)."""
 
-_PARSER_STATS_OFFSET = proto.MAX_PAYLOAD + proto.OVERHEAD + 1
-"""``struct hiro_board`` starts with its parser: ``buf[71]``, ``n``, then the four u32 stats."""
+PARSER_STATS_OFFSET = 2 * (proto.MAX_PAYLOAD + proto.OVERHEAD) + 2
+"""``struct hiro_parser`` (the first member of ``struct hiro_board``): ``buf[142]``, ``start``,
+``n``, then the four u32 stats (frames, crc_errors, length_errors, bytes_skipped)."""
 
 
 @dataclass
@@ -54,7 +55,7 @@ class McuParser:
     def __init__(self, mcu: SimulatedMcu) -> None:
         self._mcu = mcu
         board, _ = symbol_address(mcu.elf, "hiro_board")
-        self._address = board + _PARSER_STATS_OFFSET
+        self._address = board + PARSER_STATS_OFFSET
 
     @property
     def stats(self) -> McuParserStats:

@@ -114,6 +114,10 @@ class SimulatedMcu:
             chunk = data[i:i + 255]
             self._write(b"u" + bytes((len(chunk),)) + chunk)
 
+    def limit_rx(self, bytes_per_ms: int) -> None:
+        """Deliver at most this many RX bytes per simulated millisecond (0: the wire rate)."""
+        self._write(b"p" + struct.pack("<H", bytes_per_ms))
+
     def set_adc_mv(self, mv: npt.ArrayLike) -> None:
         """Millivolts (15,) on A0..A14 (0..AVCC_MV)."""
         v = np.clip(np.rint(np.asarray(mv, dtype=np.float64)), 0, AVCC_MV).astype(np.uint16)
