@@ -10,11 +10,11 @@ import time
 import numpy as np
 import pytest
 from hiro_driver.hil.board import McuParser
-from hiro_driver.hil.build import ensure_built
 from hiro_driver.hil.mcu import SimulatedMcu, symbol_address
 from hiro_driver.protocol import BoardMode, FrameParser, MsgType
 
 from hiro_driver import protocol as proto
+from hiro_driver.hil.build import ensure_built
 
 pytestmark = pytest.mark.e2e
 RX_BYTES_PER_MS = 50
