@@ -11,7 +11,7 @@ SETUP_STAMP := .venv/.hiro-setup
 BUILD_STAMP := install/.hiro-build
 PACKAGE_FILES := $(shell find hiro_* -type f -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 
-.PHONY: help setup build test test-fast demo bench lint clean
+.PHONY: help setup build firmware test test-fast demo bench lint clean
 
 help:
 	@echo "make test   - set up if needed, build, run the whole test suite"
@@ -19,6 +19,7 @@ help:
 	@echo "make setup  - create .venv (pinned) and build the workspace"
 	@echo "make bench  - run the benchmarks under bench/"
 	@echo "make lint   - ruff and mypy (tools/lint.sh; also part of make test)"
+	@echo "make firmware - the board firmware (.elf/.hex, avr-size) and its simulated board"
 
 $(SETUP_STAMP): requirements.txt requirements.lock tools/setup_venv.sh tools/fix_wheel_cmake.py
 	tools/setup_venv.sh
@@ -31,7 +32,13 @@ $(BUILD_STAMP): $(SETUP_STAMP) $(PACKAGE_FILES) colcon.meta tools/build.sh
 setup: $(BUILD_STAMP)
 build: $(BUILD_STAMP)
 
-test: $(BUILD_STAMP)
+# the AVR toolchain and simavr are installed (Debian packages) only when missing
+firmware:
+	tools/setup_firmware.sh
+	$(MAKE) -C hiro_driver/firmware
+	$(MAKE) -C hiro_driver/hil
+
+test: $(BUILD_STAMP) firmware
 	source env.sh && python -m pytest $(PYTEST_ARGS)
 
 test-fast: $(BUILD_STAMP)
