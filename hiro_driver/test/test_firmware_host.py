@@ -252,3 +252,18 @@ def test_stall_cuts_the_motors_and_disarms(lib: ctypes.CDLL) -> None:
     assert proto.FaultReport.unpack(fault.payload).faults & Fault.MOTOR_STALL
     assert 300_000 < t < 320_000
     assert b.state(t).mode is BoardMode.DISARMED and not b.motors().any()
+
+
+def test_readme_pin_table_is_the_header() -> None:
+    """The README's pin map lists exactly the rows of src/hiro_pins.h."""
+    import re
+
+    fw = repo_root() / "hiro_driver" / "firmware"
+    header = re.findall(r"X\((\d+), (\d), ([ABC]), ([A-L]), (\d), (\d+), ([A-L]), (\d), (\d+), "
+                        r"([A-L]), (\d), (\d+)\)", (fw / "src" / "hiro_pins.h").read_text())
+    table = re.findall(r"^\| (\d+) `\w+` \| D(\d+) \(P([A-L])(\d)\) \| OC(\d)([ABC]) .*?\| "
+                       r"D(\d+) \(P([A-L])(\d)\) \| D(\d+) \(P([A-L])(\d)\) \|$",
+                       (fw / "README.md").read_text(), re.M)
+    assert len(header) == N
+    assert [(m, pn, pp, pb, t, ch, n1, p1, b1, n2, p2, b2)
+            for m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2 in header] == table

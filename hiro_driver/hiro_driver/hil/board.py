@@ -28,7 +28,7 @@ from hiro_msgs_py.joints import NUM_JOINTS
 from hiro_driver import protocol as proto
 from hiro_driver.board import ReceivedFrame
 from hiro_driver.calibration import Calibration
-from hiro_driver.hil.mcu import AVCC_MV, SimulatedMcu, symbol_address
+from hiro_driver.hil.mcu import AVCC_MV, F_CPU, SimulatedMcu, symbol_address
 from hiro_driver.plant import HandPlant, PlantParams
 from hiro_driver.protocol import BoardMode, Fault
 from hiro_driver.sensor_model import PotentiometerModel, SensorParams
@@ -85,7 +85,9 @@ class SimulatedBoard:
         self.rx_counts: collections.Counter[str] = collections.Counter()
         self.wearer = np.full(NUM_JOINTS, np.nan)
         self.last_advance = now
+        self._last_cycle = 0
         self.reset(now, power_cycle=False)
+        self._put_adc()  # the MCU starts with its inputs connected
 
     # ------------------------------------------------------------ lifecycle
     def reset(self, now: float, power_cycle: bool = True) -> None:
@@ -127,15 +129,21 @@ class SimulatedBoard:
         return unmix(out.duty) / proto.DUTY_SCALE
 
     def advance(self, now: float) -> None:
-        """Integrates the plant to ``now`` with the duties on the pins and puts the
-        potentiometer voltages on the ADC inputs."""
-        if now <= self.last_advance:
+        """Integrates the plant with the duties on the pins over the MCU time that passed
+        (its cycle counter: plant and firmware keep one clock even when the simulation runs
+        behind the wall clock) and puts the potentiometer voltages on the ADC inputs."""
+        cycle = self.mcu.cycle
+        if cycle <= self._last_cycle:
             return
-        dt = now - self.last_advance
+        dt = (cycle - self._last_cycle) / F_CPU
+        self._last_cycle = cycle
         self.last_advance = now
         applied = self.joint_duties()
         wearer = self.wearer if not self.mcu.outputs.stby else None  # drivers off: TEACH
         self.plant.step(applied, dt, wearer)
+        self._put_adc()
+
+    def _put_adc(self) -> None:
         counts = self.pots.read_float(self.plant.q)  # 12-bit scale: 4 x the 10-bit ADC
         ten_bit = np.clip(counts / 4.0, 0.0, 1023.0)
         self.mcu.set_adc_mv((np.floor(ten_bit) + 0.5) * AVCC_MV / 1023.0)
