@@ -24,10 +24,9 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import numpy as np  # noqa: E402
 from bench_driver import exe, link_run, start_emulator, stop  # noqa: E402  (isolates ROS)
 from bench_report import BenchReport, Figure, fail  # noqa: E402
-
-import numpy as np  # noqa: E402
 
 SIZE_RE = re.compile(r"(Program|Data):\s+(\d+) bytes \(([\d.]+)% Full\)")
 
@@ -118,11 +117,11 @@ def joint_states_rate(link_path: str, seconds: float) -> float:
                                  lambda _m: stamps.append(time.monotonic()), to_rclpy(STATE_QOS))
         ex = SingleThreadedExecutor()
         ex.add_node(node)
-        deadline = time.monotonic() + 30
-        while len(stamps) < 200 and time.monotonic() < deadline:
+        t_start = time.monotonic()
+        while len(stamps) < 200:  # the driver connected and publishes
+            if time.monotonic() - t_start > 30:
+                fail("bench_firmware: the driver published no joint_states in 30 s")
             ex.spin_once(timeout_sec=0.05)
-        if len(stamps) < 200:
-            fail("bench_firmware: the driver published no joint_states")
         n0, t0 = len(stamps), time.monotonic()
         while time.monotonic() - t0 < seconds:
             ex.spin_once(timeout_sec=0.05)

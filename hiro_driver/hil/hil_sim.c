@@ -8,6 +8,8 @@
  *   in  'a' 15 x u16           millivolts on A0..A14 (AVCC = 5000 mV)
  *   in  'r'                    power-cycle the MCU
  *   in  'p' n:u16              deliver at most n RX bytes per simulated ms (0: the wire rate)
+ *   in  'l' n:u16              lockstep: run at most n simulated ms past the last 'a' record
+ *                              (the plant's last step), 0: free-running
  *   in  'm' addr:u16 n:u8      read n bytes of data memory -> out 'm' n bytes
  *   in  'q'                    quit
  *   out 'u' n:u8 bytes[n]      bytes the MCU sent on UART0's TX line
@@ -300,11 +302,14 @@ static void hook_adc(void)
 }
 
 static uint8_t powered; /* the MCU runs from the first 'a' record: inputs connected */
+static avr_cycle_count_t lead_cycles;  /* lockstep lead; 0: off */
+static avr_cycle_count_t adc_cycle;    /* the MCU cycle of the last 'a' record */
 
 static void set_adc(const uint8_t *p)
 {
     uint8_t i;
     powered = 1;
+    adc_cycle = avr->cycle;
     for (i = 0; i < HIRO_ADC_CHANNELS; i++)
         adc_mv[i] = (uint16_t)(p[2 * i] | (p[2 * i + 1] << 8));
 }
@@ -323,7 +328,7 @@ static int handle_input(void)
         need = tag == 'u' ? (pos + 1 < in_n ? 2u + in_buf[pos + 1] : 2u)
                : tag == 'a' ? 1u + 2 * HIRO_ADC_CHANNELS
                : tag == 'm' ? 4u
-               : tag == 'p' ? 3u
+               : tag == 'p' || tag == 'l' ? 3u
                             : 1u;
         if (in_n - pos < need)
             break;
@@ -347,6 +352,9 @@ static int handle_input(void)
             out_bytes("m", 1);
             out_bytes(&n, 1);
             out_bytes(avr->data + addr, n);
+        } else if (tag == 'l') {
+            lead_cycles = (avr_cycle_count_t)(in_buf[pos + 1] | (in_buf[pos + 2] << 8)) *
+                          (HIRO_F_CPU / 1000);
         } else if (tag == 'p') {
             rx_per_ms = (uint16_t)(in_buf[pos + 1] | (in_buf[pos + 2] << 8));
             rx_budget = 0.0;
@@ -458,7 +466,13 @@ int main(int argc, char **argv)
         }
         flush_tx();
         flush_out();
-        if (speed > 0) {
+        if (lead_cycles && avr->cycle > adc_cycle + lead_cycles) {
+            /* the plant is behind: wait for its next step (the clocks stay together) */
+            double before = wall_s();
+            if (!read_input(10))
+                break;
+            t0 += wall_s() - before; /* time spent waiting is not owed to the wall clock */
+        } else if (speed > 0) {
             double ahead = (double)avr->cycle / HIRO_F_CPU / speed - (wall_s() - t0);
             if (!read_input(ahead > 0.0005 ? (int)(ahead * 1000) : 0))
                 break;

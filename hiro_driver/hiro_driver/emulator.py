@@ -57,7 +57,7 @@ from hiro_driver.sensor_model import SensorParams
 if TYPE_CHECKING:
     from hiro_driver.hil.board import SimulatedBoard
 
-FIRMWARE_POLL_HZ = 2000.0
+FIRMWARE_POLL_HZ = 1000.0
 """With --firmware: how often the plant is stepped and the simulated MCU's output forwarded."""
 
 

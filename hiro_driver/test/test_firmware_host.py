@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from hiro_driver.board import FIRMWARE_VERSION, Board
 from hiro_driver.calibration import Calibration, default_calibration_path
+from hiro_driver.hil.board import PARSER_STATS_OFFSET
 from hiro_driver.hil.mcu import repo_root
 from hiro_driver.kernels import motor_commands
 from hiro_driver.protocol import BoardMode, Fault, FrameParser, MsgType
@@ -20,7 +21,6 @@ from hypothesis import given, settings
 from test_protocol import frames_st, random_frames
 
 from hiro_driver import protocol as proto
-from hiro_driver.hil.board import PARSER_STATS_OFFSET
 from hiro_driver.hil.build import ensure_built
 
 N = 15
@@ -267,3 +267,12 @@ def test_readme_pin_table_is_the_header() -> None:
     assert len(header) == N
     assert [(m, pn, pp, pb, t, ch, n1, p1, b1, n2, p2, b2)
             for m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2 in header] == table
+
+
+def test_state_rate_is_the_protocols() -> None:
+    """The firmware's STATE period and protocol.BOARD_STATE_RATE_HZ (the emulator's default)."""
+    import re
+
+    header = (repo_root() / "hiro_driver/firmware/src/hiro_pins.h").read_text()
+    period_us = int(re.search(r"#define HIRO_STATE_PERIOD_US (\d+)UL", header)[1])  # type: ignore[index]
+    assert 1e6 / period_us == proto.BOARD_STATE_RATE_HZ

@@ -271,6 +271,7 @@ int main(void)
         if (rx_tail != rx_head) {
             /* a batch at a time, so that STATE and the watchdog are served under any input */
             uint32_t now = now_us();
+            uint32_t frames = hiro_board.parser.stats.frames;
             uint8_t count = 0;
             while (rx_tail != rx_head && count < RX_BATCH) {
                 uint8_t b = rx_buf[rx_tail];
@@ -279,7 +280,7 @@ int main(void)
                 count++;
             }
             hiro_stats.rx_bytes += count;
-            work = 1;
+            work = frames != hiro_board.parser.stats.frames; /* outputs change only by a frame */
         }
         if (state_due) {
             uint32_t now = now_us();

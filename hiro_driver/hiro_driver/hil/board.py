@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import collections
 import struct
-from dataclasses import dataclass
+import time
 from pathlib import Path
 
 import numpy as np
@@ -35,18 +35,15 @@ from hiro_driver.sensor_model import PotentiometerModel, SensorParams
 
 MAX_BACKLOG_S = 0.02
 """UART output older than this when the emulator collects it is dropped (a stalled link)."""
+LOCKSTEP_MS = 5
+"""The MCU runs at most this far (its time) past the plant's last step: one clock for both,
+also when this process is descheduled on a busy host."""
+SYNC_TIMEOUT_S = 0.5
+"""How long a status read waits for a STATE acknowledging the last frame sent to the MCU."""
 
 PARSER_STATS_OFFSET = 2 * (proto.MAX_PAYLOAD + proto.OVERHEAD) + 2
 """``struct hiro_parser`` (the first member of ``struct hiro_board``): ``buf[142]``, ``start``,
 ``n``, then the four u32 stats (frames, crc_errors, length_errors, bytes_skipped)."""
-
-
-@dataclass
-class McuParserStats:
-    frames: int = 0
-    crc_errors: int = 0
-    length_errors: int = 0
-    bytes_skipped: int = 0
 
 
 class McuParser:
@@ -58,8 +55,8 @@ class McuParser:
         self._address = board + PARSER_STATS_OFFSET
 
     @property
-    def stats(self) -> McuParserStats:
-        return McuParserStats(*struct.unpack("<4I", self._mcu.read_memory(self._address, 16)))
+    def stats(self) -> proto.ParserStats:
+        return proto.ParserStats(*struct.unpack("<4I", self._mcu.read_memory(self._address, 16)))
 
 
 def unmix(motor: np.ndarray) -> np.ndarray:
@@ -80,7 +77,9 @@ class SimulatedBoard:
         self.plant = HandPlant(plant)
         self.pots = PotentiometerModel(mounting, sensor, seed)
         self.mcu = SimulatedMcu(elf, speed)
+        self.mcu.lockstep(LOCKSTEP_MS)
         self.parser = McuParser(self.mcu)
+        self._out = bytearray()
         self.history: collections.deque[ReceivedFrame] = collections.deque(maxlen=history)
         self.rx_counts: collections.Counter[str] = collections.Counter()
         self.wearer = np.full(NUM_JOINTS, np.nan)
@@ -94,10 +93,11 @@ class SimulatedBoard:
         """A (re)boot of the MCU; what is known of it is forgotten until its next STATE."""
         if power_cycle:
             self.mcu.reset()
-        self.mode = BoardMode.DISARMED
-        self.faults = Fault.RESET
-        self.hello_done = False
+        self._mode = BoardMode.DISARMED
+        self._faults = Fault.RESET
+        self._hello_done = False
         self.last_state: proto.State | None = None
+        self._last_seq: int | None = None
         self._to_board = proto.FrameParser()
         self._from_board = proto.FrameParser()
 
@@ -109,6 +109,7 @@ class SimulatedBoard:
         """Bytes from the host onto the MCU's RX line; its answers come with ``state_frame``."""
         for frame in self._to_board.feed(data):
             self._record(frame, now)
+            self._last_seq = frame.seq
         self.mcu.uart_write(data)
         return b""
 
@@ -150,15 +151,46 @@ class SimulatedBoard:
 
     def state_frame(self, now: float) -> bytes:
         """What the MCU sent since the last call (STATE, HELLO_ACK, FAULT frames)."""
+        self._pump()
+        out, self._out = bytes(self._out), bytearray()
+        return out
+
+    def _pump(self) -> None:
         data = self.mcu.take_uart(MAX_BACKLOG_S)
+        self._out += data
         for frame in self._from_board.feed(data):
             if frame.type == proto.MsgType.STATE:
                 st = proto.State.unpack(frame.payload)
                 self.last_state = st
-                self.mode = st.mode
-                self.faults = Fault(st.faults)
-                self.hello_done = bool(st.status & proto.STATUS_HELLO_DONE)
-        return data
+                self._mode = st.mode
+                self._faults = Fault(st.faults)
+                self._hello_done = bool(st.status & proto.STATUS_HELLO_DONE)
+
+    def _sync(self) -> None:
+        """Waits (up to SYNC_TIMEOUT_S) for a STATE acknowledging the last frame sent: what is
+        reported then includes the MCU's answer to it, as the model's does at once."""
+        deadline = time.monotonic() + SYNC_TIMEOUT_S
+        while self._last_seq is not None and time.monotonic() < deadline:
+            self.advance(time.monotonic())  # the plant goes on (the MCU waits for it)
+            self._pump()
+            if self.last_state is not None and self.last_state.ack_seq == self._last_seq:
+                return
+            time.sleep(0.001)
+
+    @property
+    def mode(self) -> BoardMode:
+        self._sync()
+        return self._mode
+
+    @property
+    def faults(self) -> Fault:
+        self._sync()
+        return self._faults
+
+    @property
+    def hello_done(self) -> bool:
+        self._sync()
+        return self._hello_done
 
     def take_fault_frames(self) -> bytes:
         return b""  # the firmware sends its FAULT frames itself, within state_frame's bytes

@@ -118,6 +118,11 @@ class SimulatedMcu:
         """Deliver at most this many RX bytes per simulated millisecond (0: the wire rate)."""
         self._write(b"p" + struct.pack("<H", bytes_per_ms))
 
+    def lockstep(self, lead_ms: int) -> None:
+        """Let the MCU run at most ``lead_ms`` of its time past the last ``set_adc_mv`` (the
+        plant's last step); 0: free-running."""
+        self._write(b"l" + struct.pack("<H", lead_ms))
+
     def set_adc_mv(self, mv: npt.ArrayLike) -> None:
         """Millivolts (15,) on A0..A14 (0..AVCC_MV)."""
         v = np.clip(np.rint(np.asarray(mv, dtype=np.float64)), 0, AVCC_MV).astype(np.uint16)
