@@ -42,7 +42,7 @@ def memory_use(elf: Path) -> dict[str, tuple[int, float]]:
 
 def firmware_load(seconds: float, pwm_hz: float) -> float:
     """Fraction of the simulated MCU's cycles spent awake, with PWM frames at pwm_hz (0: none)."""
-    from hiro_driver.hil.mcu import SimulatedMcu
+    from hiro_driver.hil.mcu import F_CPU, SimulatedMcu
 
     from hiro_driver import protocol as proto
 
@@ -51,18 +51,17 @@ def firmware_load(seconds: float, pwm_hz: float) -> float:
         time.sleep(0.3)
         mcu.uart_write(proto.encode_frame(proto.MsgType.HELLO, 1, proto.Hello().pack()))
         c0, s0, t0 = mcu.cycle, mcu.sleep_cycles, time.monotonic()
-        seq, nxt = 2, t0
+        seq, nxt = 2, c0
         while time.monotonic() - t0 < seconds:
-            if pwm_hz:
+            # PWM at pwm_hz of the MCU's time (its clock is reported each simulated ms)
+            if pwm_hz and mcu.cycle >= nxt:
                 mcu.uart_write(proto.encode_frame(proto.MsgType.PWM, seq & 0xFF,
                                                   proto.pack_pwm(np.zeros(15))))
                 seq += 1
-                nxt += 1.0 / pwm_hz
-                time.sleep(max(0.0, nxt - time.monotonic()))
-            else:
-                time.sleep(0.05)
+                nxt += F_CPU / pwm_hz
+            time.sleep(0.0005)
         cycles, asleep = mcu.cycle - c0, mcu.sleep_cycles - s0
-    if cycles < 16_000_000 * seconds * 0.2:
+    if cycles < F_CPU * seconds * 0.2:
         fail(f"bench_firmware: the simulated MCU ran only {cycles} cycles in {seconds} s")
     return 1.0 - asleep / cycles
 
