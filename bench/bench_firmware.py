@@ -58,7 +58,7 @@ def firmware_load(seconds: float, pwm_hz: float) -> float:
                 mcu.uart_write(proto.encode_frame(proto.MsgType.PWM, seq & 0xFF,
                                                   proto.pack_pwm(np.zeros(15))))
                 seq += 1
-                nxt += F_CPU / pwm_hz
+                nxt += round(F_CPU / pwm_hz)
             time.sleep(0.0005)
         cycles, asleep = mcu.cycle - c0, mcu.sleep_cycles - s0
     if cycles < F_CPU * seconds * 0.2:

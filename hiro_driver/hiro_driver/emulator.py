@@ -327,8 +327,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--control", default="", help="control socket path (JSON lines)")
     p.add_argument("--ctl", default="", help="with --control: send this JSON (or a bare "
                                              "command name) to a running emulator, print answer")
-    p.add_argument("--state-rate", type=float, default=proto.BOARD_STATE_RATE_HZ,
-                   help="STATE frames per second (0: as fast as --baud allows)")
+    p.add_argument("--state-rate", type=float, default=1000.0,
+                   help="STATE frames per second (0: as fast as --baud allows; the reference "
+                        "firmware streams at protocol.BOARD_STATE_RATE_HZ)")
     p.add_argument("--firmware", default="", help="run this firmware .elf on a simulated "
                                                   "ATmega2560 instead of the board model")
     p.add_argument("--sim-speed", type=float, default=1.0,

@@ -270,7 +270,7 @@ def test_readme_pin_table_is_the_header() -> None:
 
 
 def test_state_rate_is_the_protocols() -> None:
-    """The firmware's STATE period and protocol.BOARD_STATE_RATE_HZ (the emulator's default)."""
+    """The firmware's STATE period is protocol.BOARD_STATE_RATE_HZ."""
     import re
 
     header = (repo_root() / "hiro_driver/firmware/src/hiro_pins.h").read_text()
