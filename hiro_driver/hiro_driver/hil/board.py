@@ -40,6 +40,9 @@ LOCKSTEP_MS = 5
 also when this process is descheduled on a busy host."""
 SYNC_TIMEOUT_S = 0.5
 """How long a status read waits for a STATE acknowledging the last frame sent to the MCU."""
+HOST_QUIET_S = 0.01
+"""A status read waits only once the host has been silent this long (it stopped sending): a
+host that streams commands must not have its STATE held up by the wait."""
 
 PARSER_STATS_OFFSET = 2 * (proto.MAX_PAYLOAD + proto.OVERHEAD) + 2
 """``struct hiro_parser`` (the first member of ``struct hiro_board``): ``buf[142]``, ``start``,
@@ -98,6 +101,7 @@ class SimulatedBoard:
         self._hello_done = False
         self.last_state: proto.State | None = None
         self._last_seq: int | None = None
+        self._last_rx = 0.0
         self._to_board = proto.FrameParser()
         self._from_board = proto.FrameParser()
 
@@ -110,6 +114,7 @@ class SimulatedBoard:
         for frame in self._to_board.feed(data):
             self._record(frame, now)
             self._last_seq = frame.seq
+            self._last_rx = time.monotonic()
         self.mcu.uart_write(data)
         return b""
 
@@ -169,6 +174,8 @@ class SimulatedBoard:
     def _sync(self) -> None:
         """Waits (up to SYNC_TIMEOUT_S) for a STATE acknowledging the last frame sent: what is
         reported then includes the MCU's answer to it, as the model's does at once."""
+        if time.monotonic() - self._last_rx < HOST_QUIET_S:
+            return
         deadline = time.monotonic() + SYNC_TIMEOUT_S
         while self._last_seq is not None and time.monotonic() < deadline:
             self.advance(time.monotonic())  # the plant goes on (the MCU waits for it)
