@@ -132,7 +132,7 @@ def _replay_kernel() -> Callable[..., None]:
     address, as the simulator's batches call it): no Python between steps, like the bare
     loop's ``mj_step(..., nstep=100)``."""
     from hiro_driver.jit import njit
-    from hiro_driver.kernels import call_step
+    from hiro_sim.kernels import call_step
 
     @njit
     def replay(step_fn: int, m_addr: int, d_addr: int, commands: np.ndarray,

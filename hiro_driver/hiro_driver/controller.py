@@ -28,7 +28,7 @@ import enum
 import math
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Final
+from typing import Final, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -72,6 +72,30 @@ class ControllerConfig:
             if getattr(self, name) not in WATCHDOG_ACTIONS:
                 raise ConfigError(f"{name} must be one of {WATCHDOG_ACTIONS}, "
                                   f"got {getattr(self, name)!r}")
+
+
+class ControlBuffers(NamedTuple):
+    """What one compiled control period reads and writes of a ``HandController`` (its own
+    arrays, not copies: ``HandController.batch_buffers``).  Angles rad, duties in [-1, 1]."""
+
+    targets: np.ndarray
+    """``(15,)`` the POSITION targets (read)."""
+    pwm: np.ndarray
+    """``(15,)`` the PWM duties (read)."""
+    gains: np.ndarray
+    """``(4, 15)`` the PID's gains (``kernels.GAIN_*`` rows; read)."""
+    pid_state: np.ndarray
+    """``(2, 15)`` the PID's integral and previous error (``kernels.STATE_*`` rows; updated)."""
+    last_measured: np.ndarray
+    """``(15,)`` the last reading the controller saw (written)."""
+    pid_max_duty: float
+    """The PID's output bound."""
+    max_duty: float
+    """The bound of every duty the controller gives."""
+    last_command: float
+    """Time of the last accepted command or mode switch, s."""
+    command_timeout: float
+    """The watchdog's timeout, s."""
 
 
 def _as_joint_vector(values: npt.ArrayLike, what: str) -> np.ndarray:
@@ -227,7 +251,7 @@ class HandController:
         as no command or mode switch comes in: ``(action, watch)``.  ``watch``: the watchdog
         is armed and not tripped, so ``plan`` must run again (it trips) at the first period
         with ``now - last_command > command_timeout_s``.  For running many periods in one
-        compiled call (``hiro_sim.batch``); call right after ``plan``."""
+        compiled call (the simulator's batch); call right after ``plan``."""
         mode = self.mode
         if mode is Mode.DISARMED or mode is Mode.TEACH:
             return ACTION_ZERO, False
@@ -238,6 +262,15 @@ class HandController:
                 return ACTION_ZERO, False  # plan's pid.reset() already ran; it is idempotent
             return (ACTION_PWM if mode is Mode.PWM else ACTION_PID), False
         return (ACTION_PWM if mode is Mode.PWM else ACTION_PID), True
+
+    def batch_buffers(self) -> ControlBuffers:
+        """The controller's arrays and bounds for a compiled caller that runs ``update``'s
+        arithmetic itself (the simulator's fused tick): valid until the next command or mode
+        switch (targets and duties are replaced then), so take them again after one."""
+        pid = self.pid
+        return ControlBuffers(self.targets, self.pwm, pid.gains_block, pid.state_block,
+                              self._last_measured, pid.max_duty, self.max_duty,
+                              self._last_command, self.config.command_timeout_s)
 
     @property
     def last_command_time(self) -> float:

@@ -16,13 +16,13 @@ CONTROLLER_PARAMETERS: tuple[str, ...] = (
     "kp", "ki", "kd", "integral_limit", "max_duty", "command_timeout_s",
     "position_watchdog_action", "pwm_watchdog_action",
 )
-"""The driver's parameters that configure the HandController; hiro_sim's ``sim`` node takes
+"""The driver's parameters that configure the HandController; the simulator's ``sim`` node takes
 the same parameters with the same defaults, read from the driver's installed YAML."""
 
 
 def controller_config_from(params: Any) -> ControllerConfig:
     """The HandController's config from any object with the CONTROLLER_PARAMETERS as attributes
-    (DriverConfig, hiro_sim's SimConfig).  PidConfig and ControllerConfig validate the values
+    (DriverConfig, the simulator's SimConfig).  PidConfig and ControllerConfig validate the values
     (ConfigError naming the parameter)."""
     return ControllerConfig(
         pid=PidConfig(list(params.kp), list(params.ki), list(params.kd), params.max_duty,

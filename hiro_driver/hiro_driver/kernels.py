@@ -8,22 +8,19 @@ One implementation, used by the driver and by the simulator:
 * ``pid_kernel`` -- the joint PID (``pid.JointPid``);
 * ``controller_output`` -- the PID or raw duties, clipped (``controller.HandController.update``);
 * ``motor_commands`` -- joint duties to the 15 motor duties (the firmware's left/right MCP
-  mixing, ``hiro_sim.actuation``) and the motors' deadband (``plant.apply_deadband``);
-* ``hand_tick`` -- all of the above fused, for one simulator control period
-  (``hiro_sim.sim_runner.HandSimRunner.tick``): one compiled call per tick;
-* ``sim_ticks`` -- many simulator control periods in one call: ``hand_tick``, the rail, MuJoCo's
-  ``mj_step`` (called by address), the success detector's observations and the published
-  streams' snapshots (``log_snapshot``) (``HandSimRunner.run_ticks``; here, not in hiro_sim,
-  for the cache reason below).
+  mixing) and the motors' deadband (``plant.apply_deadband``);
+* ``hand_tick`` -- all of the above fused, for one control period of a simulated hand: true
+  angles in, motor duties out (one compiled call per tick).
 
 Each kernel loops over the joints doing, per joint, the element-wise operations of the plain
 numpy formulation in the same order, so the results are the same numbers (IEEE arithmetic, no
-fast-math, no fused multiply-add); ``hiro_sim/test/test_fast_paths.py`` keeps the numpy
+fast-math, no fused multiply-add); the simulator's ``test/test_fast_paths.py`` keeps the numpy
 formulations and checks equality with ``==``.
 
-They live in one file on purpose: numba's on-disk cache (``cache=True``) is invalidated when
-the *file* of a cached function changes, not when a kernel it calls from another file does, so
-kernels that call each other share a file.  Where the cache goes: ``jit.py``.
+The kernels call only each other, so numba's cache stamp (a hash of this file) covers them;
+a kernel of another package that calls them names this module in ``jit.njit(calls=...)`` so
+that an edit here recompiles it too (``jit.py`` says how; the simulator's compiled batch is
+one).  Where the cache goes: ``jit.py``.
 """
 
 from __future__ import annotations
@@ -31,11 +28,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from llvmlite import ir
-from numba.core import types
-from numba.extending import intrinsic
+from hiro_msgs_py.joints import NUM_JOINTS
 
-from hiro_driver.jit import njit, njit_nogil
+from hiro_driver.jit import njit
 
 # Actions of ``controller_output`` / ``hand_tick`` (chosen by HandController.plan in Python).
 ACTION_ZERO = 0
@@ -189,11 +184,11 @@ def hand_tick(qpos: np.ndarray, qpos_index: np.ndarray, mount: np.ndarray, noise
               targets: np.ndarray, pwm: np.ndarray, dt: float, pid_max_duty: float,
               gains: np.ndarray, state: np.ndarray, max_duty: float, motor: np.ndarray,
               tick: np.ndarray, last_measured: np.ndarray, motor_out: np.ndarray) -> None:
-    """One simulator control period before the physics step, fused:
+    """One simulated control period before the physics step, fused:
 
-    ``q = qpos[qpos_index]`` -> ``pot_counts`` -> ``counts_to_radians`` (the reading, also into
+    ``q = qpos[qpos_index]`` (the true angles, gathered from a state vector) -> ``pot_counts`` -> ``counts_to_radians`` (the reading, also into
     ``last_measured``) -> ``controller_output`` -> ``motor_commands`` into ``motor_out`` (the
-    motors' slice of MuJoCo's ``data.ctrl``).  ``tick``: ``(3, n)`` output (``TICK_*`` rows).
+    motors' commands; the simulator passes its actuators' controls).  ``tick``: ``(3, n)`` output (``TICK_*`` rows).
     """
     n = qpos_index.shape[0]
     q_true = tick[TICK_Q_TRUE]
@@ -210,148 +205,6 @@ def hand_tick(qpos: np.ndarray, qpos_index: np.ndarray, mount: np.ndarray, noise
     motor_commands(duties, motor, motor_out)
 
 
-OBS_TIME, OBS_POS, OBS_QUAT, OBS_HINGE, OBS_COLUMNS = 0, 1, 4, 8, 9
-"""Columns of ``sim_ticks``' observation log: time (s), position (3, m), quat (4, w x y z),
-hinge angle (rad)."""
-
-SNAP_TIME, SNAP_MASK, SNAP_MEASURED, SNAP_VELOCITY, SNAP_EFFORT = 0, 1, 2, 17, 32
-SNAP_RAIL, SNAP_POSE, SNAP_COLUMNS = 47, 49, 56
-"""Columns of the snapshot log (``log_snapshot``): time (s); the bit mask of the streams due
-(bit ``s`` = column ``s`` of the schedule); the 15 calibrated readings (rad, the tick's
-``TICK_MEASURED``), joint velocities (rad/s) and actuator efforts (N*m, ``qfrc_actuator``) in
-the canonical order; the rail carriage's position (m) and velocity (m/s); the task object's
-pose x y z (m) and quat w x y z: what the simulator's fixed-rate messages say."""
-
-
-@njit
-def log_snapshot(t: float, schedule: np.ndarray, snap: np.ndarray, n_snap: int,
-                 measured: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, qfrc: np.ndarray,
-                 qvel_index: np.ndarray, rail_qpos: int, rail_qvel: int, xpos: np.ndarray,
-                 xquat: np.ndarray, body: int) -> int:
-    """After a control tick ending at simulated time ``t``: every stream ``s`` whose due time
-    ``schedule[0, s]`` has come (``t + 1e-9 >= due``) is due, and its due time moves on by its
-    period ``schedule[1, s]``; if any is due, write row ``snap[n_snap]`` (``SNAP_*`` columns)
-    and return ``n_snap + 1``, else return ``n_snap``.  (What the ``sim`` node did in Python
-    after stopping a batch at each publish time, now without stopping.)"""
-    mask = 0
-    for s in range(schedule.shape[1]):
-        if t + 1e-9 >= schedule[0, s]:
-            schedule[0, s] += schedule[1, s]
-            mask |= 1 << s
-    if mask == 0:
-        return n_snap
-    row = snap[n_snap]
-    row[SNAP_TIME] = t
-    row[SNAP_MASK] = mask
-    for i in range(measured.shape[0]):
-        j = qvel_index[i]
-        row[SNAP_MEASURED + i] = measured[i]
-        row[SNAP_VELOCITY + i] = qvel[j]
-        row[SNAP_EFFORT + i] = qfrc[j]
-    row[SNAP_RAIL] = qpos[rail_qpos]
-    row[SNAP_RAIL + 1] = qvel[rail_qvel]
-    for i in range(3):
-        row[SNAP_POSE + i] = xpos[body, i]
-    for i in range(4):
-        row[SNAP_POSE + 3 + i] = xquat[body, i]
-    return n_snap + 1
-
-
-@intrinsic
-def call_step(typingctx, fn, a, b):  # type: ignore[no-untyped-def]
-    """Call the C function at address ``fn`` as ``void fn(void *a, void *b)`` (addresses as
-    integers): how ``sim_ticks`` calls MuJoCo's ``mj_step`` and stays cacheable."""
-    sig = types.void(types.intp, types.intp, types.intp)
-
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        i8p = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.VoidType(), [i8p, i8p])
-        f = builder.inttoptr(args[0], fnty.as_pointer())
-        builder.call(f, [builder.inttoptr(args[1], i8p), builder.inttoptr(args[2], i8p)])
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
-@njit_nogil
-def sim_ticks(step_fn: int, m_addr: int, d_addr: int, n_max: int, steps_per_tick: int, t0: float,
-              timestep: float, first_action: int, first_dt: float, action: int, watch: bool,
-              last_command: float, timeout: float, stop_a: float, eps_a: float, stop_b: float,
-              eps_b: float, qpos: np.ndarray, qpos_index: np.ndarray, mount: np.ndarray,
-              noise: np.ndarray, k: int, noise_stride: int, noise_counts: float,
-              adc_max: float, cal: np.ndarray, targets: np.ndarray, pwm: np.ndarray,
-              pid_max_duty: float, gains: np.ndarray, state: np.ndarray, max_duty: float,
-              motor: np.ndarray, tick: np.ndarray, last_measured: np.ndarray,
-              motor_out: np.ndarray, ctrl: np.ndarray, rail_act: int, rail_goal: float,
-              rail_max_move: float, next_detect: float, detect_period: float,
-              obs: np.ndarray, xpos: np.ndarray, xquat: np.ndarray, body: int,
-              hinge_qpos: int, interrupt: np.ndarray, schedule: np.ndarray, snap: np.ndarray,
-              qvel: np.ndarray, qfrc: np.ndarray, qvel_index: np.ndarray, rail_qpos: int,
-              rail_qvel: int) -> tuple[int, int, int, float, float, float]:
-    """The simulator's compiled batch (``hiro_sim.batch``, ``HandSimRunner.run_ticks``): up to
-    ``n_max`` control ticks starting at simulated time ``t0`` (== ``data.time``), each
-    ``hand_tick`` -> the rail's move toward ``rail_goal`` (at most ``rail_max_move`` per
-    tick, into ``ctrl[rail_act]``) -> ``steps_per_tick`` calls of ``step_fn(m_addr, d_addr)``
-    (MuJoCo's ``mj_step``; ``t += timestep`` each) -> at the detector's sample times
-    (``t >= next_detect - 1e-9``) one ``obs`` row (``OBS_*`` columns) of the object ``body``
-    -> ``log_snapshot`` (the streams of ``schedule`` that are due: one ``snap`` row).
-
-    Tick 0 uses ``first_action``/``first_dt`` (``HandController.plan`` at ``t0``, run by the
-    caller); later ticks use ``action`` with ``dt`` = time since the previous tick, and when
-    ``watch`` stop before a tick at which ``t - last_command > timeout``.  After each tick,
-    stop when ``t + eps_a >= stop_a`` or ``t + eps_b >= stop_b``, or when another thread has
-    set ``interrupt[0]`` non-zero (work is waiting for the stepping thread; read every tick),
-    or when the ``obs`` or ``snap`` log is full.
-    Runs without the GIL (``nogil``): other Python threads run meanwhile.
-
-    Returns ``(ticks done, observations logged, snapshots logged, start time of the last tick,
-    time, next detector time)``; ``obs`` rows ``[:logged]`` are the detector's observations,
-    ``snap`` rows ``[:snapshots]`` the streams' snapshots.
-    """
-    t = t0
-    t_start = t0
-    done = 0
-    n_obs = 0
-    n_snap = 0
-    measured = tick[TICK_MEASURED]
-    for j in range(n_max):
-        if j == 0:
-            a, dt = first_action, first_dt
-        else:
-            if watch and t - last_command > timeout:
-                break
-            a, dt = action, t - t_start
-        t_start = t
-        hand_tick(qpos, qpos_index, mount, noise, k + noise_stride * j, noise_counts, adc_max,
-                  cal, a, targets, pwm, dt, pid_max_duty, gains, state, max_duty, motor, tick,
-                  last_measured, motor_out)
-        target = ctrl[rail_act]
-        if target != rail_goal:
-            target += clip_scalar(rail_goal - target, -rail_max_move, rail_max_move)
-            ctrl[rail_act] = target
-        for _ in range(steps_per_tick):
-            call_step(step_fn, m_addr, d_addr)  # type: ignore[call-arg]
-            t = t + timestep
-        done += 1
-        if t >= next_detect - 1e-9:
-            next_detect = t + detect_period
-            row = obs[n_obs]
-            row[OBS_TIME] = t
-            for i in range(3):
-                row[OBS_POS + i] = xpos[body, i]
-            for i in range(4):
-                row[OBS_QUAT + i] = xquat[body, i]
-            row[OBS_HINGE] = qpos[hinge_qpos] if hinge_qpos >= 0 else 0.0
-            n_obs += 1
-        n_snap = log_snapshot(t, schedule, snap, n_snap, measured, qpos, qvel, qfrc, qvel_index,
-                              rail_qpos, rail_qvel, xpos, xquat, body)
-        if n_obs == obs.shape[0] or n_snap == snap.shape[0]:
-            break
-        if t + eps_a >= stop_a or t + eps_b >= stop_b or interrupt[0] != 0:
-            break
-    return done, n_obs, n_snap, t_start, t, next_detect
-
-
 _warmed = False
 
 
@@ -364,7 +217,7 @@ def warm_up() -> None:
     global _warmed
     if _warmed:
         return
-    n = 15
+    n = NUM_JOINTS
     q, out = np.zeros(n), np.zeros(n)
     block3, gains, state = np.ones((3, n)), np.zeros((4, n)), np.zeros((2, n))
     pot_counts(q, block3, np.zeros(n), 0, 1.0, 4095.0, out)

@@ -1,24 +1,21 @@
 """Joint position limits of the 15 actuated joints (pure).
 
-The single source of truth is hiro_kinematics' hand description; this module asks it first and
-falls back to the paper's ranges (MCP pitch and PIP 0..90 deg, MCP roll 40 deg in total, i.e.
--20..20 deg) only where hiro_kinematics is not installed, so the driver still runs alone.
+The single source of truth is hiro_kinematics' hand description (the paper's ranges: MCP pitch
+and PIP 0..90 deg, MCP roll -20..20 deg); ``default_limits`` reads them from there.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
-from hiro_msgs_py.joints import FINGER_JOINT_TYPES, JOINT_NAMES, NUM_JOINTS
+from hiro_kinematics.hand_model import load_hand_model
+from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
 from hiro_driver.errors import ConfigError
-
-_PAPER_RANGE_DEG = {"mcp_roll": (-20.0, 20.0), "mcp_pitch": (0.0, 90.0), "pip": (0.0, 90.0)}
 
 
 @dataclass(frozen=True)
@@ -57,23 +54,9 @@ class JointLimits:
         return np.clip(np.asarray(q, dtype=np.float64), self.lower, self.upper)
 
 
-def paper_limits() -> JointLimits:
-    """The paper's ranges (used only when the hand description is not available)."""
-    lo, hi = [], []
-    for name in JOINT_NAMES:
-        kind = next(k for k in FINGER_JOINT_TYPES if name.endswith(k))
-        a, b = _PAPER_RANGE_DEG[kind]
-        lo.append(math.radians(a))
-        hi.append(math.radians(b))
-    return JointLimits(np.array(lo), np.array(hi), source="paper ranges (fallback)")
-
-
-def _from_hand_model() -> JointLimits | None:
-    """Limits of hiro_kinematics' hand description, or None when it is not installed."""
-    try:
-        from hiro_kinematics.hand_model import load_hand_model  # type: ignore[import-not-found]
-    except ImportError:
-        return None
+@lru_cache(maxsize=1)
+def default_limits() -> JointLimits:
+    """The limits of hiro_kinematics' hand description (ConfigError when it is unusable)."""
     try:
         model = load_hand_model()
     except (OSError, ValueError) as err:
@@ -81,9 +64,3 @@ def _from_hand_model() -> JointLimits | None:
     return JointLimits(np.asarray(model.lower_limits, dtype=np.float64),
                        np.asarray(model.upper_limits, dtype=np.float64),
                        source="hiro_kinematics hand description")
-
-
-@lru_cache(maxsize=1)
-def default_limits() -> JointLimits:
-    """Limits from hiro_kinematics' hand description, else the paper's ranges."""
-    return _from_hand_model() or paper_limits()

@@ -30,7 +30,7 @@ saturated in the direction the error pushes it, and ``|ki * I|`` is clamped to
 by ``JointPid.update`` (the driver) and fused into the simulator's control tick
 (``kernels.hand_tick``): one implementation for both.  It loops over the joints doing, per
 joint, exactly the element-wise operations of the plain numpy formulation in the same order
-(``hiro_sim/test/test_fast_paths.py`` keeps that formulation and checks equality with ``==``).
+(the simulator's ``test/test_fast_paths.py`` keeps that formulation and checks equality with ``==``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The joint potentiometers and the board's ADC (pure; the emulator and hiro_sim share it).
+"""The joint potentiometers and the board's ADC (pure; the emulator and the simulator share it).
 
 A potentiometer turns the joint angle into a voltage that the ADC samples to ``adc_bits`` bits.
 The reading of joint ``i``::

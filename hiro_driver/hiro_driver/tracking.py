@@ -1,6 +1,6 @@
 """Step- and sine-tracking figures of a joint trajectory (pure).
 
-Shared by the driver's end-to-end tests and hiro_sim's, so that "the same step-response test"
+Shared by the driver's end-to-end tests and the simulator's, so that "the same step-response test"
 computes the same numbers against the emulator-backed driver and against the simulator.
 """
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hiro_driver.controller import ControllerConfig, HandController, Mode
 from hiro_driver.errors import CommandRejected, ConfigError
-from hiro_driver.limits import JointLimits, default_limits, paper_limits
+from hiro_driver.limits import JointLimits, default_limits
 from hiro_msgs_py.joints import JOINT_INDEX, JOINT_STEP_RAD
 
 from hiro_interfaces.srv import SetMode
@@ -17,7 +17,7 @@ N = 15
 
 
 def make(**kw) -> HandController:
-    return HandController(ControllerConfig(**kw), paper_limits())
+    return HandController(ControllerConfig(**kw), default_limits())
 
 
 def test_modes_match_the_service_constants() -> None:
@@ -38,7 +38,7 @@ def test_position_needs_a_measurement_and_starts_at_it() -> None:
     q = np.full(N, 0.3)
     c.update(0.0, q)
     c.set_mode(Mode.POSITION, 0.0)
-    np.testing.assert_allclose(c.targets, paper_limits().clip(q))
+    np.testing.assert_allclose(c.targets, default_limits().clip(q))
 
 
 def test_position_mode_drives_toward_targets() -> None:
@@ -84,7 +84,7 @@ def test_commands_in_the_wrong_mode_are_rejected() -> None:
 
 
 def test_joint_step_raises_one_degree_clamped_to_the_limit() -> None:
-    lim = paper_limits()
+    lim = default_limits()
     c = make()
     c.set_mode(Mode.POSITION, 0.0, np.zeros(N))
     steps = np.zeros(N, bool)

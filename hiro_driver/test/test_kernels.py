@@ -91,3 +91,51 @@ def test_to_radians_keeps_any_leading_shape_and_rejects_a_wrong_one() -> None:
     assert np.array_equal(got, cal.sign * (adc - cal.offset) * cal.scale)
     with pytest.raises(ValueError, match="shape"):
         cal.to_radians(np.zeros(14))
+
+
+# Two modules in a temporary package: ``callee`` holds a kernel, ``caller`` one that calls it,
+# compiled with the project's njit, once with ``calls=(callee,)`` and once without.
+CALLEE = """
+from hiro_driver.jit import njit
+SCALE = {scale}
+@njit
+def scaled(x):
+    return SCALE * x
+"""
+CALLER = """
+from hiro_driver.jit import njit
+import callee
+from callee import scaled
+@njit(calls=(callee,))
+def keyed(x):
+    return scaled(x) + 1.0
+@njit
+def unkeyed(x):
+    return scaled(x) + 1.0
+"""
+CALL = ("import json, caller; print(json.dumps({'keyed': caller.keyed(2.0), "
+        "'unkeyed': caller.unkeyed(2.0), 'hits': sum(caller.keyed.stats.cache_hits.values())}))")
+
+
+@pytest.mark.slow
+def test_a_kernel_keyed_on_the_module_it_calls_is_recompiled_when_that_module_changes(
+        tmp_path: Path) -> None:
+    """``njit(calls=...)``: an edit of the called module alone recompiles the caller on its next
+    first call; numba's own stamp (the caller's file) keeps the stale machine code."""
+    src, cache = tmp_path / "src", tmp_path / "cache"
+    src.mkdir()
+    (src / "caller.py").write_text(CALLER)
+    env = {**_probe_env(cache), "PYTHONPATH": f"{src}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+
+    def run(scale: float) -> dict[str, float]:
+        (src / "callee.py").write_text(CALLEE.format(scale=scale))
+        out = subprocess.run([sys.executable, "-c", CALL], env=env, capture_output=True,
+                             text=True, timeout=300, check=True)
+        return json.loads(out.stdout.strip().splitlines()[-1])  # type: ignore[no-any-return]
+
+    first = run(3.0)
+    assert first == {"keyed": 7.0, "unkeyed": 7.0, "hits": 0}
+    assert run(3.0)["hits"] == 1  # unchanged sources: loaded from the cache
+    changed = run(5.0)  # only the callee's file changed
+    assert changed["keyed"] == 11.0 and changed["hits"] == 0  # recompiled
+    assert changed["unkeyed"] == 7.0  # numba's stamp alone: the stale code (why calls= exists)

@@ -35,7 +35,6 @@ from geometry_msgs.msg import PoseStamped
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.driver_config import installed_controller_defaults
 from hiro_driver.errors import CommandRejected
-from hiro_driver.kernels import SNAP_EFFORT, SNAP_MASK, SNAP_MEASURED, SNAP_POSE, SNAP_RAIL, SNAP_TIME, SNAP_VELOCITY
 from hiro_driver.mode_service import answer_set_mode
 from hiro_msgs_py.conversions import (
     array_to_image,
@@ -59,6 +58,16 @@ from hiro_interfaces.msg import JointStep
 from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
 from hiro_msgs_py import topics
 from hiro_sim.errors import SimError
+from hiro_sim.kernels import (
+    SNAP_COLUMNS,
+    SNAP_EFFORT,
+    SNAP_MASK,
+    SNAP_MEASURED,
+    SNAP_POSE,
+    SNAP_RAIL,
+    SNAP_TIME,
+    SNAP_VELOCITY,
+)
 from hiro_sim.model_builder import CAMERA_FOVY_DEG
 from hiro_sim.sim_config import SimConfig
 from hiro_sim.sim_runner import BATCH_MAX_TICKS, HandSimRunner
@@ -87,7 +96,7 @@ STREAMS = ("joint_states", "aux", "clock")
 (``HandSimRunner.snapshots``) instead of stopping there; the camera still stops a batch (it
 renders from the live state)."""
 STREAM_BIT_STATE, STREAM_BIT_AUX, STREAM_BIT_CLOCK = (1 << STREAMS.index(name) for name in STREAMS)
-"""Each stream's bit in a snapshot's due mask (``hiro_driver.kernels.log_snapshot``)."""
+"""Each stream's bit in a snapshot's due mask (``hiro_sim.kernels.log_snapshot``)."""
 
 
 def camera_info(height: int, width: int, fovy_deg: float) -> CameraInfo:
@@ -306,7 +315,7 @@ class SimNode(Node):
                                  row[SNAP_EFFORT:SNAP_EFFORT + NUM_JOINTS].tobytes())
             if mask & STREAM_BIT_AUX:
                 self._emit_aux(stamp, (float(row[SNAP_RAIL]), float(row[SNAP_RAIL + 1])),
-                               row[SNAP_POSE:SNAP_POSE + 7].tolist())
+                               row[SNAP_POSE:SNAP_COLUMNS].tolist())
             if mask & STREAM_BIT_CLOCK:
                 self._emit_clock(stamp)
 

@@ -11,7 +11,10 @@ model (``PotentiometerModel`` + ``Calibration``).  One ``tick()`` is one control
 fused: the controller's mode/watchdog logic (``HandController.plan``) in Python, then one
 compiled call (``hiro_driver.kernels.hand_tick``: the same sensor, calibration, PID and motor
 kernels the driver and ``Simulation.step`` run) that writes the motor commands into MuJoCo's
-``data.ctrl``, then ``Simulation.advance`` (rail, ``mj_step``, success detector).
+``data.ctrl``, then ``Simulation.advance`` (rail, ``mj_step``, success detector).  ``run_ticks``
+runs many ticks in one compiled call (``hiro_sim.kernels.sim_ticks``) on the owners' public
+structures: ``Simulation.batch_buffers``, ``HandController.batch_buffers`` and this runner's
+sensors and logs.
 
 In TEACH the controller outputs zero duties (motors passive) and the glove actuators pull
 the joints to the wearer's targets (``set_wearer_targets``).
@@ -25,14 +28,24 @@ import numpy as np
 import numpy.typing as npt
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.controller import ControllerConfig, HandController, Mode
-from hiro_driver.kernels import SNAP_COLUMNS, TICK_DUTIES, TICK_MEASURED, hand_tick, log_snapshot
+from hiro_driver.kernels import TICK_DUTIES, TICK_MEASURED, hand_tick
 from hiro_driver.limits import default_limits
 from hiro_driver.sensor_model import PotentiometerModel, SensorParams
 from hiro_msgs_py.joint_order import require_shape
 from hiro_msgs_py.joints import NUM_JOINTS
 
-from hiro_sim import batch
+from hiro_sim.batch import MJ_STEP_ADDRESS
 from hiro_sim.errors import SimError
+from hiro_sim.kernels import (
+    OBS_COLUMNS,
+    SNAP_COLUMNS,
+    BatchLogs,
+    BatchPlan,
+    SensorBuffers,
+    SimBuffers,
+    log_snapshot,
+    sim_ticks,
+)
 from hiro_sim.simulation import DETECTOR_PERIOD_S, Simulation
 
 BATCH_MAX_TICKS = 128
@@ -65,36 +78,45 @@ class HandSimRunner:
         self._q_true = np.empty(NUM_JOINTS)
         # hand_tick's output rows (true angles, reading, duties) and its fixed operands.
         self._tick_block = np.zeros((3, NUM_JOINTS))
-        self._cal_block = self.calibration.block
-        self._motor_block = sim._motor_commands.block
+        self._sensor = SensorBuffers(self.pots.mount_block, self.calibration.block,
+                                     self.pots.noise_counts, self.pots.adc_max)
         self._measured = self._read()
-        self._obs = np.zeros((BATCH_MAX_TICKS + 1, batch.OBS_COLUMNS))
+        self._obs = np.zeros((BATCH_MAX_TICKS + 1, OBS_COLUMNS))
         self.interrupt = np.zeros(1, dtype=np.int64)
         """``run_ticks`` stops after the tick during which ``interrupt[0]`` became non-zero
         (another thread has work for the stepping thread; the ``sim`` node's inbox sets it)."""
         self.schedule = np.zeros((2, 0))
         """``(2, streams)``: each stream's next due time and period (simulated s).  After
         every tick of ``run_ticks``, the streams that are due are logged in ``snapshots``
-        (``hiro_driver.kernels.log_snapshot``); none by default.  The ``sim`` node's
+        (``hiro_sim.kernels.log_snapshot``); none by default.  The ``sim`` node's
         fixed-rate messages are its streams."""
         self.snapshots = np.zeros((BATCH_MAX_TICKS, SNAP_COLUMNS))
         """Rows ``[:n_snapshots]``: the snapshots of the last ``run_ticks`` (``SNAP_*``
-        columns of ``hiro_driver.kernels``), oldest first; valid until the next call."""
+        columns of ``hiro_sim.kernels``), oldest first; valid until the next call."""
         self.n_snapshots = 0
+        self._buffers: SimBuffers | None = None
+        self._buffers_of: object = None
         self._warm_up()
 
     def _warm_up(self) -> None:
         """Load (or compile) ``hand_tick`` for this runner's argument types now, on copies, so
         the first tick does not wait for numba."""
-        sim, ctrl, pots, pid = self.sim, self.controller, self.pots, self.controller.pid
-        motor_out, _ = sim.motor_command_buffer()
-        hand_tick(sim._qpos.copy(), sim._joint_qpos.copy(), pots.mount_block, np.zeros(NUM_JOINTS),
-                  0, 1.0, pots.adc_max, self._cal_block, 1, np.zeros(NUM_JOINTS),
-                  np.zeros(NUM_JOINTS), 0.002, 1.0, pid.gains_block, pid.state_block.copy(),
-                  ctrl.max_duty, self._motor_block, self._tick_block.copy(),
-                  np.zeros(NUM_JOINTS), motor_out.copy())
+        b, c, s = self._sim_buffers(), self.controller.batch_buffers(), self._sensor
+        motor_out, _ = self.sim.motor_command_buffer()
+        hand_tick(b.qpos.copy(), b.joint_qpos.copy(), s.mount, np.zeros(NUM_JOINTS), 0, 1.0,
+                  s.adc_max, s.calibration, 1, np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS), 0.002,
+                  1.0, c.gains, c.pid_state.copy(), c.max_duty, b.motor_block,
+                  self._tick_block.copy(), np.zeros(NUM_JOINTS), motor_out.copy())
         # run_ticks with n_max = 0: compiles it with the real types, touches nothing.
         self.run_ticks(0)
+
+    def _sim_buffers(self) -> SimBuffers:
+        """``sim.batch_buffers()``, taken again only when the simulation loaded another model
+        (its views and indices change only then): what ``tick`` reads of it (not its rail
+        goal and detector time, which ``run_ticks`` takes fresh)."""
+        if self._buffers is None or self._buffers_of is not self.sim.data:
+            self._buffers, self._buffers_of = self.sim.batch_buffers(), self.sim.data
+        return self._buffers
 
     # ---------------------------------------------------------------------- sensors
     def _read(self) -> np.ndarray:
@@ -142,14 +164,15 @@ class HandSimRunner:
     def tick(self) -> None:
         """Advance one control period (``controller.update`` + ``sim.step`` of the reading,
         fused; the same numbers)."""
-        sim, ctrl, pots, pid = self.sim, self.controller, self.pots, self.controller.pid
+        sim, ctrl, pots, s = self.sim, self.controller, self.pots, self._sensor
         action, dt = ctrl.plan(sim.time)
         noise, k = pots.take_noise(NUM_JOINTS) if pots.noise_counts > 0 else (self._q_true, 0)
         motor_out, direct = sim.motor_command_buffer()
-        hand_tick(sim._qpos, sim._joint_qpos, pots.mount_block, noise, k, pots.noise_counts,
-                  pots.adc_max, self._cal_block, action, ctrl.targets, ctrl.pwm, dt,
-                  pid.max_duty, pid.gains_block, pid.state_block, ctrl.max_duty,
-                  self._motor_block, self._tick_block, ctrl._last_measured, motor_out)
+        b, c = self._sim_buffers(), ctrl.batch_buffers()
+        hand_tick(b.qpos, b.joint_qpos, s.mount, noise, k, s.noise_counts, s.adc_max,
+                  s.calibration, action, c.targets, c.pwm, dt, c.pid_max_duty, c.gains,
+                  c.pid_state, c.max_duty, b.motor_block, self._tick_block, c.last_measured,
+                  motor_out)
         if not direct:
             sim.apply_motor_buffer()
         self._measured = self._tick_block[TICK_MEASURED]
@@ -158,7 +181,7 @@ class HandSimRunner:
 
     def run_ticks(self, n_max: int, stop_a: float = math.inf, eps_a: float = 0.0,
                   stop_b: float = math.inf, eps_b: float = 0.0) -> int:
-        """Up to ``n_max`` ticks in one compiled call (``hiro_sim.batch.run_ticks``): the same
+        """Up to ``n_max`` ticks in one compiled call (``hiro_sim.kernels.sim_ticks``): the same
         numbers as ``n`` calls of ``tick()``.  Stops early after the tick at which
         ``sim.time + eps_a >= stop_a`` or ``sim.time + eps_b >= stop_b`` (what a caller's
         loop checks between ticks), after the tick during which ``interrupt[0]`` became
@@ -166,47 +189,37 @@ class HandSimRunner:
         tick trips it, in ``plan``).  Returns the number of ticks run
         (>= 1 when ``n_max`` >= 1).  The streams of ``schedule`` that came due meanwhile are
         in ``snapshots[:n_snapshots]`` (one row per tick at which any was due)."""
-        sim, ctrl, pots, pid = self.sim, self.controller, self.pots, self.controller.pid
-        motor_out, direct = sim.motor_command_buffer()
-        if not direct and n_max > 0:  # motors not contiguous in data.ctrl: no compiled path
+        sim, ctrl, pots = self.sim, self.controller, self.pots
+        if not sim.motor_command_buffer()[1] and n_max > 0:  # motors not contiguous: no compiled path
             done = self.n_snapshots = 0
             while done < min(n_max, BATCH_MAX_TICKS):
                 self.tick()
                 done += 1
-                self.n_snapshots = self._log_snapshot(self.n_snapshots)
+                self.n_snapshots = log_snapshot(sim.time, self._sim_buffers(), self._logs(),
+                                                self.n_snapshots, self._measured)
                 if (sim.time + eps_a >= stop_a or sim.time + eps_b >= stop_b
                         or self.interrupt[0] != 0):
                     break
             return done
         n_max = min(n_max, BATCH_MAX_TICKS)
         warm = n_max <= 0
-        d = sim.data
-        t0 = float(d.time)
+        t0 = sim.time
         if warm:  # compile only: plan nothing, step nothing
             first_action, first_dt, action, watch = 0, 0.0, 0, False
         else:
             first_action, first_dt = ctrl.plan(t0)
             action, watch = ctrl.steady_plan()
-        count = NUM_JOINTS * n_max
         if pots.noise_counts > 0 and not warm:
-            noise, k = pots.take_noise(count)
+            noise, k = pots.take_noise(NUM_JOINTS * n_max)
             stride = NUM_JOINTS
         else:
             noise, k, stride = self._q_true, 0, 0
         rail_max_move = sim.rail_max_speed * sim.timestep * self.steps_per_tick
-        hinge = -1 if sim._hinge_qpos is None else sim._hinge_qpos
-        done, n_obs, n_snap, t_last, t_end, next_detect = batch.run_ticks(
-            batch.MJ_STEP_ADDRESS, sim.model._address, d._address, n_max, self.steps_per_tick, t0, sim.timestep,
-            first_action, first_dt, action, watch, ctrl.last_command_time,
-            ctrl.config.command_timeout_s, stop_a, eps_a, stop_b, eps_b,
-            sim._qpos, sim._joint_qpos, pots.mount_block, noise, k, stride, pots.noise_counts,
-            pots.adc_max, self._cal_block, ctrl.targets, ctrl.pwm, pid.max_duty,
-            pid.gains_block, pid.state_block, ctrl.max_duty, self._motor_block,
-            self._tick_block, ctrl._last_measured, motor_out, sim._ctrl, sim._rail_act,
-            sim._rail_goal, rail_max_move, sim._next_detect, DETECTOR_PERIOD_S, self._obs,
-            d.xpos, d.xquat, sim._object_body, hinge, self.interrupt, self.schedule,
-            self.snapshots, d.qvel, d.qfrc_actuator, sim._joint_qvel, int(sim._rail_qpos),
-            int(sim._rail_qvel))
+        plan = BatchPlan(n_max, self.steps_per_tick, t0, first_action, first_dt, action, watch,
+                         stop_a, eps_a, stop_b, eps_b, k, stride, rail_max_move, DETECTOR_PERIOD_S)
+        done, n_obs, n_snap, t_last, t_end = sim_ticks(
+            MJ_STEP_ADDRESS, sim.batch_buffers(), ctrl.batch_buffers(), self._sensor, plan, noise,
+            self._logs())
         self.n_snapshots = n_snap
         if warm:
             return 0
@@ -215,22 +228,16 @@ class HandSimRunner:
         ctrl.note_planned(t_last)
         self.ticks += done
         self._measured = self._tick_block[TICK_MEASURED]
-        if float(d.time) != t_end:
+        if sim.time != t_end:
             # MuJoCo reset the data inside mj_step (bad accelerations): say so, loudly.
-            raise SimError(f"MuJoCo's time is {float(d.time)} s after a compiled batch of "
+            raise SimError(f"MuJoCo's time is {sim.time} s after a compiled batch of "
                            f"{done} ticks, expected {t_end} s: it reset the simulation "
                            f"(warnings: {sim.warnings()})")
-        sim._next_detect = next_detect
         sim.feed_detector(self._obs[:n_obs])
         return int(done)
 
-    def _log_snapshot(self, n_snap: int) -> int:
-        """``log_snapshot`` after a ``tick()`` (the uncompiled path): returns the new count."""
-        sim, d = self.sim, self.sim.data
-        return int(log_snapshot(sim.time, self.schedule, self.snapshots, n_snap, self._measured,
-                                d.qpos, d.qvel, d.qfrc_actuator, sim._joint_qvel,
-                                int(sim._rail_qpos), int(sim._rail_qvel), d.xpos, d.xquat,
-                                sim._object_body))
+    def _logs(self) -> BatchLogs:
+        return BatchLogs(self._tick_block, self._obs, self.snapshots, self.schedule, self.interrupt)
 
     def run_for(self, seconds: float, *, keep_alive: bool = True) -> None:
         """Tick for ``seconds`` of simulated time (in compiled batches: ``run_ticks``).

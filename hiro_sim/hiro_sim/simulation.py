@@ -7,10 +7,9 @@
     image = sim.render()                         # (160, 320, 3) uint8 from the hand camera
     status = sim.task_status()                   # the task's success detector
 
-The model files are the generated ones in ``models/hiro_hand`` (see ``model_builder``).
-Duties go through ``actuation.mix_duties`` (joint space -> the 15 motors) and the motors'
-deadband (``hiro_driver.plant.apply_deadband``) into the motor actuators.  In TEACH the
-glove actuators (the wearer's fingers) are enabled and pull the joints to the wearer's targets.
+The model files are the generated ones in ``models/hiro_hand`` (see ``model_builder``).  Duties go through
+``actuation.mix_duties`` (joint space -> the 15 motors) and the motors' deadband (``hiro_driver.plant.apply_deadband``)
+into the motor actuators (``batch_buffers``: the compiled batch's state); in TEACH the glove actuators pull the joints.
 """
 
 from __future__ import annotations
@@ -35,6 +34,7 @@ from hiro_msgs_py.topics import PALM_FRAME, RAIL_JOINT_NAME  # noqa: E402
 
 from hiro_sim.actuation import MOTOR_NAMES, MotorCommands  # noqa: E402
 from hiro_sim.errors import ModelLoadError, SimConfigError  # noqa: E402
+from hiro_sim.kernels import OBS_TIME, SimBuffers  # noqa: E402
 from hiro_sim.model_builder import (  # noqa: E402
     CAMERA_NAME,
     FINGERTIP_SITE,
@@ -128,12 +128,9 @@ class Simulation:
         self._motor_ids = np.array([self._id("actuator", n) for n in MOTOR_NAMES])
         first = int(self._motor_ids[0])
         contiguous = np.array_equal(self._motor_ids, np.arange(first, first + len(MOTOR_NAMES)))
-        # The motors' slice of data.ctrl (a view), so commands are written in place.
-        self._motor_ctrl = (self.data.ctrl[first:first + len(MOTOR_NAMES)] if contiguous
-                            else None)
+        self._motor_ctrl = self.data.ctrl[first:first + len(MOTOR_NAMES)] if contiguous else None  # a view
         self._motor_buf = np.zeros(len(MOTOR_NAMES))
         self._ctrl = self.data.ctrl  # a view of MjData's buffer (valid while self.data lives)
-        self._qpos = self.data.qpos  # likewise
         self._glove_ids = np.array([self._id("actuator", f"{n}_glove") for n in JOINT_NAMES])
         self._rail_act = self._id("actuator", f"{RAIL_JOINT_NAME}_stepper")
         rail_joint = self._id("joint", RAIL_JOINT_NAME)
@@ -220,26 +217,20 @@ class Simulation:
         return float(self.model.opt.timestep)
 
     def step(self, joint_duties: npt.ArrayLike | None = None, n_steps: int = 1) -> None:
-        """Hold ``joint_duties`` ((15,) canonical order; None = keep the last) for ``n_steps``
-        physics steps, move the rail toward its target, then feed the success detector (every
-        ``DETECTOR_PERIOD_S``)."""
+        """Hold ``joint_duties`` ((15,) canonical order; None = keep the last) for ``n_steps`` physics
+        steps, move the rail toward its target, then feed the success detector (``advance``)."""
         if joint_duties is not None:
             # actuation.mix_duties then hiro_driver.plant.apply_deadband, fused (MotorCommands).
             if self._motor_ctrl is not None:
                 self._motor_commands(joint_duties, self._motor_ctrl)
             else:
-                self.data.ctrl[self._motor_ids] = self._motor_commands(joint_duties,
-                                                                       self._motor_buf)
+                self.data.ctrl[self._motor_ids] = self._motor_commands(joint_duties, self._motor_buf)
         self.advance(n_steps)
 
     def motor_command_buffer(self) -> tuple[np.ndarray, bool]:
-        """Where motor duties (``MOTOR_NAMES`` order) are written: ``(buffer, direct)``.
-
-        ``direct``: the buffer is the motors' slice of ``data.ctrl`` (the usual case);
-        otherwise call ``apply_motor_buffer()`` after writing it."""
-        if self._motor_ctrl is not None:
-            return self._motor_ctrl, True
-        return self._motor_buf, False
+        """Where motor duties (``MOTOR_NAMES`` order) go: ``(buffer, direct)``; ``direct``: the motors' slice of
+        ``data.ctrl`` (usual), else call ``apply_motor_buffer()`` after writing it (and no ``batch_buffers``)."""
+        return (self._motor_buf, False) if self._motor_ctrl is None else (self._motor_ctrl, True)
 
     def apply_motor_buffer(self) -> None:
         """Copy the motor buffer into ``data.ctrl`` (only needed when not ``direct``)."""
@@ -261,10 +252,21 @@ class Simulation:
             self._detector.advance(self.object_observation())
             self._status = None
 
+    def batch_buffers(self) -> SimBuffers:
+        """What the compiled batch (``hiro_sim.kernels.sim_ticks``) steps: views of ``data``, indices into it
+        (valid until a task switch), rail goal, next detector time; it needs ``motor_command_buffer`` direct."""
+        m, d, hinge = self.model, self.data, self._hinge_qpos
+        motors = self.motor_command_buffer()[0]
+        return SimBuffers(m._address, d._address, self.timestep, d.qpos, d.qvel, d.qfrc_actuator, d.ctrl, d.xpos,
+                          d.xquat, self._joint_qpos, self._joint_qvel, motors, self._motor_commands.block,
+                          self._rail_act, int(self._rail_qpos), int(self._rail_qvel), self._object_body,
+                          -1 if hinge is None else hinge, self._rail_goal, self._next_detect)
+
     def feed_detector(self, observations: np.ndarray) -> None:
-        """Feed the success detector logged observations, oldest first: rows of
-        ``hiro_sim.batch`` ``OBS_*`` columns (what ``advance`` would have fed one by one)."""
+        """Feed the success detector logged observations, oldest first (``OBS_*`` rows of ``hiro_sim.kernels``),
+        and move its next sample time on from the last one: what ``advance`` would have done one by one."""
         if len(observations):
+            self._next_detect = float(observations[-1, OBS_TIME]) + DETECTOR_PERIOD_S
             self._detector.advance_rows(observations)
             self._status = None
 

@@ -3,7 +3,7 @@
 Each detector is fed observations of the task object (simulated time and its state, every
 ``DETECTOR_PERIOD_S``) and answers whether the task's success condition holds: ``update(obs)``
 = ``advance(obs)`` (the state) then ``status()`` (success and a detail text).  The simulator's
-compiled batches log observations as rows (``hiro_driver.kernels`` ``OBS_*`` columns) and feed
+compiled batches log observations as rows (``hiro_sim.kernels`` ``OBS_*`` columns) and feed
 a whole log with ``advance_rows`` (one implementation: ``advance(obs)`` is ``advance_rows`` of
 one row), asking for ``status()`` only when someone wants it.  Thresholds are
 dataclass fields with documented defaults; ``hiro_sim/README.md`` lists them per task.
@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-from hiro_driver.kernels import OBS_COLUMNS, OBS_HINGE, OBS_POS, OBS_QUAT, OBS_TIME
+
+from hiro_sim.kernels import OBS_COLUMNS, OBS_HINGE, OBS_POS, OBS_QUAT, OBS_TIME
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,7 @@ class DetectorStatus:
 
 
 def observation_rows(*observations: ObjectObservation) -> np.ndarray:
-    """Observations as ``(n, OBS_COLUMNS)`` rows (``hiro_driver.kernels`` ``OBS_*`` columns)."""
+    """Observations as ``(n, OBS_COLUMNS)`` rows (``hiro_sim.kernels`` ``OBS_*`` columns)."""
     rows = np.zeros((len(observations), OBS_COLUMNS))
     for row, obs in zip(rows, observations, strict=True):
         row[OBS_TIME] = obs.time

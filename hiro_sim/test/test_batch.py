@@ -1,9 +1,10 @@
-"""The compiled multi-tick batch (``HandSimRunner.run_ticks``, ``hiro_sim.batch``) against
+"""The compiled multi-tick batch (``HandSimRunner.run_ticks``, ``hiro_sim.kernels``) against
 ticking one period at a time: the same numbers, exactly (``==``, not ``isclose``)."""
 
 from __future__ import annotations
 
 import math
+import os
 import types
 
 import numpy as np
@@ -142,7 +143,7 @@ def test_a_mujoco_reset_inside_a_batch_is_an_error(tmp_path, monkeypatch) -> Non
 def test_the_warm_up_compiles_the_signature_the_batches_use() -> None:
     """``HandSimRunner.__init__`` loads ``sim_ticks`` with the argument types of real batches
     (noise on and off, every action), so no batch waits for numba."""
-    from hiro_driver import kernels
+    from hiro_sim import kernels
 
     for noise in (1.0, 0.0):
         runner = HandSimRunner(Simulation("cup", 1), noise_counts=noise)
@@ -219,3 +220,14 @@ def test_batches_log_each_due_stream_like_a_loop_checking_after_every_tick(compi
 def test_no_schedule_logs_nothing() -> None:
     runner = HandSimRunner(Simulation("cup", 1), seed=1)
     assert runner.run_ticks(30) == 30 and runner.n_snapshots == 0
+
+
+def test_the_batch_cache_is_stamped_with_the_driver_modules_it_compiles_in() -> None:
+    """``sim_ticks`` links the driver's kernels into its cached code: its cache stamp covers
+    their files (``hiro_driver.jit.KernelCache``), so editing them recompiles the batch."""
+    from hiro_driver import controller, jit
+    from hiro_driver import kernels as driver_kernels
+    from hiro_sim import kernels
+
+    files = {os.path.realpath(f) for f in kernels.sim_ticks._cache.source_files}
+    assert files == {os.path.realpath(m.__file__) for m in (kernels, jit, driver_kernels, controller)}
