@@ -186,9 +186,10 @@ def hand_tick(qpos: np.ndarray, qpos_index: np.ndarray, mount: np.ndarray, noise
               tick: np.ndarray, last_measured: np.ndarray, motor_out: np.ndarray) -> None:
     """One simulated control period before the physics step, fused:
 
-    ``q = qpos[qpos_index]`` (the true angles, gathered from a state vector) -> ``pot_counts`` -> ``counts_to_radians`` (the reading, also into
-    ``last_measured``) -> ``controller_output`` -> ``motor_commands`` into ``motor_out`` (the
-    motors' commands; the simulator passes its actuators' controls).  ``tick``: ``(3, n)`` output (``TICK_*`` rows).
+    ``q = qpos[qpos_index]`` (the true angles, gathered from a state vector) -> ``pot_counts``
+    -> ``counts_to_radians`` (the reading, also into ``last_measured``) -> ``controller_output``
+    -> ``motor_commands`` into ``motor_out`` (the motors' commands: the simulator passes its
+    motor actuators' controls).  ``tick``: ``(3, n)`` output (``TICK_*`` rows).
     """
     n = qpos_index.shape[0]
     q_true = tick[TICK_Q_TRUE]

@@ -36,6 +36,8 @@ from __future__ import annotations
 from itertools import accumulate
 from typing import NamedTuple
 
+import hiro_driver.controller
+import hiro_driver.kernels
 import numpy as np
 from hiro_driver.controller import ControlBuffers
 from hiro_driver.jit import njit, njit_nogil
@@ -44,9 +46,6 @@ from hiro_msgs_py.joints import NUM_JOINTS
 from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
-
-from hiro_driver import controller as driver_controller
-from hiro_driver import kernels as driver_kernels
 
 __all__ = ["OBS_COLUMNS", "OBS_HINGE", "OBS_POS", "OBS_QUAT", "OBS_TIME",
            "SNAP_COLUMNS", "SNAP_EFFORT", "SNAP_MASK", "SNAP_MEASURED", "SNAP_POSE", "SNAP_RAIL",
@@ -231,7 +230,7 @@ def call_step(typingctx, fn, a, b):  # type: ignore[no-untyped-def]
     return sig, codegen
 
 
-@njit_nogil(calls=(driver_kernels, driver_controller))
+@njit_nogil(calls=(hiro_driver.kernels, hiro_driver.controller))
 def sim_ticks(step_fn: int, sim: SimBuffers, control: ControlBuffers, sensor: SensorBuffers,
               plan: BatchPlan, noise: np.ndarray,
               logs: BatchLogs) -> tuple[int, int, int, float, float]:
