@@ -45,7 +45,7 @@ def _file_hash(path: str) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-class KernelCache(FunctionCache):  # type: ignore[misc]
+class KernelCache(FunctionCache):
     """numba's on-disk function cache, stamped with the hashes of several source files: the
     kernel's own, those of the modules it calls (``calls``) and ``jit.py``'s.  The entries live
     where numba puts them (see the module docstring); only the freshness stamp differs."""
