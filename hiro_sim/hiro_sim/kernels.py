@@ -231,10 +231,15 @@ def call_step(typingctx, fn, a, b):  # type: ignore[no-untyped-def]
 
 
 @njit_nogil(calls=(hiro_driver.kernels, hiro_driver.controller))
-def sim_ticks(step_fn: int, sim: SimBuffers, control: ControlBuffers, sensor: SensorBuffers,
-              plan: BatchPlan, noise: np.ndarray,
-              logs: BatchLogs) -> tuple[int, int, int, float, float]:
-    """Up to ``plan.n_max`` control ticks from simulated time ``plan.t0``, each: ``hand_tick``
+def sim_ticks(step_fn: int, sim_fields: tuple, control_fields: tuple, sensor_fields: tuple,  # type: ignore[type-arg]
+              plan_fields: tuple, noise: np.ndarray,  # type: ignore[type-arg]
+              logs_fields: tuple) -> tuple[int, int, int, float, float]:  # type: ignore[type-arg]
+    """The fields of a ``SimBuffers``, ``ControlBuffers``, ``SensorBuffers``, ``BatchPlan`` and
+    ``BatchLogs`` as plain tuples (``tuple(buffers)``: numba's dispatcher types a plain tuple
+    in C, a NamedTuple field by field in Python, several microseconds per call) and the noise
+    stream (standard normals).
+
+    Up to ``plan.n_max`` control ticks from simulated time ``plan.t0``, each: ``hand_tick``
     -> the rail's move toward ``sim.rail_goal`` (at most ``plan.rail_max_move``, into
     ``ctrl[rail_actuator]``) -> ``plan.steps_per_tick`` calls of ``step_fn(model, data)``
     (MuJoCo's ``mj_step``, ``batch.MJ_STEP_ADDRESS``; ``t += timestep`` each) -> at the detector's
@@ -250,6 +255,8 @@ def sim_ticks(step_fn: int, sim: SimBuffers, control: ControlBuffers, sensor: Se
     Returns ``(ticks done, observations logged, snapshots logged, start time of the last tick,
     time)``; ``Simulation.feed_detector`` takes the observations (and the next sample time).
     """
+    sim, control = SimBuffers(*sim_fields), ControlBuffers(*control_fields)
+    sensor, plan, logs = SensorBuffers(*sensor_fields), BatchPlan(*plan_fields), BatchLogs(*logs_fields)
     t = plan.t0
     t_start = t
     next_detect = sim.next_detect

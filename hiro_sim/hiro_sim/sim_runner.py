@@ -218,8 +218,8 @@ class HandSimRunner:
         plan = BatchPlan(n_max, self.steps_per_tick, t0, first_action, first_dt, action, watch,
                          stop_a, eps_a, stop_b, eps_b, k, stride, rail_max_move, DETECTOR_PERIOD_S)
         done, n_obs, n_snap, t_last, t_end = sim_ticks(
-            MJ_STEP_ADDRESS, sim.batch_buffers(), ctrl.batch_buffers(), self._sensor, plan, noise,
-            self._logs())
+            MJ_STEP_ADDRESS, tuple(sim.batch_buffers()), tuple(ctrl.batch_buffers()),
+            tuple(self._sensor), tuple(plan), noise, tuple(self._logs()))
         self.n_snapshots = n_snap
         if warm:
             return 0
