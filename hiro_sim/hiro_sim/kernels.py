@@ -34,7 +34,7 @@ kernels here call only this file's functions and keep numba's own stamp.
 from __future__ import annotations
 
 from itertools import accumulate
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import hiro_driver.controller
 import hiro_driver.kernels
@@ -214,6 +214,10 @@ def _log_pose(row: np.ndarray, at: int, sim: SimBuffers) -> None:
         row[at + POSITION_WIDTH + i] = sim.xquat[body, i]
 
 
+Fields = tuple[Any, ...]
+"""A NamedTuple's fields as a plain tuple (``tuple(buffers)``)."""
+
+
 @intrinsic
 def call_step(typingctx, fn, a, b):  # type: ignore[no-untyped-def]
     """Call the C function at address ``fn`` as ``void fn(void *a, void *b)`` (addresses as
@@ -231,9 +235,9 @@ def call_step(typingctx, fn, a, b):  # type: ignore[no-untyped-def]
 
 
 @njit_nogil(calls=(hiro_driver.kernels, hiro_driver.controller))
-def sim_ticks(step_fn: int, sim_fields: tuple, control_fields: tuple, sensor_fields: tuple,  # type: ignore[type-arg]
-              plan_fields: tuple, noise: np.ndarray,  # type: ignore[type-arg]
-              logs_fields: tuple) -> tuple[int, int, int, float, float]:  # type: ignore[type-arg]
+def sim_ticks(step_fn: int, sim_fields: Fields, control_fields: Fields, sensor_fields: Fields,
+              plan_fields: Fields, noise: np.ndarray,
+              logs_fields: Fields) -> tuple[int, int, int, float, float]:
     """The fields of a ``SimBuffers``, ``ControlBuffers``, ``SensorBuffers``, ``BatchPlan`` and
     ``BatchLogs`` as plain tuples (``tuple(buffers)``: numba's dispatcher types a plain tuple
     in C, a NamedTuple field by field in Python, several microseconds per call) and the noise
