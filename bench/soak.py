@@ -10,19 +10,13 @@ domain of its own):
   training steps on synthetic demonstration bags (``hiro_bc.synthetic``, written first);
 * ``hiro_kinematics fk_server`` on ``joint_states``.
 
-Every ``SAMPLE_PERIOD_S`` the resident memory, open file descriptors and threads of each node
-(all processes of its process group, from ``/proc``) are sampled.  Goals, checked at the end:
-
-* growth of each figure from minute 1 to the end < ``GROWTH_GOAL`` (the median of the first
-  three samples from minute 1 on against the median of the last three: the first minute is
-  start-up, JIT compilation and allocator warm-up);
-* 0 messages dropped by the recorder's queue or reported lost by DDS, per topic: the
-  recorder's ``/diagnostics`` (counts per episode, read by this process) and each bag's own
-  ``hiro.dropped_count`` / ``hiro.dds_lost_count``.  Every recorded topic is reliable end to
-  end (the camera too: the simulator offers ``CAMERA_PUBLISHER_QOS`` and the recorder then asks
-  reliable);
-* every episode bag reads back whole with the project's bag reader (``hiro_teach.bag_io``):
-  each message deserialised, the count equal to the bag's metadata.
+Every ``SAMPLE_PERIOD_S`` the RSS, open fds and threads of each node's process group are read
+from ``/proc``.  Goals: each grows < ``GROWTH_GOAL`` from minute 1 (start-up, JIT and allocator
+warm-up) to the end (medians of ``WINDOW`` samples); 0 messages dropped or lost on the recorded
+topics (all reliable end to end, the camera too: the simulator offers ``CAMERA_PUBLISHER_QOS``),
+by the recorder's ``/diagnostics`` (per episode and topic), each bag's ``hiro.dropped_count`` /
+``hiro.dds_lost_count``, and the header stamps of the fixed-rate streams (``GAP_TOPICS``);
+every episode bag reads back whole with ``hiro_teach.bag_io`` (each message deserialised).
 
 Prints a table, writes the figures to ``output/bench/soak.json`` (``bench_report``), and exits
 non-zero when a goal is missed, a node died, or nothing was measured.  ``--minutes 30`` is the
@@ -39,7 +33,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -77,29 +71,17 @@ class Usage:
     processes: int
 
 
-def group_pids(pgid: int) -> list[int]:
-    """Processes whose process group is ``pgid`` (a launched node and the interpreter it re-ran)."""
-    pids = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
+def sample_group(pgid: int) -> Usage:
+    """Sum of VmRSS, open fds and threads over the processes of group ``pgid`` (a launched node
+    and any interpreter it re-ran), from /proc."""
+    rss = fds = threads = n = 0
+    for entry in filter(str.isdigit, os.listdir("/proc")):
         try:
             stat = Path(f"/proc/{entry}/stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2:].split()  # after "pid (comm) "
-        if int(fields[2]) == pgid:
-            pids.append(int(entry))
-    return pids
-
-
-def sample_group(pgid: int) -> Usage:
-    """Sum of VmRSS, open fds and threads over the group's processes (from /proc)."""
-    rss = fds = threads = n = 0
-    for pid in group_pids(pgid):
-        try:
-            status = Path(f"/proc/{pid}/status").read_text()
-            n_fds = len(os.listdir(f"/proc/{pid}/fd"))
+            if int(stat[stat.rindex(")") + 2:].split()[2]) != pgid:  # pgrp, after "pid (comm) "
+                continue
+            status = Path(f"/proc/{entry}/status").read_text()
+            n_fds = len(os.listdir(f"/proc/{entry}/fd"))
         except OSError:  # exited between listing and reading
             continue
         values = dict(line.split(":", 1) for line in status.splitlines() if ":" in line)
@@ -137,7 +119,6 @@ class DiagnosticsLog:
     lost: dict[tuple[str, str], int] = field(default_factory=dict)
     written: dict[tuple[str, str], int] = field(default_factory=dict)
     policy: dict[str, str] = field(default_factory=dict)
-    levels: dict[str, int] = field(default_factory=dict)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def note(self, name: str, level: int, values: dict[str, str]) -> None:
@@ -154,7 +135,6 @@ class DiagnosticsLog:
                     if table is not None and topic:
                         k = (episode, topic)
                         table[k] = max(table.get(k, 0), int(value))
-                self.levels[f"recorder level {level}"] = self.levels.get(f"recorder level {level}", 0) + 1
             elif name == POLICY_STATUS:
                 self.policy_reports += 1
                 self.policy = dict(values)
@@ -217,14 +197,6 @@ class Listener:
         self.thread.join(5.0)
 
 
-def wait_for(what: str, predicate: Callable[[], bool], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            fail(f"{what} within {timeout:.0f} s")
-        time.sleep(0.2)
-
-
 # -- the soak -----------------------------------------------------------------------------------
 
 def train_checkpoint(work: Path) -> Path:
@@ -274,10 +246,15 @@ class Soak:
                 fail(f"{name} exited with code {proc.popen.returncode} during the soak; its "
                      f"output:\n{proc.tail()}")
 
-    def stop_all(self) -> None:
+    def stop_all(self) -> int:
+        """Stop every node and this process's listener; the fingertip poses it counted."""
         for name in ("wearer", "recorder", "policy", "fk_server", "sim"):
             if name in self.procs:
                 self.procs.pop(name).stop()
+        if self.listener is None:
+            return 0
+        self.listener.close()
+        return self.listener.poses
 
     def run(self, checkpoint: Path, log: DiagnosticsLog) -> None:
         bags = self.work / "bags"
@@ -289,8 +266,11 @@ class Soak:
         self.start("hiro_bc", "policy", ["--ros-args", "-p", f"checkpoint:={checkpoint}",
                                          "-p", "use_sim_time:=true"], r"policy ready")
         self.listener = Listener(log)
-        wait_for("no /diagnostics from the recorder and the policy arrived",
-                 lambda: log.recorder_reports > 0 and log.policy_reports > 0, 60.0)
+        deadline = time.monotonic() + 60.0
+        while not (log.recorder_reports and log.policy_reports):
+            if time.monotonic() > deadline:
+                fail("no /diagnostics from the recorder and the policy within 60 s")
+            time.sleep(0.2)
         wearer = self.start("hiro_sim", "wearer", [
             "--ros-args", "-p", f"tasks:=[{','.join(wearer_plan(self.minutes))}]",
             "-p", "episodes_per_task:=1", "-p", "seed:=1", "-p", "record:=true",
@@ -338,20 +318,48 @@ def saved_count(wearer: launch.Process) -> int:
 
 # -- episodes read back -------------------------------------------------------------------------
 
+GAP_TOPICS = {"/joint_states": "publish_rate_hz", "/camera/image_raw": "camera_rate_hz",
+              "/rail/state": "aux_rate_hz"}
+"""Topics the simulator stamps at a fixed rate of simulated time (its YAML's parameter)."""
+
+
+def nominal_periods_ns() -> dict[str, float]:
+    """The period of each GAP_TOPICS topic from the simulator's installed ``config/sim.yaml``."""
+    import yaml
+    from ament_index_python.packages import get_package_share_directory
+
+    path = Path(get_package_share_directory("hiro_sim")) / "config" / "sim.yaml"
+    params = yaml.safe_load(path.read_text())["sim"]["ros__parameters"]
+    return {topic: 1e9 / float(params[key]) for topic, key in GAP_TOPICS.items()}
+
+
+def missing_by_stamps(stamps_ns: Sequence[int], period_ns: float) -> int:
+    """Messages missing from a stream stamped every ``period_ns``: each interval longer than
+    1.5 periods counts its whole periods less one (the simulator's stamps jitter by a physics
+    step, 2 ms, well under half of any period checked)."""
+    missing = 0
+    for a, b in zip(stamps_ns, stamps_ns[1:], strict=False):
+        if b - a > 1.5 * period_ns:
+            missing += round((b - a) / period_ns) - 1
+    return missing
+
+
 @dataclass(frozen=True)
 class BagCheck:
-    """One episode bag read back: messages deserialised against the metadata's count, and the
-    recorder's own dropped / lost counts of the episode; ``problem`` is "" when it read whole."""
+    """One episode bag read back: messages deserialised against the metadata's count, the
+    recorder's own dropped / lost counts of the episode, messages missing by their header
+    stamps (GAP_TOPICS, independent of the recorder's counts); ``problem``: "" = read whole."""
 
     path: Path
     messages: int
     expected: int
     dropped: int
     lost: int
+    missing: int
     problem: str
 
 
-def check_bag(path: Path) -> BagCheck:
+def check_bag(path: Path, periods_ns: dict[str, float]) -> BagCheck:
     from hiro_teach.errors import BagError
 
     from hiro_teach import bag_io
@@ -359,19 +367,22 @@ def check_bag(path: Path) -> BagCheck:
     try:
         with bag_io.open_episode(path) as episode:
             n = sum(1 for msg in episode.messages() if msg.msg is not None)
+            missing = sum(missing_by_stamps(episode.header_stamps(t).tolist(), period)
+                          for t, period in periods_ns.items() if episode.resolve_topic(t))
             custom = episode.custom_data
             problem = "" if n == episode.message_count else (
                 f"{n} messages read, metadata says {episode.message_count}")
             return BagCheck(path, n, episode.message_count, int(custom.get("hiro.dropped_count", -1)),
-                            int(custom.get("hiro.dds_lost_count", -1)), problem)
+                            int(custom.get("hiro.dds_lost_count", -1)), missing, problem)
     except BagError as err:
-        return BagCheck(path, 0, 0, 0, 0, str(err))
+        return BagCheck(path, 0, 0, 0, 0, 0, str(err))
 
 
 def check_session(session: Path) -> list[BagCheck]:
     from hiro_teach import bag_io
 
-    return [check_bag(p) for p in bag_io.list_episodes(session)] if session.is_dir() else []
+    periods = nominal_periods_ns()
+    return [check_bag(p, periods) for p in bag_io.list_episodes(session)] if session.is_dir() else []
 
 
 # -- report ---------------------------------------------------------------------------------------
@@ -392,8 +403,7 @@ def report(soak: Soak, log: DiagnosticsLog, bags: list[BagCheck], poses: int,
                 g = growth(soak.times[:len(values)], values)
             except ValueError as err:
                 fail(f"{name} {figure}: {err} (run at least {WARMUP_S / 60 + 1:g} minutes)")
-            met = g < GROWTH_GOAL
-            ok &= met
+            ok &= (met := g < GROWTH_GOAL)
             at_1 = statistics.median([v for t, v in zip(soak.times, values, strict=False)
                                       if t >= WARMUP_S][:WINDOW])
             print(f"{name:<10} {figure:<8} {at_1:>10.1f} {statistics.median(values[-WINDOW:]):>10.1f} "
@@ -404,23 +414,25 @@ def report(soak: Soak, log: DiagnosticsLog, bags: list[BagCheck], poses: int,
                            note=f"median of {WINDOW} samples ({SAMPLE_PERIOD_S:g} s apart) at "
                                 f"minute 1 and at the end, whole process group from /proc"))
     written = log.per_topic(log.written)
-    if not written or sum(written.values()) == 0:
+    if sum(written.values()) == 0:
         fail("the recorder's /diagnostics reported no message written")
     dropped, lost = log.per_topic(log.dropped), log.per_topic(log.lost)
     print(f"\n{'topic (recorder /diagnostics)':<32} {'written':>9} {'dropped':>8} {'lost DDS':>9}")
     for topic in sorted(written):
         print(f"{topic:<32} {written[topic]:>9} {dropped.get(topic, 0):>8} {lost.get(topic, 0):>9}")
-    bag_dropped = sum(max(b.dropped, 0) for b in bags)
-    bag_lost = sum(max(b.lost, 0) for b in bags)
+    bag_dropped, bag_lost = sum(max(b.dropped, 0) for b in bags), sum(max(b.lost, 0) for b in bags)
     missing_counts = sum(1 for b in bags if not b.problem and (b.dropped < 0 or b.lost < 0))
-    n_lost = sum(dropped.values()) + sum(lost.values()) + bag_dropped + bag_lost
-    met = n_lost == 0 and missing_counts == 0
-    ok &= met
+    by_stamps = sum(b.missing for b in bags)
+    n_lost = sum(dropped.values()) + sum(lost.values()) + bag_dropped + bag_lost + by_stamps
+    ok &= (met := n_lost == 0 and missing_counts == 0)
+    print(f"bags' metadata: {bag_dropped} dropped, {bag_lost} lost in DDS; missing by header "
+          f"stamps ({', '.join(GAP_TOPICS)}): {by_stamps}")
     rep.add(Figure("messages dropped or lost (reliable topics)", float(n_lost), "messages",
                    goal="== 0", met=met, baseline="messages written", baseline_value=float(sum(written.values())),
                    note=f"recorder /diagnostics per topic per episode: {sum(dropped.values())} dropped, "
                         f"{sum(lost.values())} lost in DDS; bags' metadata: {bag_dropped} dropped, "
-                        f"{bag_lost} lost; {missing_counts} bags without the counts"))
+                        f"{bag_lost} lost; {missing_counts} bags without the counts; missing by "
+                        f"header stamps: {by_stamps}"))
     bad = [b for b in bags if b.problem]
     print(f"\nepisodes: {len(bags)} bags, {len(bags) - len(bad)} read back whole "
           f"({sum(b.messages for b in bags)} messages deserialised)")
@@ -432,8 +444,7 @@ def report(soak: Soak, log: DiagnosticsLog, bags: list[BagCheck], poses: int,
     rep.add(Figure("episode bags read back whole", float(len(bags) - len(bad)), "bags",
                    goal=f"== {len(bags)}", met=not bad, baseline="episode bags written",
                    baseline_value=float(len(bags)), note="hiro_teach.bag_io: every message deserialised"))
-    images = int(log.policy.get("images_received", "0"))
-    steps = int(log.policy.get("steps_published", "0"))
+    images, steps = int(log.policy.get("images_received", "0")), int(log.policy.get("steps_published", "0"))
     print(f"policy: {images} images received, {steps} steps published, latency p99 "
           f"{log.policy.get('latency_p99_ms', '?')} ms; fk_server: {poses} fingertip_poses received")
     if images == 0 or steps == 0 or poses == 0:
@@ -462,21 +473,16 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     work: Path = args.out.resolve()
-    if work.exists():
-        shutil.rmtree(work)
+    shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True)
-    print(f"[soak] {args.minutes:g} min in {work}; ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}",
-          flush=True)
+    print(f"[soak] {args.minutes:g} min in {work}; ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}")
     checkpoint = train_checkpoint(work)
     print(f"[soak] checkpoint {checkpoint} (hiro_bc train {' '.join(TRAIN_ARGS)})", flush=True)
     soak, log = Soak(args.minutes, work), DiagnosticsLog()
     try:
         soak.run(checkpoint, log)
     finally:
-        soak.stop_all()
-        poses = soak.listener.poses if soak.listener is not None else 0
-        if soak.listener is not None:
-            soak.listener.close()
+        poses = soak.stop_all()
     bags = check_session(work / "bags" / "soak")
     ok = report(soak, log, bags, poses, f"python bench/soak.py --minutes {args.minutes:g}",
                 args.report_dir)

@@ -82,3 +82,11 @@ def test_two_minute_soak_meets_its_goals(tmp_path: Path) -> None:
     assert bags["met"] and bags["value"] == bags["baseline_value"] >= 3, bags
     assert figures["policy images received"]["value"] > 0
     assert figures["fk_server fingertip_poses received by the soak"]["value"] > 0
+
+
+def test_missing_messages_are_counted_from_header_stamps(soak: ModuleType) -> None:
+    period = 5_000_000  # 200 Hz
+    jittered = [0, 4_000_000, 10_000_000, 14_000_000, 20_000_000]  # one physics step of jitter
+    assert soak.missing_by_stamps(jittered, period) == 0
+    assert soak.missing_by_stamps([0, 5_000_000, 20_000_000, 25_000_000], period) == 2
+    assert soak.missing_by_stamps([], period) == 0
