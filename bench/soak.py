@@ -33,7 +33,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -93,14 +93,15 @@ def sample_group(pgid: int) -> Usage:
 
 
 def growth(times: Sequence[float], values: Sequence[float], start_s: float = WARMUP_S,
-           window: int = WINDOW) -> float:
-    """Relative growth of ``values`` from ``start_s`` on: the median of the last ``window``
-    samples over the median of the first ``window`` samples at or after ``start_s``, minus 1.
+           window: int = WINDOW, summary: Callable[[list[float]], float] = statistics.median) -> float:
+    """Relative growth of ``values`` from ``start_s`` on: ``summary`` (the median; the max for
+    counts that step by one, such as the recorder's open bag file) of the last ``window``
+    samples over that of the first ``window`` samples at or after ``start_s``, minus 1.
     ValueError when fewer than ``2 * window`` samples lie at or after ``start_s``."""
     kept = [v for t, v in zip(times, values, strict=True) if t >= start_s]
     if len(kept) < 2 * window:
         raise ValueError(f"{len(kept)} samples from {start_s:.0f} s on; growth needs {2 * window}")
-    first, last = statistics.median(kept[:window]), statistics.median(kept[-window:])
+    first, last = summary(kept[:window]), summary(kept[-window:])
     if first <= 0:
         raise ValueError(f"the value at {start_s:.0f} s is {first}: growth is undefined")
     return last / first - 1.0
@@ -395,24 +396,24 @@ def report(soak: Soak, log: DiagnosticsLog, bags: list[BagCheck], poses: int,
     print(f"\n{'node':<10} {'figure':<8} {'at 1 min':>10} {'end':>10} {'growth':>8}  goal < "
           f"{GROWTH_GOAL:.0%}")
     for name, samples in soak.samples.items():
-        for figure, unit, get in (("rss", "MiB", lambda u: u.rss / 2**20),
-                                  ("fds", "fds", lambda u: float(u.fds)),
-                                  ("threads", "threads", lambda u: float(u.threads))):
+        for figure, unit, get, summary in (
+                ("rss", "MiB", lambda u: u.rss / 2**20, statistics.median),
+                ("fds", "fds", lambda u: float(u.fds), max),
+                ("threads", "threads", lambda u: float(u.threads), max)):
             values = [get(u) for u in samples]
             try:
-                g = growth(soak.times[:len(values)], values)
+                g = growth(soak.times[:len(values)], values, summary=summary)
             except ValueError as err:
                 fail(f"{name} {figure}: {err} (run at least {WARMUP_S / 60 + 1:g} minutes)")
             ok &= (met := g < GROWTH_GOAL)
-            at_1 = statistics.median([v for t, v in zip(soak.times, values, strict=False)
-                                      if t >= WARMUP_S][:WINDOW])
-            print(f"{name:<10} {figure:<8} {at_1:>10.1f} {statistics.median(values[-WINDOW:]):>10.1f} "
+            at_1 = summary([v for t, v in zip(soak.times, values, strict=False) if t >= WARMUP_S][:WINDOW])
+            print(f"{name:<10} {figure:<8} {at_1:>10.1f} {summary(values[-WINDOW:]):>10.1f} "
                   f"{g:>+8.2%}  {'ok' if met else 'MISSED'}")
             rep.add(Figure(f"{name} {figure} growth after minute 1", g, "ratio",
                            goal=f"< {GROWTH_GOAL}", met=met, baseline=f"{figure} at minute 1 ({unit})",
                            baseline_value=at_1,
-                           note=f"median of {WINDOW} samples ({SAMPLE_PERIOD_S:g} s apart) at "
-                                f"minute 1 and at the end, whole process group from /proc"))
+                           note=f"{summary.__name__} of {WINDOW} samples ({SAMPLE_PERIOD_S:g} s apart) "
+                                f"at minute 1 and at the end, whole process group from /proc"))
     written = log.per_topic(log.written)
     if sum(written.values()) == 0:
         fail("the recorder's /diagnostics reported no message written")
@@ -452,7 +453,9 @@ def report(soak: Soak, log: DiagnosticsLog, bags: list[BagCheck], poses: int,
              f"fingertip_poses {poses}")
     rep.add(Figure("policy images received", float(images), "images",
                    note=f"{steps} steps published; latency p99 {log.policy.get('latency_p99_ms')} ms"))
-    rep.add(Figure("fk_server fingertip_poses received by the soak", float(poses), "messages"))
+    # no goal: fk_server publishes only joint states inside the limits (check_limits)
+    rep.add(Figure("fk_server fingertip_poses received by the soak", float(poses), "messages",
+                   baseline="joint_states recorded", baseline_value=float(written.get("/joint_states", 0))))
     rep.write(report_dir)
     return ok
 

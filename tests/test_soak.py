@@ -33,6 +33,9 @@ def test_growth_is_measured_from_minute_one(soak: ModuleType) -> None:
     assert soak.growth(times, warm_up) == pytest.approx(101 / 100 - 1)
     leak = [100 + 2 * t for t in times]  # medians 240 (60..80 s) and 320 (100..120 s)
     assert soak.growth(times, leak) == pytest.approx(320 / 240 - 1)
+    fds = [18, 19, 19, 19, 18, 19, 19, 18, 19, 19, 19, 18, 18]  # a bag file open while recording
+    assert soak.growth(times, fds, summary=max) == 0.0
+    assert soak.growth(times, fds) == pytest.approx(18 / 19 - 1)  # medians would see a change
     with pytest.raises(ValueError, match="growth needs 6"):
         soak.growth(times[:10], leak[:10])
     with pytest.raises(ValueError, match="undefined"):
