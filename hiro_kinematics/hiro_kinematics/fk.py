@@ -140,6 +140,22 @@ def check_joints(
     return arr, single
 
 
+def clamp_measured(model: HandModel, q: npt.ArrayLike, margin_rad: float) -> np.ndarray:
+    """Measured joint angles (``(15,)`` or ``(N, 15)``, radians) with every value that lies
+    outside the hand's limits by at most ``margin_rad`` moved onto the limit it passed.
+
+    A potentiometer reads a joint resting on its end stop a little beyond it (sensor noise,
+    calibration); such a reading is a valid state at the limit, not a bad message.  Values
+    further out, NaN and inf are returned unchanged, so ``check_joints`` still rejects them."""
+    if not (math.isfinite(margin_rad) and margin_rad >= 0.0):
+        raise ValueError(f"the measured-limit margin must be a finite angle >= 0 rad, got {margin_rad}")
+    arr = np.array(q, dtype=np.float64)
+    lo, hi = model.lower_limits, model.upper_limits
+    below = (arr < lo) & (arr >= lo - margin_rad)
+    above = (arr > hi) & (arr <= hi + margin_rad)
+    return np.where(below, lo, np.where(above, hi, arr))
+
+
 def finger_row_angles(finger: FingerModel, q3: np.ndarray) -> np.ndarray:
     """D-H joint variables (before theta offsets) of ``finger`` from its ``(N, 3)`` actuated
     joints: ``(N, rows)`` = roll, pitch, pip (, lambda(pip))."""

@@ -164,3 +164,31 @@ def test_wide_angles_beyond_the_half_angle_path_match_the_reference(hand, rng) -
         ref = fk_reference(hand, q[k].tolist())
         np.testing.assert_allclose([p for p, _ in ref], poses.positions[k], atol=1e-14)
         np.testing.assert_allclose([r for _, r in ref], poses.rotations[k], atol=1e-14)
+
+
+def test_measured_states_within_the_margin_sit_on_the_limit_and_the_rest_are_still_rejected() -> None:
+    from hiro_kinematics.fk import check_joints, clamp_measured
+    from hiro_kinematics.hand_model import load_hand_model
+
+    hand = load_hand_model()
+    margin = math.radians(2.0)
+    q = np.array(hand.lower_limits, dtype=np.float64)
+    pip = JOINT_INDEX["little_pip"]
+    q[pip] -= math.radians(0.073)  # a resting joint read just below its end stop
+    clamped = clamp_measured(hand, q, margin)
+    assert clamped[pip] == hand.lower_limits[pip]
+    check_joints(hand, clamped)  # now a valid state
+    far = q.copy()
+    far[pip] = hand.lower_limits[pip] - math.radians(5.0)
+    far[JOINT_INDEX["index_pip"]] = hand.upper_limits[JOINT_INDEX["index_pip"]] + math.radians(1.0)
+    out = clamp_measured(hand, far, margin)
+    assert out[pip] == far[pip]  # beyond the margin: unchanged, still rejected
+    assert out[JOINT_INDEX["index_pip"]] == hand.upper_limits[JOINT_INDEX["index_pip"]]
+    with pytest.raises(JointLimitError, match="little_pip"):
+        check_joints(hand, out)
+    nan = q.copy()
+    nan[0] = float("nan")
+    with pytest.raises(JointInputError):
+        check_joints(hand, clamp_measured(hand, nan, margin))
+    with pytest.raises(ValueError, match="margin"):
+        clamp_measured(hand, q, -1.0)
