@@ -12,7 +12,6 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>hiro_interfaces</exec_depend>
   <exec_depend>hiro_msgs_py</exec_depend>
-  <exec_depend>hiro_sim</exec_depend>  <!-- closed_loop: hiro_sim.rail_profile, and the sim node it scores against -->
   <exec_depend>hiro_teach</exec_depend>  <!-- hiro_teach.bag_io reads the episodes -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>

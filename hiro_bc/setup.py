@@ -24,7 +24,6 @@ setup(
             "train = hiro_bc.train_cli:main",
             "evaluate = hiro_bc.evaluate_cli:main",
             "policy = hiro_bc.policy_node:main",
-            "closed_loop = hiro_bc.closed_loop_node:main",
         ],
     },
 )

@@ -13,6 +13,7 @@
   <exec_depend>hiro_interfaces</exec_depend>
   <exec_depend>hiro_kinematics</exec_depend>
   <exec_depend>hiro_driver</exec_depend>
+  <exec_depend>hiro_bc</exec_depend>  <!-- closed_loop: hiro_bc.closed_loop (the evaluation spec) and its policy node -->
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

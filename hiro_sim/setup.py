@@ -27,6 +27,7 @@ setup(
             "sim = hiro_sim.sim_node:main",
             "generate_model = hiro_sim.model_builder:main",
             "wearer = hiro_sim.wearer_node:main",
+            "closed_loop = hiro_sim.closed_loop_node:main",
             "repeatability = hiro_sim.experiments.repeatability:main",
             "fingertip_force = hiro_sim.experiments.fingertip_force:main",
             "grasp_taxonomy = hiro_sim.experiments.grasp_taxonomy:main",

@@ -8,7 +8,7 @@ Every step is an installed executable in its own process, over real DDS:
    times in TEACH mode and the recorder writes one MCAP bag per episode;
 2. ``hiro_bc train`` on the successful demonstrations (a small schedule, 2 threads);
 3. ``hiro_sim sim`` (realtime: the policy must keep up with the camera) and
-   ``hiro_bc closed_loop`` for the cup with the never-step baseline on the same seeds.
+   ``hiro_sim closed_loop`` for the cup with the never-step baseline on the same seeds.
 
 The counts are printed (``pytest -s`` shows them) and the policy's cup successes must exceed
 the baseline's.  About 7 minutes on a quiet 2-core machine; training slows ~8x at load 7,
@@ -95,7 +95,7 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
     start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=realtime", "-p", "task:=cup"],
               ready=r"sim ready", timeout=120.0)
     eval_dir = tmp_path / "eval"
-    out = run_exe("hiro_bc", "closed_loop", [
+    out = run_exe("hiro_sim", "closed_loop", [
         "--ros-args", "-p", f"checkpoint:={checkpoint}", "-p", "tasks:=[cup]",
         "-p", f"episodes_per_task:={EVAL_EPISODES}", "-p", "seed:=1001",
         "-p", f"output_dir:={eval_dir}", "-p", "baseline:=true"],

@@ -8,7 +8,7 @@ user would with `ros2 run` (resolved through the ament index by hiro_msgs_py.lau
   3. `hiro_sim wearer`        the virtual wearer demonstrates each paper task in TEACH mode
   4. `hiro_teach episodes`    what was recorded
   5. `hiro_bc train`          the behaviour-cloning CNN (reduced schedule; --full-schedule = paper)
-  6. `hiro_bc policy` + `hiro_bc closed_loop`  the policy drives the simulated hand; the
+  6. `hiro_bc policy` + `hiro_sim closed_loop`  the policy drives the simulated hand; the
                               simulator's success detector scores each episode, and the same
                               episodes are scored with a policy that never steps (baseline)
 
@@ -178,7 +178,7 @@ class Demo:
         self.step("deploy: the policy drives the simulated hand from its camera")
         eval_dir = self.out / "evaluation"
         sim = self.start("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=realtime"], ready=r"sim ready")
-        self.run("hiro_bc", "closed_loop", [
+        self.run("hiro_sim", "closed_loop", [
             "--ros-args", "-p", f"checkpoint:={checkpoint}", "-p", f"tasks:=[{','.join(tasks)}]",
             "-p", f"episodes_per_task:={a.eval_episodes}", "-p", f"seed:={a.seed + 1000}",
             "-p", f"output_dir:={eval_dir}", "-p", "baseline:=true"],

@@ -2,6 +2,6 @@
 
 Pure modules (no rclpy): ``preprocessing`` (the one image pipeline), ``episode_reader``,
 ``labels``, ``dataset``, ``model``, ``checkpoint``, ``metrics``, ``training``, ``policy_core``,
-``closed_loop``, ``synthetic``.  ``policy_node`` is the ROS glue of ``ros2 run hiro_bc policy``,
-``closed_loop_node`` that of ``ros2 run hiro_bc closed_loop``.
+``closed_loop``, ``synthetic``.  ``policy_node`` is the ROS glue of ``ros2 run hiro_bc policy``.
+The simulator's runner of ``closed_loop`` is ``ros2 run hiro_sim closed_loop``.
 """

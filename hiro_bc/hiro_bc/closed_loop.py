@@ -2,7 +2,7 @@
 
 Pure: no ROS, no simulator.  The simulator side plugs in through one hook, an
 ``EpisodeRunner``: a callable that takes an ``EpisodeSpec`` and plays that episode, then
-returns an ``EpisodeResult``.  ``hiro_bc.closed_loop_node`` (``ros2 run hiro_bc closed_loop``)
+returns an ``EpisodeResult``.  ``hiro_sim.closed_loop_node`` (``ros2 run hiro_sim closed_loop``)
 is the runner against the ``hiro_sim sim`` node.  For each paper task the runner is expected to
 
 1. select the task in the simulator (``select_task``) and reset it with ``spec.seed``;

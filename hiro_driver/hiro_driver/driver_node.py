@@ -14,19 +14,17 @@ from collections.abc import Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from hiro_msgs_py.conversions import arrays_to_joint_state, diagnostic_array, joint_state_to_arrays
-from hiro_msgs_py.errors import JointNameError, JointValueError
-from hiro_msgs_py.joints import NUM_JOINTS
-from hiro_msgs_py.node_utils import declare_config, run_node
+from hiro_msgs_py.conversions import arrays_to_joint_state, diagnostic_array
+from hiro_msgs_py.node_utils import declare_config, qos_overrides, run_node
 from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, to_rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from hiro_driver.calibration import Calibration, default_calibration_path
+from hiro_driver.command_handlers import CommandHandlers
 from hiro_driver.driver_config import DriverConfig
 from hiro_driver.driver_core import Event, HandDriver
-from hiro_driver.errors import CommandRejected
 from hiro_driver.link import JointReading
 from hiro_driver.mode_service import answer_set_mode
 from hiro_driver.protocol import Fault
@@ -44,20 +42,21 @@ class DriverNode(Node):
         self.config = declare_config(self, DriverConfig, "hiro_driver", "driver.yaml")
         cal_path = self.config.calibration_file or str(default_calibration_path())
         self.calibration = Calibration.load(cal_path)
-        self._logged_reasons: set[str] = set()
         self.core = HandDriver(self.config, SerialTransport(self.config.port, self.config.baud),
                                self.calibration, on_state=self._publish_state,
                                on_event=self._on_event)
-        self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES,
-                                               to_rclpy(STATE_QOS))
+        commands = CommandHandlers(self.core, self.core.controller.rejected, self.get_logger())
+        state_qos, cmd_qos, tunable = to_rclpy(STATE_QOS), to_rclpy(COMMAND_QOS), qos_overrides()
+        self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, state_qos,
+                                               qos_overriding_options=tunable)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
-                                              to_rclpy(DIAGNOSTICS_QOS))
-        self.create_subscription(JointState, topics.JOINT_COMMAND, self._on_joint_command,
-                                 to_rclpy(COMMAND_QOS))
-        self.create_subscription(JointStep, topics.JOINT_STEP, self._on_joint_step,
-                                 to_rclpy(COMMAND_QOS))
-        self.create_subscription(Float64MultiArray, topics.PWM_COMMAND, self._on_pwm,
-                                 to_rclpy(COMMAND_QOS))
+                                              to_rclpy(DIAGNOSTICS_QOS), qos_overriding_options=tunable)
+        self.create_subscription(JointState, topics.JOINT_COMMAND, commands.on_joint_command,
+                                 cmd_qos, qos_overriding_options=tunable)
+        self.create_subscription(JointStep, topics.JOINT_STEP, commands.on_joint_step, cmd_qos,
+                                 qos_overriding_options=tunable)
+        self.create_subscription(Float64MultiArray, topics.PWM_COMMAND, commands.on_pwm, cmd_qos,
+                                 qos_overriding_options=tunable)
         self.create_service(SetMode, topics.SET_MODE, self._on_set_mode)
         self.create_timer(1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics)
         self.core.start()
@@ -86,47 +85,7 @@ class DriverNode(Node):
         else:
             self.get_logger().info(event.text)
 
-    def _reject(self, err: Exception, reason: str) -> None:
-        if reason not in self._logged_reasons:  # log once per reason; diagnostics count all
-            self._logged_reasons.add(reason)
-            self.get_logger().warning(f"command rejected ({reason}): {err} "
-                                      "(further rejections are counted in diagnostics)")
-
     # ------------------------------------------------------------ commands
-    def _on_joint_command(self, msg: JointState) -> None:
-        try:
-            arrays = joint_state_to_arrays(msg, allow_subset=True)
-            self.core.set_joint_targets(arrays.position, arrays.present)
-        except JointNameError as err:
-            self.core.controller.rejected["unknown_names"] += 1
-            self._reject(err, "unknown_names")
-        except JointValueError as err:
-            self.core.controller.rejected["wrong_shape"] += 1
-            self._reject(err, "wrong_shape")
-        except CommandRejected as err:
-            self._reject(err, err.reason)
-
-    def _on_joint_step(self, msg: JointStep) -> None:
-        from hiro_msgs_py.conversions import joint_step_to_array
-
-        try:
-            self.core.step(joint_step_to_array(msg))
-        except (JointNameError, JointValueError) as err:
-            self.core.controller.rejected["unknown_names"] += 1
-            self._reject(err, "unknown_names")
-        except CommandRejected as err:
-            self._reject(err, err.reason)
-
-    def _on_pwm(self, msg: Float64MultiArray) -> None:
-        try:
-            if len(msg.data) != NUM_JOINTS:
-                self.core.controller.rejected["wrong_shape"] += 1
-                raise CommandRejected("wrong_shape", f"pwm_command needs {NUM_JOINTS} duties, "
-                                                     f"got {len(msg.data)}")
-            self.core.set_pwm(np.asarray(msg.data, dtype=np.float64))
-        except CommandRejected as err:
-            self._reject(err, err.reason)
-
     def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response
                      ) -> SetMode.Response:
         return answer_set_mode(self.core, request, response, self.get_logger())

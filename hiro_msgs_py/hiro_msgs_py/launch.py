@@ -17,6 +17,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 
 class LaunchError(RuntimeError):
@@ -74,23 +75,34 @@ class Process:
             time.sleep(0.05)
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int | None:
-        """Signal the process group; escalate to SIGTERM, then SIGKILL. Returns the exit code."""
-        if self.running():
-            for s, wait in ((sig, timeout), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
-                try:
-                    os.killpg(self.popen.pid, s)
-                except ProcessLookupError:
-                    break
-                try:
-                    self.popen.wait(wait)
-                    break
-                except subprocess.TimeoutExpired:
-                    continue
-        try:  # children left in the group
-            os.killpg(self.popen.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        return self.popen.returncode
+        """``stop_process`` of this process (and its group); returns the exit code."""
+        return stop_process(self.popen, sig, timeout)
+
+
+def stop_process(popen: subprocess.Popen[Any], sig: int = signal.SIGINT,
+                 timeout: float = 10.0) -> int | None:
+    """Stop a process started with ``start_new_session=True`` and everything in its group.
+
+    Sends ``sig`` (SIGINT: a node's Ctrl-C, so it cleans up) to the process group, waits
+    ``timeout`` s, then escalates to SIGTERM and SIGKILL (5 s each); finally SIGKILLs what is
+    left in the group (the ROS wheels re-execute the interpreter once).  Returns the exit code
+    (negative: the signal that ended it)."""
+    if popen.poll() is None:
+        for s, wait in ((sig, timeout), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+            try:
+                os.killpg(popen.pid, s)
+            except ProcessLookupError:
+                break
+            try:
+                popen.wait(wait)
+                break
+            except subprocess.TimeoutExpired:
+                continue
+    try:  # children left in the group
+        os.killpg(popen.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    return popen.poll()
 
 
 def start(

@@ -1,15 +1,24 @@
 """Small rclpy helpers shared by every HIRO node (imports rclpy).
 
-* ``run_node``: the canonical ``main()`` of a node (ros2/demos idiom): init, spin, and always
-  destroy the node and shut down, also on Ctrl-C, SIGTERM or an external shutdown.
+* ``run_node``: the canonical ``main()`` of every executable (ros2/demos idiom): init, spin,
+  and always destroy the node and shut down, also on Ctrl-C, SIGTERM or an external shutdown.
+  A node that does a job and ends (an evaluation, a replay, the wearer) hands ``run_node`` the
+  job: the executor spins in a background thread while the job runs in the main thread.
 * ``declare_config``: declare a node's parameters once, from the frozen dataclass that
   validates them and the YAML installed under ``share/<package>/config`` that holds the
-  defaults, and return the validated config.
+  defaults, and return the validated config.  The YAML may also set ``use_sim_time``.
+* ``qos_overrides``: the ``QoSOverridingOptions`` every publisher and subscription takes, so
+  that a user tunes depth, history, reliability and durability by parameter
+  (``-p qos_overrides./joint_states.publisher.depth:=50``), as ros2/demos'
+  ``quality_of_service_demo`` does.
+* ``ServiceCall``: one service request, re-sent while unanswered, with a deadline.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import threading
+import time
 import typing
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -17,7 +26,20 @@ from typing import Any, TypeVar
 
 import yaml
 
+from hiro_msgs_py.errors import HiroError
+
 T = TypeVar("T")
+N = TypeVar("N")
+
+USE_SIM_TIME = "use_sim_time"
+"""rclpy's own parameter; a node's YAML may set its default (the evaluation runners do)."""
+
+RETRY_S = 1.0
+"""Wall seconds after which an unanswered idempotent service request is sent again: a reply
+can be lost while DDS is still matching the client's reply reader right after discovery."""
+
+INTERRUPTED = 130
+"""Exit code of a job (``run_node(..., job=...)``) stopped by Ctrl-C or SIGTERM."""
 
 
 def config_path(package: str, file_name: str) -> Path:
@@ -70,6 +92,8 @@ def declare_config(
     from rclpy.parameter import Parameter
 
     defaults = load_defaults(package, file_name, node.get_name())
+    if USE_SIM_TIME in defaults:
+        _default_use_sim_time(node, bool(defaults.pop(USE_SIM_TIME)))
     hints = typing.get_type_hints(cls)
     values: dict[str, Any] = {}
     unknown = set(defaults) - {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
@@ -97,29 +121,126 @@ def declare_config(
     return cls(**values)
 
 
-def run_node(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> int:
-    """Init rclpy, build the node, spin it, and always clean up.
+def _default_use_sim_time(node: Any, value: bool) -> None:
+    """Make ``value`` the default of ``use_sim_time`` while a command-line or params-file
+    override still wins: rclpy declared the parameter (default false) in the Node constructor;
+    re-declaring it applies the node's overrides again and runs the TimeSource's callback."""
+    node.undeclare_parameter(USE_SIM_TIME)
+    node.declare_parameter(USE_SIM_TIME, value)
 
-    Ctrl-C, SIGTERM and external shutdown end the spin normally (exit code 0).  Returns 1 and
-    logs when the node cannot be constructed (e.g. invalid parameters), so a bad value gives a
+
+def qos_overrides() -> Any:
+    """``QoSOverridingOptions.with_default_policies()``: a publisher or subscription created
+    with it reads ``qos_overrides.<topic>.<publisher|subscription>.<policy>`` parameters
+    (depth, history, reliability, durability) at creation; the profile given is the default."""
+    from rclpy.qos_overriding_options import QoSOverridingOptions
+
+    return QoSOverridingOptions.with_default_policies()
+
+
+class ServiceCallError(RuntimeError):
+    """A service call that failed or got no response before its deadline."""
+
+
+class ServiceCall:
+    """One request to ``client``: sent now, re-sent every ``retry_s`` while unanswered when
+    ``idempotent``, given up ``timeout_s`` (wall) after it was first sent.
+
+    ``poll()`` never blocks (a timer callback's state machine uses it); ``wait()`` blocks the
+    calling thread, which must not be the thread spinning the node's executor."""
+
+    def __init__(self, client: Any, request: Any, *, timeout_s: float, what: str = "",
+                 idempotent: bool = True, retry_s: float = RETRY_S) -> None:
+        self.what = what or str(client.srv_name)
+        self._client, self._request = client, request
+        self._timeout_s, self._retry_s, self._idempotent = timeout_s, retry_s, idempotent
+        self._deadline = time.monotonic() + timeout_s
+        self._send()
+
+    def _send(self) -> None:
+        self._future = self._client.call_async(self._request)
+        self._sent = time.monotonic()
+
+    def poll(self) -> Any | None:
+        """The response once it came (None while pending); ServiceCallError on a failed call
+        or when the deadline passed."""
+        future = self._future
+        if future.done():
+            result = future.result()
+            if result is None:
+                raise ServiceCallError(f"{self.what}: call failed ({future.exception()})")
+            return result
+        now = time.monotonic()
+        if now > self._deadline:
+            self._client.remove_pending_request(future)
+            raise ServiceCallError(f"{self.what}: no response within {self._timeout_s:g} s")
+        if self._idempotent and now - self._sent > self._retry_s:
+            self._client.remove_pending_request(future)
+            self._send()
+        return None
+
+    def wait(self, poll_s: float = 0.005) -> Any:
+        """Block until the response (see ``poll``)."""
+        while (result := self.poll()) is None:
+            time.sleep(poll_s)
+        return result
+
+
+def run_node(node_factory: Callable[[], N], args: Sequence[str] | None = None, *,
+             job: Callable[[N], int] | None = None,
+             executor: Callable[[], Any] | None = None) -> int:
+    """Init rclpy, build the node, spin it, and always clean up; returns the exit code.
+
+    Without ``job`` the node spins until Ctrl-C, SIGTERM or an external shutdown (exit code
+    0).  With ``job``, the executor spins in a background thread while ``job(node)`` runs in
+    the main thread, and the job's return value is the exit code (``INTERRUPTED`` when Ctrl-C
+    or SIGTERM stopped it); the job waits on futures and flags, never spins.  ``executor``:
+    the executor class or factory (default ``SingleThreadedExecutor``).  Returns 1 and logs
+    when the node cannot be constructed (e.g. invalid parameters), so a bad value gives a
     one-line error, not a traceback.
     """
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     rclpy.init(args=list(args) if args is not None else None)
-    node = None
+    node: Any = None
+    spin: Any = None
+    spinner: threading.Thread | None = None
+    code = 0
     try:
         try:
             node = node_factory()
-        except (ValueError, OSError, RuntimeError) as err:
+        except (HiroError, ValueError, OSError, RuntimeError) as err:
             rclpy.logging.get_logger("hiro").fatal(f"cannot start: {err}")
             return 1
-        rclpy.spin(node)
+        spin = (executor or SingleThreadedExecutor)()
+        spin.add_node(node)
+        if job is None:
+            spin.spin()
+        else:
+            spinner = threading.Thread(target=_spin_quietly, args=(spin,), name="executor",
+                                       daemon=True)
+            spinner.start()
+            code = INTERRUPTED
+            code = job(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if spin is not None:
+            spin.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+        if spinner is not None:
+            spinner.join(timeout=2.0)
+    return code
+
+
+def _spin_quietly(executor: Any) -> None:
+    """A background executor's spin: ends without a traceback when the context shuts down."""
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        executor.spin()
+    except ExternalShutdownException:
+        pass

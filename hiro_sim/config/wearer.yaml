@@ -1,7 +1,8 @@
 # Parameter defaults of the `wearer` node (hiro_sim.wearer_node.WearerNodeConfig validates them).
-# The node runs on simulated time (use_sim_time is set to true unless given on the command line).
+# The node runs on simulated time (override with -p use_sim_time:=false).
 wearer:
   ros__parameters:
+    use_sim_time: true             # the wearer's timing follows the simulator's /clock
     tasks: [foam_grasp, cup, wire_ball, foam_rotate, faucet]   # any of hiro_sim.task_scenes.TASKS
     episodes_per_task: 3
     seed: 1                       # episode seeds: seed * 1000 + 100 * task_number + k

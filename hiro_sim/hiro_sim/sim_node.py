@@ -33,8 +33,8 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from hiro_driver.calibration import Calibration, default_calibration_path
+from hiro_driver.command_handlers import AtClock, CommandHandlers
 from hiro_driver.driver_config import installed_controller_defaults
-from hiro_driver.errors import CommandRejected
 from hiro_driver.kernels import SNAP_EFFORT, SNAP_MASK, SNAP_MEASURED, SNAP_POSE, SNAP_RAIL, SNAP_TIME, SNAP_VELOCITY
 from hiro_driver.mode_service import answer_set_mode
 from hiro_msgs_py.conversions import (
@@ -42,12 +42,11 @@ from hiro_msgs_py.conversions import (
     arrays_to_joint_state,
     diagnostic_array,
     joint_state_to_arrays,
-    joint_step_to_array,
     ns_to_stamp,
 )
 from hiro_msgs_py.errors import JointNameError, JointValueError
 from hiro_msgs_py.joints import NUM_JOINTS
-from hiro_msgs_py.node_utils import declare_config, run_node
+from hiro_msgs_py.node_utils import declare_config, qos_overrides, run_node
 from hiro_msgs_py.qos import CAMERA_PUBLISHER_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, to_rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -58,6 +57,7 @@ from std_msgs.msg import Float64, Float64MultiArray, UInt32
 from hiro_interfaces.msg import JointStep
 from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
 from hiro_msgs_py import topics
+from hiro_sim.camera_info import camera_info
 from hiro_sim.errors import SimError
 from hiro_sim.model_builder import CAMERA_FOVY_DEG
 from hiro_sim.sim_config import SimConfig
@@ -88,21 +88,6 @@ STREAMS = ("joint_states", "aux", "clock")
 renders from the live state)."""
 STREAM_BIT_STATE, STREAM_BIT_AUX, STREAM_BIT_CLOCK = (1 << STREAMS.index(name) for name in STREAMS)
 """Each stream's bit in a snapshot's due mask (``hiro_driver.kernels.log_snapshot``)."""
-
-
-def camera_info(height: int, width: int, fovy_deg: float) -> CameraInfo:
-    """Pinhole intrinsics of the hand camera (square pixels, no distortion)."""
-    fy = (height / 2.0) / math.tan(math.radians(fovy_deg) / 2.0)
-    cx, cy = (width - 1) / 2.0, (height - 1) / 2.0
-    msg = CameraInfo()
-    msg.height, msg.width = height, width
-    msg.distortion_model = "plumb_bob"
-    msg.d = [0.0] * 5
-    msg.k = [fy, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]
-    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-    msg.p = [fy, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0]
-    msg.header.frame_id = topics.CAMERA_FRAME
-    return msg
 
 
 class SimNode(Node):
@@ -150,26 +135,25 @@ class SimNode(Node):
         self._camera_thread = (CameraThread(self.sim) if cfg.camera_thread and cfg.camera_rate_hz > 0
                                else None)
 
-        state_qos, cmd_qos = to_rclpy(STATE_QOS), to_rclpy(COMMAND_QOS)
-        self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, state_qos)
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
-                                              to_rclpy(DIAGNOSTICS_QOS))
-        self.image_pub = self.create_publisher(Image, topics.CAMERA_IMAGE,
-                                               to_rclpy(CAMERA_PUBLISHER_QOS))
-        self.info_pub = self.create_publisher(CameraInfo, topics.CAMERA_INFO,
-                                              to_rclpy(CAMERA_PUBLISHER_QOS))
-        self.rail_pub = self.create_publisher(JointState, topics.RAIL_STATE, state_qos)
-        self.pose_pub = self.create_publisher(PoseStamped, topics.TASK_OBJECT_POSE, state_qos)
-        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, QoSProfile(depth=10))
-        posted, called = self._posted, self._called
-        self.create_subscription(JointState, topics.JOINT_COMMAND, posted(self._on_joint_command),
-                                 cmd_qos)
-        self.create_subscription(JointStep, topics.JOINT_STEP, posted(self._on_joint_step), cmd_qos)
-        self.create_subscription(Float64MultiArray, topics.PWM_COMMAND, posted(self._on_pwm),
-                                 cmd_qos)
-        self.create_subscription(Float64, topics.RAIL_COMMAND, posted(self._on_rail), cmd_qos)
-        self.create_subscription(JointState, topics.WEARER_TARGETS, posted(self._on_wearer), cmd_qos)
-        self.create_subscription(UInt32, SIM_STEP, posted(self._on_step_request), cmd_qos)
+        # Commands reach the controller on the stepping thread, at simulated time.
+        self._commands = CommandHandlers(AtClock(self.runner.controller, lambda: self.sim.time),
+                                         self.runner.controller.rejected, self.get_logger())
+        state_qos, cmd_qos, cam_qos = (to_rclpy(q) for q in (STATE_QOS, COMMAND_QOS,
+                                                             CAMERA_PUBLISHER_QOS))
+        pub, sub, posted, called = self._publisher, self._subscription, self._posted, self._called
+        self.state_pub = pub(JointState, topics.JOINT_STATES, state_qos)
+        self.diag_pub = pub(DiagnosticArray, topics.DIAGNOSTICS, to_rclpy(DIAGNOSTICS_QOS))
+        self.image_pub = pub(Image, topics.CAMERA_IMAGE, cam_qos)
+        self.info_pub = pub(CameraInfo, topics.CAMERA_INFO, cam_qos)
+        self.rail_pub = pub(JointState, topics.RAIL_STATE, state_qos)
+        self.pose_pub = pub(PoseStamped, topics.TASK_OBJECT_POSE, state_qos)
+        self.clock_pub = pub(Clock, topics.CLOCK, QoSProfile(depth=10))
+        sub(JointState, topics.JOINT_COMMAND, posted(self._commands.on_joint_command), cmd_qos)
+        sub(JointStep, topics.JOINT_STEP, posted(self._commands.on_joint_step), cmd_qos)
+        sub(Float64MultiArray, topics.PWM_COMMAND, posted(self._commands.on_pwm), cmd_qos)
+        sub(Float64, topics.RAIL_COMMAND, posted(self._on_rail), cmd_qos)
+        sub(JointState, topics.WEARER_TARGETS, posted(self._on_wearer), cmd_qos)
+        sub(UInt32, SIM_STEP, posted(self._on_step_request), cmd_qos)
         self.create_service(SetMode, topics.SET_MODE, called(self._on_set_mode))
         self.create_service(SelectTask, topics.SELECT_TASK, called(self._on_select_task))
         self.create_service(GetTaskStatus, topics.TASK_STATUS, called(self._on_task_status))
@@ -189,6 +173,14 @@ class SimNode(Node):
             f"physics), camera {cfg.camera_rate_hz:g} Hz; DISARMED")
 
     # ------------------------------------------------------------ executor -> stepping thread
+    def _publisher(self, msg_type: Any, topic: str, qos: QoSProfile) -> Any:
+        return self.create_publisher(msg_type, topic, qos, qos_overriding_options=qos_overrides())
+
+    def _subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
+                      qos: QoSProfile) -> Any:
+        return self.create_subscription(msg_type, topic, callback, qos,
+                                        qos_overriding_options=qos_overrides())
+
     def _posted(self, handler: Callable[[Any], None]) -> Callable[[Any], None]:
         """A subscription callback that hands ``handler(msg)`` to the stepping thread."""
         post = self._inbox.post
@@ -378,66 +370,23 @@ class SimNode(Node):
                                     "are not logged")
 
     # ------------------------------------------------------------------ commands
-    def _reject(self, err: Exception, reason: str) -> None:
-        if reason not in self._logged:
-            self._logged.add(reason)
-            self.get_logger().warning(f"command rejected ({reason}): {err} "
-                                      "(further rejections are counted in diagnostics)")
-
-    def _on_joint_command(self, msg: JointState) -> None:
-        ctrl = self.runner.controller
-        try:
-            arrays = joint_state_to_arrays(msg, allow_subset=True)
-            ctrl.set_joint_targets(arrays.position, self.sim.time, arrays.present)
-        except JointNameError as err:
-            ctrl.rejected["unknown_names"] += 1
-            self._reject(err, "unknown_names")
-        except JointValueError as err:
-            ctrl.rejected["wrong_shape"] += 1
-            self._reject(err, "wrong_shape")
-        except CommandRejected as err:
-            self._reject(err, err.reason)
-
-    def _on_joint_step(self, msg: JointStep) -> None:
-        ctrl = self.runner.controller
-        try:
-            ctrl.step(joint_step_to_array(msg), self.sim.time)
-        except (JointNameError, JointValueError) as err:
-            ctrl.rejected["unknown_names"] += 1
-            self._reject(err, "unknown_names")
-        except CommandRejected as err:
-            self._reject(err, err.reason)
-
-    def _on_pwm(self, msg: Float64MultiArray) -> None:
-        ctrl = self.runner.controller
-        try:
-            if len(msg.data) != NUM_JOINTS:
-                ctrl.rejected["wrong_shape"] += 1
-                raise CommandRejected("wrong_shape", f"pwm_command needs {NUM_JOINTS} duties, "
-                                                     f"got {len(msg.data)}")
-            ctrl.set_pwm(np.asarray(msg.data, dtype=np.float64), self.sim.time)
-        except CommandRejected as err:
-            self._reject(err, err.reason)
-
     def _on_rail(self, msg: Float64) -> None:
         try:
             self.sim.set_rail_target(msg.data)
         except SimError as err:
-            self.runner.controller.rejected["rail_out_of_range"] += 1
-            self._reject(err, "rail_out_of_range")
+            self._commands.count(err, "rail_out_of_range")
 
     def _on_wearer(self, msg: JointState) -> None:
         try:
             arrays = joint_state_to_arrays(msg, allow_subset=True)
             self.runner.set_wearer_targets(np.where(arrays.present, arrays.position, np.nan))
         except (JointNameError, JointValueError) as err:
-            self.runner.controller.rejected["bad_wearer_targets"] += 1
-            self._reject(err, "bad_wearer_targets")
+            self._commands.count(err, "bad_wearer_targets")
 
     def _on_step_request(self, msg: UInt32) -> None:
         if self.config.time_mode != "stepped":
-            self._reject(SimError(f"sim/step needs time_mode 'stepped', running "
-                                  f"{self.config.time_mode!r}"), "step_not_stepped")
+            self._commands.reject(SimError(f"sim/step needs time_mode 'stepped', running "
+                                           f"{self.config.time_mode!r}"), "step_not_stepped")
             return
         self._pending_ticks += int(msg.data)
 

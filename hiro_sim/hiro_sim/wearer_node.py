@@ -14,9 +14,9 @@ For every planned episode (``tasks`` x ``episodes_per_task``, seeds from ``seed`
    ``success_label = task_success``.
 
 Progress on stdout: ``[cup 2/3] grasping``, ... ``[cup 2/3] success (lift 60.2 mm ...)``.
-The node runs on simulated time (``use_sim_time`` true unless given), so it works with the sim
-at 1x or faster.  Service calls are asynchronous and polled from a steady-clock timer: the
-executor is never blocked.  Exit code 0 when every episode ran (whatever the task outcomes),
+The node runs on simulated time (``use_sim_time: true`` in ``config/wearer.yaml``), so it
+works with the sim at 1x or faster.  Service calls are asynchronous and polled from a
+steady-clock timer: the executor is never blocked.  Exit code 0 when every episode ran (whatever the task outcomes),
 1 when a service failed or timed out.
 """
 
@@ -30,15 +30,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
 from hiro_msgs_py.errors import HiroError
-from hiro_msgs_py.node_utils import declare_config
+from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, qos_overrides, run_node
 from hiro_msgs_py.qos import COMMAND_QOS, STATE_QOS, to_rclpy
+from hiro_msgs_py.validation import require_positive_fields
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -51,8 +50,6 @@ from hiro_sim.task_scenes import TASKS, task_spec
 from hiro_sim.wearer import PlannedEpisode, VirtualWearer, episode_plan, offset_from_world, yaw_of
 
 TEACH = SetMode.Request.MODE_TEACH
-RETRY_S = 1.0
-"""Wall seconds after which an idempotent service request is sent again."""
 IDEMPOTENT = frozenset({"select", "mode", "status"})
 GRACE_S = 0.5
 """Wall seconds between all services being discovered and the first call."""
@@ -82,10 +79,8 @@ class WearerNodeConfig:
         if self.episodes_per_task < 1 or self.seed < 0:
             raise SimConfigError(f"episodes_per_task must be >= 1 and seed >= 0, got "
                                  f"{self.episodes_per_task}, {self.seed}")
-        for name in ("command_rate_hz", "service_timeout_s", "episode_timeout_s", "loop_rate_hz"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise SimConfigError(f"{name} must be finite and > 0, got {value}")
+        require_positive_fields(self, ("command_rate_hz", "service_timeout_s", "episode_timeout_s",
+                                       "loop_rate_hz"), SimConfigError)
         if not self.settle_s >= 0:
             raise SimConfigError(f"settle_s must be >= 0, got {self.settle_s}")
 
@@ -103,10 +98,15 @@ class WearerNode(Node):
         self.done = False
         self._hand = load_hand_model()
         state_qos, cmd_qos = to_rclpy(STATE_QOS), to_rclpy(COMMAND_QOS)
-        self.target_pub = self.create_publisher(JointState, topics.WEARER_TARGETS, cmd_qos)
-        self.rail_pub = self.create_publisher(Float64, topics.RAIL_COMMAND, cmd_qos)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, state_qos)
-        self.create_subscription(PoseStamped, topics.TASK_OBJECT_POSE, self._on_pose, state_qos)
+        tunable = qos_overrides()  # QoS tunable by parameter
+        self.target_pub = self.create_publisher(JointState, topics.WEARER_TARGETS, cmd_qos,
+                                                qos_overriding_options=tunable)
+        self.rail_pub = self.create_publisher(Float64, topics.RAIL_COMMAND, cmd_qos,
+                                              qos_overriding_options=tunable)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, state_qos,
+                                 qos_overriding_options=tunable)
+        self.create_subscription(PoseStamped, topics.TASK_OBJECT_POSE, self._on_pose, state_qos,
+                                 qos_overriding_options=tunable)
         self.clients_: dict[str, Any] = {
             "select": self.create_client(SelectTask, topics.SELECT_TASK),
             "mode": self.create_client(SetMode, topics.SET_MODE),
@@ -121,8 +121,7 @@ class WearerNode(Node):
         self._episode = 0
         self._state = "wait_services"
         self._since = time.monotonic()
-        self._future: Any = None
-        self._request: tuple[str, Any, float] | None = None
+        self._pending: ServiceCall | None = None
         self._ready_at: float | None = None
         self._wearer: VirtualWearer | None = None
         self._t0_ns = 0
@@ -160,7 +159,7 @@ class WearerNode(Node):
         return self.get_clock().now().nanoseconds
 
     def _goto(self, state: str) -> None:
-        # Keeps self._future: states that call a service move on to wait for its response.
+        # Keeps self._pending: states that call a service move on to wait for its response.
         self._state, self._since = state, time.monotonic()
 
     def _timed_out(self, limit: float) -> bool:
@@ -173,27 +172,21 @@ class WearerNode(Node):
         self.done = True
 
     def _call(self, name: str, request: Any) -> None:
-        self._future = self.clients_[name].call_async(request)
-        self._request = (name, request, time.monotonic())
+        self._pending = ServiceCall(self.clients_[name], request, idempotent=name in IDEMPOTENT,
+                                    timeout_s=self.config.service_timeout_s)
 
     def _response(self, what: str) -> Any | None:
-        """The finished future's response (None while pending); fails on timeout/error.
+        """The pending call's response (None while pending); fails on timeout/error.
 
-        Idempotent requests are re-sent every ``RETRY_S``: a response can be lost while DDS
-        is still matching the client's reply reader right after discovery."""
-        if self._future is None or not self._future.done():
-            if self._timed_out(self.config.service_timeout_s):
-                self._fail(f"{what}: no response within {self.config.service_timeout_s} s")
-            elif self._request is not None and self._request[0] in IDEMPOTENT:
-                name, request, sent = self._request
-                if time.monotonic() - sent > RETRY_S:
-                    self._future = self.clients_[name].call_async(request)
-                    self._request = (name, request, time.monotonic())
+        Idempotent requests are re-sent while unanswered (``ServiceCall``)."""
+        if self._pending is None:
             return None
-        result = self._future.result()
-        if result is None:
-            self._fail(f"{what}: call failed ({self._future.exception()})")
-        return result
+        self._pending.what = what
+        try:
+            return self._pending.poll()
+        except ServiceCallError as err:
+            self._fail(str(err))
+            return None
 
     # ------------------------------------------------------------------ state machine
     def _loop(self) -> None:  # noqa: C901 - one branch per state, kept flat on purpose
@@ -338,32 +331,15 @@ class WearerNode(Node):
         print(f"[wearer] done: {', '.join(parts)}", flush=True)
 
 
-def _with_sim_time(args: Sequence[str]) -> list[str]:
-    """The node runs on simulated time unless the command line says otherwise."""
-    out = list(args)
-    if not any("use_sim_time" in a for a in out):
-        out += ["--ros-args", "-p", "use_sim_time:=true"]
-    return out
+def _until_done(node: WearerNode) -> int:
+    """The job of ``main``: wait (main thread) while the executor runs the state machine."""
+    while not node.done:
+        time.sleep(0.05)
+    return 1 if node.failed else 0
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    rclpy.init(args=_with_sim_time(sys.argv if args is None else args))
-    node = None
-    try:
-        try:
-            node = WearerNode()
-        except (ValueError, OSError, RuntimeError) as err:
-            rclpy.logging.get_logger("wearer").fatal(f"cannot start: {err}")
-            return 1
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
-        return 1 if node.failed else 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(WearerNode, args, job=_until_done)
 
 
 if __name__ == "__main__":

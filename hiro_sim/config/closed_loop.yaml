@@ -1,7 +1,8 @@
-# Defaults of `ros2 run hiro_bc closed_loop` (hiro_bc.closed_loop_node.ClosedLoopConfig validates them).
-# Runs on simulated time (use_sim_time is set true unless given). Start the sim in realtime mode.
+# Defaults of `ros2 run hiro_sim closed_loop` (hiro_sim.closed_loop_node.ClosedLoopConfig validates them).
+# Runs on simulated time (override with -p use_sim_time:=false). Start the sim in realtime mode.
 closed_loop:
   ros__parameters:
+    use_sim_time: true             # episode timing follows the simulator's /clock
     checkpoint: ""                 # a checkpoint written by `train` (required)
     tasks: [foam_grasp, cup, wire_ball, foam_rotate, faucet]   # the paper's BC tasks
     episodes_per_task: 3           # N episodes per task (and per policy)

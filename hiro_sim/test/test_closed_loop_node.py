@@ -18,7 +18,7 @@ from hiro_msgs_py import launch
 
 
 def closed_loop(args: list[str], timeout: float) -> subprocess.CompletedProcess[str]:
-    path = launch.executable_path("hiro_bc", "closed_loop")
+    path = launch.executable_path("hiro_sim", "closed_loop")
     return subprocess.run([str(path), "--ros-args", *args], capture_output=True, text=True,
                           timeout=timeout, stdin=subprocess.DEVNULL)
 

@@ -1,7 +1,8 @@
-"""``ros2 run hiro_bc closed_loop``: score a checkpoint in the simulator, beside a never-step baseline.
+"""``ros2 run hiro_sim closed_loop``: score a checkpoint in the simulator, beside a never-step baseline.
 
 Thin ROS glue around :mod:`hiro_bc.closed_loop` (the pure episode specs and tables): this
-module is its ``EpisodeRunner`` against a running ``hiro_sim sim`` node.  For every task and
+module is its ``EpisodeRunner`` against a running ``hiro_sim sim`` node.  It lives with the
+simulator so that ``hiro_bc`` (what the real hand needs to run a policy) does not depend on it.  For every task and
 episode (seeds from ``seed``, the same for the policy and the baseline):
 
 1. ``select_task`` (task, seed) resets the scene: hand open, 100 mm above the object;
@@ -20,14 +21,15 @@ successes/N, baseline successes/N, paper rate), ``episodes.csv`` (one row per ep
 Episode timing uses simulated time (``/clock``), so the rail follows the profile whatever the
 simulator's speed; but the policy must keep up with the camera, so evaluate with the sim in
 ``realtime`` mode.  The executor spins in a background thread; the episode loop runs in the
-main thread and only waits on futures and the clock, so no callback is ever blocked.  Exit
-code 0 when every episode ran, 1 on bad parameters, no simulator, or a simulator that stopped.
+main thread and only waits on futures and the clock, so no callback is ever blocked
+(``hiro_msgs_py.node_utils.run_node`` with a job).  ``use_sim_time`` defaults to true in
+``config/closed_loop.yaml``.  Exit code 0 when every episode ran, 1 on bad parameters, no
+simulator, or a simulator that stopped.
 """
 
 from __future__ import annotations
 
 import csv
-import math
 import sys
 import threading
 import time
@@ -37,25 +39,22 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
+from hiro_bc.errors import BcError
 from hiro_msgs_py.conversions import joint_step_to_array
-from hiro_msgs_py.node_utils import declare_config
+from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, qos_overrides, run_node
 from hiro_msgs_py.qos import COMMAND_QOS, to_rclpy
 from hiro_msgs_py.tasks import BC_TASKS, CAMERA_RATE_HZ
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from hiro_msgs_py.validation import require_positive_fields
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from hiro_bc import closed_loop as cl
-from hiro_bc.errors import BcError
 from hiro_interfaces.msg import JointStep
 from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
 from hiro_msgs_py import launch, topics
+from hiro_sim.rail_profile import make_rail_profile
 
 POSITION = SetMode.Request.MODE_POSITION
-RETRY_S = 1.0
-"""Wall seconds after which a (idempotent) service request is sent again: a reply can be lost
-while DDS is still matching right after discovery."""
 POLICY_LABEL, BASELINE_LABEL = "policy", "baseline"
 
 
@@ -102,11 +101,8 @@ class ClosedLoopConfig:
         if not 0.0 < self.threshold < 1.0 or self.num_threads < 1:
             raise BcError(f"threshold must be in (0, 1) and num_threads >= 1, got "
                           f"{self.threshold}, {self.num_threads}")
-        for name in ("command_rate_hz", "service_timeout_s", "policy_start_timeout_s",
-                     "episode_timeout_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise BcError(f"{name} must be finite and > 0, got {value}")
+        require_positive_fields(self, ("command_rate_hz", "service_timeout_s",
+                                       "policy_start_timeout_s", "episode_timeout_s"), BcError)
         if not self.settle_s >= 0:
             raise BcError(f"settle_s must be >= 0, got {self.settle_s}")
 
@@ -116,9 +112,11 @@ class ClosedLoopNode(Node):
 
     def __init__(self) -> None:
         super().__init__("closed_loop")
-        self.config = declare_config(self, ClosedLoopConfig, "hiro_bc", "closed_loop.yaml")
-        self.rail_pub = self.create_publisher(Float64, topics.RAIL_COMMAND, to_rclpy(COMMAND_QOS))
-        self.create_subscription(JointStep, topics.JOINT_STEP, self._on_step, to_rclpy(COMMAND_QOS))
+        self.config = declare_config(self, ClosedLoopConfig, "hiro_sim", "closed_loop.yaml")
+        self.rail_pub = self.create_publisher(Float64, topics.RAIL_COMMAND, to_rclpy(COMMAND_QOS),
+                                              qos_overriding_options=qos_overrides())
+        self.create_subscription(JointStep, topics.JOINT_STEP, self._on_step, to_rclpy(COMMAND_QOS),
+                                 qos_overriding_options=qos_overrides())
         self.clients_: dict[str, Any] = {
             "select_task": self.create_client(SelectTask, topics.SELECT_TASK),
             "set_mode": self.create_client(SetMode, topics.SET_MODE),
@@ -185,22 +183,12 @@ class SimRunner:
             "(start `ros2 run hiro_sim sim --ros-args -p time_mode:=realtime` on this ROS_DOMAIN_ID)")
 
     def call(self, name: str, request: Any) -> Any:
-        """Call a sim service; re-sends every RETRY_S; EvaluationAborted on timeout."""
-        client = self.node.clients_[name]
-        deadline = time.monotonic() + self.cfg.service_timeout_s
-        while time.monotonic() < deadline:
-            future = client.call_async(request)
-            resend = time.monotonic() + RETRY_S
-            while time.monotonic() < min(resend, deadline):
-                if future.done():
-                    result = future.result()
-                    if result is None:
-                        raise cl.EvaluationAborted(f"{name} failed: {future.exception()}")
-                    return result
-                time.sleep(0.005)
-            client.remove_pending_request(future)
-        raise cl.EvaluationAborted(f"{name}: no response within {self.cfg.service_timeout_s:g} s "
-                                   "(did the simulator stop?)")
+        """Call a sim service (re-sent while unanswered); EvaluationAborted on a timeout."""
+        try:
+            return ServiceCall(self.node.clients_[name], request, what=name,
+                               timeout_s=self.cfg.service_timeout_s).wait()
+        except ServiceCallError as err:
+            raise cl.EvaluationAborted(f"{err} (did the simulator stop?)") from None
 
     def sleep_sim(self, seconds: float, deadline: float) -> None:
         end = self.node.now_s() + seconds
@@ -233,7 +221,10 @@ class SimRunner:
         self.policy_checkpoint = checkpoint
         # Discovery: wait until the policy's joint_step publisher is seen (the sim sees it too).
         deadline = time.monotonic() + self.cfg.service_timeout_s
-        while self.node.count_publishers(topics.JOINT_STEP) < 1 and time.monotonic() < deadline:
+        while self.node.count_publishers(topics.JOINT_STEP) < 1:
+            if time.monotonic() > deadline:
+                raise cl.EvaluationAborted(f"the policy's {topics.JOINT_STEP} publisher was not "
+                                           f"discovered within {self.cfg.service_timeout_s:g} s")
             time.sleep(0.05)
         time.sleep(0.5)
 
@@ -308,8 +299,7 @@ def write_episodes(results: Sequence[cl.EpisodeResult], labels: dict[str, str], 
 
 
 def run(node: ClosedLoopNode) -> int:
-    from hiro_sim.rail_profile import make_rail_profile
-
+    """The evaluation (main thread, while the executor spins): exit code 0 or 1."""
     cfg = node.config
     out_dir = Path(cfg.output_dir).expanduser().resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -339,41 +329,8 @@ def run(node: ClosedLoopNode) -> int:
     return 0
 
 
-def _with_sim_time(args: Sequence[str]) -> list[str]:
-    """The node runs on simulated time unless the command line says otherwise."""
-    out = list(args)
-    if not any("use_sim_time" in a for a in out):
-        out += ["--ros-args", "-p", "use_sim_time:=true"]
-    return out
-
-
 def main(args: Sequence[str] | None = None) -> int:
-    rclpy.init(args=_with_sim_time(sys.argv if args is None else args))
-    node: ClosedLoopNode | None = None
-    executor: SingleThreadedExecutor | None = None
-    spinner: threading.Thread | None = None
-    try:
-        try:
-            node = ClosedLoopNode()
-        except (BcError, ValueError, OSError) as err:
-            print(f"closed_loop: cannot start: {err}", file=sys.stderr, flush=True)
-            return 1
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        spinner = threading.Thread(target=executor.spin, name="closed-loop-executor", daemon=True)
-        spinner.start()
-        return run(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        print("[closed_loop] interrupted", file=sys.stderr, flush=True)
-        return 130
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        if spinner is not None:
-            spinner.join(timeout=2.0)
+    return run_node(ClosedLoopNode, args, job=run)
 
 
 if __name__ == "__main__":
