@@ -33,6 +33,7 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 from hiro_msgs_py.joints import JOINT_NAMES, JOINT_STEP_RAD, NUM_JOINTS
+from hiro_msgs_py.validation import require_positive
 
 from hiro_driver.errors import CommandRejected, ConfigError
 from hiro_driver.kernels import ACTION_PID, ACTION_PWM, ACTION_ZERO, controller_output, warm_up
@@ -65,9 +66,7 @@ class ControllerConfig:
     def __post_init__(self) -> None:
         if not (0.0 < self.max_duty <= 1.0):
             raise ConfigError(f"max_duty must be in (0, 1], got {self.max_duty}")
-        if not (self.command_timeout_s > 0.0 and math.isfinite(self.command_timeout_s)):
-            raise ConfigError(f"command_timeout_s must be finite and > 0, "
-                              f"got {self.command_timeout_s}")
+        require_positive("command_timeout_s", self.command_timeout_s, ConfigError)
         for name in ("position_watchdog_action", "pwm_watchdog_action"):
             if getattr(self, name) not in WATCHDOG_ACTIONS:
                 raise ConfigError(f"{name} must be one of {WATCHDOG_ACTIONS}, "

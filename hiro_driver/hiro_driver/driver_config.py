@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
+
+from hiro_msgs_py.validation import require_positive
 
 from hiro_driver.controller import ControllerConfig
 from hiro_driver.errors import ConfigError
@@ -74,9 +75,7 @@ class DriverConfig:
         for name in ("link_timeout_s", "reconnect_initial_s", "reconnect_max_s",
                      "control_rate_hz", "publish_rate_hz", "diagnostics_rate_hz",
                      "velocity_cutoff_hz", "command_timeout_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"{name} must be finite and > 0, got {v!r}")
+            require_positive(name, getattr(self, name), ConfigError)
         if self.publish_rate_hz > self.control_rate_hz:
             raise ConfigError(f"publish_rate_hz ({self.publish_rate_hz}) must not exceed "
                               f"control_rate_hz ({self.control_rate_hz})")

@@ -16,7 +16,6 @@ throttled warning.  The node keeps serving either way.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -26,8 +25,9 @@ from geometry_msgs.msg import Point, Pose, PoseArray
 from hiro_msgs_py.conversions import arrays_to_joint_state, joint_positions
 from hiro_msgs_py.errors import HiroError
 from hiro_msgs_py.joints import FINGER_NAMES
-from hiro_msgs_py.node_utils import declare_config, run_node
+from hiro_msgs_py.node_utils import declare_config, qos_overrides, run_node
 from hiro_msgs_py.qos import STATE_QOS, to_rclpy
+from hiro_msgs_py.validation import require_positive
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
@@ -57,8 +57,7 @@ class FkServerConfig:
     marker_radius: float = 0.006
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.marker_radius) and self.marker_radius > 0.0):
-            raise ValueError(f"marker_radius must be > 0 m, got {self.marker_radius}")
+        require_positive("marker_radius", self.marker_radius)
         self.ik_options()  # validates the IK settings with their own messages
 
     def ik_options(self) -> IKOptions:
@@ -89,10 +88,13 @@ class FkServer(Node):
         self.config = declare_config(self, FkServerConfig, PACKAGE, CONFIG_FILE)
         self.hand: HandModel = load_hand_model(self.config.hand_description or None)
         self._ik_options = self.config.ik_options()
-        qos = to_rclpy(STATE_QOS)
-        self._poses_pub = self.create_publisher(PoseArray, topics.FINGERTIP_POSES, qos)
-        self._markers_pub = self.create_publisher(MarkerArray, topics.FINGERTIP_MARKERS, qos)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joint_state, qos)
+        qos, tunable = to_rclpy(STATE_QOS), qos_overrides()
+        self._poses_pub = self.create_publisher(PoseArray, topics.FINGERTIP_POSES, qos,
+                                                qos_overriding_options=tunable)
+        self._markers_pub = self.create_publisher(MarkerArray, topics.FINGERTIP_MARKERS, qos,
+                                                  qos_overriding_options=tunable)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joint_state, qos,
+                                 qos_overriding_options=tunable)
         self.create_service(ForwardKinematics, topics.FORWARD_KINEMATICS, self._on_fk)
         self.create_service(InverseKinematics, topics.INVERSE_KINEMATICS, self._on_ik)
         self.bad_joint_states = 0

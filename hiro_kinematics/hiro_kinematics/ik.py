@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 from hiro_msgs_py.joints import FINGER_NAMES
+from hiro_msgs_py.validation import require_positive
 
 from hiro_kinematics.coupling import coupling_derivative_unchecked
 from hiro_kinematics.errors import TargetError, UnreachableTargetError
@@ -35,14 +36,12 @@ class IKOptions:
     restarts: bool = True
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.tolerance) and self.tolerance > 0.0):
-            raise ValueError(f"IK tolerance must be a positive number of metres, got {self.tolerance}")
+        require_positive("IK tolerance (m)", self.tolerance)
         if not (math.isfinite(self.damping) and self.damping >= 0.0):
             raise ValueError(f"IK damping must be >= 0 m, got {self.damping}")
         if self.max_iterations < 1:
             raise ValueError(f"IK max_iterations must be >= 1, got {self.max_iterations}")
-        if not (math.isfinite(self.max_step) and self.max_step > 0.0):
-            raise ValueError(f"IK max_step must be > 0 rad, got {self.max_step}")
+        require_positive("IK max_step (rad)", self.max_step)
 
 
 @dataclass(frozen=True)

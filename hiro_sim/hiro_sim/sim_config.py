@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Final
 
 from hiro_driver.controller import ControllerConfig
 from hiro_driver.driver_config import DriverConfig, controller_config_from
 from hiro_driver.errors import ConfigError
+from hiro_msgs_py.validation import require_positive
 
 from hiro_sim.errors import SimConfigError
 from hiro_sim.task_scenes import TASKS
@@ -60,9 +60,7 @@ class SimConfig:
                      "clock_rate_hz", "fast_batch_max_s",
                      "diagnostics_rate_hz", "rail_max_speed_mps",
                      "command_timeout_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise SimConfigError(f"{name} must be finite and > 0, got {v!r}")
+            require_positive(name, getattr(self, name), SimConfigError)
         if self.camera_rate_hz != 0 and not 1.0 <= self.camera_rate_hz <= 60.0:
             raise SimConfigError(f"camera_rate_hz must be 0 (off) or in [1, 60] "
                                  f"(the paper: 15-30), got {self.camera_rate_hz}")

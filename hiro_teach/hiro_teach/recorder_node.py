@@ -26,13 +26,12 @@ import importlib
 import time
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from hiro_msgs_py.conversions import diagnostic_array
-from hiro_msgs_py.node_utils import declare_config
+from hiro_msgs_py.node_utils import declare_config, qos_overrides, run_node
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
@@ -104,7 +103,8 @@ class RecorderNode(Node):
         self._refresh_subscriptions()
         self.create_timer(1.0, self._refresh_subscriptions, callback_group=self._srv_group)
         self._diag_pub = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS,
-                                               Q.to_rclpy(Q.DIAGNOSTICS_QOS))
+                                               Q.to_rclpy(Q.DIAGNOSTICS_QOS),
+                                               qos_overriding_options=qos_overrides())
         self._cpu_mark = (time.monotonic(), time.process_time())
         self.create_timer(1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics,
                           callback_group=self._srv_group)
@@ -174,6 +174,8 @@ class RecorderNode(Node):
         def on_lost(info: Any, _topic: str = resolved) -> None:
             note_lost(_topic, int(info.total_count_change))
 
+        # No QoS overrides here: the recorder matches each publisher's offered reliability and
+        # re-creates the subscription when it changes; a read-only override would pin it.
         self._subs[resolved] = self.create_subscription(
             cls, resolved, callback, qos, raw=True, callback_group=self._sub_group,
             event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
@@ -260,36 +262,23 @@ class RecorderNode(Node):
         return response
 
     def finalise(self) -> None:
+        """Close the open episode (success "unknown"), if any."""
         result = self.recorder.close()
         if result is not None:
             print(f"[recorder] finalised episode {result.index} on shutdown: "
                   f"{result.message_count} messages, {result.dropped_count} dropped", flush=True)
 
+    def destroy_node(self) -> None:
+        self.finalise()  # SIGINT/SIGTERM/shutdown: the open episode is closed readable first
+        super().destroy_node()
+
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = RecorderNode()
-        except (ValueError, OSError, TeachError) as err:
-            rclpy.logging.get_logger("recorder").fatal(f"cannot start: {err}")
-            return 1
-        # One thread: rclpy's MultiThreadedExecutor costs about twice the CPU and lost joint
-        # states under load in bench_teach; rclpy.experimental.EventsExecutor never answered
-        # the episode services (rclpy 7.1.6).  Episode control blocks the executor only for
-        # the writer thread's hand-over (ms), while recording is off.
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.finalise()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # One thread: rclpy's MultiThreadedExecutor costs about twice the CPU and lost joint
+    # states under load in bench_teach; rclpy.experimental.EventsExecutor never answered
+    # the episode services (rclpy 7.1.6).  Episode control blocks the executor only for
+    # the writer thread's hand-over (ms), while recording is off.
+    return run_node(RecorderNode, args, executor=SingleThreadedExecutor)
 
 
 if __name__ == "__main__":

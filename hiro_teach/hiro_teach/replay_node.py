@@ -14,15 +14,14 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import rclpy
 import yaml
 from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
-from hiro_msgs_py.node_utils import declare_config
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, qos_overrides, run_node
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -68,9 +67,11 @@ class ReplayNode(Node):
         keep = ~np.isnan(traj.position).any(axis=1)
         self.rec_q = traj.position[keep]
         self.rec_t = schedule_s(traj.log_time_ns[keep], self.config.rate)
-        self.pub = self.create_publisher(JointState, T.JOINT_COMMAND, Q.to_rclpy(Q.COMMAND_QOS))
+        tunable = qos_overrides()
+        self.pub = self.create_publisher(JointState, T.JOINT_COMMAND, Q.to_rclpy(Q.COMMAND_QOS),
+                                         qos_overriding_options=tunable)
         self.create_subscription(JointState, T.JOINT_STATES, self._on_state,
-                                 Q.to_rclpy(Q.STATE_QOS))
+                                 Q.to_rclpy(Q.STATE_QOS), qos_overriding_options=tunable)
         self.mode_cli = self.create_client(SetMode, T.SET_MODE)
         self.t0: float | None = None  # monotonic time of sample 0's send
         self.rep_t: list[float] = []
@@ -118,56 +119,52 @@ class ReplayNode(Node):
         return err.table()
 
 
-def _wait(executor: SingleThreadedExecutor, predicate, timeout: float) -> bool:  # noqa: ANN001
+def _wait(predicate: Callable[[], bool], timeout: float) -> bool:
+    """Poll ``predicate`` (main thread; the executor spins beside it) until true or timeout."""
     deadline = time.monotonic() + timeout
     while not predicate():
         if time.monotonic() > deadline:
             return False
-        executor.spin_once(timeout_sec=0.02)
+        time.sleep(0.02)
     return True
 
 
-def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    code = 0
+def replay(node: ReplayNode) -> int:
+    """The job of ``main``: wait for the hand, switch to POSITION, replay, report; exit code."""
+    cfg, log = node.config, node.get_logger()
+    if not _wait(lambda: node.count_publishers(T.JOINT_STATES) > 0, cfg.wait_s):
+        log.fatal(f"no {T.JOINT_STATES} publisher within {cfg.wait_s} s "
+                  "(start the driver or the simulator)")
+        return 1
+    if cfg.set_mode:
+        if not _wait(node.mode_cli.service_is_ready, cfg.wait_s):
+            log.fatal(f"service {T.SET_MODE} not available")
+            return 1
+        try:
+            res = ServiceCall(node.mode_cli, SetMode.Request(mode=SetMode.Request.MODE_POSITION),
+                              timeout_s=cfg.wait_s, what=T.SET_MODE).wait()
+        except ServiceCallError as err:
+            log.fatal(f"set_mode POSITION failed: {err}")
+            return 1
+        if not res.success:
+            log.fatal(f"set_mode POSITION failed: {res.message}")
+            return 1
+    sender = threading.Thread(target=node.send_all, daemon=True)
+    sender.start()
+    limit = node.rec_t[-1] + cfg.lead_in_s + cfg.settle_s + 30
+    if not _wait(node.finished.is_set, limit):
+        log.fatal(f"the replay did not finish within {limit:.0f} s")
+        return 1
     try:
-        try:
-            node = ReplayNode()
-        except (ValueError, OSError, TeachError) as err:
-            rclpy.logging.get_logger("replay").fatal(f"cannot start: {err}")
-            return 1
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        cfg = node.config
-        if not _wait(executor, lambda: node.count_publishers(T.JOINT_STATES) > 0, cfg.wait_s):
-            node.get_logger().fatal(f"no {T.JOINT_STATES} publisher within {cfg.wait_s} s "
-                                    "(start the driver or the simulator)")
-            return 1
-        if cfg.set_mode:
-            if not _wait(executor, node.mode_cli.service_is_ready, cfg.wait_s):
-                node.get_logger().fatal(f"service {T.SET_MODE} not available")
-                return 1
-            future = node.mode_cli.call_async(SetMode.Request(mode=SetMode.Request.MODE_POSITION))
-            if not _wait(executor, future.done, cfg.wait_s) or not future.result().success:
-                msg = future.result().message if future.done() else "no answer"
-                node.get_logger().fatal(f"set_mode POSITION failed: {msg}")
-                return 1
-        sender = threading.Thread(target=node.send_all, daemon=True)
-        sender.start()
-        _wait(executor, node.finished.is_set, node.rec_t[-1] + cfg.lead_in_s + cfg.settle_s + 30)
-        try:
-            print(node.report(), flush=True)
-        except ValueError as err:
-            node.get_logger().fatal(f"no tracking error: {err}")
-            code = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+        print(node.report(), flush=True)
+    except ValueError as err:
+        log.fatal(f"no tracking error: {err}")
+        return 1
+    return 0
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(ReplayNode, args, job=replay)
 
 
 if __name__ == "__main__":
