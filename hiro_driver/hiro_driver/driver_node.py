@@ -46,17 +46,18 @@ class DriverNode(Node):
                                self.calibration, on_state=self._publish_state,
                                on_event=self._on_event)
         commands = CommandHandlers(self.core, self.core.controller.rejected, self.get_logger())
-        state_qos, cmd_qos, tunable = to_rclpy(STATE_QOS), to_rclpy(COMMAND_QOS), qos_overrides()
-        self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, state_qos,
+        # One QoSProfile per entity: rclpy applies a QoS override to the profile object given.
+        tunable = qos_overrides()
+        self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, to_rclpy(STATE_QOS),
                                                qos_overriding_options=tunable)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               to_rclpy(DIAGNOSTICS_QOS), qos_overriding_options=tunable)
         self.create_subscription(JointState, topics.JOINT_COMMAND, commands.on_joint_command,
-                                 cmd_qos, qos_overriding_options=tunable)
-        self.create_subscription(JointStep, topics.JOINT_STEP, commands.on_joint_step, cmd_qos,
-                                 qos_overriding_options=tunable)
-        self.create_subscription(Float64MultiArray, topics.PWM_COMMAND, commands.on_pwm, cmd_qos,
-                                 qos_overriding_options=tunable)
+                                 to_rclpy(COMMAND_QOS), qos_overriding_options=tunable)
+        self.create_subscription(JointStep, topics.JOINT_STEP, commands.on_joint_step,
+                                 to_rclpy(COMMAND_QOS), qos_overriding_options=tunable)
+        self.create_subscription(Float64MultiArray, topics.PWM_COMMAND, commands.on_pwm,
+                                 to_rclpy(COMMAND_QOS), qos_overriding_options=tunable)
         self.create_service(SetMode, topics.SET_MODE, self._on_set_mode)
         self.create_timer(1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics)
         self.core.start()

@@ -88,13 +88,14 @@ class FkServer(Node):
         self.config = declare_config(self, FkServerConfig, PACKAGE, CONFIG_FILE)
         self.hand: HandModel = load_hand_model(self.config.hand_description or None)
         self._ik_options = self.config.ik_options()
-        qos, tunable = to_rclpy(STATE_QOS), qos_overrides()
-        self._poses_pub = self.create_publisher(PoseArray, topics.FINGERTIP_POSES, qos,
+        # One QoSProfile per entity: rclpy applies a QoS override to the profile object given.
+        tunable = qos_overrides()
+        self._poses_pub = self.create_publisher(PoseArray, topics.FINGERTIP_POSES, to_rclpy(STATE_QOS),
                                                 qos_overriding_options=tunable)
-        self._markers_pub = self.create_publisher(MarkerArray, topics.FINGERTIP_MARKERS, qos,
-                                                  qos_overriding_options=tunable)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joint_state, qos,
-                                 qos_overriding_options=tunable)
+        self._markers_pub = self.create_publisher(MarkerArray, topics.FINGERTIP_MARKERS,
+                                                  to_rclpy(STATE_QOS), qos_overriding_options=tunable)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joint_state,
+                                 to_rclpy(STATE_QOS), qos_overriding_options=tunable)
         self.create_service(ForwardKinematics, topics.FORWARD_KINEMATICS, self._on_fk)
         self.create_service(InverseKinematics, topics.INVERSE_KINEMATICS, self._on_ik)
         self.bad_joint_states = 0

@@ -16,9 +16,11 @@
 
 from __future__ import annotations
 
+import _thread
 import dataclasses
 import threading
 import time
+import traceback
 import typing
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -206,6 +208,7 @@ def run_node(node_factory: Callable[[], N], args: Sequence[str] | None = None, *
     node: Any = None
     spin: Any = None
     spinner: threading.Thread | None = None
+    failed: list[BaseException] = []
     code = 0
     try:
         try:
@@ -218,13 +221,16 @@ def run_node(node_factory: Callable[[], N], args: Sequence[str] | None = None, *
         if job is None:
             spin.spin()
         else:
-            spinner = threading.Thread(target=_spin_quietly, args=(spin,), name="executor",
-                                       daemon=True)
+            spinner = threading.Thread(target=_spin_in_background, args=(spin, failed),
+                                       name="executor", daemon=True)
             spinner.start()
             code = INTERRUPTED
             code = job(node)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        if failed:  # a callback raised: the job was interrupted so that it does not wait forever
+            rclpy.logging.get_logger("hiro").fatal(
+                f"a callback failed: {type(failed[0]).__name__}: {failed[0]}")
+            code = 1
     finally:
         if spin is not None:
             spin.shutdown(timeout_sec=1.0)
@@ -236,11 +242,16 @@ def run_node(node_factory: Callable[[], N], args: Sequence[str] | None = None, *
     return code
 
 
-def _spin_quietly(executor: Any) -> None:
-    """A background executor's spin: ends without a traceback when the context shuts down."""
+def _spin_in_background(executor: Any, failed: list[BaseException]) -> None:
+    """A job's executor: ends quietly when the context shuts down; when a callback raises, the
+    error goes to ``failed`` (printed with its traceback) and the main thread is interrupted."""
     from rclpy.executors import ExternalShutdownException
 
     try:
         executor.spin()
     except ExternalShutdownException:
         pass
+    except Exception as err:  # noqa: BLE001 - handed to the main thread
+        traceback.print_exc()
+        failed.append(err)
+        _thread.interrupt_main()

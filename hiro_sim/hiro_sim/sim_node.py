@@ -47,7 +47,7 @@ from hiro_msgs_py.conversions import (
 from hiro_msgs_py.errors import JointNameError, JointValueError
 from hiro_msgs_py.joints import NUM_JOINTS
 from hiro_msgs_py.node_utils import declare_config, qos_overrides, run_node
-from hiro_msgs_py.qos import CAMERA_PUBLISHER_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, to_rclpy
+from hiro_msgs_py.qos import CAMERA_PUBLISHER_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, QosSpec, to_rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
@@ -138,22 +138,20 @@ class SimNode(Node):
         # Commands reach the controller on the stepping thread, at simulated time.
         self._commands = CommandHandlers(AtClock(self.runner.controller, lambda: self.sim.time),
                                          self.runner.controller.rejected, self.get_logger())
-        state_qos, cmd_qos, cam_qos = (to_rclpy(q) for q in (STATE_QOS, COMMAND_QOS,
-                                                             CAMERA_PUBLISHER_QOS))
         pub, sub, posted, called = self._publisher, self._subscription, self._posted, self._called
-        self.state_pub = pub(JointState, topics.JOINT_STATES, state_qos)
-        self.diag_pub = pub(DiagnosticArray, topics.DIAGNOSTICS, to_rclpy(DIAGNOSTICS_QOS))
-        self.image_pub = pub(Image, topics.CAMERA_IMAGE, cam_qos)
-        self.info_pub = pub(CameraInfo, topics.CAMERA_INFO, cam_qos)
-        self.rail_pub = pub(JointState, topics.RAIL_STATE, state_qos)
-        self.pose_pub = pub(PoseStamped, topics.TASK_OBJECT_POSE, state_qos)
+        self.state_pub = pub(JointState, topics.JOINT_STATES, STATE_QOS)
+        self.diag_pub = pub(DiagnosticArray, topics.DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.image_pub = pub(Image, topics.CAMERA_IMAGE, CAMERA_PUBLISHER_QOS)
+        self.info_pub = pub(CameraInfo, topics.CAMERA_INFO, CAMERA_PUBLISHER_QOS)
+        self.rail_pub = pub(JointState, topics.RAIL_STATE, STATE_QOS)
+        self.pose_pub = pub(PoseStamped, topics.TASK_OBJECT_POSE, STATE_QOS)
         self.clock_pub = pub(Clock, topics.CLOCK, QoSProfile(depth=10))
-        sub(JointState, topics.JOINT_COMMAND, posted(self._commands.on_joint_command), cmd_qos)
-        sub(JointStep, topics.JOINT_STEP, posted(self._commands.on_joint_step), cmd_qos)
-        sub(Float64MultiArray, topics.PWM_COMMAND, posted(self._commands.on_pwm), cmd_qos)
-        sub(Float64, topics.RAIL_COMMAND, posted(self._on_rail), cmd_qos)
-        sub(JointState, topics.WEARER_TARGETS, posted(self._on_wearer), cmd_qos)
-        sub(UInt32, SIM_STEP, posted(self._on_step_request), cmd_qos)
+        sub(JointState, topics.JOINT_COMMAND, posted(self._commands.on_joint_command), COMMAND_QOS)
+        sub(JointStep, topics.JOINT_STEP, posted(self._commands.on_joint_step), COMMAND_QOS)
+        sub(Float64MultiArray, topics.PWM_COMMAND, posted(self._commands.on_pwm), COMMAND_QOS)
+        sub(Float64, topics.RAIL_COMMAND, posted(self._on_rail), COMMAND_QOS)
+        sub(JointState, topics.WEARER_TARGETS, posted(self._on_wearer), COMMAND_QOS)
+        sub(UInt32, SIM_STEP, posted(self._on_step_request), COMMAND_QOS)
         self.create_service(SetMode, topics.SET_MODE, called(self._on_set_mode))
         self.create_service(SelectTask, topics.SELECT_TASK, called(self._on_select_task))
         self.create_service(GetTaskStatus, topics.TASK_STATUS, called(self._on_task_status))
@@ -173,12 +171,14 @@ class SimNode(Node):
             f"physics), camera {cfg.camera_rate_hz:g} Hz; DISARMED")
 
     # ------------------------------------------------------------ executor -> stepping thread
-    def _publisher(self, msg_type: Any, topic: str, qos: QoSProfile) -> Any:
-        return self.create_publisher(msg_type, topic, qos, qos_overriding_options=qos_overrides())
+    # One QoSProfile per entity: rclpy applies a QoS override to the profile object given.
+    def _publisher(self, msg_type: Any, topic: str, qos: QosSpec | QoSProfile) -> Any:
+        profile = to_rclpy(qos) if isinstance(qos, QosSpec) else qos
+        return self.create_publisher(msg_type, topic, profile, qos_overriding_options=qos_overrides())
 
     def _subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
-                      qos: QoSProfile) -> Any:
-        return self.create_subscription(msg_type, topic, callback, qos,
+                      qos: QosSpec) -> Any:
+        return self.create_subscription(msg_type, topic, callback, to_rclpy(qos),
                                         qos_overriding_options=qos_overrides())
 
     def _posted(self, handler: Callable[[Any], None]) -> Callable[[Any], None]:

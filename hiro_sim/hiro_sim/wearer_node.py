@@ -97,15 +97,14 @@ class WearerNode(Node):
         self.failed: str | None = None
         self.done = False
         self._hand = load_hand_model()
-        state_qos, cmd_qos = to_rclpy(STATE_QOS), to_rclpy(COMMAND_QOS)
-        tunable = qos_overrides()  # QoS tunable by parameter
-        self.target_pub = self.create_publisher(JointState, topics.WEARER_TARGETS, cmd_qos,
+        tunable = qos_overrides()  # QoS tunable by parameter; one QoSProfile per entity
+        self.target_pub = self.create_publisher(JointState, topics.WEARER_TARGETS, to_rclpy(COMMAND_QOS),
                                                 qos_overriding_options=tunable)
-        self.rail_pub = self.create_publisher(Float64, topics.RAIL_COMMAND, cmd_qos,
+        self.rail_pub = self.create_publisher(Float64, topics.RAIL_COMMAND, to_rclpy(COMMAND_QOS),
                                               qos_overriding_options=tunable)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, state_qos,
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, to_rclpy(STATE_QOS),
                                  qos_overriding_options=tunable)
-        self.create_subscription(PoseStamped, topics.TASK_OBJECT_POSE, self._on_pose, state_qos,
+        self.create_subscription(PoseStamped, topics.TASK_OBJECT_POSE, self._on_pose, to_rclpy(STATE_QOS),
                                  qos_overriding_options=tunable)
         self.clients_: dict[str, Any] = {
             "select": self.create_client(SelectTask, topics.SELECT_TASK),
