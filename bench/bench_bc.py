@@ -40,6 +40,7 @@ from hiro_bc.labels import LabelRule  # noqa: E402
 from hiro_bc.model import ModelConfig, build_model, loss_function  # noqa: E402
 from hiro_bc.policy_core import BcPolicy  # noqa: E402
 from hiro_bc.training import TrainConfig, draw_batch, train, train_step  # noqa: E402
+from hiro_msgs_py.launch import stop_process  # noqa: E402
 
 from hiro_bc import checkpoint, synthetic  # noqa: E402
 
@@ -76,8 +77,7 @@ class Load:
         if self._stop is not None:
             self._stop()
         else:
-            self.popen.kill()
-        self.popen.wait()
+            stop_process(self.popen, signal.SIGKILL)
 
 
 def busy_process(core: int) -> Load:

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -36,6 +35,12 @@ isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (
 os.environ.pop("ROS_STATIC_PEERS", None)
 
 import numpy as np  # noqa: E402
+from bench_report import fail  # noqa: E402
+from hiro_msgs_py.launch import stop_process  # noqa: E402
+from hiro_msgs_py.node_utils import spin_call, spin_until  # noqa: E402
+
+READY_TIMEOUT_S = 30.0
+"""Wall seconds for a process, a link, a topic or a service to answer before the bench fails."""
 
 BARE_LOOP = r"""
 import os, sys, time
@@ -73,19 +78,17 @@ def start_emulator(tmp: Path, tag: str, *extra: str) -> tuple[subprocess.Popen, 
     p = subprocess.Popen([exe("hiro_driver", "mcu_emulator"), "--link", link, "--control",
                           control, *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                          start_new_session=True, text=True)
+    seen = []
     for line in p.stdout:  # type: ignore[union-attr]
+        seen.append(line)
         if "ready" in line:
-            break
-    return p, link, control
+            return p, link, control
+    stop_process(p)
+    fail(f"the emulator exited (code {p.returncode}) without saying ready: {''.join(seen)[-2000:]}")
 
 
 def stop(p: subprocess.Popen) -> None:
-    if p.poll() is None:
-        os.killpg(p.pid, signal.SIGINT)
-        try:
-            p.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
+    stop_process(p)
 
 
 def link_run(link_path: str, seconds: float, send_hz: float, priority: int = 0
@@ -102,7 +105,11 @@ def link_run(link_path: str, seconds: float, send_hz: float, priority: int = 0
     link = BoardLink(SerialTransport(link_path), Calibration.load(default_calibration_path()),
                      LinkConfig(thread_priority=priority))
     link.start()
+    deadline = time.monotonic() + READY_TIMEOUT_S
     while not link.connected:
+        if time.monotonic() > deadline:
+            link.stop()
+            fail(f"the host link did not connect to {link_path} within {READY_TIMEOUT_S:g} s")
         time.sleep(0.01)
     link.send_mode(proto.BoardMode.DISARMED)
     time.sleep(0.3)
@@ -117,6 +124,8 @@ def link_run(link_path: str, seconds: float, send_hz: float, priority: int = 0
     rate = (link.stats.state_frames - n0) / (time.monotonic() - t0)
     rt = np.array(link.stats.round_trip_s)
     link.stop()
+    if rate <= 0 or rt.size == 0:
+        fail(f"the host link parsed {rate:.0f} state frames/s and timed {rt.size} round trips")
     return rate, rt
 
 
@@ -133,11 +142,9 @@ def pwm_zero_trials(node, ex, control: str, trials: int) -> list[float]:
 
     client = node.create_client(SetMode, topics.SET_MODE)
     pub = node.create_publisher(Float64MultiArray, topics.PWM_COMMAND, to_rclpy(COMMAND_QOS))
-    while not client.service_is_ready():
-        ex.spin_once(timeout_sec=0.05)
-    future = client.call_async(SetMode.Request(mode=SetMode.Request.MODE_PWM))
-    while not future.done():
-        ex.spin_once(timeout_sec=0.01)
+    res = spin_call(ex, client, SetMode.Request(mode=SetMode.Request.MODE_PWM), READY_TIMEOUT_S)
+    if not res.success:
+        fail(f"set_mode PWM refused: {res.message}")
     out = []
     for _ in range(trials):
         end = time.monotonic() + 0.4
@@ -222,14 +229,12 @@ def main() -> int:
         while len(stamps) < 200 and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
         if len(stamps) < 200:
-            print("bench_driver: the driver published no joint_states", file=sys.stderr)
-            return 1
+            fail(f"the driver published {len(stamps)} joint_states in 30 s (200 needed to start)")
         bare = subprocess.Popen([sys.executable, "-c", BARE_LOOP, "400", str(window),
                                  str(args.rt_priority)],
                                 stdout=subprocess.PIPE, text=True)
         n_diag = len(diags)
-        while len(diags) == n_diag:
-            ex.spin_once(timeout_sec=0.01)
+        spin_until(ex, lambda: len(diags) > n_diag, READY_TIMEOUT_S, "the driver's /diagnostics")
         pub0, tpub0 = int(diags[-1]["joint_states_published"]), time.monotonic()
         cpu_d0, cpu_e0, t0 = cpu_seconds(driver.pid), cpu_seconds(emu.pid), time.monotonic()
         n0 = len(stamps)
@@ -239,9 +244,10 @@ def main() -> int:
         n = len(stamps) - n0
         cpu_d = (cpu_seconds(driver.pid) - cpu_d0) / elapsed * 100
         cpu_e = (cpu_seconds(emu.pid) - cpu_e0) / elapsed * 100
+        if n == 0:
+            fail(f"no joint_states received in the {elapsed:.0f} s window")
         n_diag = len(diags)
-        while len(diags) == n_diag:
-            ex.spin_once(timeout_sec=0.05)
+        spin_until(ex, lambda: len(diags) > n_diag, READY_TIMEOUT_S, "the driver's /diagnostics")
         d = diags[-1]
         published = (int(d["joint_states_published"]) - pub0) / (time.monotonic() - tpub0)
         bare_p99 = float(bare.communicate(timeout=30)[0].strip())

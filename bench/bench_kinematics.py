@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -27,8 +26,10 @@ from hiro_msgs_py.ros_isolation import isolate
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
 
 import numpy as np  # noqa: E402
+from bench_report import fail  # noqa: E402
 from hiro_kinematics.fk import fk_reference, forward_kinematics  # noqa: E402
 from hiro_kinematics.hand_model import load_hand_model  # noqa: E402
+from hiro_msgs_py.launch import stop_process  # noqa: E402
 
 
 def bench_fk(n: int, n_loop: int, repeats: int) -> None:
@@ -70,6 +71,10 @@ def _time(fn) -> float:  # type: ignore[no-untyped-def]
     return time.perf_counter() - t0
 
 
+CALL_TIMEOUT_S = 10.0
+"""Wall seconds one forward_kinematics call may take before the bench fails."""
+
+
 def bench_service(calls: int) -> None:
     import rclpy
     from ament_index_python.packages import get_package_prefix
@@ -93,7 +98,7 @@ def bench_service(calls: int) -> None:
         deadline = time.monotonic() + 30.0
         while not client.service_is_ready():
             if time.monotonic() > deadline or server.poll() is not None:
-                raise RuntimeError("fk_server did not come up")
+                fail("fk_server did not come up within 30 s")
             executor.spin_once(timeout_sec=0.05)
 
         def round_trips(request: ForwardKinematics.Request, n: int, expect: bool) -> np.ndarray:
@@ -101,7 +106,10 @@ def bench_service(calls: int) -> None:
             for k in range(n):
                 t0 = time.perf_counter()
                 future = client.call_async(request)
+                deadline = t0 + CALL_TIMEOUT_S
                 while not future.done():
+                    if time.perf_counter() > deadline:
+                        fail(f"forward_kinematics call {k} not answered within {CALL_TIMEOUT_S:g} s")
                     executor.spin_once(timeout_sec=0.001)
                 out[k] = time.perf_counter() - t0
                 if future.result().success != expect:
@@ -125,13 +133,7 @@ def bench_service(calls: int) -> None:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-        for sig in (signal.SIGINT, signal.SIGKILL):
-            if server.poll() is None:
-                os.killpg(server.pid, sig)
-                try:
-                    server.wait(5.0)
-                except subprocess.TimeoutExpired:
-                    continue
+        stop_process(server, timeout=5.0)
 
 
 def main() -> int:

@@ -48,6 +48,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+from bench_report import fail  # noqa: E402
+from hiro_msgs_py.launch import stop_process  # noqa: E402
+from hiro_msgs_py.node_utils import spin_call  # noqa: E402
 
 DIAGNOSTICS_HZ = 5.0
 """The ``sim`` node's diagnostics rate in the benchmark (wall time): its ``sim_time_s`` is
@@ -240,13 +243,12 @@ def node_rate(seconds: float, params: list[str], position: bool,
         while not samples and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
         if not samples:
-            raise RuntimeError("sim did not publish /diagnostics within 30 s")
+            fail("the sim did not publish /diagnostics within 30 s")
         if position:
             client = node.create_client(SetMode, topics.SET_MODE)
-            client.wait_for_service(timeout_sec=10)
-            future = client.call_async(SetMode.Request(mode=SetMode.Request.MODE_POSITION))
-            while not future.done():
-                ex.spin_once(timeout_sec=0.05)
+            res = spin_call(ex, client, SetMode.Request(mode=SetMode.Request.MODE_POSITION), 30.0)
+            if not res.success:
+                fail(f"set_mode POSITION refused: {res.message}")
         t_end = time.perf_counter() + 1.0  # warm-up
         while time.perf_counter() < t_end:
             ex.spin_once(timeout_sec=0.05)
@@ -266,17 +268,16 @@ def node_rate(seconds: float, params: list[str], position: bool,
             while time.perf_counter() < t_end:
                 ex.spin_once(timeout_sec=0.05)
             end = samples[-1]
+            if end[0] <= start[0] or end[1] <= start[1]:
+                fail(f"no simulated time measured in a {seconds / rounds:g} s round "
+                     f"(diagnostics {start} -> {end}; is the sim running?)")
             rates.append((end[1] - start[1]) / (end[0] - start[0]))
         return rates, timestep
     finally:
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-        os.killpg(proc.pid, 2)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, 9)
+        stop_process(proc)
 
 
 def render_times(frames: int, default_frames: int) -> tuple[float, float]:

@@ -44,6 +44,12 @@ isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (
 
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
+from bench_report import fail  # noqa: E402
+from hiro_msgs_py.launch import stop_process  # noqa: E402
+from hiro_msgs_py.node_utils import spin_call, spin_until  # noqa: E402
+
+MATCH_TIMEOUT_S = 60.0
+"""Wall seconds for discovery, matching and a service answer before the bench fails."""
 
 RATES = {  # topic -> (type, Hz)
     "/camera/image_raw": ("sensor_msgs/msg/Image", 30.0),
@@ -222,14 +228,21 @@ def run_publisher(seconds: float, depth: int, go_file: str, camera_reliable: boo
         pubs[topic] = node.create_publisher(message_class(ty), topic, profile)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and not all(
-            p.get_subscription_count() >= 2 for p in pubs.values()):
-        ex.spin_once(timeout_sec=0.05)
+    try:  # the recorder and the bare counter subscribe every topic
+        spin_until(ex, lambda: all(p.get_subscription_count() >= 2 for p in pubs.values()),
+                   MATCH_TIMEOUT_S, "every topic matched by the recorder and the counter")
+    except TimeoutError as err:
+        counts_now = {t: p.get_subscription_count() for t, p in pubs.items()}
+        print(f"publisher: {err}; subscribers per topic {counts_now} (ROS_DOMAIN_ID="
+              f"{os.environ.get('ROS_DOMAIN_ID')})", flush=True)
+        raise SystemExit(1) from None
     print("MATCHED", flush=True)
-    go = Path(go_file)
-    while not go.exists():  # the bench starts the episode, then creates go_file
-        ex.spin_once(timeout_sec=0.05)
+    go = Path(go_file)  # the bench starts the episode, then creates go_file
+    try:
+        spin_until(ex, go.exists, MATCH_TIMEOUT_S, f"the bench's go file {go}")
+    except TimeoutError as err:
+        print(f"publisher: {err}", flush=True)
+        raise SystemExit(1) from None
     time.sleep(0.5)
     print("PUBLISHING", flush=True)
     msgs = {t: [make_msg(t, i, 0) for i in range(4)] for t in RATES}
@@ -332,12 +345,7 @@ def wait_text(log: Path, text: str, proc: subprocess.Popen, timeout: float) -> s
 
 
 def stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(20)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
+    stop_process(proc, timeout=20.0)
 
 
 CGROUP_CPU = Path("/sys/fs/cgroup/cpu")
@@ -403,6 +411,19 @@ class Staller:
         os.kill(self.pid, signal.SIGCONT)
 
 
+def check_possible(published: dict, recorded: dict, counted: dict) -> None:
+    """Exit non-zero (``bench_report.fail``) when a loss figure cannot be measured: a topic
+    that nothing published, or that neither the recorder nor the bare counter received (the
+    processes were not on one ROS domain, say): "lost 100 %" would measure the bench."""
+    silent = [t for t in RATES if published.get(t, 0) == 0]
+    if silent:
+        fail(f"the publisher sent nothing on {silent}")
+    unseen = [t for t in RATES if recorded.get(t, 0) == 0 and counted.get(t, 0) == 0]
+    if unseen:
+        fail(f"neither the recorder nor the bare subscriber received {unseen} "
+             f"(published {published}): the live figures would measure the bench, not the recorder")
+
+
 def live(root: Path, seconds: float, depth: int, cpu_quota: float = 0.0,
          quota_period_ms: int = 100, camera_reliable: bool = False,
          stall: tuple[float, float] = (0.0, 0.0)) -> dict:
@@ -427,13 +448,7 @@ def live(root: Path, seconds: float, depth: int, cpu_quota: float = 0.0,
     ex.add_node(node)
 
     def call(cli, req):  # noqa: ANN001, ANN202
-        deadline = time.monotonic() + 30
-        while not cli.service_is_ready() and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.05)
-        fut = cli.call_async(req)
-        while not fut.done() and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.01)
-        return fut.result()
+        return spin_call(ex, cli, req, MATCH_TIMEOUT_S)
 
     try:
         wait_text(rec_log, "recorder ready", recorder, 30)
@@ -447,11 +462,12 @@ def live(root: Path, seconds: float, depth: int, cpu_quota: float = 0.0,
                            "--publisher-depth", str(depth), "--go-file", str(go)]
                           + (["--camera-reliable"] if camera_reliable else []), pub_log)
         procs.append(publisher)
-        wait_text(pub_log, "MATCHED", publisher, 60)
+        wait_text(pub_log, "MATCHED", publisher, MATCH_TIMEOUT_S + 30)
         time.sleep(2.5)  # the recorder re-checks its publishers' QoS every second
         start = call(node.create_client(StartEpisode, T.START_EPISODE),
                      StartEpisode.Request(task="bench"))
-        assert start.success, start.message
+        if not start.success:
+            fail(f"the recorder refused to start an episode: {start.message}")
         go.touch()
         wait_text(pub_log, "PUBLISHING", publisher, 60)
         cpu0 = (group_cpu_s(recorder.pid), group_cpu_s(counter.pid), time.monotonic())
@@ -474,6 +490,7 @@ def live(root: Path, seconds: float, depth: int, cpu_quota: float = 0.0,
             # /diagnostics also holds the recorder's own status: count the publisher's only
             recorded["/diagnostics"] = sum(
                 is_bench_diagnostics(m.raw) for m in ep.messages(["/diagnostics"], raw=True))
+        check_possible(published, recorded, counted)
         session = yaml.safe_load((root / "live" / "session.yaml").read_text())
         entry = session["episodes"][-1]
         wall = cpu1[2] - cpu0[2]

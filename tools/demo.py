@@ -21,12 +21,12 @@ on a ROS_DOMAIN_ID of its own.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -47,18 +47,6 @@ PAPER_EPOCHS, PAPER_STEPS = 45, 45
 
 class DemoError(RuntimeError):
     """A demo step failed; the message says which and why."""
-
-
-def stop_group(popen: subprocess.Popen[bytes]) -> None:
-    """Stop a foreground step's process group (it may have left children)."""
-    for sig in (signal.SIGINT, signal.SIGKILL):
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.killpg(popen.pid, sig)
-        try:
-            popen.wait(5.0)
-            return
-        except subprocess.TimeoutExpired:
-            continue
 
 
 class Demo:
@@ -102,6 +90,10 @@ class Demo:
         # into one line per update; passed through as they are, a terminal redraws them in place
         with subprocess.Popen([str(path), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                               stdin=subprocess.DEVNULL, env=env, start_new_session=True) as popen:
+            # A step that hangs silently is stopped at its deadline too (the loop below only
+            # runs when the step prints).
+            overdue = threading.Timer(timeout, launch.stop_process, (popen, signal.SIGINT, 5.0))
+            overdue.start()
             deadline = time.monotonic() + timeout
             try:
                 assert popen.stdout is not None
@@ -116,7 +108,10 @@ class Demo:
                         raise DemoError(f"{package} {exe} took longer than {timeout:.0f} s")
                 popen.wait()
             finally:
-                stop_group(popen)
+                overdue.cancel()
+                launch.stop_process(popen, timeout=5.0)
+        if time.monotonic() > deadline:
+            raise DemoError(f"{package} {exe} took longer than {timeout:.0f} s")
         if popen.returncode != 0:
             raise DemoError(f"{package} {exe} failed with exit code {popen.returncode}")
 

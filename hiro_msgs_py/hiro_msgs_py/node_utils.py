@@ -11,7 +11,9 @@
   that a user tunes depth, history, reliability and durability by parameter
   (``-p qos_overrides./joint_states.publisher.depth:=50``), as ros2/demos'
   ``quality_of_service_demo`` does.
-* ``ServiceCall``: one service request, re-sent while unanswered, with a deadline.
+* ``ServiceCall``: one service request, re-sent while unanswered, with a deadline;
+  ``spin_call`` and ``spin_until`` wait on one while spinning in the calling thread, and fail
+  loudly on timeout (benches, tools).
 """
 
 from __future__ import annotations
@@ -186,6 +188,33 @@ class ServiceCall:
         while (result := self.poll()) is None:
             time.sleep(poll_s)
         return result
+
+
+def spin_until(executor: Any, predicate: Callable[[], bool], timeout_s: float, what: str,
+               poll_s: float = 0.02) -> None:
+    """Spin ``executor`` in this thread until ``predicate()`` holds; TimeoutError naming
+    ``what`` when ``timeout_s`` passes first (a bench's or a tool's "wait until ready")."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{what}: not within {timeout_s:g} s")
+        executor.spin_once(timeout_sec=poll_s)
+
+
+def spin_call(executor: Any, client: Any, request: Any, timeout_s: float, what: str = "") -> Any:
+    """A ``ServiceCall`` answered while spinning ``executor`` in this thread (no background
+    executor); ServiceCallError when no answer came within ``timeout_s``."""
+    call = ServiceCall(client, request, timeout_s=timeout_s, what=what)
+    answer: list[Any] = []
+
+    def answered() -> bool:
+        result = call.poll()
+        if result is not None:
+            answer.append(result)
+        return bool(answer)
+
+    spin_until(executor, answered, timeout_s + 1.0, call.what, poll_s=0.005)
+    return answer[0]
 
 
 def run_node(node_factory: Callable[[], N], args: Sequence[str] | None = None, *,
