@@ -23,8 +23,8 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from hiro_msgs_py.conversions import array_to_joint_step, diagnostic_array, image_to_array, stamp_to_ns
 from hiro_msgs_py.errors import HiroError
-from hiro_msgs_py.node_utils import declare_config, qos_overrides, run_node
-from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, IMAGE_QOS, to_rclpy
+from hiro_msgs_py.node_utils import create_publisher, create_subscription, declare_config, run_node
+from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, IMAGE_QOS
 from hiro_msgs_py.validation import require_positive_fields
 from rclpy.node import Node
 from sensor_msgs.msg import Image
@@ -73,13 +73,9 @@ class PolicyNode(Node):
         self._reason = "no image received yet"
         self._received = self._published = self._dropped = self._refused = 0
         self._latency = LatencyWindow()
-        tunable = qos_overrides()
-        self._step_pub = self.create_publisher(JointStep, topics.JOINT_STEP, to_rclpy(COMMAND_QOS),
-                                               qos_overriding_options=tunable)
-        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
-                                               to_rclpy(DIAGNOSTICS_QOS), qos_overriding_options=tunable)
-        self.create_subscription(Image, topics.CAMERA_IMAGE, self._on_image, to_rclpy(IMAGE_QOS),
-                                 qos_overriding_options=tunable)
+        self._step_pub = create_publisher(self, JointStep, topics.JOINT_STEP, COMMAND_QOS)
+        self._diag_pub = create_publisher(self, DiagnosticArray, topics.DIAGNOSTICS, DIAGNOSTICS_QOS)
+        create_subscription(self, Image, topics.CAMERA_IMAGE, self._on_image, IMAGE_QOS)
         self.create_timer(min(0.1, self.cfg.stale_timeout_s / 2), self._check_stale)
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
         self._worker = threading.Thread(target=self._work, name="policy-inference", daemon=True)

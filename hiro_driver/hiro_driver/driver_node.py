@@ -15,8 +15,8 @@ from collections.abc import Sequence
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from hiro_msgs_py.conversions import arrays_to_joint_state, diagnostic_array
-from hiro_msgs_py.node_utils import declare_config, qos_overrides, run_node
-from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, to_rclpy
+from hiro_msgs_py.node_utils import create_publisher, create_subscription, declare_config, run_node
+from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -46,18 +46,13 @@ class DriverNode(Node):
                                self.calibration, on_state=self._publish_state,
                                on_event=self._on_event)
         commands = CommandHandlers(self.core, self.core.controller.rejected, self.get_logger())
-        # One QoSProfile per entity: rclpy applies a QoS override to the profile object given.
-        tunable = qos_overrides()
-        self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, to_rclpy(STATE_QOS),
-                                               qos_overriding_options=tunable)
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
-                                              to_rclpy(DIAGNOSTICS_QOS), qos_overriding_options=tunable)
-        self.create_subscription(JointState, topics.JOINT_COMMAND, commands.on_joint_command,
-                                 to_rclpy(COMMAND_QOS), qos_overriding_options=tunable)
-        self.create_subscription(JointStep, topics.JOINT_STEP, commands.on_joint_step,
-                                 to_rclpy(COMMAND_QOS), qos_overriding_options=tunable)
-        self.create_subscription(Float64MultiArray, topics.PWM_COMMAND, commands.on_pwm,
-                                 to_rclpy(COMMAND_QOS), qos_overriding_options=tunable)
+        self.state_pub = create_publisher(self, JointState, topics.JOINT_STATES, STATE_QOS)
+        self.diag_pub = create_publisher(self, DiagnosticArray, topics.DIAGNOSTICS, DIAGNOSTICS_QOS)
+        create_subscription(self, JointState, topics.JOINT_COMMAND, commands.on_joint_command,
+                            COMMAND_QOS)
+        create_subscription(self, JointStep, topics.JOINT_STEP, commands.on_joint_step, COMMAND_QOS)
+        create_subscription(self, Float64MultiArray, topics.PWM_COMMAND, commands.on_pwm,
+                            COMMAND_QOS)
         self.create_service(SetMode, topics.SET_MODE, self._on_set_mode)
         self.create_timer(1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics)
         self.core.start()

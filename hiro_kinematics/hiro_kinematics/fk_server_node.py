@@ -25,8 +25,8 @@ from geometry_msgs.msg import Point, Pose, PoseArray
 from hiro_msgs_py.conversions import arrays_to_joint_state, joint_positions
 from hiro_msgs_py.errors import HiroError
 from hiro_msgs_py.joints import FINGER_NAMES
-from hiro_msgs_py.node_utils import declare_config, qos_overrides, run_node
-from hiro_msgs_py.qos import STATE_QOS, to_rclpy
+from hiro_msgs_py.node_utils import create_publisher, create_subscription, declare_config, run_node
+from hiro_msgs_py.qos import STATE_QOS
 from hiro_msgs_py.validation import require_positive
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -88,14 +88,9 @@ class FkServer(Node):
         self.config = declare_config(self, FkServerConfig, PACKAGE, CONFIG_FILE)
         self.hand: HandModel = load_hand_model(self.config.hand_description or None)
         self._ik_options = self.config.ik_options()
-        # One QoSProfile per entity: rclpy applies a QoS override to the profile object given.
-        tunable = qos_overrides()
-        self._poses_pub = self.create_publisher(PoseArray, topics.FINGERTIP_POSES, to_rclpy(STATE_QOS),
-                                                qos_overriding_options=tunable)
-        self._markers_pub = self.create_publisher(MarkerArray, topics.FINGERTIP_MARKERS,
-                                                  to_rclpy(STATE_QOS), qos_overriding_options=tunable)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joint_state,
-                                 to_rclpy(STATE_QOS), qos_overriding_options=tunable)
+        self._poses_pub = create_publisher(self, PoseArray, topics.FINGERTIP_POSES, STATE_QOS)
+        self._markers_pub = create_publisher(self, MarkerArray, topics.FINGERTIP_MARKERS, STATE_QOS)
+        create_subscription(self, JointState, topics.JOINT_STATES, self._on_joint_state, STATE_QOS)
         self.create_service(ForwardKinematics, topics.FORWARD_KINEMATICS, self._on_fk)
         self.create_service(InverseKinematics, topics.INVERSE_KINEMATICS, self._on_ik)
         self.bad_joint_states = 0

@@ -7,8 +7,9 @@
 * ``declare_config``: declare a node's parameters once, from the frozen dataclass that
   validates them and the YAML installed under ``share/<package>/config`` that holds the
   defaults, and return the validated config.  The YAML may also set ``use_sim_time``.
-* ``qos_overrides``: the ``QoSOverridingOptions`` every publisher and subscription takes, so
-  that a user tunes depth, history, reliability and durability by parameter
+* ``create_publisher`` / ``create_subscription``: every node's entities, with
+  ``QoSOverridingOptions.with_default_policies()`` (``qos_overrides``), so that a user tunes
+  history, depth and reliability by parameter
   (``-p qos_overrides./joint_states.publisher.depth:=50``), as ros2/demos'
   ``quality_of_service_demo`` does.
 * ``ServiceCall``: one service request, re-sent while unanswered, with a deadline;
@@ -140,6 +141,28 @@ def qos_overrides() -> Any:
     from rclpy.qos_overriding_options import QoSOverridingOptions
 
     return QoSOverridingOptions.with_default_policies()
+
+
+def create_publisher(node: Any, msg_type: Any, topic: str, qos: Any, **kwargs: Any) -> Any:
+    """``node.create_publisher`` with QoS ``qos`` (a ``hiro_msgs_py.qos.QosSpec`` or an rclpy
+    profile) tunable by parameter (``qos_overrides``).  A QosSpec gives each entity a profile
+    of its own: rclpy writes an override into the profile object it is given, so a profile
+    shared by two entities would carry one's override to the other."""
+    return node.create_publisher(msg_type, topic, _profile(qos),
+                                 qos_overriding_options=qos_overrides(), **kwargs)
+
+
+def create_subscription(node: Any, msg_type: Any, topic: str, callback: Callable[[Any], None],
+                        qos: Any, **kwargs: Any) -> Any:
+    """``node.create_subscription`` with QoS tunable by parameter (see ``create_publisher``)."""
+    return node.create_subscription(msg_type, topic, callback, _profile(qos),
+                                    qos_overriding_options=qos_overrides(), **kwargs)
+
+
+def _profile(qos: Any) -> Any:
+    from hiro_msgs_py.qos import QosSpec, to_rclpy
+
+    return to_rclpy(qos) if isinstance(qos, QosSpec) else qos
 
 
 class ServiceCallError(RuntimeError):

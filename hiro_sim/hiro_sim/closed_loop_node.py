@@ -41,8 +41,8 @@ from typing import Any
 import numpy as np
 from hiro_bc.errors import BcError
 from hiro_msgs_py.conversions import joint_step_to_array
-from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, qos_overrides, run_node
-from hiro_msgs_py.qos import COMMAND_QOS, to_rclpy
+from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
+from hiro_msgs_py.qos import COMMAND_QOS
 from hiro_msgs_py.tasks import BC_TASKS, CAMERA_RATE_HZ
 from hiro_msgs_py.validation import require_positive_fields
 from rclpy.node import Node
@@ -51,7 +51,7 @@ from std_msgs.msg import Float64
 from hiro_bc import closed_loop as cl
 from hiro_interfaces.msg import JointStep
 from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
-from hiro_msgs_py import launch, topics
+from hiro_msgs_py import launch, node_utils, topics
 from hiro_sim.rail_profile import make_rail_profile
 
 POSITION = SetMode.Request.MODE_POSITION
@@ -113,10 +113,8 @@ class ClosedLoopNode(Node):
     def __init__(self) -> None:
         super().__init__("closed_loop")
         self.config = declare_config(self, ClosedLoopConfig, "hiro_sim", "closed_loop.yaml")
-        self.rail_pub = self.create_publisher(Float64, topics.RAIL_COMMAND, to_rclpy(COMMAND_QOS),
-                                              qos_overriding_options=qos_overrides())
-        self.create_subscription(JointStep, topics.JOINT_STEP, self._on_step, to_rclpy(COMMAND_QOS),
-                                 qos_overriding_options=qos_overrides())
+        self.rail_pub = node_utils.create_publisher(self, Float64, topics.RAIL_COMMAND, COMMAND_QOS)
+        node_utils.create_subscription(self, JointStep, topics.JOINT_STEP, self._on_step, COMMAND_QOS)
         self.clients_: dict[str, Any] = {
             "select_task": self.create_client(SelectTask, topics.SELECT_TASK),
             "set_mode": self.create_client(SetMode, topics.SET_MODE),

@@ -46,8 +46,8 @@ from hiro_msgs_py.conversions import (
 )
 from hiro_msgs_py.errors import JointNameError, JointValueError
 from hiro_msgs_py.joints import NUM_JOINTS
-from hiro_msgs_py.node_utils import declare_config, qos_overrides, run_node
-from hiro_msgs_py.qos import CAMERA_PUBLISHER_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, QosSpec, to_rclpy
+from hiro_msgs_py.node_utils import create_publisher, create_subscription, declare_config, run_node
+from hiro_msgs_py.qos import CAMERA_PUBLISHER_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
@@ -138,7 +138,8 @@ class SimNode(Node):
         # Commands reach the controller on the stepping thread, at simulated time.
         self._commands = CommandHandlers(AtClock(self.runner.controller, lambda: self.sim.time),
                                          self.runner.controller.rejected, self.get_logger())
-        pub, sub, posted, called = self._publisher, self._subscription, self._posted, self._called
+        pub, posted, called = functools.partial(create_publisher, self), self._posted, self._called
+        sub = functools.partial(create_subscription, self)
         self.state_pub = pub(JointState, topics.JOINT_STATES, STATE_QOS)
         self.diag_pub = pub(DiagnosticArray, topics.DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.image_pub = pub(Image, topics.CAMERA_IMAGE, CAMERA_PUBLISHER_QOS)
@@ -171,16 +172,6 @@ class SimNode(Node):
             f"physics), camera {cfg.camera_rate_hz:g} Hz; DISARMED")
 
     # ------------------------------------------------------------ executor -> stepping thread
-    # One QoSProfile per entity: rclpy applies a QoS override to the profile object given.
-    def _publisher(self, msg_type: Any, topic: str, qos: QosSpec | QoSProfile) -> Any:
-        profile = to_rclpy(qos) if isinstance(qos, QosSpec) else qos
-        return self.create_publisher(msg_type, topic, profile, qos_overriding_options=qos_overrides())
-
-    def _subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
-                      qos: QosSpec) -> Any:
-        return self.create_subscription(msg_type, topic, callback, to_rclpy(qos),
-                                        qos_overriding_options=qos_overrides())
-
     def _posted(self, handler: Callable[[Any], None]) -> Callable[[Any], None]:
         """A subscription callback that hands ``handler(msg)`` to the stepping thread."""
         post = self._inbox.post

@@ -34,8 +34,8 @@ from geometry_msgs.msg import PoseStamped
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
 from hiro_msgs_py.errors import HiroError
-from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, qos_overrides, run_node
-from hiro_msgs_py.qos import COMMAND_QOS, STATE_QOS, to_rclpy
+from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
+from hiro_msgs_py.qos import COMMAND_QOS, STATE_QOS
 from hiro_msgs_py.validation import require_positive_fields
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -43,7 +43,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode, StartEpisode, StopEpisode
-from hiro_msgs_py import topics
+from hiro_msgs_py import node_utils, topics
 from hiro_sim.errors import SimConfigError
 from hiro_sim.model_builder import PALM_MOUNT_ROT, SceneLayout
 from hiro_sim.task_scenes import TASKS, task_spec
@@ -97,15 +97,10 @@ class WearerNode(Node):
         self.failed: str | None = None
         self.done = False
         self._hand = load_hand_model()
-        tunable = qos_overrides()  # QoS tunable by parameter; one QoSProfile per entity
-        self.target_pub = self.create_publisher(JointState, topics.WEARER_TARGETS, to_rclpy(COMMAND_QOS),
-                                                qos_overriding_options=tunable)
-        self.rail_pub = self.create_publisher(Float64, topics.RAIL_COMMAND, to_rclpy(COMMAND_QOS),
-                                              qos_overriding_options=tunable)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, to_rclpy(STATE_QOS),
-                                 qos_overriding_options=tunable)
-        self.create_subscription(PoseStamped, topics.TASK_OBJECT_POSE, self._on_pose, to_rclpy(STATE_QOS),
-                                 qos_overriding_options=tunable)
+        self.target_pub = node_utils.create_publisher(self, JointState, topics.WEARER_TARGETS, COMMAND_QOS)
+        self.rail_pub = node_utils.create_publisher(self, Float64, topics.RAIL_COMMAND, COMMAND_QOS)
+        node_utils.create_subscription(self, JointState, topics.JOINT_STATES, self._on_joints, STATE_QOS)
+        node_utils.create_subscription(self, PoseStamped, topics.TASK_OBJECT_POSE, self._on_pose, STATE_QOS)
         self.clients_: dict[str, Any] = {
             "select": self.create_client(SelectTask, topics.SELECT_TASK),
             "mode": self.create_client(SetMode, topics.SET_MODE),

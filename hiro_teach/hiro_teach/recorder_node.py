@@ -28,7 +28,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from hiro_msgs_py.conversions import diagnostic_array
-from hiro_msgs_py.node_utils import declare_config, qos_overrides, run_node
+from hiro_msgs_py.node_utils import create_publisher, declare_config, run_node
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
@@ -102,9 +102,7 @@ class RecorderNode(Node):
         self._best_effort: dict[str, bool] = {}
         self._refresh_subscriptions()
         self.create_timer(1.0, self._refresh_subscriptions, callback_group=self._srv_group)
-        self._diag_pub = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS,
-                                               Q.to_rclpy(Q.DIAGNOSTICS_QOS),
-                                               qos_overriding_options=qos_overrides())
+        self._diag_pub = create_publisher(self, DiagnosticArray, T.DIAGNOSTICS, Q.DIAGNOSTICS_QOS)
         self._cpu_mark = (time.monotonic(), time.process_time())
         self.create_timer(1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics,
                           callback_group=self._srv_group)

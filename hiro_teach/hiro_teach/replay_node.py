@@ -21,11 +21,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
-from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, qos_overrides, run_node
+from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from hiro_interfaces.srv import SetMode
+from hiro_msgs_py import node_utils
 from hiro_msgs_py import qos as Q
 from hiro_msgs_py import topics as T
 from hiro_teach import bag_io
@@ -67,11 +68,8 @@ class ReplayNode(Node):
         keep = ~np.isnan(traj.position).any(axis=1)
         self.rec_q = traj.position[keep]
         self.rec_t = schedule_s(traj.log_time_ns[keep], self.config.rate)
-        tunable = qos_overrides()
-        self.pub = self.create_publisher(JointState, T.JOINT_COMMAND, Q.to_rclpy(Q.COMMAND_QOS),
-                                         qos_overriding_options=tunable)
-        self.create_subscription(JointState, T.JOINT_STATES, self._on_state,
-                                 Q.to_rclpy(Q.STATE_QOS), qos_overriding_options=tunable)
+        self.pub = node_utils.create_publisher(self, JointState, T.JOINT_COMMAND, Q.COMMAND_QOS)
+        node_utils.create_subscription(self, JointState, T.JOINT_STATES, self._on_state, Q.STATE_QOS)
         self.mode_cli = self.create_client(SetMode, T.SET_MODE)
         self.t0: float | None = None  # monotonic time of sample 0's send
         self.rep_t: list[float] = []
