@@ -138,9 +138,9 @@ def replay(node: ReplayNode) -> int:
         if not _wait(node.mode_cli.service_is_ready, cfg.wait_s):
             log.fatal(f"service {T.SET_MODE} not available")
             return 1
-        try:
+        try:  # sent once: a late duplicate would re-hold the hand mid-replay
             res = ServiceCall(node.mode_cli, SetMode.Request(mode=SetMode.Request.MODE_POSITION),
-                              timeout_s=cfg.wait_s, what=T.SET_MODE).wait()
+                              timeout_s=cfg.wait_s, what=T.SET_MODE, idempotent=False).wait()
         except ServiceCallError as err:
             log.fatal(f"set_mode POSITION failed: {err}")
             return 1
