@@ -3,7 +3,8 @@
 wearer:
   ros__parameters:
     use_sim_time: true             # the wearer's timing follows the simulator's /clock
-    tasks: [foam_grasp, cup, wire_ball, foam_rotate, faucet]   # any of hiro_sim.task_scenes.TASKS
+    # tasks: the default is hiro_msgs_py.tasks.BC_TASKS (the paper's five, in its order);
+    #        override with any of hiro_sim.tasks.TASKS, e.g. -p "tasks:=[cup, faucet]"
     episodes_per_task: 3
     seed: 1                       # episode seeds: seed * 1000 + 100 * task_number + k
     record: true                  # call recorder/start_episode and recorder/stop_episode
