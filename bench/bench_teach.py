@@ -448,7 +448,8 @@ def live(root: Path, seconds: float, depth: int, cpu_quota: float = 0.0,
     ex.add_node(node)
 
     def call(cli, req):  # noqa: ANN001, ANN202
-        return spin_call(ex, cli, req, MATCH_TIMEOUT_S)
+        # sent once: a re-sent start_episode would be refused as "already recording"
+        return spin_call(ex, cli, req, MATCH_TIMEOUT_S, idempotent=False)
 
     try:
         wait_text(rec_log, "recorder ready", recorder, 30)

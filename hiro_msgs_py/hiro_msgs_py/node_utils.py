@@ -224,10 +224,12 @@ def spin_until(executor: Any, predicate: Callable[[], bool], timeout_s: float, w
         executor.spin_once(timeout_sec=poll_s)
 
 
-def spin_call(executor: Any, client: Any, request: Any, timeout_s: float, what: str = "") -> Any:
+def spin_call(executor: Any, client: Any, request: Any, timeout_s: float, what: str = "", *,
+              idempotent: bool = True) -> Any:
     """A ``ServiceCall`` answered while spinning ``executor`` in this thread (no background
-    executor); ServiceCallError when no answer came within ``timeout_s``."""
-    call = ServiceCall(client, request, timeout_s=timeout_s, what=what)
+    executor); ServiceCallError when no answer came within ``timeout_s``.  ``idempotent=False``
+    for a request that must not run twice (start an episode)."""
+    call = ServiceCall(client, request, timeout_s=timeout_s, what=what, idempotent=idempotent)
     answer: list[Any] = []
 
     def answered() -> bool:
