@@ -28,7 +28,8 @@ NAMES: dict[int, str] = {v: k for k, v in MODES.items()}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    import rclpy
+    from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, run_node
+    from rclpy.node import Node
     from rclpy.utilities import remove_ros_args
 
     args_in = list(sys.argv if argv is None else ["set_mode", *argv])
@@ -39,9 +40,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the node")
     args = parser.parse_args(remove_ros_args(args_in)[1:])
 
-    rclpy.init(args=args_in)
-    node = rclpy.create_node("set_mode_cli")
-    try:
+    def call(node: Node) -> int:
+        """The job: wait for the service, send the request once (POSITION re-holds the hand)."""
         client = node.create_client(SetMode, args.service)
         deadline = time.monotonic() + args.timeout
         while not client.service_is_ready():
@@ -49,23 +49,19 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"set_mode: no node serves {node.resolve_service_name(args.service)} "
                       f"(is the driver or sim running, on this ROS_DOMAIN_ID?)", file=sys.stderr)
                 return 2
-            rclpy.spin_once(node, timeout_sec=0.05)
-        future = client.call_async(SetMode.Request(mode=MODES[args.mode]))
-        while not future.done():
-            if time.monotonic() > deadline:
-                print("set_mode: the node did not answer in time", file=sys.stderr)
-                return 2
-            rclpy.spin_once(node, timeout_sec=0.05)
-        response = future.result()
+            time.sleep(0.05)
+        try:
+            response = ServiceCall(client, SetMode.Request(mode=MODES[args.mode]), idempotent=False,
+                                   timeout_s=max(0.1, deadline - time.monotonic())).wait()
+        except ServiceCallError:
+            print("set_mode: the node did not answer in time", file=sys.stderr)
+            return 2
         mode = NAMES.get(response.mode, str(response.mode))
         print(f"set_mode: {'ok' if response.success else 'refused'}: mode now {mode}"
               f"{': ' + response.message if response.message else ''}")
         return 0 if response.success else 1
-    except KeyboardInterrupt:
-        return 130
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+
+    return run_node(lambda: Node("set_mode_cli"), args_in, job=call)
 
 
 if __name__ == "__main__":
