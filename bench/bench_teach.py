@@ -42,78 +42,15 @@ from hiro_msgs_py.ros_isolation import isolate
 
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
 
-import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 from bench_report import fail  # noqa: E402
 from hiro_msgs_py.launch import stop_process  # noqa: E402
 from hiro_msgs_py.node_utils import spin_call, spin_until  # noqa: E402
+from loss_injection import Staller, cgroup_throttled, limit_cpu, release_cgroup  # noqa: E402
+from teach_mix import RATES, demo_mix, is_bench_diagnostics, make_msg  # noqa: E402
 
 MATCH_TIMEOUT_S = 60.0
 """Wall seconds for discovery, matching and a service answer before the bench fails."""
-
-RATES = {  # topic -> (type, Hz)
-    "/camera/image_raw": ("sensor_msgs/msg/Image", 30.0),
-    "/camera/camera_info": ("sensor_msgs/msg/CameraInfo", 30.0),
-    "/joint_states": ("sensor_msgs/msg/JointState", 200.0),
-    "/joint_command": ("sensor_msgs/msg/JointState", 100.0),
-    "/joint_step": ("hiro_interfaces/msg/JointStep", 15.0),
-    "/rail/state": ("sensor_msgs/msg/JointState", 50.0),
-    "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", 1.0),
-}
-
-
-# ---------------------------------------------------------------------------------------------
-# Message mix (rclpy messages; CDR bytes via rclpy.serialization).
-
-def make_msg(topic: str, i: int, stamp_ns: int):  # noqa: ANN201
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from hiro_msgs_py.conversions import array_to_image, array_to_joint_step, arrays_to_joint_state, ns_to_stamp
-    from sensor_msgs.msg import CameraInfo
-
-    if topic == "/camera/image_raw":
-        return array_to_image(_FRAMES[i % len(_FRAMES)], stamp_ns=stamp_ns)
-    if topic == "/camera/camera_info":
-        msg = CameraInfo(height=160, width=320)
-        msg.header.stamp = ns_to_stamp(stamp_ns)
-        return msg
-    if topic in ("/joint_states", "/joint_command"):
-        q = np.sin(np.arange(15) + i * 0.01)
-        return arrays_to_joint_state(q, q * 0.1, q * 0.01, stamp_ns=stamp_ns)
-    if topic == "/joint_step":
-        return array_to_joint_step((np.arange(15) + i) % 3 == 0, stamp_ns=stamp_ns)
-    if topic == "/rail/state":
-        from sensor_msgs.msg import JointState
-
-        msg = JointState(name=["rail"], position=[0.1 * i % 1.0])
-        msg.header.stamp = ns_to_stamp(stamp_ns)
-        return msg
-    msg = DiagnosticArray(status=[DiagnosticStatus(name="hiro", message="ok")])
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    return msg
-
-
-_FRAMES = [np.random.default_rng(k).integers(0, 255, (160, 320, 3), dtype=np.uint8)
-           for k in range(4)]
-
-
-def demo_mix(seconds: float) -> list[tuple[str, int, bytes]]:
-    """(topic, log_time_ns, CDR) in time order for ``seconds`` of the demo mix."""
-    from rclpy.serialization import serialize_message
-
-    t0 = time.time_ns()
-    items = []
-    for topic, (_, hz) in RATES.items():
-        n = max(1, int(seconds * hz))
-        cache: dict[int, bytes] = {}
-        for i in range(n):
-            t = t0 + int(i * 1e9 / hz)
-            key = i % 4 if topic == "/camera/image_raw" else i % 50
-            if key not in cache:
-                cache[key] = serialize_message(make_msg(topic, i, t))
-            items.append((topic, t, cache[key]))
-    items.sort(key=lambda x: x[1])
-    return items
-
 
 # ---------------------------------------------------------------------------------------------
 # 1. Throughput.
@@ -302,15 +239,6 @@ def run_counter() -> None:
     print("COUNTS " + json.dumps(counts), flush=True)
 
 
-def is_bench_diagnostics(data: bytes) -> bool:
-    """True for the bench publisher's DiagnosticArray (status "hiro"), not the recorder's own."""
-    from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.serialization import deserialize_message
-
-    msg = deserialize_message(data, DiagnosticArray)
-    return bool(msg.status) and msg.status[0].name == "hiro"
-
-
 def group_cpu_s(pgid: int) -> float:
     """utime + stime (s) of every live process in process group ``pgid``."""
     tick = os.sysconf("SC_CLK_TCK")
@@ -346,69 +274,6 @@ def wait_text(log: Path, text: str, proc: subprocess.Popen, timeout: float) -> s
 
 def stop(proc: subprocess.Popen) -> None:
     stop_process(proc, timeout=20.0)
-
-
-CGROUP_CPU = Path("/sys/fs/cgroup/cpu")
-
-
-def limit_cpu(pid: int, fraction: float, period_ms: int) -> Path:
-    """Put process ``pid`` (all its threads) in a cgroup-v1 CPU quota: ``fraction`` of one core
-    per ``period_ms`` (needs root).  A throttled process is descheduled for the rest of each
-    period, which reproduces a recorder starved of CPU without loading the shared machine."""
-    group = CGROUP_CPU / f"bench_teach_{os.getpid()}"
-    group.mkdir(exist_ok=True)
-    (group / "cpu.cfs_period_us").write_text(str(period_ms * 1000))
-    (group / "cpu.cfs_quota_us").write_text(str(int(fraction * period_ms * 1000)))
-    (group / "cgroup.procs").write_text(str(pid))
-    return group
-
-
-def cgroup_throttled(group: Path | None) -> str:
-    if group is None:
-        return ""
-    stat = dict(line.split() for line in (group / "cpu.stat").read_text().splitlines()
-                if len(line.split()) == 2)
-    return (f"throttled in {stat.get('nr_throttled', '?')} of {stat.get('nr_periods', '?')} "
-            f"periods, {int(stat.get('throttled_time', 0)) / 1e9:.1f} s in total")
-
-
-def release_cgroup(group: Path | None) -> None:
-    if group is None:
-        return
-    try:
-        for pid in (group / "cgroup.procs").read_text().split():
-            try:
-                (CGROUP_CPU / "cgroup.procs").write_text(pid)
-            except OSError:
-                pass
-        group.rmdir()
-    except OSError:
-        pass
-
-
-class Staller:
-    """Stop process ``pid`` (SIGSTOP) for ``stall_s`` every ``every_s``, then SIGCONT: the
-    recorder descheduled as a whole (DDS threads included) the way a loaded machine does."""
-
-    def __init__(self, pid: int, stall_s: float, every_s: float) -> None:
-        import threading
-
-        self.pid, self.stall_s, self.every_s, self.count = pid, stall_s, every_s, 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.wait(self.every_s - self.stall_s):
-            os.kill(self.pid, signal.SIGSTOP)
-            time.sleep(self.stall_s)
-            os.kill(self.pid, signal.SIGCONT)
-            self.count += 1
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join()
-        os.kill(self.pid, signal.SIGCONT)
 
 
 def check_possible(published: dict, recorded: dict, counted: dict) -> None:
