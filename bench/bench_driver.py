@@ -142,7 +142,8 @@ def pwm_zero_trials(node, ex, control: str, trials: int) -> list[float]:
 
     client = node.create_client(SetMode, topics.SET_MODE)
     pub = node.create_publisher(Float64MultiArray, topics.PWM_COMMAND, to_rclpy(COMMAND_QOS))
-    res = spin_call(ex, client, SetMode.Request(mode=SetMode.Request.MODE_PWM), READY_TIMEOUT_S)
+    res = spin_call(ex, client, SetMode.Request(mode=SetMode.Request.MODE_PWM), READY_TIMEOUT_S,
+                    idempotent=False)  # once: a late duplicate would zero the PWM mid-trial
     if not res.success:
         fail(f"set_mode PWM refused: {res.message}")
     out = []

@@ -246,7 +246,8 @@ def node_rate(seconds: float, params: list[str], position: bool,
             fail("the sim did not publish /diagnostics within 30 s")
         if position:
             client = node.create_client(SetMode, topics.SET_MODE)
-            res = spin_call(ex, client, SetMode.Request(mode=SetMode.Request.MODE_POSITION), 30.0)
+            res = spin_call(ex, client, SetMode.Request(mode=SetMode.Request.MODE_POSITION), 30.0,
+                            idempotent=False)
             if not res.success:
                 fail(f"set_mode POSITION refused: {res.message}")
         t_end = time.perf_counter() + 1.0  # warm-up
