@@ -227,8 +227,10 @@ def spin_until(executor: Any, predicate: Callable[[], bool], timeout_s: float, w
 def spin_call(executor: Any, client: Any, request: Any, timeout_s: float, what: str = "", *,
               idempotent: bool = True) -> Any:
     """A ``ServiceCall`` answered while spinning ``executor`` in this thread (no background
-    executor); ServiceCallError when no answer came within ``timeout_s``.  ``idempotent=False``
-    for a request that must not run twice (start an episode)."""
+    executor), sent once the service is discovered; TimeoutError when it is not, and
+    ServiceCallError when no answer came, within ``timeout_s``.  ``idempotent=False`` for a
+    request that must not run twice (start an episode)."""
+    spin_until(executor, client.service_is_ready, timeout_s, what or f"service {client.srv_name}")
     call = ServiceCall(client, request, timeout_s=timeout_s, what=what, idempotent=idempotent)
     answer: list[Any] = []
 
