@@ -265,6 +265,7 @@ def run_node(node_factory: Callable[[], N], args: Sequence[str] | None = None, *
     spin: Any = None
     spinner: threading.Thread | None = None
     failed: list[BaseException] = []
+    job_done = threading.Event()
     code = 0
     try:
         try:
@@ -277,30 +278,35 @@ def run_node(node_factory: Callable[[], N], args: Sequence[str] | None = None, *
         if job is None:
             spin.spin()
         else:
-            spinner = threading.Thread(target=_spin_in_background, args=(spin, failed),
+            spinner = threading.Thread(target=_spin_in_background, args=(spin, failed, job_done),
                                        name="executor", daemon=True)
             spinner.start()
             code = INTERRUPTED
             code = job(node)
+            job_done.set()
     except (KeyboardInterrupt, ExternalShutdownException):
         if failed:  # a callback raised: the job was interrupted so that it does not wait forever
             rclpy.logging.get_logger("hiro").fatal(
                 f"a callback failed: {type(failed[0]).__name__}: {failed[0]}")
             code = 1
     finally:
+        job_done.set()  # from here on, the background executor ends quietly
         if spin is not None:
             spin.shutdown(timeout_sec=1.0)
+        if spinner is not None:
+            spinner.join(timeout=5.0)  # before the node goes: it may still be in a callback
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        if spinner is not None:
-            spinner.join(timeout=2.0)
     return code
 
 
-def _spin_in_background(executor: Any, failed: list[BaseException]) -> None:
-    """A job's executor: ends quietly when the context shuts down; when a callback raises, the
-    error goes to ``failed`` (printed with its traceback) and the main thread is interrupted."""
+def _spin_in_background(executor: Any, failed: list[BaseException], job_done: threading.Event
+                        ) -> None:
+    """A job's executor: ends quietly when the context shuts down or the job is over; when a
+    callback raises while the job runs, the error goes to ``failed`` (printed with its
+    traceback) and the main thread is interrupted, so the job does not wait forever.  (After
+    the job, an interrupt would reach the interpreter's exit and end the process by SIGINT.)"""
     from rclpy.executors import ExternalShutdownException
 
     try:
@@ -308,6 +314,8 @@ def _spin_in_background(executor: Any, failed: list[BaseException]) -> None:
     except ExternalShutdownException:
         pass
     except Exception as err:  # noqa: BLE001 - handed to the main thread
+        if job_done.is_set():
+            return
         traceback.print_exc()
         failed.append(err)
         _thread.interrupt_main()
