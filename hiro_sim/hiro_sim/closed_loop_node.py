@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from hiro_bc.checkpoint import load_model
 from hiro_bc.errors import BcError
 from hiro_msgs_py.conversions import joint_step_to_array
 from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
@@ -90,6 +91,7 @@ class ClosedLoopConfig:
             raise BcError("checkpoint is required: -p checkpoint:=RUN/best.pt")
         if not Path(self.checkpoint).expanduser().is_file():
             raise BcError(f"checkpoint {self.checkpoint!r} is not a file")
+        load_model(Path(self.checkpoint).expanduser())  # refuse it now, not once the sim is up
         unknown = [t for t in self.tasks if t not in BC_TASKS]
         if not self.tasks or unknown:
             raise BcError(f"tasks must be a non-empty list of {list(BC_TASKS)}, got {list(self.tasks)}")
