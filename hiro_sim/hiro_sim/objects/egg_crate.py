@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
+from hiro_msgs_py.validation import require_positive
 
 from hiro_sim.errors import TaskError
 from hiro_sim.mjcf import AttrValue, sub
@@ -39,8 +40,8 @@ class EggCrate(FreeObject):
     lip: float = 0.0
 
     def __post_init__(self) -> None:
-        if not all(math.isfinite(v) and v > 0 for v in dataclasses.astuple(self)[:5]):
-            raise TaskError(f"egg-crate sizes must be finite and > 0, got {self}")
+        for f in dataclasses.fields(self)[:5]:
+            require_positive(f"egg-crate {f.name}", getattr(self, f.name), TaskError)
         if not (math.isfinite(self.lip) and 0.0 <= self.lip < self.length):
             raise TaskError(f"egg-crate lip must be in [0, length), got {self}")
         for name, size in (("length - lip", self.length - self.lip), ("height", self.height)):

@@ -16,6 +16,7 @@ from typing import Final
 import numpy as np
 from hiro_msgs_py.joints import JOINT_INDEX, JOINT_STEP_RAD, NUM_JOINTS
 from hiro_msgs_py.tasks import CAMERA_RATE_HZ
+from hiro_msgs_py.validation import require_positive
 
 from hiro_sim.errors import SimConfigError, TaskError
 from hiro_sim.objects import ObjectSpec
@@ -142,9 +143,8 @@ class TaskSpec:
         if not (math.isfinite(self.start_height) and self.start_height >= 0):
             raise TaskError(f"task {self.name}: start_height must be finite and >= 0, got "
                             f"{self.start_height}")
-        if self.close_s is not None and not (math.isfinite(self.close_s) and self.close_s > 0):
-            raise TaskError(f"task {self.name}: close_s must be finite and > 0, got "
-                            f"{self.close_s}")
+        if self.close_s is not None:
+            require_positive(f"task {self.name}: close_s", self.close_s, TaskError)
 
 
 __all__ = ["OPEN_PRESHAPE", "POLICY_FULL_CURL_S", "RailTiming", "Sweep", "Synergy", "TaskSpec",
