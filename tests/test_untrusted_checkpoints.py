@@ -20,14 +20,9 @@ pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
 
 def closed_loop_executable() -> tuple[str, str]:
-    """``closed_loop`` is being moved from hiro_bc to hiro_sim: whichever package installs it."""
-    for package in ("hiro_sim", "hiro_bc"):
-        try:
-            launch.executable_path(package, "closed_loop")
-        except launch.LaunchError:
-            continue
-        return package, "closed_loop"
-    raise AssertionError("no package installs a closed_loop executable")
+    """``ros2 run hiro_sim closed_loop`` (the simulator's evaluation runner)."""
+    launch.executable_path("hiro_sim", "closed_loop")  # LaunchError when it is not installed
+    return "hiro_sim", "closed_loop"
 
 
 @pytest.fixture(scope="module")

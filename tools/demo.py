@@ -8,7 +8,7 @@ user would with `ros2 run` (resolved through the ament index by hiro_msgs_py.lau
   3. `hiro_sim wearer`        the virtual wearer demonstrates each paper task in TEACH mode
   4. `hiro_teach episodes`    what was recorded
   5. `hiro_bc train`          the behaviour-cloning CNN (reduced schedule; --full-schedule = paper)
-  6. `hiro_bc policy` + `hiro_bc closed_loop`  the policy drives the simulated hand; the
+  6. `hiro_bc policy` + `hiro_sim closed_loop`  the policy drives the simulated hand; the
                               simulator's success detector scores each episode, and the same
                               episodes are scored with a policy that never steps (baseline)
 
@@ -21,12 +21,12 @@ on a ROS_DOMAIN_ID of its own.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -47,18 +47,6 @@ PAPER_EPOCHS, PAPER_STEPS = 45, 45
 
 class DemoError(RuntimeError):
     """A demo step failed; the message says which and why."""
-
-
-def stop_group(popen: subprocess.Popen[bytes]) -> None:
-    """Stop a foreground step's process group (it may have left children)."""
-    for sig in (signal.SIGINT, signal.SIGKILL):
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.killpg(popen.pid, sig)
-        try:
-            popen.wait(5.0)
-            return
-        except subprocess.TimeoutExpired:
-            continue
 
 
 class Demo:
@@ -102,6 +90,10 @@ class Demo:
         # into one line per update; passed through as they are, a terminal redraws them in place
         with subprocess.Popen([str(path), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                               stdin=subprocess.DEVNULL, env=env, start_new_session=True) as popen:
+            # A step that hangs silently is stopped at its deadline too (the loop below only
+            # runs when the step prints).
+            overdue = threading.Timer(timeout, launch.stop_process, (popen, signal.SIGINT, 5.0))
+            overdue.start()
             deadline = time.monotonic() + timeout
             try:
                 assert popen.stdout is not None
@@ -116,7 +108,10 @@ class Demo:
                         raise DemoError(f"{package} {exe} took longer than {timeout:.0f} s")
                 popen.wait()
             finally:
-                stop_group(popen)
+                overdue.cancel()
+                launch.stop_process(popen, timeout=5.0)
+        if time.monotonic() > deadline:
+            raise DemoError(f"{package} {exe} took longer than {timeout:.0f} s")
         if popen.returncode != 0:
             raise DemoError(f"{package} {exe} failed with exit code {popen.returncode}")
 
@@ -178,7 +173,7 @@ class Demo:
         self.step("deploy: the policy drives the simulated hand from its camera")
         eval_dir = self.out / "evaluation"
         sim = self.start("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=realtime"], ready=r"sim ready")
-        self.run("hiro_bc", "closed_loop", [
+        self.run("hiro_sim", "closed_loop", [
             "--ros-args", "-p", f"checkpoint:={checkpoint}", "-p", f"tasks:=[{','.join(tasks)}]",
             "-p", f"episodes_per_task:={a.eval_episodes}", "-p", f"seed:={a.seed + 1000}",
             "-p", f"output_dir:={eval_dir}", "-p", "baseline:=true"],

@@ -1,7 +1,8 @@
 # Parameter defaults of the `wearer` node (hiro_sim.wearer_node.WearerNodeConfig validates them).
-# The node runs on simulated time (use_sim_time is set to true unless given on the command line).
+# The node runs on simulated time (override with -p use_sim_time:=false).
 wearer:
   ros__parameters:
+    use_sim_time: true             # the wearer's timing follows the simulator's /clock
     # tasks: the default is hiro_msgs_py.tasks.BC_TASKS (the paper's five, in its order);
     #        override with any of hiro_sim.tasks.TASKS, e.g. -p "tasks:=[cup, faucet]"
     episodes_per_task: 3
