@@ -16,6 +16,7 @@ throttled warning.  The node keeps serving either way.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -34,7 +35,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from hiro_interfaces.srv import ForwardKinematics, InverseKinematics
 from hiro_kinematics.errors import TargetError
-from hiro_kinematics.fk import forward_kinematics, link_frames
+from hiro_kinematics.fk import clamp_measured, forward_kinematics, link_frames
 from hiro_kinematics.hand_model import HandModel, load_hand_model
 from hiro_kinematics.ik import IKOptions, solve_hand_ik
 from hiro_kinematics.transforms import quaternion_from_rotation_rows
@@ -55,9 +56,14 @@ class FkServerConfig:
     ik_max_iterations: int = 200
     ik_damping: float = 1e-3
     marker_radius: float = 0.006
+    measured_limit_margin_deg: float = 1.0
 
     def __post_init__(self) -> None:
         require_positive("marker_radius", self.marker_radius)
+        if not (math.isfinite(self.measured_limit_margin_deg) and self.measured_limit_margin_deg >= 0.0):
+            raise ValueError(
+                f"measured_limit_margin_deg must be a finite angle >= 0, got {self.measured_limit_margin_deg}"
+            )
         self.ik_options()  # validates the IK settings with their own messages
 
     def ik_options(self) -> IKOptions:
@@ -152,6 +158,8 @@ class FkServer(Node):
     def _on_joint_state(self, msg: JointState) -> None:
         try:
             q = joint_positions(msg)
+            if self.config.check_limits:  # a joint resting on its end stop reads a hair beyond it
+                q = clamp_measured(self.hand, q, math.radians(self.config.measured_limit_margin_deg))
             poses = forward_kinematics(self.hand, q, check_limits=self.config.check_limits)
             frames = link_frames(self.hand, q, check_limits=False)
         except (HiroError, ValueError) as err:

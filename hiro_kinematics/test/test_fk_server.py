@@ -167,6 +167,29 @@ def test_installed_fk_server_services_and_topics(hand, rng, start_exe, ros_node,
     assert len(spheres) == 5 and spheres[2].header.stamp.sec == 42
     assert spheres[2].pose.position.x == pytest.approx(tips[2][0], abs=1e-12)
 
+    # a measured joint resting a hair beyond its end stop (sensor noise) is a state at the
+    # limit; one further out than measured_limit_margin_deg is still dropped
+    pip = JOINT_NAMES.index("little_pip")
+    at_stop = np.array(hand.home, dtype=np.float64)
+    at_stop[pip] = hand.lower_limits[pip]
+    near, far = at_stop.copy(), at_stop.copy()
+    near[pip] -= math.radians(0.073)
+    far[pip] -= math.radians(5.0)
+    near_state, far_state = arrays_to_joint_state(near), arrays_to_joint_state(far)
+    near_state.header.stamp.sec, far_state.header.stamp.sec = 43, 44
+
+    def answered_near() -> bool:
+        pub.publish(far_state)  # same publisher, reliable: taken before the near state
+        pub.publish(near_state)
+        ros_node.spin_for(0.1)
+        return any(m.header.stamp.sec == 43 for m in poses)
+
+    assert ros_node.spin_until(answered_near, timeout=15.0)
+    assert not any(m.header.stamp.sec == 44 for m in poses)
+    near_msg = next(m for m in poses if m.header.stamp.sec == 43)
+    got = np.array([[p.position.x, p.position.y, p.position.z] for p in near_msg.poses])
+    np.testing.assert_allclose(got, forward_kinematics(hand, at_stop).positions, atol=1e-12)
+
 
 @pytest.mark.e2e
 def test_fk_server_uses_the_hand_description_parameter(tmp_path, start_exe, ros_node) -> None:
