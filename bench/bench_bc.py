@@ -30,20 +30,21 @@ import time
 from pathlib import Path
 
 from bench_report import BenchReport, Figure
+
 from hiro_msgs_py.ros_isolation import isolate
 
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+
+from hiro_bc import checkpoint, synthetic  # noqa: E402
 from hiro_bc.dataset import build_dataset, select_episodes  # noqa: E402
 from hiro_bc.labels import LabelRule  # noqa: E402
 from hiro_bc.model import ModelConfig, build_model, loss_function  # noqa: E402
 from hiro_bc.policy_core import BcPolicy  # noqa: E402
 from hiro_bc.training import TrainConfig, draw_batch, train, train_step  # noqa: E402
 from hiro_msgs_py.launch import stop_process  # noqa: E402
-
-from hiro_bc import checkpoint, synthetic  # noqa: E402
 
 BUSY = """
 import os, numpy as np
@@ -83,8 +84,13 @@ class Load:
 
 def busy_process(core: int) -> Load:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    popen = subprocess.Popen([sys.executable, "-c", BUSY % core], env=env, start_new_session=True,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    popen = subprocess.Popen(
+        [sys.executable, "-c", BUSY % core],
+        env=env,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     return Load("busy numpy loop (stand-in)", popen)
 
 
@@ -110,9 +116,14 @@ def sim_process(core: int, log: Path) -> Load:
     """The real ``hiro_sim sim`` node, realtime, camera at 15 Hz, pinned to ``core``."""
     from hiro_msgs_py import launch
 
-    proc = launch.start("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=realtime",
-                                            "-p", "task:=cup", "-p", "camera_rate_hz:=15.0"],
-                        log_path=log, ready=r"sim ready", timeout=120.0)
+    proc = launch.start(
+        "hiro_sim",
+        "sim",
+        ["--ros-args", "-p", "time_mode:=realtime", "-p", "task:=cup", "-p", "camera_rate_hz:=15.0"],
+        log_path=log,
+        ready=r"sim ready",
+        timeout=120.0,
+    )
     time.sleep(1.0)  # let its threads start before pinning them
     threads = pin_group(proc.popen.pid, core)
     load = Load(f"hiro_sim sim (realtime, camera 15 Hz, {threads} threads)", proc.popen, proc.stop)
@@ -188,10 +199,14 @@ def main() -> int:
     ap.add_argument("--threads", type=int, default=1, help="torch threads for inference")
     ap.add_argument("--train-threads", type=int, default=2, help="torch threads for training")
     sim = ap.add_mutually_exclusive_group()
-    sim.add_argument("--with-sim", dest="with_sim", action="store_true", default=None,
-                     help="load the other core with the real hiro_sim sim node (default when installed)")
-    sim.add_argument("--no-sim", dest="with_sim", action="store_false",
-                     help="load it with a busy numpy loop instead")
+    sim.add_argument(
+        "--with-sim",
+        dest="with_sim",
+        action="store_true",
+        default=None,
+        help="load the other core with the real hiro_sim sim node (default when installed)",
+    )
+    sim.add_argument("--no-sim", dest="with_sim", action="store_false", help="load it with a busy numpy loop instead")
     args = ap.parse_args()
     if args.with_sim is None:
         args.with_sim = sim_installed()
@@ -199,17 +214,19 @@ def main() -> int:
     steps = 4 if args.quick else 8
     batch = 75
     cores = os.cpu_count() or 1
-    print(f"hiro_bc bench: torch {torch.__version__}, {cores} cores, "
-          f"inference threads {args.threads}, training threads {args.train_threads}, batch {batch}, "
-          f"load average at start {os.getloadavg()[0]:.1f} (other users' processes share the cores)")
+    print(
+        f"hiro_bc bench: torch {torch.__version__}, {cores} cores, "
+        f"inference threads {args.threads}, training threads {args.train_threads}, batch {batch}, "
+        f"load average at start {os.getloadavg()[0]:.1f} (other users' processes share the cores)"
+    )
 
     with tempfile.TemporaryDirectory(prefix="bench_bc_") as tmp:
         tmpdir = Path(tmp)
         torch.manual_seed(0)
         model_cfg = ModelConfig()
         ckpt = checkpoint.save_checkpoint(
-            tmpdir / "bench.pt", build_model(model_cfg),
-            checkpoint.make_meta(model_cfg, LabelRule(), "bench", epoch=0))
+            tmpdir / "bench.pt", build_model(model_cfg), checkpoint.make_meta(model_cfg, LabelRule(), "bench", epoch=0)
+        )
         policy = BcPolicy(ckpt, threads=args.threads)
 
         # 1. latency: this process on core 0, the simulator (or the busy stand-in) on the last core
@@ -230,19 +247,27 @@ def main() -> int:
         pre_busy, loaded = busy_rows[:, 0], busy_rows[:, 1]
         p = lambda a, q: float(np.percentile(a, q))  # noqa: E731
         pinned = f"pinned to core 0, load on core {other}" if can_pin else "not pinned"
-        print(f"\n1. preprocessing + inference latency at 160x320 (BcPolicy.infer, ms; "
-              f"{len(idle)} + {len(loaded)} frames, {pinned})")
+        print(
+            f"\n1. preprocessing + inference latency at 160x320 (BcPolicy.infer, ms; "
+            f"{len(idle)} + {len(loaded)} frames, {pinned})"
+        )
         print(f"   load: {load.name}")
         print(f"   {'condition':<34}{'p50':>8}{'p99':>8}{'max':>8}{'prep p50':>10}")
         what = "simulator" if args.with_sim else "busy loop"
-        print(f"   {what + ' stopped (baseline)':<34}{p(idle, 50):>8.2f}{p(idle, 99):>8.2f}"
-              f"{idle.max():>8.2f}{p(pre_idle, 50):>10.2f}")
-        print(f"   {what + ' running on other core':<34}{p(loaded, 50):>8.2f}{p(loaded, 99):>8.2f}"
-              f"{loaded.max():>8.2f}{p(pre_busy, 50):>10.2f}")
-        print(f"   loaded/baseline ratio: p50 {p(loaded, 50) / p(idle, 50):.2f}x, "
-              f"p99 {p(loaded, 99) / p(idle, 99):.2f}x; "
-              f"goal p99 <= 11 ms with the {what}: {'met' if p(loaded, 99) <= 11.0 else 'NOT met'} "
-              f"(p99 = {p(loaded, 99) / 11.0:.2f} of the budget)")
+        print(
+            f"   {what + ' stopped (baseline)':<34}{p(idle, 50):>8.2f}{p(idle, 99):>8.2f}"
+            f"{idle.max():>8.2f}{p(pre_idle, 50):>10.2f}"
+        )
+        print(
+            f"   {what + ' running on other core':<34}{p(loaded, 50):>8.2f}{p(loaded, 99):>8.2f}"
+            f"{loaded.max():>8.2f}{p(pre_busy, 50):>10.2f}"
+        )
+        print(
+            f"   loaded/baseline ratio: p50 {p(loaded, 50) / p(idle, 50):.2f}x, "
+            f"p99 {p(loaded, 99) / p(idle, 99):.2f}x; "
+            f"goal p99 <= 11 ms with the {what}: {'met' if p(loaded, 99) <= 11.0 else 'NOT met'} "
+            f"(p99 = {p(loaded, 99) / 11.0:.2f} of the budget)"
+        )
 
         # 2. training throughput: real pipeline vs synthetic in-memory loop
         torch.set_num_threads(args.train_threads)
@@ -251,35 +276,76 @@ def main() -> int:
         data = build_dataset(select_episodes([rec]), LabelRule(), tmpdir / "cache")
         cfg = TrainConfig(batch_size=batch, threads=args.train_threads, val_fraction=0.0)
         real, base, load_s = throughput_interleaved(data, model_cfg, cfg, steps)
-        print(f"\n2. training throughput (pilotnet, batch {batch}, {args.train_threads} threads, "
-              f"{steps} alternated steps each, medians)")
+        print(
+            f"\n2. training throughput (pilotnet, batch {batch}, {args.train_threads} threads, "
+            f"{steps} alternated steps each, medians)"
+        )
         print(f"   synthetic in-memory loop (baseline): {base:.1f} samples/s")
-        print(f"   real pipeline (cached frames from bags -> augment -> preprocess -> step): "
-              f"{real:.1f} samples/s (batch preparation {load_s * 1e3:.0f} ms)")
+        print(
+            f"   real pipeline (cached frames from bags -> augment -> preprocess -> step): "
+            f"{real:.1f} samples/s (batch preparation {load_s * 1e3:.0f} ms)"
+        )
         print(f"   ratio {real / base:.2f} (goal >= 0.80: {'met' if real / base >= 0.8 else 'NOT met'})")
         # and the whole train() run, as the executable does it (noisier: not alternated)
         keys = [e["key"] for e in data.episodes]
-        full = train(data, keys, [], model_cfg,
-                     TrainConfig(epochs=1, steps_per_epoch=max(2, steps // 2), batch_size=batch,
-                                 threads=args.train_threads, val_fraction=0.0),
-                     tmpdir / "run", progress=False, log=lambda _: None)
-        print(f"   training.train() epoch, end to end: {full.history[-1].samples_per_s:.1f} samples/s "
-              f"({full.history[-1].samples_per_s / base:.2f} of the baseline)")
+        full = train(
+            data,
+            keys,
+            [],
+            model_cfg,
+            TrainConfig(
+                epochs=1,
+                steps_per_epoch=max(2, steps // 2),
+                batch_size=batch,
+                threads=args.train_threads,
+                val_fraction=0.0,
+            ),
+            tmpdir / "run",
+            progress=False,
+            log=lambda _: None,
+        )
+        print(
+            f"   training.train() epoch, end to end: {full.history[-1].samples_per_s:.1f} samples/s "
+            f"({full.history[-1].samples_per_s / base:.2f} of the baseline)"
+        )
     print(f"\nload average at end {os.getloadavg()[0]:.1f}")
 
     command = "python bench/bench_bc.py" + (" --quick" if args.quick else "") + ("" if args.with_sim else " --no-sim")
     report = BenchReport("bench_bc", command, quick=args.quick)
-    report.add(Figure(f"inference latency p99 (preprocessing + network), {what} on the other core",
-                      p(loaded, 99), "ms", "<= 11", bool(p(loaded, 99) <= 11.0), f"p99 with the {what} stopped (ms)",
-                      p(idle, 99),
-                      f"p50 {p(loaded, 50):.2f} ms; {len(loaded)} frames; inference threads {args.threads}"))
-    report.add(Figure("training throughput, real pipeline / synthetic in-memory loop", float(real / base), "ratio",
-                      ">= 0.80", bool(real / base >= 0.8), "synthetic in-memory loop (samples/s)", float(base),
-                      f"real {real:.1f} samples/s; batch {batch}; {args.train_threads} threads"))
-    report.add(Figure("training.train() epoch, end to end / synthetic loop",
-                      float(full.history[-1].samples_per_s / base), "ratio",
-                      baseline="synthetic in-memory loop (samples/s)", baseline_value=float(base),
-                      note=f"{full.history[-1].samples_per_s:.1f} samples/s"))
+    report.add(
+        Figure(
+            f"inference latency p99 (preprocessing + network), {what} on the other core",
+            p(loaded, 99),
+            "ms",
+            "<= 11",
+            bool(p(loaded, 99) <= 11.0),
+            f"p99 with the {what} stopped (ms)",
+            p(idle, 99),
+            f"p50 {p(loaded, 50):.2f} ms; {len(loaded)} frames; inference threads {args.threads}",
+        )
+    )
+    report.add(
+        Figure(
+            "training throughput, real pipeline / synthetic in-memory loop",
+            float(real / base),
+            "ratio",
+            ">= 0.80",
+            bool(real / base >= 0.8),
+            "synthetic in-memory loop (samples/s)",
+            float(base),
+            f"real {real:.1f} samples/s; batch {batch}; {args.train_threads} threads",
+        )
+    )
+    report.add(
+        Figure(
+            "training.train() epoch, end to end / synthetic loop",
+            float(full.history[-1].samples_per_s / base),
+            "ratio",
+            baseline="synthetic in-memory loop (samples/s)",
+            baseline_value=float(base),
+            note=f"{full.history[-1].samples_per_s:.1f} samples/s",
+        )
+    )
     report.write()
     return 0
 

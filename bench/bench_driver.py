@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 from bench_report import BenchReport, Figure
+
 from hiro_msgs_py.ros_isolation import isolate
 
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
@@ -37,6 +38,7 @@ os.environ.pop("ROS_STATIC_PEERS", None)
 
 import numpy as np  # noqa: E402
 from bench_report import fail  # noqa: E402
+
 from hiro_msgs_py.launch import stop_process  # noqa: E402
 from hiro_msgs_py.node_utils import spin_call, spin_until  # noqa: E402
 
@@ -76,9 +78,13 @@ def cpu_seconds(pid: int) -> float:
 
 def start_emulator(tmp: Path, tag: str, *extra: str) -> tuple[subprocess.Popen, str, str]:
     link, control = str(tmp / f"mcu_{tag}"), str(tmp / f"mcu_{tag}.sock")
-    p = subprocess.Popen([exe("hiro_driver", "mcu_emulator"), "--link", link, "--control",
-                          control, *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                         start_new_session=True, text=True)
+    p = subprocess.Popen(
+        [exe("hiro_driver", "mcu_emulator"), "--link", link, "--control", control, *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+        text=True,
+    )
     seen = []
     for line in p.stdout:  # type: ignore[union-attr]
         seen.append(line)
@@ -92,19 +98,18 @@ def stop(p: subprocess.Popen) -> None:
     stop_process(p)
 
 
-def link_run(link_path: str, seconds: float, send_hz: float, priority: int = 0
-             ) -> tuple[float, np.ndarray]:
+def link_run(link_path: str, seconds: float, send_hz: float, priority: int = 0) -> tuple[float, np.ndarray]:
     """Host link only (no ROS): state frames/s parsed, and round trips of PWM frames."""
+    from hiro_driver import protocol as proto
     from hiro_driver.calibration import Calibration, default_calibration_path
     from hiro_driver.driver_node import SWITCH_INTERVAL_S
     from hiro_driver.link import BoardLink, LinkConfig
     from hiro_driver.transport import SerialTransport
 
-    from hiro_driver import protocol as proto
-
     sys.setswitchinterval(SWITCH_INTERVAL_S)  # as the driver node runs its link
-    link = BoardLink(SerialTransport(link_path), Calibration.load(default_calibration_path()),
-                     LinkConfig(thread_priority=priority))
+    link = BoardLink(
+        SerialTransport(link_path), Calibration.load(default_calibration_path()), LinkConfig(thread_priority=priority)
+    )
     link.start()
     deadline = time.monotonic() + READY_TIMEOUT_S
     while not link.connected:
@@ -134,17 +139,18 @@ def pwm_zero_trials(node, ex, control: str, trials: int) -> list[float]:
     """PWM mode; stream 0.3 duties at 50 Hz, stop, and time (CLOCK_MONOTONIC, shared with the
     emulator) from the last pwm_command published to the board's first zero PWM after which it
     stays zero."""
-    from hiro_driver.emulator import request
-    from hiro_msgs_py.qos import COMMAND_QOS, to_rclpy
     from std_msgs.msg import Float64MultiArray
 
+    from hiro_driver.emulator import request
     from hiro_interfaces.srv import SetMode
     from hiro_msgs_py import topics
+    from hiro_msgs_py.qos import COMMAND_QOS, to_rclpy
 
     client = node.create_client(SetMode, topics.SET_MODE)
     pub = node.create_publisher(Float64MultiArray, topics.PWM_COMMAND, to_rclpy(COMMAND_QOS))
-    res = spin_call(ex, client, SetMode.Request(mode=SetMode.Request.MODE_PWM), READY_TIMEOUT_S,
-                    idempotent=False)  # once: a late duplicate would zero the PWM mid-trial
+    res = spin_call(
+        ex, client, SetMode.Request(mode=SetMode.Request.MODE_PWM), READY_TIMEOUT_S, idempotent=False
+    )  # once: a late duplicate would zero the PWM mid-trial
     if not res.success:
         fail(f"set_mode PWM refused: {res.message}")
     out = []
@@ -165,11 +171,14 @@ def pwm_zero_trials(node, ex, control: str, trials: int) -> list[float]:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="10 s joint_states window, shorter runs")
-    ap.add_argument("--rt-priority", type=int, default=0,
-                    help="run emulator, host link and driver threads with SCHED_FIFO priority N")
+    ap.add_argument(
+        "--rt-priority",
+        type=int,
+        default=0,
+        help="run emulator, host link and driver threads with SCHED_FIFO priority N",
+    )
     args = ap.parse_args()
     window = 10.0 if args.quick else 60.0
     link_s = 3.0 if args.quick else 10.0
@@ -179,10 +188,12 @@ def main() -> int:
     baud = proto.DEFAULT_BAUD
     limit = proto.wire_limit_frames_per_s(baud)
     tmp = Path(tempfile.mkdtemp(prefix="bench_driver_"))
-    print(f"bench_driver: {baud} baud, STATE frame {proto.STATE_FRAME_LEN} bytes, wire limit "
-          f"{limit:.0f} frames/s; ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}; load average "
-          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; SCHED_FIFO priority "
-          f"{args.rt_priority or 'off'}")
+    print(
+        f"bench_driver: {baud} baud, STATE frame {proto.STATE_FRAME_LEN} bytes, wire limit "
+        f"{limit:.0f} frames/s; ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}; load average "
+        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; SCHED_FIFO priority "
+        f"{args.rt_priority or 'off'}"
+    )
 
     # 1 + 2a: wire-paced stream
     rt_args = ["--rt-priority", str(args.rt_priority)]
@@ -191,40 +202,55 @@ def main() -> int:
         rate, rt = link_run(link_path, link_s, 400.0, args.rt_priority)
     finally:
         stop(emu)
-    print(f"[1] STATE frames parsed      {rate:8.0f} /s  = {rate / limit * 100:5.1f} % of the "
-          f"wire limit {limit:.0f} /s   (goal >= 90 %)")
+    print(
+        f"[1] STATE frames parsed      {rate:8.0f} /s  = {rate / limit * 100:5.1f} % of the "
+        f"wire limit {limit:.0f} /s   (goal >= 90 %)"
+    )
     p50, p99 = np.percentile(rt, [50, 99]) * 1e3
     per = 1e3 / limit
-    print(f"[2] round trip, wire-paced   p50 {p50:.2f} ms  p99 {p99:.2f} ms  "
-          f"(= {p99 / per:.1f} x the {per:.2f} ms state period; goal p99 <= 3.5 ms; n={rt.size})")
+    print(
+        f"[2] round trip, wire-paced   p50 {p50:.2f} ms  p99 {p99:.2f} ms  "
+        f"(= {p99 / per:.1f} x the {per:.2f} ms state period; goal p99 <= 3.5 ms; n={rt.size})"
+    )
 
     # 2b + 3 + 4 + 5: the driver node against the default 1 kHz emulator
     emu, link_path, control = start_emulator(tmp, "node", *rt_args)
-    driver = subprocess.Popen([exe("hiro_driver", "driver"), "--ros-args", "-p",
-                               f"port:={link_path}", "-p", "diagnostics_rate_hz:=2.0",
-                               "-p", f"thread_priority:={args.rt_priority}"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                              start_new_session=True)
+    driver = subprocess.Popen(
+        [
+            exe("hiro_driver", "driver"),
+            "--ros-args",
+            "-p",
+            f"port:={link_path}",
+            "-p",
+            "diagnostics_rate_hz:=2.0",
+            "-p",
+            f"thread_priority:={args.rt_priority}",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from hiro_msgs_py.qos import DIAGNOSTICS_QOS, STATE_QOS, to_rclpy
         from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import JointState
 
         from hiro_msgs_py import topics
+        from hiro_msgs_py.qos import DIAGNOSTICS_QOS, STATE_QOS, to_rclpy
 
         rclpy.init()
         node = rclpy.create_node("bench_driver")
         stamps: list[float] = []
         diags: list[dict[str, str]] = []
-        node.create_subscription(JointState, topics.JOINT_STATES,
-                                 lambda m: stamps.append(time.monotonic()), to_rclpy(STATE_QOS))
+        node.create_subscription(
+            JointState, topics.JOINT_STATES, lambda m: stamps.append(time.monotonic()), to_rclpy(STATE_QOS)
+        )
+
         def on_diagnostics(m: DiagnosticArray) -> None:
             diags.extend({kv.key: kv.value for kv in s.values} for s in m.status)
 
-        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics,
-                                 to_rclpy(DIAGNOSTICS_QOS))
+        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics, to_rclpy(DIAGNOSTICS_QOS))
         ex = SingleThreadedExecutor()
         ex.add_node(node)
         deadline = time.monotonic() + 30
@@ -232,9 +258,11 @@ def main() -> int:
             ex.spin_once(timeout_sec=0.05)
         if len(stamps) < 200:
             fail(f"the driver published {len(stamps)} joint_states in 30 s (200 needed to start)")
-        bare = subprocess.Popen([sys.executable, "-c", BARE_LOOP, "400", str(window),
-                                 str(args.rt_priority)],
-                                stdout=subprocess.PIPE, text=True)
+        bare = subprocess.Popen(
+            [sys.executable, "-c", BARE_LOOP, "400", str(window), str(args.rt_priority)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
         n_diag = len(diags)
         spin_until(ex, lambda: len(diags) > n_diag, READY_TIMEOUT_S, "the driver's /diagnostics")
         pub0, tpub0 = int(diags[-1]["joint_states_published"]), time.monotonic()
@@ -259,46 +287,121 @@ def main() -> int:
     finally:
         stop(driver)
         stop(emu)
-    print(f"[2] round trip, 1 kHz stream p50 {float(d['latency_p50_ms']):.2f} ms  p99 "
-          f"{float(d['latency_p99_ms']):.2f} ms  (driver's own, last 4000 commands; "
-          f"state period 1.00 ms)")
-    print(f"[3] joint_states received    {n / elapsed:8.1f} /s over {elapsed:.0f} s = "
-          f"{n / elapsed / 200.0 * 100:5.1f} % of the configured 200 Hz   (goal >= 99 %)")
-    print(f"    joint_states published   {published:8.1f} /s = {published / 2.0:5.1f} % "
-          f"(the driver's own count; diagnostics are 2 Hz, so +-0.5 s of window)")
+    print(
+        f"[2] round trip, 1 kHz stream p50 {float(d['latency_p50_ms']):.2f} ms  p99 "
+        f"{float(d['latency_p99_ms']):.2f} ms  (driver's own, last 4000 commands; "
+        f"state period 1.00 ms)"
+    )
+    print(
+        f"[3] joint_states received    {n / elapsed:8.1f} /s over {elapsed:.0f} s = "
+        f"{n / elapsed / 200.0 * 100:5.1f} % of the configured 200 Hz   (goal >= 99 %)"
+    )
+    print(
+        f"    joint_states published   {published:8.1f} /s = {published / 2.0:5.1f} % "
+        f"(the driver's own count; diagnostics are 2 Hz, so +-0.5 s of window)"
+    )
     jit = float(d["control_jitter_p99_ms"])
-    print(f"[4] control jitter p99       driver {jit:.3f} ms, bare sleep loop {bare_p99:.3f} ms "
-          f"= {jit / bare_p99:.2f} x   (400 Hz, goal <= 2 x)")
+    print(
+        f"[4] control jitter p99       driver {jit:.3f} ms, bare sleep loop {bare_p99:.3f} ms "
+        f"= {jit / bare_p99:.2f} x   (400 Hz, goal <= 2 x)"
+    )
     zl = np.array(zero_lat) * 1e3
-    print(f"[5] PWM zero after commands stop  median {np.median(zl):.1f} ms, max {zl.max():.1f} ms "
-          f"over {zl.size} trials, {int(np.sum(zl > 100))} over 100 ms "
-          f"(host watchdog 50 ms; goal <= 100 ms)")
-    print(f"[6] CPU                      driver {cpu_d:.1f} %, emulator {cpu_e:.1f} % of one core "
-          f"({os.cpu_count()} cores)")
+    print(
+        f"[5] PWM zero after commands stop  median {np.median(zl):.1f} ms, max {zl.max():.1f} ms "
+        f"over {zl.size} trials, {int(np.sum(zl > 100))} over 100 ms "
+        f"(host watchdog 50 ms; goal <= 100 ms)"
+    )
+    print(
+        f"[6] CPU                      driver {cpu_d:.1f} %, emulator {cpu_e:.1f} % of one core "
+        f"({os.cpu_count()} cores)"
+    )
     print(f"    load average at the end {os.getloadavg()[0]:.1f} (other processes share the cores)")
 
-    report = BenchReport("bench_driver", "python bench/bench_driver.py" + (" --quick" if args.quick else ""),
-                         quick=args.quick)
-    report.add(Figure("STATE frames parsed / wire limit", float(rate / limit), "ratio", ">= 0.90",
-                      bool(rate / limit >= 0.9),
-                      f"wire limit at {baud} baud (frames/s)", limit, f"{rate:.0f} frames/s over {link_s:g} s"))
-    report.add(Figure("round trip p99, wire-paced stream", float(p99), "ms", "<= 3.5", bool(p99 <= 3.5),
-                      "state period at the wire limit (ms)", float(per), f"p50 {p50:.2f} ms, n={rt.size}"))
-    report.add(Figure("round trip p99, 1 kHz stream (driver's own)", float(d["latency_p99_ms"]), "ms",
-                      baseline="state period (ms)", baseline_value=1.0,
-                      note=f"p50 {float(d['latency_p50_ms']):.2f} ms, last 4000 commands"))
+    report = BenchReport(
+        "bench_driver", "python bench/bench_driver.py" + (" --quick" if args.quick else ""), quick=args.quick
+    )
+    report.add(
+        Figure(
+            "STATE frames parsed / wire limit",
+            float(rate / limit),
+            "ratio",
+            ">= 0.90",
+            bool(rate / limit >= 0.9),
+            f"wire limit at {baud} baud (frames/s)",
+            limit,
+            f"{rate:.0f} frames/s over {link_s:g} s",
+        )
+    )
+    report.add(
+        Figure(
+            "round trip p99, wire-paced stream",
+            float(p99),
+            "ms",
+            "<= 3.5",
+            bool(p99 <= 3.5),
+            "state period at the wire limit (ms)",
+            float(per),
+            f"p50 {p50:.2f} ms, n={rt.size}",
+        )
+    )
+    report.add(
+        Figure(
+            "round trip p99, 1 kHz stream (driver's own)",
+            float(d["latency_p99_ms"]),
+            "ms",
+            baseline="state period (ms)",
+            baseline_value=1.0,
+            note=f"p50 {float(d['latency_p50_ms']):.2f} ms, last 4000 commands",
+        )
+    )
     received = n / elapsed
-    report.add(Figure("joint_states received / configured rate", float(received / 200.0), "ratio", ">= 0.99",
-                      bool(received / 200.0 >= 0.99), "configured publish rate (Hz)", 200.0,
-                      f"{received:.1f} /s over {elapsed:.0f} s; the driver's own count {published:.1f} /s"))
-    report.add(Figure("control jitter p99, driver / bare sleep loop", float(jit / bare_p99), "ratio", "<= 2",
-                      bool(jit / bare_p99 <= 2.0), "bare 400 Hz sleep loop p99 (ms), same window", float(bare_p99),
-                      f"driver {jit:.3f} ms"))
-    report.add(Figure("PWM zero after commands stop, max", float(zl.max()), "ms", "<= 100", bool(zl.max() <= 100),
-                      "host watchdog (ms)", 50.0, f"median {np.median(zl):.1f} ms over {zl.size} trials")
-               if np.isfinite(zl.max()) else
-               Figure("PWM zero after commands stop, trials over 1 s", float(np.sum(~np.isfinite(zl))), "trials",
-                      "0", False, "host watchdog (ms)", 50.0, f"{zl.size} trials"))
+    report.add(
+        Figure(
+            "joint_states received / configured rate",
+            float(received / 200.0),
+            "ratio",
+            ">= 0.99",
+            bool(received / 200.0 >= 0.99),
+            "configured publish rate (Hz)",
+            200.0,
+            f"{received:.1f} /s over {elapsed:.0f} s; the driver's own count {published:.1f} /s",
+        )
+    )
+    report.add(
+        Figure(
+            "control jitter p99, driver / bare sleep loop",
+            float(jit / bare_p99),
+            "ratio",
+            "<= 2",
+            bool(jit / bare_p99 <= 2.0),
+            "bare 400 Hz sleep loop p99 (ms), same window",
+            float(bare_p99),
+            f"driver {jit:.3f} ms",
+        )
+    )
+    report.add(
+        Figure(
+            "PWM zero after commands stop, max",
+            float(zl.max()),
+            "ms",
+            "<= 100",
+            bool(zl.max() <= 100),
+            "host watchdog (ms)",
+            50.0,
+            f"median {np.median(zl):.1f} ms over {zl.size} trials",
+        )
+        if np.isfinite(zl.max())
+        else Figure(
+            "PWM zero after commands stop, trials over 1 s",
+            float(np.sum(~np.isfinite(zl))),
+            "trials",
+            "0",
+            False,
+            "host watchdog (ms)",
+            50.0,
+            f"{zl.size} trials",
+        )
+    )
     report.add(Figure("CPU, driver", float(cpu_d), "% of one core", note=f"emulator {cpu_e:.1f} %"))
     report.write()
     return 0

@@ -32,8 +32,9 @@ SIZE_RE = re.compile(r"(Program|Data):\s+(\d+) bytes \(([\d.]+)% Full\)")
 
 
 def memory_use(elf: Path) -> dict[str, tuple[int, float]]:
-    out = subprocess.run(["avr-size", "--format=avr", "--mcu=atmega2560", str(elf)], check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run(
+        ["avr-size", "--format=avr", "--mcu=atmega2560", str(elf)], check=True, capture_output=True, text=True
+    ).stdout
     found = {m[0]: (int(m[1]), float(m[2])) for m in SIZE_RE.findall(out)}
     if set(found) != {"Program", "Data"}:
         fail(f"bench_firmware: cannot read avr-size output:\n{out}")
@@ -42,9 +43,8 @@ def memory_use(elf: Path) -> dict[str, tuple[int, float]]:
 
 def firmware_load(seconds: float, pwm_hz: float) -> float:
     """Fraction of the simulated MCU's cycles spent awake, with PWM frames at pwm_hz (0: none)."""
-    from hiro_driver.hil.mcu import F_CPU, SimulatedMcu
-
     from hiro_driver import protocol as proto
+    from hiro_driver.hil.mcu import F_CPU, SimulatedMcu
 
     with SimulatedMcu(speed=1.0) as mcu:
         mcu.set_adc_mv(np.full(15, 2500.0))
@@ -55,8 +55,7 @@ def firmware_load(seconds: float, pwm_hz: float) -> float:
         while time.monotonic() - t0 < seconds:
             # PWM at pwm_hz of the MCU's time (its clock is reported each simulated ms)
             if pwm_hz and mcu.cycle >= nxt:
-                mcu.uart_write(proto.encode_frame(proto.MsgType.PWM, seq & 0xFF,
-                                                  proto.pack_pwm(np.zeros(15))))
+                mcu.uart_write(proto.encode_frame(proto.MsgType.PWM, seq & 0xFF, proto.pack_pwm(np.zeros(15))))
                 seq += 1
                 nxt += round(F_CPU / pwm_hz)
             time.sleep(0.0005)
@@ -68,25 +67,22 @@ def firmware_load(seconds: float, pwm_hz: float) -> float:
 
 def pin_latency(trials: int) -> np.ndarray:
     """Seconds from writing a PWM frame (DRIVE) until the new duty is on the pins."""
-    from hiro_driver.hil.mcu import SimulatedMcu
-
     from hiro_driver import protocol as proto
+    from hiro_driver.hil.mcu import SimulatedMcu
 
     out = []
     with SimulatedMcu(speed=1.0) as mcu:
         mcu.set_adc_mv(np.full(15, 2500.0))
         time.sleep(0.3)
         mcu.uart_write(proto.encode_frame(proto.MsgType.HELLO, 1, proto.Hello(1, 0, 60000).pack()))
-        mcu.uart_write(proto.encode_frame(proto.MsgType.SET_MODE, 2,
-                                          proto.pack_mode(proto.BoardMode.DRIVE)))
+        mcu.uart_write(proto.encode_frame(proto.MsgType.SET_MODE, 2, proto.pack_mode(proto.BoardMode.DRIVE)))
         time.sleep(0.2)
         for k in range(trials):
             duty = np.zeros(15)
             duty[2] = 0.1 if k % 2 else 0.15  # thumb pip: below the stall check's 20 %
             want = round(duty[2] * 10_000)
             t0 = time.monotonic()
-            mcu.uart_write(proto.encode_frame(proto.MsgType.PWM, (3 + k) & 0xFF,
-                                              proto.pack_pwm(duty)))
+            mcu.uart_write(proto.encode_frame(proto.MsgType.PWM, (3 + k) & 0xFF, proto.pack_pwm(duty)))
             while abs(int(mcu.outputs.duty[2]) - want) > 20:
                 if time.monotonic() - t0 > 2.0:
                     fail(f"bench_firmware: duty {want} never reached the pins")
@@ -99,21 +95,25 @@ def pin_latency(trials: int) -> np.ndarray:
 def joint_states_rate(link_path: str, seconds: float) -> float:
     """joint_states messages/s received from a driver on link_path."""
     import rclpy
-    from hiro_msgs_py.qos import STATE_QOS, to_rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
     from hiro_msgs_py import topics
+    from hiro_msgs_py.qos import STATE_QOS, to_rclpy
 
-    driver = subprocess.Popen([exe("hiro_driver", "driver"), "--ros-args", "-p",
-                               f"port:={link_path}"], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL, start_new_session=True)
+    driver = subprocess.Popen(
+        [exe("hiro_driver", "driver"), "--ros-args", "-p", f"port:={link_path}"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         rclpy.init()
         node = rclpy.create_node("bench_firmware")
         stamps: list[float] = []
-        node.create_subscription(JointState, topics.JOINT_STATES,
-                                 lambda _m: stamps.append(time.monotonic()), to_rclpy(STATE_QOS))
+        node.create_subscription(
+            JointState, topics.JOINT_STATES, lambda _m: stamps.append(time.monotonic()), to_rclpy(STATE_QOS)
+        )
         ex = SingleThreadedExecutor()
         ex.add_node(node)
         t_start = time.monotonic()
@@ -133,33 +133,61 @@ def joint_states_rate(link_path: str, seconds: float) -> float:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="shorter windows")
     args = ap.parse_args()
     from hiro_driver.hil.build import ensure_built
 
     elf, _ = ensure_built()
     window = 5.0 if args.quick else 20.0
-    report = BenchReport("bench_firmware", "python bench/bench_firmware.py" +
-                         (" --quick" if args.quick else ""), quick=args.quick)
+    report = BenchReport(
+        "bench_firmware", "python bench/bench_firmware.py" + (" --quick" if args.quick else ""), quick=args.quick
+    )
     mem = memory_use(elf)
-    report.add(Figure("flash", mem["Program"][1], "% of 256 KiB", "<= 25",
-                      mem["Program"][1] <= 25, note=f"{mem['Program'][0]} bytes (avr-size)"))
-    report.add(Figure("RAM", mem["Data"][1], "% of 8 KiB", "<= 50", mem["Data"][1] <= 50,
-                      note=f"{mem['Data'][0]} bytes of .data + .bss + .noinit (avr-size)"))
-    print(f"[1] flash {mem['Program'][0]} B ({mem['Program'][1]} %), "
-          f"RAM {mem['Data'][0]} B ({mem['Data'][1]} %)")
+    report.add(
+        Figure(
+            "flash",
+            mem["Program"][1],
+            "% of 256 KiB",
+            "<= 25",
+            mem["Program"][1] <= 25,
+            note=f"{mem['Program'][0]} bytes (avr-size)",
+        )
+    )
+    report.add(
+        Figure(
+            "RAM",
+            mem["Data"][1],
+            "% of 8 KiB",
+            "<= 50",
+            mem["Data"][1] <= 50,
+            note=f"{mem['Data'][0]} bytes of .data + .bss + .noinit (avr-size)",
+        )
+    )
+    print(f"[1] flash {mem['Program'][0]} B ({mem['Program'][1]} %), RAM {mem['Data'][0]} B ({mem['Data'][1]} %)")
     for pwm_hz, label in ((0.0, "idle host"), (400.0, "PWM at 400 Hz")):
         load = firmware_load(window / 2, pwm_hz) * 100
-        report.add(Figure(f"firmware load, {label}", load, "% of CPU cycles", "<= 50",
-                          load <= 50, note="1 - asleep / all cycles of the simulated MCU, "
-                          "STATE at 500 Hz"))
+        report.add(
+            Figure(
+                f"firmware load, {label}",
+                load,
+                "% of CPU cycles",
+                "<= 50",
+                load <= 50,
+                note="1 - asleep / all cycles of the simulated MCU, STATE at 500 Hz",
+            )
+        )
         print(f"[2] firmware load, {label}: {load:.1f} % of the cycles (goal <= 50 %)")
     lat = pin_latency(40 if args.quick else 200) * 1e3
     p50, p99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
-    report.add(Figure("command -> PWM pin latency p99", p99, "ms", note=f"p50 {p50:.2f} ms, "
-                      f"n={lat.size}; UART write of the frame until the pins show the duty"))
+    report.add(
+        Figure(
+            "command -> PWM pin latency p99",
+            p99,
+            "ms",
+            note=f"p50 {p50:.2f} ms, n={lat.size}; UART write of the frame until the pins show the duty",
+        )
+    )
     print(f"[3] command -> PWM pin p50 {p50:.2f} ms  p99 {p99:.2f} ms  (n={lat.size})")
     with tempfile.TemporaryDirectory() as tmpdir:
         tmp = Path(tmpdir)
@@ -175,14 +203,27 @@ def main() -> int:
                 fail(f"bench_firmware: no round trip measured through the {tag} board")
             rt_p50, rt_p99 = np.percentile(rt, 50) * 1e3, np.percentile(rt, 99) * 1e3
             report.add(Figure(f"STATE frames/s, {tag}", frames, "1/s", note="host link, pty"))
-            report.add(Figure(f"command -> state round trip p99, {tag}", float(rt_p99), "ms",
-                              note=f"p50 {rt_p50:.2f} ms, n={rt.size}"))
-            print(f"[4] {tag:8s}: STATE {frames:6.1f} /s, round trip p50 {rt_p50:.2f} ms "
-                  f"p99 {rt_p99:.2f} ms")
+            report.add(
+                Figure(
+                    f"command -> state round trip p99, {tag}",
+                    float(rt_p99),
+                    "ms",
+                    note=f"p50 {rt_p50:.2f} ms, n={rt.size}",
+                )
+            )
+            print(f"[4] {tag:8s}: STATE {frames:6.1f} /s, round trip p50 {rt_p50:.2f} ms p99 {rt_p99:.2f} ms")
         for tag, rate in rates.items():
-            report.add(Figure(f"joint_states rate, {tag}", rate / 200.0 * 100, "% of 200 Hz",
-                              ">= 99", rate / 200.0 >= 0.99, baseline="joint_states, model",
-                              baseline_value=rates["model"] / 200.0 * 100))
+            report.add(
+                Figure(
+                    f"joint_states rate, {tag}",
+                    rate / 200.0 * 100,
+                    "% of 200 Hz",
+                    ">= 99",
+                    rate / 200.0 >= 0.99,
+                    baseline="joint_states, model",
+                    baseline_value=rates["model"] / 200.0 * 100,
+                )
+            )
             print(f"[5] {tag:8s}: joint_states {rate:6.1f} /s = {rate / 2.0:5.1f} % of 200 Hz")
     print(f"report: {report.write()}")
     return 0

@@ -22,11 +22,13 @@ import time
 from pathlib import Path
 
 from bench_report import BenchReport, Figure, fail
+
 from hiro_msgs_py.ros_isolation import isolate
 
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
 
 import numpy as np  # noqa: E402
+
 from hiro_kinematics.fk import fk_reference, forward_kinematics  # noqa: E402
 from hiro_kinematics.hand_model import load_hand_model  # noqa: E402
 from hiro_msgs_py.launch import stop_process  # noqa: E402
@@ -48,30 +50,43 @@ def bench_fk(n: int, n_loop: int, repeats: int) -> list[Figure]:
         forward_kinematics(hand, row)
     per_single = (time.perf_counter() - t0) / n_loop
     batched = forward_kinematics(hand, sub)
-    err = max(
-        float(np.abs(np.array([p for p, _ in r]) - batched.positions[k]).max()) for k, r in enumerate(ref)
-    )
+    err = max(float(np.abs(np.array([p for p, _ in r]) - batched.positions[k]).max()) for k, r in enumerate(ref))
     per_batched = full / n
     print(f"FK, {n} configurations (best of {repeats}; baselines on the first {n_loop} of the same inputs)")
     print(f"  batched poses (positions + rotations): {full:.3f} s  = {per_batched * 1e6:.3f} us/config")
     print(f"  batched positions only               : {pos_only:.3f} s  = {pos_only / n * 1e6:.3f} us/config")
     print(f"  pure-Python per-sample loop          : {per_python * 1e6:.1f} us/config")
     print(f"  per-sample forward_kinematics() loop : {per_single * 1e6:.1f} us/config")
-    print(f"  speed-up vs pure-Python loop: {per_python / per_batched:.0f}x (goal >= 15x); "
-          f"vs per-sample calls: {per_single / per_batched:.0f}x")
+    print(
+        f"  speed-up vs pure-Python loop: {per_python / per_batched:.0f}x (goal >= 15x); "
+        f"vs per-sample calls: {per_single / per_batched:.0f}x"
+    )
     scaled = full * 1e6 / n
-    print(f"  1e6 configurations: {scaled:.2f} s with rotations, {pos_only * 1e6 / n:.2f} s positions only "
-          f"(goal <= 1.5 s){'' if n == 1_000_000 else ' (scaled from N)'}")
+    print(
+        f"  1e6 configurations: {scaled:.2f} s with rotations, {pos_only * 1e6 / n:.2f} s positions only "
+        f"(goal <= 1.5 s){'' if n == 1_000_000 else ' (scaled from N)'}"
+    )
     print(f"  max |batched - pure-Python| = {err:.2e} m")
     speedup = per_python / per_batched
     return [
-        Figure("batched FK speed-up over the pure-Python per-sample loop", float(speedup), "x", ">= 15",
-               bool(speedup >= 15),
-               "pure-Python per-sample loop (us/config), same inputs", float(per_python * 1e6),
-               f"batched {per_batched * 1e6:.3f} us/config; per-sample calls {per_single / per_batched:.0f}x slower"),
-        Figure("batched FK, 1e6 configurations (poses)", float(scaled), "s", "<= 1.5", bool(scaled <= 1.5),
-               note=f"N = {n}{'' if n == 1_000_000 else ', scaled to 1e6'}; positions only "
-               f"{pos_only * 1e6 / n:.2f} s"),
+        Figure(
+            "batched FK speed-up over the pure-Python per-sample loop",
+            float(speedup),
+            "x",
+            ">= 15",
+            bool(speedup >= 15),
+            "pure-Python per-sample loop (us/config), same inputs",
+            float(per_python * 1e6),
+            f"batched {per_batched * 1e6:.3f} us/config; per-sample calls {per_single / per_batched:.0f}x slower",
+        ),
+        Figure(
+            "batched FK, 1e6 configurations (poses)",
+            float(scaled),
+            "s",
+            "<= 1.5",
+            bool(scaled <= 1.5),
+            note=f"N = {n}{'' if n == 1_000_000 else ', scaled to 1e6'}; positions only {pos_only * 1e6 / n:.2f} s",
+        ),
     ]
 
 
@@ -88,16 +103,21 @@ CALL_TIMEOUT_S = 10.0
 def bench_service(calls: int) -> list[Figure]:
     import rclpy
     from ament_index_python.packages import get_package_prefix
-    from hiro_msgs_py.conversions import arrays_to_joint_state
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
 
     from hiro_interfaces.srv import ForwardKinematics
     from hiro_msgs_py import topics
+    from hiro_msgs_py.conversions import arrays_to_joint_state
 
     exe = Path(get_package_prefix("hiro_kinematics")) / "lib" / "hiro_kinematics" / "fk_server"
-    server = subprocess.Popen([str(exe)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                              start_new_session=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    server = subprocess.Popen(
+        [str(exe)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
     context = rclpy.Context()
     rclpy.init(context=context)
     node = Node("bench_kinematics_client", context=context)
@@ -135,13 +155,24 @@ def bench_service(calls: int) -> list[Figure]:
         p50, p99 = np.percentile(fk, [50, 99]) * 1e3
         b50, b99 = np.percentile(base, [50, 99]) * 1e3
         print(f"FK service round trip, {calls} calls to the fk_server process (spin_once polling)")
-        print(f"  forward_kinematics : p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {fk.max() * 1e3:.3f} ms "
-              f"(goal p99 <= 2.5 ms)")
+        print(
+            f"  forward_kinematics : p50 {p50:.3f} ms  p99 {p99:.3f} ms  max {fk.max() * 1e3:.3f} ms "
+            f"(goal p99 <= 2.5 ms)"
+        )
         print(f"  rejected request   : p50 {b50:.3f} ms  p99 {b99:.3f} ms (transport baseline)")
         print(f"  ratio FK / baseline: p50 {p50 / b50:.2f}x  p99 {p99 / b99:.2f}x")
-        return [Figure("forward_kinematics service round trip p99", float(p99), "ms", "<= 2.5", bool(p99 <= 2.5),
-                       "p99 of a request rejected before any kinematics (ms)", float(b99),
-                       f"p50 {p50:.3f} ms; {calls} calls to the fk_server process")]
+        return [
+            Figure(
+                "forward_kinematics service round trip p99",
+                float(p99),
+                "ms",
+                "<= 2.5",
+                bool(p99 <= 2.5),
+                "p99 of a request rejected before any kinematics (ms)",
+                float(b99),
+                f"p50 {p50:.3f} ms; {calls} calls to the fk_server process",
+            )
+        ]
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -153,14 +184,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="smaller N and fewer calls")
     args = parser.parse_args()
-    print(f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} cpu_count={os.cpu_count()} "
-          f"loadavg={os.getloadavg()[0]:.2f}")
+    print(f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} cpu_count={os.cpu_count()} loadavg={os.getloadavg()[0]:.2f}")
     if args.quick:
         figures = bench_fk(100_000, 300, 2) + bench_service(200)
     else:
         figures = bench_fk(1_000_000, 2000, 3) + bench_service(1000)
-    report = BenchReport("bench_kinematics", "python bench/bench_kinematics.py" + (" --quick" if args.quick else ""),
-                         quick=args.quick)
+    report = BenchReport(
+        "bench_kinematics", "python bench/bench_kinematics.py" + (" --quick" if args.quick else ""), quick=args.quick
+    )
     for figure in figures:
         report.add(figure)
     report.write()

@@ -25,11 +25,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_report import BenchReport, Figure, fail  # noqa: E402
-from hiro_bc.dataset import select_episodes  # noqa: E402
-from hiro_bc.lerobot_export import export  # noqa: E402
 
 from hiro_bc import episode_reader, synthetic  # noqa: E402
 from hiro_bc import lerobot_format as F  # noqa: E402
+from hiro_bc.dataset import select_episodes  # noqa: E402
+from hiro_bc.lerobot_export import export  # noqa: E402
 
 
 def decode_alone(infos: list[episode_reader.EpisodeInfo]) -> int:
@@ -66,8 +66,9 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="2 episodes of 60 frames, 2 rounds")
     args = ap.parse_args()
     n_episodes, n_frames, rounds = (2, 60, 2) if args.quick else (4, 150, 5)
-    report = BenchReport("bench_lerobot", "python bench/bench_lerobot.py"
-                         + (" --quick" if args.quick else ""), quick=args.quick)
+    report = BenchReport(
+        "bench_lerobot", "python bench/bench_lerobot.py" + (" --quick" if args.quick else ""), quick=args.quick
+    )
     with tempfile.TemporaryDirectory(prefix="bench_lerobot_") as tmp:
         root = Path(tmp)
         synthetic.write_session(root / "rec", "s1", n_episodes=n_episodes, n_frames=n_frames)
@@ -95,20 +96,40 @@ def main() -> int:
             mae, psnr = codec_error(root / f"{codec}0", infos)
             video = sum(p.stat().st_size for p in (root / f"{codec}0" / "videos").rglob("*.mp4"))
             table = sum(p.stat().st_size for p in (root / f"{codec}0" / "data").rglob("*.parquet"))
-            print(f"export --vcodec {codec}: {total / exp:.0f} frames/s, ratio {ratio:.2f}; codec "
-                  f"error: mean abs <= {mae:.2f} levels, PSNR >= {psnr:.1f} dB; "
-                  f"{video / total:.0f} B video + {table / total:.0f} B table a frame")
-            report.add(Figure(f"export throughput / decoding the bags alone (--vcodec {codec})",
-                              round(ratio, 3), "ratio", goal=">= 0.5" if default else "",
-                              met=ratio >= 0.5 if default else None, baseline="decode frames/s",
-                              baseline_value=round(total / dec, 1),
-                              note=f"export {total / exp:.0f} frames/s, {n_episodes} episodes x "
-                                   f"{n_frames} frames 160x320 at 15 Hz, median of {rounds} rounds"))
-            report.add(Figure(f"codec error, worst frame, mean abs (--vcodec {codec})", round(mae, 3),
-                              "grey levels", note=f"lowest PSNR {psnr:.1f} dB; synthetic frames"))
-            report.add(Figure(f"exported bytes per frame (--vcodec {codec})",
-                              round((video + table) / total), "bytes",
-                              note=f"video {video / total:.0f} B, table {table / total:.0f} B"))
+            print(
+                f"export --vcodec {codec}: {total / exp:.0f} frames/s, ratio {ratio:.2f}; codec "
+                f"error: mean abs <= {mae:.2f} levels, PSNR >= {psnr:.1f} dB; "
+                f"{video / total:.0f} B video + {table / total:.0f} B table a frame"
+            )
+            report.add(
+                Figure(
+                    f"export throughput / decoding the bags alone (--vcodec {codec})",
+                    round(ratio, 3),
+                    "ratio",
+                    goal=">= 0.5" if default else "",
+                    met=ratio >= 0.5 if default else None,
+                    baseline="decode frames/s",
+                    baseline_value=round(total / dec, 1),
+                    note=f"export {total / exp:.0f} frames/s, {n_episodes} episodes x "
+                    f"{n_frames} frames 160x320 at 15 Hz, median of {rounds} rounds",
+                )
+            )
+            report.add(
+                Figure(
+                    f"codec error, worst frame, mean abs (--vcodec {codec})",
+                    round(mae, 3),
+                    "grey levels",
+                    note=f"lowest PSNR {psnr:.1f} dB; synthetic frames",
+                )
+            )
+            report.add(
+                Figure(
+                    f"exported bytes per frame (--vcodec {codec})",
+                    round((video + table) / total),
+                    "bytes",
+                    note=f"video {video / total:.0f} B, table {table / total:.0f} B",
+                )
+            )
     report.write()
     return 0
 

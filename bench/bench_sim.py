@@ -30,7 +30,6 @@ Figures (each against a baseline measured in this run, on this machine):
 from __future__ import annotations
 
 import argparse
-import functools
 import os
 import re
 import signal
@@ -39,9 +38,9 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from typing import Any
 
 from bench_report import BenchReport, Figure
+
 from hiro_msgs_py.ros_isolation import isolate
 
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
@@ -50,6 +49,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from bench_report import fail  # noqa: E402
+from sim_baselines import bare_step_rate, replay_step_rate, runner_step_rate, solver_iterations  # noqa: E402
+
 from hiro_msgs_py.launch import stop_process  # noqa: E402
 from hiro_msgs_py.node_utils import spin_call  # noqa: E402
 
@@ -58,143 +59,9 @@ DIAGNOSTICS_HZ = 5.0
 how the benchmark reads the simulated time."""
 
 
-SETTLE_S = 10.0
-"""The in-process baselines with the controller run this much simulated time before they are
-timed, so they measure the steady hold the node is measured in (after its warm-up), not the
-first seconds after the keyframe."""
-
-
-@functools.cache
-def _settled_runner(timestep: float | None = None) -> object:
-    """A ``HandSimRunner`` on the cup scene in POSITION, after ``SETTLE_S`` of holding (no
-    commands: the watchdog trips and holds, as in the node); one per timestep, reused (each
-    round goes on holding where the previous one stopped)."""
-    from hiro_driver.controller import Mode
-    from hiro_sim.sim_runner import BATCH_MAX_TICKS, HandSimRunner
-    from hiro_sim.simulation import Simulation
-
-    sim = Simulation("cup", 1)
-    if timestep is not None:
-        sim.model.opt.timestep = timestep
-    runner = HandSimRunner(sim)
-    runner.set_mode(Mode.POSITION)
-    while sim.time < SETTLE_S:
-        runner.run_ticks(BATCH_MAX_TICKS)
-    return runner
-
-
-def bare_step_rate(seconds: float, timestep: float | None = None) -> float:
-    from hiro_sim.simulation import load_model
-
-    model = load_model("scene_cup.xml")
-    if timestep is not None:
-        model.opt.timestep = timestep
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, 0)
-    mujoco.mj_step(model, data, nstep=100)
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        mujoco.mj_step(model, data, nstep=100)
-        n += 100
-    return n / (time.perf_counter() - t0)
-
-
-def runner_step_rate(seconds: float, timestep: float | None = None, batched: bool = False) -> float:
-    """``HandSimRunner`` alone: ``tick()`` one period at a time, or (``batched``)
-    ``run_ticks`` (compiled batches of up to ``BATCH_MAX_TICKS``), physics steps per second."""
-    runner: Any = _settled_runner(timestep)
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        if batched:
-            done = 0
-            while done < 50:
-                done += runner.run_ticks(50 - done)
-        else:
-            for _ in range(50):
-                runner.tick()
-        n += 50 * runner.steps_per_tick
-    return n / (time.perf_counter() - t0)
-
-
-@functools.cache
-def _replay_commands(ticks: int) -> tuple[mujoco.MjModel, mujoco.MjData, np.ndarray]:
-    """(model, start state, ``(ticks, nu)`` motor commands) of a settled runner holding."""
-    runner: Any = _settled_runner()
-    m, d = runner.sim.model, runner.sim.data
-    start = mujoco.MjData(m)
-    mujoco.mj_copyData(start, m, d)
-    commands = np.empty((ticks, m.nu))
-    for i in range(ticks):
-        runner.tick()
-        commands[i] = d.ctrl
-    return m, start, commands
-
-
-@functools.cache
-def _replay_kernel() -> Callable[..., None]:
-    """A compiled loop: for each row, ``ctrl[:] = row`` then MuJoCo's C ``mj_step`` (called by
-    address, as the simulator's batches call it): no Python between steps, like the bare
-    loop's ``mj_step(..., nstep=100)``."""
-    from hiro_driver.jit import njit
-    from hiro_sim.kernels import call_step
-
-    @njit
-    def replay(step_fn: int, m_addr: int, d_addr: int, commands: np.ndarray,
-               ctrl: np.ndarray) -> None:
-        for i in range(commands.shape[0]):
-            for j in range(commands.shape[1]):
-                ctrl[j] = commands[i, j]
-            call_step(step_fn, m_addr, d_addr)  # type: ignore[call-arg]
-
-    return replay  # type: ignore[no-any-return]
-
-
-def replay_step_rate(seconds: float, ticks: int = 4000) -> float:
-    """A bare ``mj_step`` loop that replays the motor commands the pure core produced while
-    holding (after ``SETTLE_S``; same start state, same ``data.ctrl`` every step; compiled, no
-    Python per step): the physics of the same controlled motion with no control code.
-    MuJoCo's solver works harder when the commands change every step (the PID on noisy
-    readings: ~3 Newton iterations per step instead of 1 for the hand at rest) than in the
-    bare loop at rest (constant commands), so this is the baseline for the node in POSITION."""
-    from hiro_sim.batch import MJ_STEP_ADDRESS
-
-    m, start, commands = _replay_commands(ticks)
-    replay = mujoco.MjData(m)
-    kernel = _replay_kernel()
-    mujoco.mj_copyData(replay, m, start)
-    kernel(MJ_STEP_ADDRESS, m._address, replay._address, commands[:2], replay.ctrl)  # compile
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        mujoco.mj_copyData(replay, m, start)
-        kernel(MJ_STEP_ADDRESS, m._address, replay._address, commands, replay.ctrl)
-        n += ticks
-    return n / (time.perf_counter() - t0)
-
-
-def solver_iterations(steps: int = 1000) -> tuple[float, float]:
-    """Mean Newton iterations per physics step: (bare loop at rest, replay of the hold)."""
-    from hiro_sim.simulation import load_model
-
-    model = load_model("scene_cup.xml")
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, 0)
-    rest = 0
-    for _ in range(steps):
-        mujoco.mj_step(model, data)
-        rest += int(data.solver_niter[0])
-    m, start, commands = _replay_commands(4000)
-    replay = mujoco.MjData(m)
-    mujoco.mj_copyData(replay, m, start)
-    held = 0
-    for row in commands[:steps]:
-        replay.ctrl[:] = row
-        mujoco.mj_step(m, replay)
-        held += int(replay.solver_niter[0])
-    return rest / steps, held / steps
-
-
-def node_rate(seconds: float, params: list[str], position: bool,
-              between: Callable[[], None] | None = None, rounds: int = 1) -> tuple[list[float], float]:
+def node_rate(
+    seconds: float, params: list[str], position: bool, between: Callable[[], None] | None = None, rounds: int = 1
+) -> tuple[list[float], float]:
     """Run ``sim`` with ``params``; returns ([simulated s per wall s, one per round], physics
     timestep).  With ``between``, the node is stopped (SIGSTOP) before each round while
     ``between()`` runs in this process (the in-process baselines), then resumed, so that
@@ -207,21 +74,26 @@ def node_rate(seconds: float, params: list[str], position: bool,
     large part of one of the two cores, which the simulator then lacks."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from hiro_msgs_py.qos import DIAGNOSTICS_QOS, to_rclpy
-    from hiro_sim.simulation import load_model
     from rclpy.node import Node
 
     from hiro_interfaces.srv import SetMode
     from hiro_msgs_py import topics
+    from hiro_msgs_py.qos import DIAGNOSTICS_QOS, to_rclpy
+    from hiro_sim.simulation import load_model
     from tests.harness import executable_path
 
     timestep = float(load_model("scene_cup.xml").opt.timestep)
-    args = [str(executable_path("hiro_sim", "sim")), "--ros-args", "-p", "time_mode:=fast",
-            "-p", f"diagnostics_rate_hz:={DIAGNOSTICS_HZ}"]
+    args = [
+        str(executable_path("hiro_sim", "sim")),
+        "--ros-args",
+        "-p",
+        "time_mode:=fast",
+        "-p",
+        f"diagnostics_rate_hz:={DIAGNOSTICS_HZ}",
+    ]
     for p in params:
         args += ["-p", p]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     context = rclpy.Context()
     rclpy.init(context=context)
     node = Node("bench_sim", context=context)
@@ -237,8 +109,7 @@ def node_rate(seconds: float, params: list[str], position: bool,
                 if kv.key == "sim_time_s":
                     samples.append((time.perf_counter(), float(kv.value)))
 
-    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics,
-                             to_rclpy(DIAGNOSTICS_QOS))
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics, to_rclpy(DIAGNOSTICS_QOS))
     try:
         deadline = time.monotonic() + 30
         while not samples and time.monotonic() < deadline:
@@ -247,8 +118,7 @@ def node_rate(seconds: float, params: list[str], position: bool,
             fail("the sim did not publish /diagnostics within 30 s")
         if position:
             client = node.create_client(SetMode, topics.SET_MODE)
-            res = spin_call(ex, client, SetMode.Request(mode=SetMode.Request.MODE_POSITION), 30.0,
-                            idempotent=False)
+            res = spin_call(ex, client, SetMode.Request(mode=SetMode.Request.MODE_POSITION), 30.0, idempotent=False)
             if not res.success:
                 fail(f"set_mode POSITION refused: {res.message}")
         t_end = time.perf_counter() + 1.0  # warm-up
@@ -271,8 +141,10 @@ def node_rate(seconds: float, params: list[str], position: bool,
                 ex.spin_once(timeout_sec=0.05)
             end = samples[-1]
             if end[0] <= start[0] or end[1] <= start[1]:
-                fail(f"no simulated time measured in a {seconds / rounds:g} s round "
-                     f"(diagnostics {start} -> {end}; is the sim running?)")
+                fail(
+                    f"no simulated time measured in a {seconds / rounds:g} s round "
+                    f"(diagnostics {start} -> {end}; is the sim running?)"
+                )
             rates.append((end[1] - start[1]) / (end[0] - start[0]))
         return rates, timestep
     finally:
@@ -289,9 +161,9 @@ def render_times(frames: int, default_frames: int) -> tuple[float, float]:
 
     text = (model_dir() / "scene_cup.xml").read_text()
     includes = {p.name: p.read_bytes() for p in model_dir().glob("hiro_hand_*.xml")}
-    default_text = re.sub(r'<quality [^>]*/>', '<quality shadowsize="4096" offsamples="4" />',
-                          text) \
-                       .replace('castshadow="false"', 'castshadow="true"')
+    default_text = re.sub(r"<quality [^>]*/>", '<quality shadowsize="4096" offsamples="4" />', text).replace(
+        'castshadow="false"', 'castshadow="true"'
+    )
     out = []
     for xml, n in ((text, frames), (default_text, default_frames)):
         model = mujoco.MjModel.from_xml_string(xml, includes)
@@ -316,20 +188,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="short run (~30 s)")
     args = parser.parse_args(argv)
     secs = 3.0 if args.quick else 8.0
-    print(f"bench_sim ({'quick' if args.quick else 'full'}), ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
-          f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(
+        f"bench_sim ({'quick' if args.quick else 'full'}), ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
+        f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
+    )
 
     # Figure 1: each node measured in `rounds` rounds alternating with its baselines (medians).
     rounds = 4 if args.quick else 8
     med = statistics.median
-    quiet = ["camera_rate_hz:=0.0", "publish_rate_hz:=10.0", "clock_rate_hz:=10.0",
-             "aux_rate_hz:=10.0", "fast_batch_max_s:=0.1"]
+    quiet = [
+        "camera_rate_hz:=0.0",
+        "publish_rate_hz:=10.0",
+        "clock_rate_hz:=10.0",
+        "aux_rate_hz:=10.0",
+        "fast_batch_max_s:=0.1",
+    ]
 
     # a. at rest, motors off: the node DISARMED against the bare loop from the keyframe.
     rest_bares: list[float] = []
-    rates, dt = node_rate(secs, quiet, position=False,
-                          between=lambda: rest_bares.append(bare_step_rate(secs / rounds)),
-                          rounds=rounds)
+    rates, dt = node_rate(
+        secs, quiet, position=False, between=lambda: rest_bares.append(bare_step_rate(secs / rounds)), rounds=rounds
+    )
     rest_nodes = [r / dt for r in rates]
     rest_ratio = med(n / b for n, b in zip(rest_nodes, rest_bares, strict=True))
 
@@ -356,78 +235,150 @@ def main(argv: list[str] | None = None) -> int:
     fine = 0.0005
     bare_fine = bare_step_rate(secs / 2, fine)
     core_fine = runner_step_rate(secs / 2, fine)
-    print(f"1. physics step rate (scene_cup, {dt * 1e3:g} ms steps, 500 Hz control = 1 step/tick; "
-          f"camera off, streams at 10 Hz, fast_batch_max_s 0.1; medians of {rounds} rounds "
-          f"alternating with the baselines)")
-    print(f"   a. hand at rest, motors off (DISARMED, no commands; {niter_rest:.2f} Newton "
-          f"iterations per step)")
+    print(
+        f"1. physics step rate (scene_cup, {dt * 1e3:g} ms steps, 500 Hz control = 1 step/tick; "
+        f"camera off, streams at 10 Hz, fast_batch_max_s 0.1; medians of {rounds} rounds "
+        f"alternating with the baselines)"
+    )
+    print(f"   a. hand at rest, motors off (DISARMED, no commands; {niter_rest:.2f} Newton iterations per step)")
     print(f"      bare mj_step loop from the keyframe: {med(rest_bares):9.0f} steps/s  (baseline)")
-    print(f"      ROS-wrapped `sim` node, DISARMED:    {med(rest_nodes):9.0f} steps/s  = "
-          f"{rest_ratio:6.1%} of that bare loop (goal >= 80 %)")
-    print(f"   b. hand holding its pose under the PID (POSITION; {niter_held:.2f} Newton "
-          f"iterations per step)")
-    print(f"      bare mj_step loop replaying the hold's motor commands: {replay:9.0f} steps/s  "
-          f"(baseline)")
-    print(f"      pure core (controller+sensors):      {core:9.0f} steps/s  = "
-          f"{ratio(cores, replays):6.1%} of it ({(1 / core - 1 / replay) * 1e6:.0f} us of "
-          f"control code per tick)")
-    print(f"      pure core, compiled batches:         {med(batched):9.0f} steps/s  = "
-          f"{ratio(batched, replays):6.1%} of it (HandSimRunner.run_ticks)")
-    print(f"      ROS-wrapped `sim` node, POSITION:    {wrapped:9.0f} steps/s  = "
-          f"{ratio(wrappeds, replays):6.1%} of that bare loop (goal >= 80 %), "
-          f"{ratio(wrappeds, batched):6.1%} of the compiled core")
-    print(f"   c. what control costs MuJoCo: the replay = {ratio(replays, bares):6.1%} of the bare "
-          f"loop at rest ({med(bares):.0f} steps/s in these rounds); the node in POSITION = "
-          f"{ratio(wrappeds, bares):6.1%} of the bare loop at rest (physics and wrapper together)")
-    print("   per round a, bare / node: " + "; ".join(
-        f"{b:.0f} / {n:.0f}" for b, n in zip(rest_bares, rest_nodes, strict=True)))
-    print("   per round b, replay / core / batched / node / bare at rest: " + "; ".join(
-        f"{r:.0f} / {c:.0f} / {k:.0f} / {w:.0f} / {b:.0f}"
-        for r, c, k, w, b in zip(replays, cores, batched, wrappeds, bares, strict=True)))
-    print(f"   design alternative (not the default): {fine * 1e3:g} ms physics, "
-          f"{round(0.002 / fine)} steps per control period")
+    print(
+        f"      ROS-wrapped `sim` node, DISARMED:    {med(rest_nodes):9.0f} steps/s  = "
+        f"{rest_ratio:6.1%} of that bare loop (goal >= 80 %)"
+    )
+    print(f"   b. hand holding its pose under the PID (POSITION; {niter_held:.2f} Newton iterations per step)")
+    print(f"      bare mj_step loop replaying the hold's motor commands: {replay:9.0f} steps/s  (baseline)")
+    print(
+        f"      pure core (controller+sensors):      {core:9.0f} steps/s  = "
+        f"{ratio(cores, replays):6.1%} of it ({(1 / core - 1 / replay) * 1e6:.0f} us of "
+        f"control code per tick)"
+    )
+    print(
+        f"      pure core, compiled batches:         {med(batched):9.0f} steps/s  = "
+        f"{ratio(batched, replays):6.1%} of it (HandSimRunner.run_ticks)"
+    )
+    print(
+        f"      ROS-wrapped `sim` node, POSITION:    {wrapped:9.0f} steps/s  = "
+        f"{ratio(wrappeds, replays):6.1%} of that bare loop (goal >= 80 %), "
+        f"{ratio(wrappeds, batched):6.1%} of the compiled core"
+    )
+    print(
+        f"   c. what control costs MuJoCo: the replay = {ratio(replays, bares):6.1%} of the bare "
+        f"loop at rest ({med(bares):.0f} steps/s in these rounds); the node in POSITION = "
+        f"{ratio(wrappeds, bares):6.1%} of the bare loop at rest (physics and wrapper together)"
+    )
+    print(
+        "   per round a, bare / node: "
+        + "; ".join(f"{b:.0f} / {n:.0f}" for b, n in zip(rest_bares, rest_nodes, strict=True))
+    )
+    print(
+        "   per round b, replay / core / batched / node / bare at rest: "
+        + "; ".join(
+            f"{r:.0f} / {c:.0f} / {k:.0f} / {w:.0f} / {b:.0f}"
+            for r, c, k, w, b in zip(replays, cores, batched, wrappeds, bares, strict=True)
+        )
+    )
+    print(
+        f"   design alternative (not the default): {fine * 1e3:g} ms physics, "
+        f"{round(0.002 / fine)} steps per control period"
+    )
     print(f"      bare mj_step loop:                   {bare_fine:9.0f} steps/s  (baseline)")
-    print(f"      pure core:                           {core_fine:9.0f} steps/s  = "
-          f"{core_fine / bare_fine:6.1%} of bare")
+    print(
+        f"      pure core:                           {core_fine:9.0f} steps/s  = {core_fine / bare_fine:6.1%} of bare"
+    )
 
     (rtf,), _ = node_rate(secs, [], position=True)
     (rtf_inline,), _ = node_rate(secs, ["camera_thread:=false"], position=True)
     (rtf_nocam,), _ = node_rate(secs, ["camera_rate_hz:=0.0"], position=True)
     print("2. real-time factor, `sim` fast mode, POSITION, 500 Hz control")
-    print(f"   default publishing + camera 15 Hz: {rtf:6.2f}x real time (goal >= 10x); "
-          f"bare-physics bound {replay * dt:6.1f}x (the replayed hold) -> "
-          f"{rtf / (replay * dt):6.1%} of it")
+    print(
+        f"   default publishing + camera 15 Hz: {rtf:6.2f}x real time (goal >= 10x); "
+        f"bare-physics bound {replay * dt:6.1f}x (the replayed hold) -> "
+        f"{rtf / (replay * dt):6.1%} of it"
+    )
     print(f"   camera rendered inline:            {rtf_inline:6.2f}x real time")
     print(f"   camera off:                        {rtf_nocam:6.2f}x real time")
 
     ours, default = render_times(60 if args.quick else 150, 20 if args.quick else 40)
     print("3. camera render 160 x 320 (median)")
     print(f"   MuJoCo default visuals:  {default * 1e3:7.2f} ms  (baseline)")
-    print(f"   model's visual settings: {ours * 1e3:7.2f} ms  = {ours / default:6.1%} of baseline "
-          f"(goal <= 11 ms)")
+    print(f"   model's visual settings: {ours * 1e3:7.2f} ms  = {ours / default:6.1%} of baseline (goal <= 11 ms)")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
 
-    report = BenchReport("bench_sim", "python bench/bench_sim.py" + (" --quick" if args.quick else ""),
-                         quick=args.quick)
+    report = BenchReport(
+        "bench_sim", "python bench/bench_sim.py" + (" --quick" if args.quick else ""), quick=args.quick
+    )
     bare_rest = "bare mj_step loop from the keyframe, motors off (same scene, same rounds)"
     bare_hold = "bare mj_step loop replaying the hold's motor commands (same rounds)"
-    report.add(Figure("sim node DISARMED / bare loop at rest", float(rest_ratio), "ratio", ">= 0.80",
-                      bool(rest_ratio >= 0.8), bare_rest, float(med(rest_bares)),
-                      f"node {med(rest_nodes):.0f} steps/s; medians of {rounds} rounds"))
+    report.add(
+        Figure(
+            "sim node DISARMED / bare loop at rest",
+            float(rest_ratio),
+            "ratio",
+            ">= 0.80",
+            bool(rest_ratio >= 0.8),
+            bare_rest,
+            float(med(rest_bares)),
+            f"node {med(rest_nodes):.0f} steps/s; medians of {rounds} rounds",
+        )
+    )
     hold_ratio = float(ratio(wrappeds, replays))
-    report.add(Figure("sim node POSITION / bare replay of the hold", hold_ratio, "ratio", ">= 0.80",
-                      bool(hold_ratio >= 0.8), bare_hold, float(replay),
-                      f"node {wrapped:.0f} steps/s; medians of {rounds} rounds"))
-    report.add(Figure("pure core, one tick per call / bare replay", float(ratio(cores, replays)), "ratio",
-                      baseline=bare_hold, baseline_value=float(replay), note=f"core {core:.0f} steps/s"))
-    report.add(Figure("pure core, compiled batches / bare replay", float(ratio(batched, replays)), "ratio",
-                      baseline=bare_hold, baseline_value=float(replay), note=f"batches {med(batched):.0f} steps/s"))
-    report.add(Figure("real-time factor, fast mode, default publishing + camera 15 Hz", float(rtf), "x real time",
-                      ">= 10", bool(rtf >= 10.0), "bare-physics bound (replayed hold x time step)", float(replay * dt)))
+    report.add(
+        Figure(
+            "sim node POSITION / bare replay of the hold",
+            hold_ratio,
+            "ratio",
+            ">= 0.80",
+            bool(hold_ratio >= 0.8),
+            bare_hold,
+            float(replay),
+            f"node {wrapped:.0f} steps/s; medians of {rounds} rounds",
+        )
+    )
+    report.add(
+        Figure(
+            "pure core, one tick per call / bare replay",
+            float(ratio(cores, replays)),
+            "ratio",
+            baseline=bare_hold,
+            baseline_value=float(replay),
+            note=f"core {core:.0f} steps/s",
+        )
+    )
+    report.add(
+        Figure(
+            "pure core, compiled batches / bare replay",
+            float(ratio(batched, replays)),
+            "ratio",
+            baseline=bare_hold,
+            baseline_value=float(replay),
+            note=f"batches {med(batched):.0f} steps/s",
+        )
+    )
+    report.add(
+        Figure(
+            "real-time factor, fast mode, default publishing + camera 15 Hz",
+            float(rtf),
+            "x real time",
+            ">= 10",
+            bool(rtf >= 10.0),
+            "bare-physics bound (replayed hold x time step)",
+            float(replay * dt),
+        )
+    )
     report.add(Figure("real-time factor, camera rendered inline", float(rtf_inline), "x real time"))
     report.add(Figure("real-time factor, camera off", float(rtf_nocam), "x real time"))
-    report.add(Figure("camera render 160 x 320, model's visual settings", float(ours * 1e3), "ms", "<= 11",
-                      bool(ours * 1e3 <= 11.0), "MuJoCo default visuals (same camera, same run)", float(default * 1e3)))
+    report.add(
+        Figure(
+            "camera render 160 x 320, model's visual settings",
+            float(ours * 1e3),
+            "ms",
+            "<= 11",
+            bool(ours * 1e3 <= 11.0),
+            "MuJoCo default visuals (same camera, same run)",
+            float(default * 1e3),
+        )
+    )
     report.write()
     return 0
 

@@ -39,122 +39,47 @@ import time
 from pathlib import Path
 
 from bench_report import BenchReport, Figure
+
 from hiro_msgs_py.ros_isolation import isolate
 
 isolate("HIRO_BENCH_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
 
 import yaml  # noqa: E402
 from bench_report import fail  # noqa: E402
+from loss_injection import Staller, cgroup_throttled, limit_cpu, release_cgroup  # noqa: E402
+from proc_sampling import group_cpu_s  # noqa: E402
+from teach_mix import RATES, is_bench_diagnostics, make_msg  # noqa: E402
+from teach_throughput import throughput  # noqa: E402
+
 from hiro_msgs_py.launch import stop_process  # noqa: E402
 from hiro_msgs_py.node_utils import spin_call, spin_until  # noqa: E402
-from loss_injection import Staller, cgroup_throttled, limit_cpu, release_cgroup  # noqa: E402
-from teach_mix import RATES, demo_mix, is_bench_diagnostics, make_msg  # noqa: E402
 
 MATCH_TIMEOUT_S = 60.0
 """Wall seconds for discovery, matching and a service answer before the bench fails."""
 
 # ---------------------------------------------------------------------------------------------
-# 1. Throughput.
-
-def bare_writer(path: Path, items) -> tuple[float, float]:  # noqa: ANN001
-    """Seconds for the whole bag (open, connections, writes, close) and for the writes alone."""
-    from hiro_teach.bag_io import make_typestore
-    from rosbags.rosbag2 import StoragePlugin, Writer
-
-    store = make_typestore()
-    start = time.perf_counter()
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        conns = {t: w.add_connection(t, ty, typestore=store) for t, (ty, _) in RATES.items()}
-        t0 = time.perf_counter()
-        for topic, t, data in items:
-            w.write(conns[topic], t, data)
-        write_s = time.perf_counter() - t0
-    return time.perf_counter() - start, write_s
-
-
-def recorder_path(root: Path, items) -> tuple[float, float]:  # noqa: ANN001
-    """The same for the recorder: start_episode .. stop_episode, and first offer .. last
-    message written by the writer thread (flushes + fsyncs every 0.5 s included)."""
-    from hiro_teach.episode_writer import TopicSpec
-    from hiro_teach.recorder import Recorder, RecorderConfig
-
-    rec = Recorder(RecorderConfig(output_dir=str(root), session_name="bench", flush_period_s=0.5,
-                                  fsync=True, queue_size=2000))
-    specs = [TopicSpec(t, ty) for t, (ty, _) in RATES.items()]
-    start = time.perf_counter()
-    rec.start_episode(specs, task="bench")
-    t0 = time.perf_counter()
-    for topic, t, data in items:
-        while rec.queue_fill > 0.9:  # producer faster than the disk: wait, never drop
-            time.sleep(0.001)
-        rec.offer(topic, t, data)
-    while sum(rec.stats().written.values()) < len(items):
-        time.sleep(0.001)
-    write_s = time.perf_counter() - t0
-    result = rec.stop_episode(success=True)
-    elapsed = time.perf_counter() - start
-    rec.close()
-    assert result.message_count == len(items) and result.dropped_count == 0, result
-    return elapsed, write_s
-
-
-def throughput(root: Path, seconds: float, rounds: int) -> Figure:
-    """Print the recorder's write throughput against a bare rosbags Writer (same run); returns
-    the headline ratio as a figure."""
-    items = demo_mix(seconds)
-    mb = sum(len(d) for _, _, d in items) / 1e6
-    print(f"demo mix: {seconds:.0f} s = {len(items)} messages, {mb:.1f} MB; {rounds} rounds "
-          f"(load average {os.getloadavg()[0]:.2f})")
-    # Interleaved rounds (the machine is shared and noisy): each round times the bare writer
-    # and the recorder back to back; medians of the per-round ratios are reported.
-    bare, mine = [], []
-    for k in range(rounds):
-        bare.append(bare_writer(root / f"bare{k}", items))
-        mine.append(recorder_path(root / f"rec{k}", items))
-        shutil.rmtree(root / f"bare{k}")
-        shutil.rmtree(root / f"rec{k}")
-    steady = sorted(b[1] / m[1] for b, m in zip(bare, mine, strict=True))
-    whole = sorted(b[0] / m[0] for b, m in zip(bare, mine, strict=True))
-    b_w, m_w = min(b[1] for b in bare), min(m[1] for m in mine)
-    print(f"bare rosbags Writer, writes:  {mb / b_w:8.1f} MB/s  {len(items) / b_w:8.0f} msg/s "
-          f"(best of {rounds})")
-    print(f"recorder write path:          {mb / m_w:8.1f} MB/s  {len(items) / m_w:8.0f} msg/s "
-          f"(best of {rounds}; queue + writer thread + flush/fsync every 0.5 s)")
-    ratio = steady[len(steady) // 2]
-    print(f"throughput ratio recorder/bare (writes): median {ratio:.2f} (rounds "
-          f"{', '.join(f'{r:.2f}' for r in steady)}; goal >= 0.50: "
-          f"{'met' if ratio >= 0.5 else 'NOT met'}); demo mix needs {mb / seconds:.1f} MB/s = "
-          f"{mb / seconds / (mb / m_w):.2f} of the recorder's capacity")
-    fixed_b = sorted((b[0] - b[1]) * 1e3 for b in bare)[rounds // 2]
-    fixed_m = sorted((m[0] - m[1]) * 1e3 for m in mine)[rounds // 2]
-    print(f"per-episode fixed cost (median): recorder start+stop {fixed_m:.0f} ms (bag, sidecar, "
-          f"session.yaml, fsyncs) vs bare open+close {fixed_b:.0f} ms; whole-episode ratio for "
-          f"this {seconds:.0f} s episode: median {whole[len(whole) // 2]:.2f} "
-          f"(rounds {', '.join(f'{r:.2f}' for r in whole)})")
-    return Figure("write throughput, recorder / bare rosbags Writer (writes)", float(ratio), "ratio", ">= 0.50",
-                  bool(ratio >= 0.5), "bare rosbags Writer, same messages (msg/s, best round)", float(len(items) / b_w),
-                  f"recorder {len(items) / m_w:.0f} msg/s; median of {rounds} interleaved rounds; "
-                  f"{seconds:.0f} s demo mix")
-
-
-# ---------------------------------------------------------------------------------------------
+# 1. Throughput: teach_throughput.py.
 # 2. Live: publisher and bare-subscriber processes (this script in another mode).
+
 
 def _publisher_qos() -> dict:
     from hiro_msgs_py import qos as Q
 
-    return {"/camera/image_raw": Q.IMAGE_QOS, "/camera/camera_info": Q.IMAGE_QOS,
-            "/joint_command": Q.COMMAND_QOS, "/joint_step": Q.COMMAND_QOS,
-            "/diagnostics": Q.DIAGNOSTICS_QOS}
+    return {
+        "/camera/image_raw": Q.IMAGE_QOS,
+        "/camera/camera_info": Q.IMAGE_QOS,
+        "/joint_command": Q.COMMAND_QOS,
+        "/joint_step": Q.COMMAND_QOS,
+        "/diagnostics": Q.DIAGNOSTICS_QOS,
+    }
 
 
-def run_publisher(seconds: float, depth: int, go_file: str, camera_reliable: bool = False
-                  ) -> None:
+def run_publisher(seconds: float, depth: int, go_file: str, camera_reliable: bool = False) -> None:
     import rclpy
-    from hiro_teach.recorder_node import message_class
     from rclpy.executors import SingleThreadedExecutor
 
     from hiro_msgs_py import qos as Q
+    from hiro_teach.recorder_node import message_class
 
     rclpy.init()
     node = rclpy.create_node("bench_publisher")
@@ -172,12 +97,18 @@ def run_publisher(seconds: float, depth: int, go_file: str, camera_reliable: boo
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     try:  # the recorder and the bare counter subscribe every topic
-        spin_until(ex, lambda: all(p.get_subscription_count() >= 2 for p in pubs.values()),
-                   MATCH_TIMEOUT_S, "every topic matched by the recorder and the counter")
+        spin_until(
+            ex,
+            lambda: all(p.get_subscription_count() >= 2 for p in pubs.values()),
+            MATCH_TIMEOUT_S,
+            "every topic matched by the recorder and the counter",
+        )
     except TimeoutError as err:
         counts_now = {t: p.get_subscription_count() for t, p in pubs.items()}
-        print(f"publisher: {err}; subscribers per topic {counts_now} (ROS_DOMAIN_ID="
-              f"{os.environ.get('ROS_DOMAIN_ID')})", flush=True)
+        print(
+            f"publisher: {err}; subscribers per topic {counts_now} (ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')})",
+            flush=True,
+        )
         raise SystemExit(1) from None
     print("MATCHED", flush=True)
     go = Path(go_file)  # the bench starts the episode, then creates go_file
@@ -207,9 +138,11 @@ def run_publisher(seconds: float, depth: int, go_file: str, camera_reliable: boo
     # for resends after the next heartbeat): leaving earlier would lose them in the bench.
     from rclpy.duration import Duration
 
-    acked = all(p.wait_for_all_acked(Duration(seconds=10)) for t, p in pubs.items()
-                if PUBLISHER_QOS.get(t, Q.STATE_QOS).reliability == "reliable"
-                or (camera_reliable and t.startswith("/camera")))
+    acked = all(
+        p.wait_for_all_acked(Duration(seconds=10))
+        for t, p in pubs.items()
+        if PUBLISHER_QOS.get(t, Q.STATE_QOS).reliability == "reliable" or (camera_reliable and t.startswith("/camera"))
+    )
     time.sleep(1.0)
     print("COUNTS " + json.dumps({**counts, "_acked": acked}), flush=True)
     node.destroy_node()
@@ -218,8 +151,9 @@ def run_publisher(seconds: float, depth: int, go_file: str, camera_reliable: boo
 
 def run_counter() -> None:
     import rclpy
-    from hiro_teach.recorder_node import message_class
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from hiro_teach.recorder_node import message_class
 
     rclpy.init()
     node = rclpy.create_node("bench_counter")
@@ -229,13 +163,14 @@ def run_counter() -> None:
         def cb(data: bytes) -> None:
             if topic != "/diagnostics" or is_bench_diagnostics(data):
                 counts[topic] += 1
+
         return cb
 
     for topic, (ty, _) in RATES.items():
-        rel = ReliabilityPolicy.BEST_EFFORT if topic.startswith("/camera") else \
-            ReliabilityPolicy.RELIABLE
-        node.create_subscription(message_class(ty), topic, make_cb(topic),
-                                 QoSProfile(depth=100, reliability=rel), raw=True)
+        rel = ReliabilityPolicy.BEST_EFFORT if topic.startswith("/camera") else ReliabilityPolicy.RELIABLE
+        node.create_subscription(
+            message_class(ty), topic, make_cb(topic), QoSProfile(depth=100, reliability=rel), raw=True
+        )
     print("COUNTER READY", flush=True)
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     try:
@@ -245,25 +180,14 @@ def run_counter() -> None:
     print("COUNTS " + json.dumps(counts), flush=True)
 
 
-def group_cpu_s(pgid: int) -> float:
-    """utime + stime (s) of every live process in process group ``pgid``."""
-    tick = os.sysconf("SC_CLK_TCK")
-    total = 0.0
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            fields = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[2]) == pgid:
-            total += (int(fields[11]) + int(fields[12])) / tick
-    return total
-
-
 def spawn(argv: list[str], log: Path) -> subprocess.Popen:
-    return subprocess.Popen(argv, stdout=log.open("wb"), stderr=subprocess.STDOUT,
-                            start_new_session=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    return subprocess.Popen(
+        argv,
+        stdout=log.open("wb"),
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
 
 
 def wait_text(log: Path, text: str, proc: subprocess.Popen, timeout: float) -> str:
@@ -291,13 +215,21 @@ def check_possible(published: dict, recorded: dict, counted: dict) -> None:
         fail(f"the publisher sent nothing on {silent}")
     unseen = [t for t in RATES if recorded.get(t, 0) == 0 and counted.get(t, 0) == 0]
     if unseen:
-        fail(f"neither the recorder nor the bare subscriber received {unseen} "
-             f"(published {published}): the live figures would measure the bench, not the recorder")
+        fail(
+            f"neither the recorder nor the bare subscriber received {unseen} "
+            f"(published {published}): the live figures would measure the bench, not the recorder"
+        )
 
 
-def live(root: Path, seconds: float, depth: int, cpu_quota: float = 0.0,
-         quota_period_ms: int = 100, camera_reliable: bool = False,
-         stall: tuple[float, float] = (0.0, 0.0)) -> dict:
+def live(
+    root: Path,
+    seconds: float,
+    depth: int,
+    cpu_quota: float = 0.0,
+    quota_period_ms: int = 100,
+    camera_reliable: bool = False,
+    stall: tuple[float, float] = (0.0, 0.0),
+) -> dict:
     import rclpy
     from ament_index_python.packages import get_package_prefix
     from rclpy.executors import SingleThreadedExecutor
@@ -308,8 +240,7 @@ def live(root: Path, seconds: float, depth: int, cpu_quota: float = 0.0,
 
     exe = Path(get_package_prefix("hiro_teach")) / "lib" / "hiro_teach" / "recorder"
     rec_log, cnt_log, pub_log = root / "recorder.log", root / "counter.log", root / "pub.log"
-    recorder = spawn([str(exe), "--ros-args", "-p", f"output_dir:={root}", "-p",
-                      "session_name:=live"], rec_log)
+    recorder = spawn([str(exe), "--ros-args", "-p", f"output_dir:={root}", "-p", "session_name:=live"], rec_log)
     counter = spawn([sys.executable, __file__, "--counter"], cnt_log)
     procs = [recorder, counter]
     group = None
@@ -330,14 +261,24 @@ def live(root: Path, seconds: float, depth: int, cpu_quota: float = 0.0,
         # The publisher is up before the episode starts (as the driver is when teaching), so
         # the recorder has adapted its subscriptions and records the offered QoS.
         go = root / "go"
-        publisher = spawn([sys.executable, __file__, "--publisher", str(seconds),
-                           "--publisher-depth", str(depth), "--go-file", str(go)]
-                          + (["--camera-reliable"] if camera_reliable else []), pub_log)
+        publisher = spawn(
+            [
+                sys.executable,
+                __file__,
+                "--publisher",
+                str(seconds),
+                "--publisher-depth",
+                str(depth),
+                "--go-file",
+                str(go),
+            ]
+            + (["--camera-reliable"] if camera_reliable else []),
+            pub_log,
+        )
         procs.append(publisher)
         wait_text(pub_log, "MATCHED", publisher, MATCH_TIMEOUT_S + 30)
         time.sleep(2.5)  # the recorder re-checks its publishers' QoS every second
-        start = call(node.create_client(StartEpisode, T.START_EPISODE),
-                     StartEpisode.Request(task="bench"))
+        start = call(node.create_client(StartEpisode, T.START_EPISODE), StartEpisode.Request(task="bench"))
         if not start.success:
             fail(f"the recorder refused to start an episode: {start.message}")
         go.touch()
@@ -353,26 +294,31 @@ def live(root: Path, seconds: float, depth: int, cpu_quota: float = 0.0,
         cpu1 = (group_cpu_s(recorder.pid), group_cpu_s(counter.pid), time.monotonic())
         published = json.loads(out.split("COUNTS ", 1)[1].splitlines()[0])
         acked = published.pop("_acked")
-        res = call(node.create_client(StopEpisode, T.STOP_EPISODE),
-                   StopEpisode.Request(success_label=True))
+        res = call(node.create_client(StopEpisode, T.STOP_EPISODE), StopEpisode.Request(success_label=True))
         stop(counter)
         counted = json.loads(cnt_log.read_text().split("COUNTS ", 1)[1].splitlines()[0])
         with bag_io.open_episode(res.bag_path) as ep:
             recorded = {t: info.count if (info := ep.topic_info(t)) else 0 for t in RATES}
             # /diagnostics also holds the recorder's own status: count the publisher's only
-            recorded["/diagnostics"] = sum(
-                is_bench_diagnostics(m.raw) for m in ep.messages(["/diagnostics"], raw=True))
+            recorded["/diagnostics"] = sum(is_bench_diagnostics(m.raw) for m in ep.messages(["/diagnostics"], raw=True))
         check_possible(published, recorded, counted)
         session = yaml.safe_load((root / "live" / "session.yaml").read_text())
         entry = session["episodes"][-1]
         wall = cpu1[2] - cpu0[2]
-        return {"published": published, "recorded": recorded, "counted": counted,
-                "dropped": int(res.dropped_count), "dds_lost": entry.get("dds_lost") or {},
-                "max_wakeup_delay_s": entry.get("max_wakeup_delay_s"), "acked": acked,
-                "recorder_cpu": (cpu1[0] - cpu0[0]) / wall,
-                "counter_cpu": (cpu1[1] - cpu0[1]) / wall, "wall_s": wall,
-                "throttled": cgroup_throttled(group),
-                "stalls": staller.count if staller is not None else 0}
+        return {
+            "published": published,
+            "recorded": recorded,
+            "counted": counted,
+            "dropped": int(res.dropped_count),
+            "dds_lost": entry.get("dds_lost") or {},
+            "max_wakeup_delay_s": entry.get("max_wakeup_delay_s"),
+            "acked": acked,
+            "recorder_cpu": (cpu1[0] - cpu0[0]) / wall,
+            "counter_cpu": (cpu1[1] - cpu0[1]) / wall,
+            "wall_s": wall,
+            "throttled": cgroup_throttled(group),
+            "stalls": staller.count if staller is not None else 0,
+        }
     finally:
         release_cgroup(group)
         for proc in procs:
@@ -389,23 +335,41 @@ def main() -> int:
     parser.add_argument("--publisher", type=float, default=None, help=argparse.SUPPRESS)
     parser.add_argument("--counter", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--go-file", default="", help=argparse.SUPPRESS)
-    parser.add_argument("--publisher-depth", type=int, default=0,
-                        help="history depth of the test publishers (0 = the HIRO QoS: "
-                        "hiro_msgs_py.qos STATE_QOS/COMMAND_QOS, IMAGE_QOS for the camera)")
-    parser.add_argument("--recorder-cpu-quota", type=float, default=0.0,
-                        help="starve the recorder: limit it to this fraction of one core "
-                        "(cgroup v1 cpu quota, needs root; 0 = no limit)")
-    parser.add_argument("--quota-period-ms", type=int, default=100,
-                        help="cgroup period: a throttled recorder stops for up to "
-                        "(1 - quota) x this")
-    parser.add_argument("--camera-reliable", action="store_true",
-                        help="the test camera publishes reliable (hiro_msgs_py.qos "
-                        "CAMERA_PUBLISHER_QOS) instead of the best-effort IMAGE_QOS")
-    parser.add_argument("--stall", type=float, nargs=2, default=(0.0, 0.0),
-                        metavar=("STALL_S", "EVERY_S"),
-                        help="SIGSTOP the recorder for STALL_S every EVERY_S during the live run")
-    parser.add_argument("--skip-throughput", action="store_true",
-                        help="only the live recording")
+    parser.add_argument(
+        "--publisher-depth",
+        type=int,
+        default=0,
+        help="history depth of the test publishers (0 = the HIRO QoS: "
+        "hiro_msgs_py.qos STATE_QOS/COMMAND_QOS, IMAGE_QOS for the camera)",
+    )
+    parser.add_argument(
+        "--recorder-cpu-quota",
+        type=float,
+        default=0.0,
+        help="starve the recorder: limit it to this fraction of one core "
+        "(cgroup v1 cpu quota, needs root; 0 = no limit)",
+    )
+    parser.add_argument(
+        "--quota-period-ms",
+        type=int,
+        default=100,
+        help="cgroup period: a throttled recorder stops for up to (1 - quota) x this",
+    )
+    parser.add_argument(
+        "--camera-reliable",
+        action="store_true",
+        help="the test camera publishes reliable (hiro_msgs_py.qos "
+        "CAMERA_PUBLISHER_QOS) instead of the best-effort IMAGE_QOS",
+    )
+    parser.add_argument(
+        "--stall",
+        type=float,
+        nargs=2,
+        default=(0.0, 0.0),
+        metavar=("STALL_S", "EVERY_S"),
+        help="SIGSTOP the recorder for STALL_S every EVERY_S during the live run",
+    )
+    parser.add_argument("--skip-throughput", action="store_true", help="only the live recording")
     parser.add_argument("--skip-live", action="store_true", help="only the write throughput")
     args = parser.parse_args()
     if args.publisher is not None:
@@ -420,8 +384,7 @@ def main() -> int:
     seconds = args.seconds or 20.0
     live_seconds = args.live_seconds or (10.0 if args.quick else 60.0)
     root = Path(tempfile.mkdtemp(prefix="bench_teach_"))
-    report = BenchReport("bench_teach", " ".join(["python bench/bench_teach.py", *sys.argv[1:]]),
-                         quick=args.quick)
+    report = BenchReport("bench_teach", " ".join(["python bench/bench_teach.py", *sys.argv[1:]]), quick=args.quick)
     try:
         if not args.skip_throughput:
             report.add(throughput(root, seconds, 5))
@@ -430,42 +393,70 @@ def main() -> int:
             return 0
         print(f"live recording over DDS, {live_seconds:.0f} s ...", flush=True)
         load0 = os.getloadavg()
-        res = live(root, live_seconds, args.publisher_depth, args.recorder_cpu_quota,
-                   args.quota_period_ms, args.camera_reliable, tuple(args.stall))
+        res = live(
+            root,
+            live_seconds,
+            args.publisher_depth,
+            args.recorder_cpu_quota,
+            args.quota_period_ms,
+            args.camera_reliable,
+            tuple(args.stall),
+        )
         load1 = os.getloadavg()
         lost_total = 0
         for topic in RATES:
             pub, rec, cnt = res["published"][topic], res["recorded"][topic], res["counted"][topic]
             lost_total += pub - rec
-            print(f"  {topic:<22} published {pub:>7}  recorded {rec:>7}  lost {pub - rec:>5}  "
-                  f"(DDS reported lost {res['dds_lost'].get(topic, 0)}; bare subscriber got {cnt})")
-        print(f"  recorder dropped (queue full): {res['dropped']}; lost in total: {lost_total}; "
-              f"publishers saw every reliable sample acknowledged: {res['acked']}")
+            print(
+                f"  {topic:<22} published {pub:>7}  recorded {rec:>7}  lost {pub - rec:>5}  "
+                f"(DDS reported lost {res['dds_lost'].get(topic, 0)}; bare subscriber got {cnt})"
+            )
+        print(
+            f"  recorder dropped (queue full): {res['dropped']}; lost in total: {lost_total}; "
+            f"publishers saw every reliable sample acknowledged: {res['acked']}"
+        )
         if res["throttled"]:
-            print(f"  recorder CPU quota {args.recorder_cpu_quota:g} core per "
-                  f"{args.quota_period_ms} ms: {res['throttled']}")
-        print(f"  recorder's longest scheduling stall (writer thread woke late): "
-              f"{res['max_wakeup_delay_s']} s")
+            print(
+                f"  recorder CPU quota {args.recorder_cpu_quota:g} core per "
+                f"{args.quota_period_ms} ms: {res['throttled']}"
+            )
+        print(f"  recorder's longest scheduling stall (writer thread woke late): {res['max_wakeup_delay_s']} s")
         if res["stalls"]:
-            print(f"  recorder stopped (SIGSTOP) {res['stalls']} times for {args.stall[0]:g} s "
-                  f"every {args.stall[1]:g} s")
-        print(f"  load average before {load0[0]:.2f}, after {load1[0]:.2f} (1 min), "
-              f"{load1[1]:.2f} (5 min)")
-        print(f"  recorder CPU {res['recorder_cpu'] * 100:.1f} % of a core; bare raw subscriber "
-              f"{res['counter_cpu'] * 100:.1f} %; ratio {res['recorder_cpu'] / max(res['counter_cpu'], 1e-9):.2f}")
+            print(
+                f"  recorder stopped (SIGSTOP) {res['stalls']} times for {args.stall[0]:g} s every {args.stall[1]:g} s"
+            )
+        print(f"  load average before {load0[0]:.2f}, after {load1[0]:.2f} (1 min), {load1[1]:.2f} (5 min)")
+        print(
+            f"  recorder CPU {res['recorder_cpu'] * 100:.1f} % of a core; bare raw subscriber "
+            f"{res['counter_cpu'] * 100:.1f} %; ratio {res['recorder_cpu'] / max(res['counter_cpu'], 1e-9):.2f}"
+        )
         # A best-effort camera (the default test camera) may lose frames in DDS, counted; the
         # reliable topics must lose nothing.
         reliable = [t for t in RATES if args.camera_reliable or not t.startswith("/camera/")]
         lost_reliable = sum(res["published"][t] - res["recorded"][t] for t in reliable)
-        report.add(Figure(f"messages lost on reliable topics, live recording over DDS ({live_seconds:.0f} s)",
-                          float(lost_reliable), "messages", "== 0", lost_reliable == 0,
-                          "messages published on those topics", float(sum(res["published"][t] for t in reliable)),
-                          f"lost in total {lost_total} (best-effort camera included); queue drops "
-                          f"{res['dropped']}; DDS reported {sum(res['dds_lost'].values())}"))
-        report.add(Figure("recorder CPU / bare raw subscriber of the same topics",
-                          float(res["recorder_cpu"] / max(res["counter_cpu"], 1e-9)), "ratio",
-                          baseline="bare raw subscriber (% of a core)", baseline_value=float(res["counter_cpu"] * 100),
-                          note=f"recorder {res['recorder_cpu'] * 100:.1f} % of a core"))
+        report.add(
+            Figure(
+                f"messages lost on reliable topics, live recording over DDS ({live_seconds:.0f} s)",
+                float(lost_reliable),
+                "messages",
+                "== 0",
+                lost_reliable == 0,
+                "messages published on those topics",
+                float(sum(res["published"][t] for t in reliable)),
+                f"lost in total {lost_total} (best-effort camera included); queue drops "
+                f"{res['dropped']}; DDS reported {sum(res['dds_lost'].values())}",
+            )
+        )
+        report.add(
+            Figure(
+                "recorder CPU / bare raw subscriber of the same topics",
+                float(res["recorder_cpu"] / max(res["counter_cpu"], 1e-9)),
+                "ratio",
+                baseline="bare raw subscriber (% of a core)",
+                baseline_value=float(res["counter_cpu"] * 100),
+                note=f"recorder {res['recorder_cpu'] * 100:.1f} % of a core",
+            )
+        )
     finally:
         shutil.rmtree(root, ignore_errors=True)
     report.write()

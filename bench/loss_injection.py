@@ -28,10 +28,11 @@ def limit_cpu(pid: int, fraction: float, period_ms: int) -> Path:
 def cgroup_throttled(group: Path | None) -> str:
     if group is None:
         return ""
-    stat = dict(line.split() for line in (group / "cpu.stat").read_text().splitlines()
-                if len(line.split()) == 2)
-    return (f"throttled in {stat.get('nr_throttled', '?')} of {stat.get('nr_periods', '?')} "
-            f"periods, {int(stat.get('throttled_time', 0)) / 1e9:.1f} s in total")
+    stat = dict(line.split() for line in (group / "cpu.stat").read_text().splitlines() if len(line.split()) == 2)
+    return (
+        f"throttled in {stat.get('nr_throttled', '?')} of {stat.get('nr_periods', '?')} "
+        f"periods, {int(stat.get('throttled_time', 0)) / 1e9:.1f} s in total"
+    )
 
 
 def release_cgroup(group: Path | None) -> None:

@@ -24,10 +24,12 @@ RATES = {  # topic -> (type, Hz)
 # ---------------------------------------------------------------------------------------------
 # Message mix (rclpy messages; CDR bytes via rclpy.serialization).
 
+
 def make_msg(topic: str, i: int, stamp_ns: int):  # noqa: ANN201
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from hiro_msgs_py.conversions import array_to_image, array_to_joint_step, arrays_to_joint_state, ns_to_stamp
     from sensor_msgs.msg import CameraInfo
+
+    from hiro_msgs_py.conversions import array_to_image, array_to_joint_step, arrays_to_joint_state, ns_to_stamp
 
     if topic == "/camera/image_raw":
         return array_to_image(_FRAMES[i % len(_FRAMES)], stamp_ns=stamp_ns)
@@ -51,8 +53,7 @@ def make_msg(topic: str, i: int, stamp_ns: int):  # noqa: ANN201
     return msg
 
 
-_FRAMES = [np.random.default_rng(k).integers(0, 255, (160, 320, 3), dtype=np.uint8)
-           for k in range(4)]
+_FRAMES = [np.random.default_rng(k).integers(0, 255, (160, 320, 3), dtype=np.uint8) for k in range(4)]
 
 
 def demo_mix(seconds: float) -> list[tuple[str, int, bytes]]:

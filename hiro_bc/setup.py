@@ -25,6 +25,6 @@ setup(
             "evaluate = hiro_bc.evaluate_cli:main",
             "policy = hiro_bc.policy_node:main",
             "export_lerobot = hiro_bc.export_lerobot_cli:main",
-        ],
+        ]
     },
 )

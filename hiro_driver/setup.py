@@ -26,6 +26,6 @@ setup(
             "mcu_emulator = hiro_driver.emulator:main",
             "calibrate = hiro_driver.calibrate:main",
             "set_mode = hiro_driver.set_mode_cli:main",
-        ],
+        ]
     },
 )

@@ -24,6 +24,6 @@ setup(
             "fk_server = hiro_kinematics.fk_server_node:main",
             "workspace = hiro_kinematics.workspace_cli:main",
             "export_urdf = hiro_kinematics.urdf:main",
-        ],
+        ]
     },
 )

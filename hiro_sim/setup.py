@@ -31,6 +31,6 @@ setup(
             "repeatability = hiro_sim.experiments.repeatability:main",
             "fingertip_force = hiro_sim.experiments.fingertip_force:main",
             "grasp_taxonomy = hiro_sim.experiments.grasp_taxonomy:main",
-        ],
+        ]
     },
 )

@@ -27,6 +27,6 @@ setup(
             "episodes = hiro_teach.tools:episodes_main",
             "recover = hiro_teach.tools:recover_main",
             "export_csv = hiro_teach.tools:export_csv_main",
-        ],
+        ]
     },
 )

@@ -147,6 +147,8 @@ def ros_node(ros_context: Any) -> Iterator[TestNode]:
 
 
 def pytest_report_header(config: pytest.Config) -> list[str]:
-    return [f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')} "
-            f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')} "
-            f"python={sys.executable}"]
+    return [
+        f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')} "
+        f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')} "
+        f"python={sys.executable}"
+    ]

@@ -32,17 +32,36 @@ from hiro_msgs_py import launch
 
 DEMOS = 8
 EVAL_EPISODES = 3
-TRAIN = ["--epochs", "12", "--steps-per-epoch", "10", "--batch-size", "32", "--threads", "2",
-         "--val-fraction", "0", "--no-progress", "--seed", "0"]
+TRAIN = [
+    "--epochs",
+    "12",
+    "--steps-per-epoch",
+    "10",
+    "--batch-size",
+    "32",
+    "--threads",
+    "2",
+    "--val-fraction",
+    "0",
+    "--no-progress",
+    "--seed",
+    "0",
+]
 
 
 def run_exe(package: str, exe: str, args: list[str], timeout: float, log: Path) -> str:
     """Run an installed executable to completion; fail the test with its output if it fails."""
     path = launch.executable_path(package, exe)
     try:
-        proc = subprocess.run([str(path), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                              stdin=subprocess.DEVNULL, text=True, timeout=timeout,
-                              start_new_session=True)
+        proc = subprocess.run(
+            [str(path), *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            text=True,
+            timeout=timeout,
+            start_new_session=True,
+        )
     except subprocess.TimeoutExpired as err:
         out = err.stdout if isinstance(err.stdout, str) else (err.stdout or b"").decode(errors="replace")
         pytest.fail(f"{package} {exe} took longer than {timeout:.0f} s; output:\n{out[-4000:]}")
@@ -59,14 +78,37 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
     bags = tmp_path / "bags"
     # 1. teach and record
     # realtime: in fast mode the wearer node lags the simulator on a loaded 2-core machine
-    sim = start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=realtime", "-p", "task:=cup"],
-                    ready=r"sim ready", timeout=120.0)
-    recorder = start_exe("hiro_teach", "recorder", [
-        "--ros-args", "-p", f"output_dir:={bags}", "-p", "session_name:=demos"],
-        ready=r"recorder ready", timeout=60.0)
-    wearer = start_exe("hiro_sim", "wearer", [
-        "--ros-args", "-p", "tasks:=[cup]", "-p", f"episodes_per_task:={DEMOS}", "-p", "seed:=1",
-        "-p", "record:=true", "-p", "service_timeout_s:=30.0"])
+    sim = start_exe(
+        "hiro_sim",
+        "sim",
+        ["--ros-args", "-p", "time_mode:=realtime", "-p", "task:=cup"],
+        ready=r"sim ready",
+        timeout=120.0,
+    )
+    recorder = start_exe(
+        "hiro_teach",
+        "recorder",
+        ["--ros-args", "-p", f"output_dir:={bags}", "-p", "session_name:=demos"],
+        ready=r"recorder ready",
+        timeout=60.0,
+    )
+    wearer = start_exe(
+        "hiro_sim",
+        "wearer",
+        [
+            "--ros-args",
+            "-p",
+            "tasks:=[cup]",
+            "-p",
+            f"episodes_per_task:={DEMOS}",
+            "-p",
+            "seed:=1",
+            "-p",
+            "record:=true",
+            "-p",
+            "service_timeout_s:=30.0",
+        ],
+    )
     done = wearer.wait_for_output(r"\[wearer\] done: cup (\d+)/(\d+)", timeout=600.0)
     demo_ok = int(done.group(1))
     assert wearer.popen.wait(10.0) == 0, wearer.tail()
@@ -74,30 +116,66 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
     sim.stop()
     saved = re.findall(r"saved (\S+episode_\d+) \((\d+) messages", wearer.output())
     assert len(saved) == DEMOS and all(int(n) > 0 for _, n in saved), wearer.tail()
-    print(f"\n[e2e] {DEMOS} demonstrations recorded, {demo_ok} successful "
-          f"({time.monotonic() - t0:.0f} s)")
+    print(f"\n[e2e] {DEMOS} demonstrations recorded, {demo_ok} successful ({time.monotonic() - t0:.0f} s)")
     # train uses successful demonstrations only: without one there is nothing to learn from
     assert demo_ok > 0, f"the virtual wearer lifted the cup in 0/{DEMOS} demonstrations:\n{wearer.tail()}"
 
     # 2. train
     run_dir = tmp_path / "run"
-    out = run_exe("hiro_bc", "train", ["--data", str(bags / "demos"), "--out", str(run_dir),
-                                       "--task", "cup", "--cache-dir", str(tmp_path / "cache"), *TRAIN],
-                  timeout=1200.0, log=tmp_path / "train.log")
+    out = run_exe(
+        "hiro_bc",
+        "train",
+        [
+            "--data",
+            str(bags / "demos"),
+            "--out",
+            str(run_dir),
+            "--task",
+            "cup",
+            "--cache-dir",
+            str(tmp_path / "cache"),
+            *TRAIN,
+        ],
+        timeout=1200.0,
+        log=tmp_path / "train.log",
+    )
     checkpoint = run_dir / "best.pt"
     assert checkpoint.is_file() and (run_dir / "loss.png").is_file(), out[-2000:]
-    print(f"[e2e] trained ({time.monotonic() - t0:.0f} s): "
-          f"{[line for line in out.splitlines() if line.startswith('epoch')][-1]}")
+    print(
+        f"[e2e] trained ({time.monotonic() - t0:.0f} s): "
+        f"{[line for line in out.splitlines() if line.startswith('epoch')][-1]}"
+    )
 
     # 3. evaluate in the simulator (realtime)
-    start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=realtime", "-p", "task:=cup"],
-              ready=r"sim ready", timeout=120.0)
+    start_exe(
+        "hiro_sim",
+        "sim",
+        ["--ros-args", "-p", "time_mode:=realtime", "-p", "task:=cup"],
+        ready=r"sim ready",
+        timeout=120.0,
+    )
     eval_dir = tmp_path / "eval"
-    out = run_exe("hiro_sim", "closed_loop", [
-        "--ros-args", "-p", f"checkpoint:={checkpoint}", "-p", "tasks:=[cup]",
-        "-p", f"episodes_per_task:={EVAL_EPISODES}", "-p", "seed:=1001",
-        "-p", f"output_dir:={eval_dir}", "-p", "baseline:=true"],
-        timeout=600.0, log=tmp_path / "closed_loop.log")
+    out = run_exe(
+        "hiro_sim",
+        "closed_loop",
+        [
+            "--ros-args",
+            "-p",
+            f"checkpoint:={checkpoint}",
+            "-p",
+            "tasks:=[cup]",
+            "-p",
+            f"episodes_per_task:={EVAL_EPISODES}",
+            "-p",
+            "seed:=1001",
+            "-p",
+            f"output_dir:={eval_dir}",
+            "-p",
+            "baseline:=true",
+        ],
+        timeout=600.0,
+        log=tmp_path / "closed_loop.log",
+    )
     for k in range(1, EVAL_EPISODES + 1):
         assert re.search(rf"\[cup {k}/{EVAL_EPISODES}\] policy: (success|failure)", out), out
         assert re.search(rf"\[cup {k}/{EVAL_EPISODES}\] baseline: (success|failure)", out), out
@@ -107,8 +185,10 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
     policy, baseline = int(row["policy_successes"]), int(row["baseline_successes"])
     episodes = list(csv.DictReader(io.StringIO((eval_dir / "episodes.csv").read_text())))
     assert all(int(e["joint_steps"]) == 0 for e in episodes if e["label"] == "baseline")
-    print(f"[e2e] cup: policy {policy}/{EVAL_EPISODES}, never-step baseline "
-          f"{baseline}/{EVAL_EPISODES} (demonstrations {demo_ok}/{DEMOS} successful; "
-          f"{time.monotonic() - t0:.0f} s in all)")
+    print(
+        f"[e2e] cup: policy {policy}/{EVAL_EPISODES}, never-step baseline "
+        f"{baseline}/{EVAL_EPISODES} (demonstrations {demo_ok}/{DEMOS} successful; "
+        f"{time.monotonic() - t0:.0f} s in all)"
+    )
     print((eval_dir / "success.md").read_text())
     assert policy > baseline, (eval_dir / "episodes.csv").read_text()

@@ -19,8 +19,7 @@ def _probe(lock_dir: Path) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "TMPDIR": str(lock_dir)}
     env.pop("HIRO_TEST_DOMAIN_ID", None)
     env.pop("HIRO_RESERVED_DOMAIN_ID", None)  # a session of its own, not a child of this one
-    return subprocess.run([sys.executable, "-c", PROBE], cwd=ROOT, env=env, text=True,
-                          capture_output=True, timeout=60)
+    return subprocess.run([sys.executable, "-c", PROBE], cwd=ROOT, env=env, text=True, capture_output=True, timeout=60)
 
 
 def test_a_session_takes_the_one_free_domain_and_fails_clearly_when_none_is(tmp_path: Path) -> None:
@@ -56,8 +55,12 @@ def _isolate(env: dict[str, str]) -> int:
 
 
 def test_an_explicit_override_wins_and_discovery_is_pinned_to_loopback() -> None:
-    env = {"HIRO_X_DOMAIN_ID": "42", "ROS_DOMAIN_ID": "0", "ROS_STATIC_PEERS": "10.0.0.9",
-           "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
+    env = {
+        "HIRO_X_DOMAIN_ID": "42",
+        "ROS_DOMAIN_ID": "0",
+        "ROS_STATIC_PEERS": "10.0.0.9",
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
+    }
     assert _isolate(env) == 42
     assert env["ROS_DOMAIN_ID"] == "42"
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
@@ -66,6 +69,7 @@ def test_an_explicit_override_wins_and_discovery_is_pinned_to_loopback() -> None
 
 def test_a_bad_override_is_a_clear_error() -> None:
     import pytest
+
     from hiro_msgs_py.ros_isolation import DomainError
 
     for bad, text in (("abc", "not an integer"), ("150", "outside 0..101"), ("-1", "outside")):
@@ -76,12 +80,13 @@ def test_a_bad_override_is_a_clear_error() -> None:
 def test_a_users_own_domain_is_not_reused(tmp_path: Path) -> None:
     """Without the override the process reserves a domain of its own even when the shell
     has ROS_DOMAIN_ID set (it must not join the user's other nodes)."""
-    code = ("import os; from hiro_msgs_py.ros_isolation import isolate; "
-            "print(isolate('HIRO_X_DOMAIN_ID'), os.environ['ROS_DOMAIN_ID'])")
+    code = (
+        "import os; from hiro_msgs_py.ros_isolation import isolate; "
+        "print(isolate('HIRO_X_DOMAIN_ID'), os.environ['ROS_DOMAIN_ID'])"
+    )
     env = {**os.environ, "TMPDIR": str(tmp_path), "ROS_DOMAIN_ID": "0"}
     env.pop("HIRO_X_DOMAIN_ID", None)
-    out = subprocess.run([sys.executable, "-c", code], env=env, text=True, capture_output=True,
-                         timeout=60)
+    out = subprocess.run([sys.executable, "-c", code], env=env, text=True, capture_output=True, timeout=60)
     assert out.returncode == 0, out.stderr
     got, exported = out.stdout.split()
     assert got == exported and 1 <= int(got) <= 100
@@ -91,8 +96,10 @@ def test_a_users_own_domain_is_not_reused(tmp_path: Path) -> None:
 def test_an_explicit_domain_is_passed_by_when_others_reserve(tmp_path: Path) -> None:
     """A process on an explicit domain (e.g. HIRO_TEST_DOMAIN_ID=42) holds its lock, so a session that reserves
     one starting from that domain takes another."""
-    code = ("import os, sys, time; from hiro_msgs_py.ros_isolation import isolate; "
-            "isolate('HIRO_X_DOMAIN_ID'); print('held', flush=True); time.sleep(30)")
+    code = (
+        "import os, sys, time; from hiro_msgs_py.ros_isolation import isolate; "
+        "isolate('HIRO_X_DOMAIN_ID'); print('held', flush=True); time.sleep(30)"
+    )
     env = {**os.environ, "TMPDIR": str(tmp_path), "HIRO_X_DOMAIN_ID": "42"}
     holder = subprocess.Popen([sys.executable, "-c", code], env=env, text=True, stdout=subprocess.PIPE)
     try:
@@ -115,12 +122,14 @@ def test_an_explicit_domain_is_passed_by_when_others_reserve(tmp_path: Path) -> 
 def test_a_child_keeps_its_parents_reserved_domain(tmp_path: Path) -> None:
     """A process started by an isolated one (a benchmark's worker re-running the benchmark
     module) calls ``isolate`` again and stays on its parent's domain, not on one of its own."""
-    child = ("from hiro_msgs_py.ros_isolation import isolate; print(isolate('HIRO_Y_DOMAIN_ID'))")
-    parent = ("import os, subprocess, sys; from hiro_msgs_py.ros_isolation import isolate; "
-              "mine = isolate('HIRO_X_DOMAIN_ID'); "
-              f"out = subprocess.run([sys.executable, '-c', {child!r}], text=True, capture_output=True, "
-              "timeout=60, check=True).stdout.split(); "
-              "print(mine, out[0])")
+    child = "from hiro_msgs_py.ros_isolation import isolate; print(isolate('HIRO_Y_DOMAIN_ID'))"
+    parent = (
+        "import os, subprocess, sys; from hiro_msgs_py.ros_isolation import isolate; "
+        "mine = isolate('HIRO_X_DOMAIN_ID'); "
+        f"out = subprocess.run([sys.executable, '-c', {child!r}], text=True, capture_output=True, "
+        "timeout=60, check=True).stdout.split(); "
+        "print(mine, out[0])"
+    )
     env = {**os.environ, "TMPDIR": str(tmp_path), "ROS_DOMAIN_ID": "0"}
     for var in ("HIRO_X_DOMAIN_ID", "HIRO_Y_DOMAIN_ID"):
         env.pop(var, None)

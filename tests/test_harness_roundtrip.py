@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hiro_msgs_py.conversions import arrays_to_joint_state
 
 from hiro_interfaces.srv import ForwardKinematics
 from hiro_msgs_py import topics
+from hiro_msgs_py.conversions import arrays_to_joint_state
 
 
 @pytest.mark.e2e

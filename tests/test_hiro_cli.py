@@ -31,7 +31,10 @@ def run_in_env(command: str, timeout: float = 60.0) -> subprocess.CompletedProce
     """Run ``command`` in a fresh bash that sources env.sh, like a user would."""
     return subprocess.run(
         ["bash", "-c", f"source '{ROOT}/env.sh' && {command}"],
-        capture_output=True, text=True, timeout=timeout, cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=ROOT,
     )
 
 
@@ -60,13 +63,14 @@ def test_hiro_unknown_executable_is_a_clear_error():
 
 def test_hiro_starts_a_node_that_serves_across_processes(ros_node):
     """`hiro fk_server` runs the same entry point as `ros2 run hiro_kinematics fk_server`."""
-    from hiro_msgs_py.conversions import arrays_to_joint_state
-
     from hiro_interfaces.srv import ForwardKinematics
+    from hiro_msgs_py.conversions import arrays_to_joint_state
 
     proc = subprocess.Popen(
         ["bash", "-c", f"source '{ROOT}/env.sh' && exec hiro hiro_kinematics fk_server"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
     )
     try:
         client = ros_node.node.create_client(ForwardKinematics, "forward_kinematics")

@@ -29,9 +29,13 @@ def offered(ros_node: Any, topic: str) -> Any:
 
 
 def test_reliability_overridden_by_parameter(start_exe, ros_node) -> None:
-    start_exe("hiro_kinematics", "fk_server", [
-        "--ros-args", "-p", f"qos_overrides.{POSES}.publisher.reliability:=best_effort"],
-        ready=r"fk_server ready", timeout=60.0)
+    start_exe(
+        "hiro_kinematics",
+        "fk_server",
+        ["--ros-args", "-p", f"qos_overrides.{POSES}.publisher.reliability:=best_effort"],
+        ready=r"fk_server ready",
+        timeout=60.0,
+    )
     poses = offered(ros_node, POSES)
     markers = offered(ros_node, MARKERS)
     assert poses.reliability == ReliabilityPolicy.BEST_EFFORT
@@ -41,9 +45,13 @@ def test_reliability_overridden_by_parameter(start_exe, ros_node) -> None:
 def test_depth_override_reaches_the_publisher_and_subscription(ros_context) -> None:
     from hiro_kinematics.fk_server_node import FkServer
 
-    node = FkServer(context=ros_context, parameter_overrides=[
-        Parameter(f"qos_overrides.{POSES}.publisher.depth", value=3),
-        Parameter("qos_overrides./joint_states.subscription.depth", value=5)])
+    node = FkServer(
+        context=ros_context,
+        parameter_overrides=[
+            Parameter(f"qos_overrides.{POSES}.publisher.depth", value=3),
+            Parameter("qos_overrides./joint_states.subscription.depth", value=5),
+        ],
+    )
     try:
         assert node._poses_pub.qos_profile.depth == 3
         assert node._markers_pub.qos_profile.depth == 400  # STATE_QOS

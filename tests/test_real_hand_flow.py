@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+
 from hiro_msgs_py.joints import JOINT_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,9 +39,16 @@ def flow(tmp_path_factory):
     sim_session = synthetic.write_session(base / "sim_bags", n_episodes=2)
     # The script picks its own domain; give it this test session's (conftest), unique per run.
     env = {**os.environ, "HIRO_FLOW_DOMAIN_ID": os.environ["ROS_DOMAIN_ID"]}
-    proc = subprocess.Popen(["bash", str(SCRIPT), "--out", str(out), "--sim-session", str(sim_session)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                            text=True, env=env, cwd=ROOT, start_new_session=True)
+    proc = subprocess.Popen(
+        ["bash", str(SCRIPT), "--out", str(out), "--sim-session", str(sim_session)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        start_new_session=True,
+    )
     try:
         stdout, _ = proc.communicate(timeout=360)
     finally:

@@ -28,10 +28,21 @@ render_performance = _load("render_performance", ROOT / "tools" / "render_perfor
 
 def _write_report(out: Path) -> Path:
     report = bench_report.BenchReport("bench_sim", "python bench/bench_sim.py --quick", quick=True)
-    report.add(bench_report.Figure("sim node DISARMED / bare loop at rest", 0.8734, "ratio", ">= 0.80", True,
-                                   "bare mj_step loop", 21345.6, "node 18642 steps/s"))
-    report.add(bench_report.Figure("camera render | 160 x 320", 12.5, "ms", "<= 11", False,
-                                   "MuJoCo default visuals", 48.25))
+    report.add(
+        bench_report.Figure(
+            "sim node DISARMED / bare loop at rest",
+            0.8734,
+            "ratio",
+            ">= 0.80",
+            True,
+            "bare mj_step loop",
+            21345.6,
+            "node 18642 steps/s",
+        )
+    )
+    report.add(
+        bench_report.Figure("camera render | 160 x 320", 12.5, "ms", "<= 11", False, "MuJoCo default visuals", 48.25)
+    )
     report.add(bench_report.Figure("real-time factor, camera off", 31.7, "x real time"))
     return report.write(out)
 

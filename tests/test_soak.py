@@ -1,4 +1,5 @@
-"""``bench/soak.py``: its growth figure and /diagnostics bookkeeping (pure), and the 2-minute
+"""``bench/soak.py``: its growth figure and /diagnostics bookkeeping (pure, ``bench/soak_metrics.py``),
+the header-stamp gap count (``bench/soak_bags.py``), and the 2-minute
 soak of the whole pipeline (sim realtime, recorder + wearer, policy, fk_server as installed
 executables over real DDS), which must meet the soak's goals: growth of RSS, open fds and
 threads < 5 % after minute 1, nothing dropped or lost, every episode bag read back whole."""
@@ -14,7 +15,8 @@ from types import ModuleType
 
 import pytest
 
-SOAK = Path(__file__).resolve().parents[1] / "bench" / "soak.py"
+BENCH = Path(__file__).resolve().parents[1] / "bench"
+SOAK = BENCH / "soak.py"
 
 
 @pytest.fixture(scope="module")
@@ -27,32 +29,53 @@ def soak() -> ModuleType:
     return module
 
 
-def test_growth_is_measured_from_minute_one(soak: ModuleType) -> None:
+@pytest.fixture(scope="module")
+def soak_metrics(soak: ModuleType) -> ModuleType:
+    """``bench/soak_metrics.py``, as ``soak.py`` imports it (it puts ``bench/`` on sys.path)."""
+    return importlib.import_module("soak_metrics")
+
+
+@pytest.fixture(scope="module")
+def soak_bags(soak: ModuleType) -> ModuleType:
+    """``bench/soak_bags.py``, as ``soak.py`` imports it."""
+    return importlib.import_module("soak_bags")
+
+
+def test_growth_is_measured_from_minute_one(soak_metrics: ModuleType) -> None:
     times = [0, 10, 20, 30, 40, 50, 60, 70, 80, 90, 100, 110, 120]
     warm_up = [50, 70, 90, 95, 99, 100, 100, 100, 101, 100, 100, 103, 101]  # fast start, then flat
-    assert soak.growth(times, warm_up) == pytest.approx(101 / 100 - 1)
+    assert soak_metrics.growth(times, warm_up) == pytest.approx(101 / 100 - 1)
     leak = [100 + 2 * t for t in times]  # medians 240 (60..80 s) and 320 (100..120 s)
-    assert soak.growth(times, leak) == pytest.approx(320 / 240 - 1)
+    assert soak_metrics.growth(times, leak) == pytest.approx(320 / 240 - 1)
     fds = [18, 19, 19, 19, 18, 19, 19, 18, 19, 19, 19, 18, 18]  # a bag file open while recording
-    assert soak.growth(times, fds, summary=max) == 0.0
-    assert soak.growth(times, fds) == pytest.approx(18 / 19 - 1)  # medians would see a change
+    assert soak_metrics.growth(times, fds, summary=max) == 0.0
+    assert soak_metrics.growth(times, fds) == pytest.approx(18 / 19 - 1)  # medians would see a change
     with pytest.raises(ValueError, match="growth needs 6"):
-        soak.growth(times[:10], leak[:10])
+        soak_metrics.growth(times[:10], leak[:10])
     with pytest.raises(ValueError, match="undefined"):
-        soak.growth(times, [0] * len(times))
+        soak_metrics.growth(times, [0] * len(times))
 
 
-def test_diagnostics_counts_add_up_over_episodes(soak: ModuleType) -> None:
-    log = soak.DiagnosticsLog()
-    status = soak.RECORDER_STATUS
+def test_diagnostics_counts_add_up_over_episodes(soak_metrics: ModuleType) -> None:
+    log = soak_metrics.DiagnosticsLog()
+    status = soak_metrics.RECORDER_STATUS
     log.note(status, 0, {"episode": "-", "dropped /joint_states": "9"})  # idle: not an episode
-    log.note(status, 1, {"episode": "0", "written /joint_states": "100", "dropped /joint_states": "1",
-                         "lost_dds /joint_states": "0"})
-    log.note(status, 1, {"episode": "0", "written /joint_states": "250", "dropped /joint_states": "2",
-                         "lost_dds /joint_states": "3"})
-    log.note(status, 0, {"episode": "1", "written /joint_states": "40", "dropped /joint_states": "0",
-                         "lost_dds /joint_states": "1"})
-    log.note(soak.POLICY_STATUS, 0, {"images_received": "7"})
+    log.note(
+        status,
+        1,
+        {"episode": "0", "written /joint_states": "100", "dropped /joint_states": "1", "lost_dds /joint_states": "0"},
+    )
+    log.note(
+        status,
+        1,
+        {"episode": "0", "written /joint_states": "250", "dropped /joint_states": "2", "lost_dds /joint_states": "3"},
+    )
+    log.note(
+        status,
+        0,
+        {"episode": "1", "written /joint_states": "40", "dropped /joint_states": "0", "lost_dds /joint_states": "1"},
+    )
+    log.note(soak_metrics.POLICY_STATUS, 0, {"images_received": "7"})
     log.note("sim: something else", 0, {"episode": "3", "dropped /joint_states": "50"})
     assert log.per_topic(log.written) == {"/joint_states": 290}
     assert log.per_topic(log.dropped) == {"/joint_states": 2}
@@ -69,9 +92,14 @@ def test_the_soak_refuses_a_run_too_short_to_measure(soak: ModuleType) -> None:
 @pytest.mark.e2e
 @pytest.mark.timeout(1200)
 def test_two_minute_soak_meets_its_goals(tmp_path: Path) -> None:
-    out = subprocess.run([sys.executable, str(SOAK), "--minutes", "2", "--out", str(tmp_path / "soak"),
-                          "--report-dir", str(tmp_path)], stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, text=True, timeout=1100, stdin=subprocess.DEVNULL)
+    out = subprocess.run(
+        [sys.executable, str(SOAK), "--minutes", "2", "--out", str(tmp_path / "soak"), "--report-dir", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=1100,
+        stdin=subprocess.DEVNULL,
+    )
     print(out.stdout[-6000:])
     assert out.returncode == 0, out.stdout[-6000:]
     figures = {f["name"]: f for f in json.loads((tmp_path / "soak.json").read_text())["figures"]}
@@ -87,9 +115,9 @@ def test_two_minute_soak_meets_its_goals(tmp_path: Path) -> None:
     assert figures["fk_server fingertip_poses received by the soak"]["value"] > 0
 
 
-def test_missing_messages_are_counted_from_header_stamps(soak: ModuleType) -> None:
+def test_missing_messages_are_counted_from_header_stamps(soak_bags: ModuleType) -> None:
     period = 5_000_000  # 200 Hz
     jittered = [0, 4_000_000, 10_000_000, 14_000_000, 20_000_000]  # one physics step of jitter
-    assert soak.missing_by_stamps(jittered, period) == 0
-    assert soak.missing_by_stamps([0, 5_000_000, 20_000_000, 25_000_000], period) == 2
-    assert soak.missing_by_stamps([], period) == 0
+    assert soak_bags.missing_by_stamps(jittered, period) == 0
+    assert soak_bags.missing_by_stamps([0, 5_000_000, 20_000_000, 25_000_000], period) == 2
+    assert soak_bags.missing_by_stamps([], period) == 0

@@ -13,6 +13,5 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.mark.slow
 def test_ruff_and_mypy_pass() -> None:
-    result = subprocess.run([str(ROOT / "tools" / "lint.sh")], cwd=ROOT, text=True,
-                            capture_output=True, timeout=600)
+    result = subprocess.run([str(ROOT / "tools" / "lint.sh")], cwd=ROOT, text=True, capture_output=True, timeout=600)
     assert result.returncode == 0, result.stdout[-6000:] + result.stderr[-2000:]

@@ -27,32 +27,36 @@ RESPONSE_S = 2.5
 def _start_backend(backend: str, start_exe, tmp_path: Path) -> None:
     if backend == "driver":
         link = tmp_path / "hiro_pty"
-        start_exe("hiro_driver", "mcu_emulator", ["--link", str(link), "--seed", "3"],
-                  ready=r"port ")
-        start_exe("hiro_driver", "driver", ["--ros-args", "-p", f"port:={link}"],
-                  ready=r"driver on")
+        start_exe("hiro_driver", "mcu_emulator", ["--link", str(link), "--seed", "3"], ready=r"port ")
+        start_exe("hiro_driver", "driver", ["--ros-args", "-p", f"port:={link}"], ready=r"driver on")
     else:
-        start_exe("hiro_sim", "sim", ["--ros-args", "-p", "camera_rate_hz:=0.0",
-                                      "-p", "time_mode:=realtime"], ready=r"sim ready")
+        start_exe(
+            "hiro_sim",
+            "sim",
+            ["--ros-args", "-p", "camera_rate_hz:=0.0", "-p", "time_mode:=realtime"],
+            ready=r"sim ready",
+        )
 
 
 @pytest.mark.parametrize("backend", ["driver", "sim"])
 def test_step_response(backend: str, start_exe, ros_node, tmp_path: Path) -> None:
-    from hiro_msgs_py.conversions import joint_positions
-    from hiro_msgs_py.joints import JOINT_INDEX
-    from hiro_msgs_py.qos import COMMAND_QOS, STATE_QOS, to_rclpy
     from sensor_msgs.msg import JointState
 
     from hiro_interfaces.srv import SetMode
     from hiro_msgs_py import topics
+    from hiro_msgs_py.conversions import joint_positions
+    from hiro_msgs_py.joints import JOINT_INDEX
+    from hiro_msgs_py.qos import COMMAND_QOS, STATE_QOS, to_rclpy
 
     _start_backend(backend, start_exe, tmp_path)
     node = ros_node.node
     samples: list[tuple[int, np.ndarray]] = []
     node.create_subscription(
-        JointState, topics.JOINT_STATES,
-        lambda m: samples.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
-                                  joint_positions(m))), to_rclpy(STATE_QOS))
+        JointState,
+        topics.JOINT_STATES,
+        lambda m: samples.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, joint_positions(m))),
+        to_rclpy(STATE_QOS),
+    )
     command_pub = node.create_publisher(JointState, topics.JOINT_COMMAND, to_rclpy(COMMAND_QOS))
     assert ros_node.spin_until(lambda: len(samples) > 5, 20.0), "no joint_states"
 

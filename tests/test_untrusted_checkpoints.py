@@ -43,9 +43,23 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 
 def train_args(base: Path, data: Path, out: Path) -> list[str]:
-    return ["--data", str(data), "--out", str(out), "--steps-per-epoch", "2", "--batch-size", "8",
-            "--threads", "1", "--val-fraction", "0.34", "--cache-dir", str(base / "cache"),
-            "--no-progress"]
+    return [
+        "--data",
+        str(data),
+        "--out",
+        str(out),
+        "--steps-per-epoch",
+        "2",
+        "--batch-size",
+        "8",
+        "--threads",
+        "1",
+        "--val-fraction",
+        "0.34",
+        "--cache-dir",
+        str(base / "cache"),
+        "--no-progress",
+    ]
 
 
 def assert_payload_is_live(bads: list[BadFile]) -> None:
@@ -59,12 +73,12 @@ def assert_payload_is_live(bads: list[BadFile]) -> None:
 def test_policy_refuses_bad_checkpoints(trained, tmp_path: Path, start_exe) -> None:
     bads = bad_checkpoints(trained["good"], tmp_path / "bad")
     for bad in bads:
-        code, output = run_to_exit(start_exe, "hiro_bc", "policy",
-                                   ["--ros-args", "-p", f"checkpoint:={bad.path}"])
+        code, output = run_to_exit(start_exe, "hiro_bc", "policy", ["--ros-args", "-p", f"checkpoint:={bad.path}"])
         assert_refused(bad, code, output, "policy")
         assert "cannot start" in output
-    good = start_exe("hiro_bc", "policy", ["--ros-args", "-p", f"checkpoint:={trained['good']}"],
-                     ready=r"policy ready", timeout=90)
+    good = start_exe(
+        "hiro_bc", "policy", ["--ros-args", "-p", f"checkpoint:={trained['good']}"], ready=r"policy ready", timeout=90
+    )
     assert good.running()
     assert_payload_is_live(bads)
 
@@ -72,16 +86,13 @@ def test_policy_refuses_bad_checkpoints(trained, tmp_path: Path, start_exe) -> N
 def test_closed_loop_refuses_bad_checkpoints(trained, tmp_path: Path, start_exe) -> None:
     package, exe = closed_loop_executable()
     bads = bad_checkpoints(trained["good"], tmp_path / "bad")
-    common = ["-p", "tasks:=[cup]", "-p", "service_timeout_s:=2.0", "-p",
-              f"output_dir:={tmp_path / 'out'}"]
+    common = ["-p", "tasks:=[cup]", "-p", "service_timeout_s:=2.0", "-p", f"output_dir:={tmp_path / 'out'}"]
     for bad in bads:
-        code, output = run_to_exit(start_exe, package, exe,
-                                   ["--ros-args", "-p", f"checkpoint:={bad.path}", *common])
+        code, output = run_to_exit(start_exe, package, exe, ["--ros-args", "-p", f"checkpoint:={bad.path}", *common])
         assert_refused(bad, code, output, exe)
         assert "cannot start" in output and "select_task" not in output  # before any sim call
     # the good checkpoint passes; with no simulator running it then stops for that reason
-    code, output = run_to_exit(start_exe, package, exe,
-                               ["--ros-args", "-p", f"checkpoint:={trained['good']}", *common])
+    code, output = run_to_exit(start_exe, package, exe, ["--ros-args", "-p", f"checkpoint:={trained['good']}", *common])
     assert code == 1 and "no simulator" in output, output
     assert_payload_is_live(bads)
 
@@ -90,12 +101,14 @@ def test_evaluate_refuses_bad_checkpoints(trained, tmp_path: Path, start_exe) ->
     bads = bad_checkpoints(trained["good"], tmp_path / "bad")
     cache = ["--cache-dir", str(trained["base"] / "cache")]
     for bad in bads:
-        code, output = run_to_exit(start_exe, "hiro_bc", "evaluate",
-                                   ["--checkpoint", str(bad.path), "--data", str(trained["data"]), *cache])
+        code, output = run_to_exit(
+            start_exe, "hiro_bc", "evaluate", ["--checkpoint", str(bad.path), "--data", str(trained["data"]), *cache]
+        )
         assert_refused(bad, code, output, "evaluate")
         assert output.lstrip().startswith("evaluate: "), output
-    code, output = run_to_exit(start_exe, "hiro_bc", "evaluate",
-                               ["--checkpoint", str(trained["good"]), "--data", str(trained["data"]), *cache])
+    code, output = run_to_exit(
+        start_exe, "hiro_bc", "evaluate", ["--checkpoint", str(trained["good"]), "--data", str(trained["data"]), *cache]
+    )
     assert code == 0 and "frames of 1 episodes" in output, output
     assert_payload_is_live(bads)
 
@@ -104,16 +117,22 @@ def test_train_resume_refuses_bad_checkpoints(trained, tmp_path: Path, start_exe
     bads = bad_checkpoints(trained["good"], tmp_path / "bad")
     for bad in bads:
         out = tmp_path / f"run_{bad.path.stem}"
-        code, output = run_to_exit(start_exe, "hiro_bc", "train", [
-            *train_args(trained["base"], trained["data"], out), "--epochs", "2",
-            "--resume", str(bad.path)])
+        code, output = run_to_exit(
+            start_exe,
+            "hiro_bc",
+            "train",
+            [*train_args(trained["base"], trained["data"], out), "--epochs", "2", "--resume", str(bad.path)],
+        )
         assert_refused(bad, code, output, "train --resume")
         assert "dataset " not in output, "refused only after the bags were decoded"
         assert not (out / "last.pt").exists()
     out = tmp_path / "resumed"
-    code, output = run_to_exit(start_exe, "hiro_bc", "train", [
-        *train_args(trained["base"], trained["data"], out), "--epochs", "2",
-        "--resume", str(trained["good"])])
+    code, output = run_to_exit(
+        start_exe,
+        "hiro_bc",
+        "train",
+        [*train_args(trained["base"], trained["data"], out), "--epochs", "2", "--resume", str(trained["good"])],
+    )
     assert code == 0 and "at epoch 2" in output, output
     assert (out / "last.pt").is_file()
     assert_payload_is_live(bads)

@@ -20,11 +20,11 @@ from typing import Any
 
 import torch
 import yaml
-from hiro_teach.episode_writer import EpisodeWriter, TopicSpec
 
 from hiro_bc import synthetic
 from hiro_msgs_py import topics
 from hiro_teach import bag_io
+from hiro_teach.episode_writer import EpisodeWriter, TopicSpec
 
 SIM_TASK_KEY = "task"
 
@@ -39,15 +39,15 @@ class BadFile:
     marker: Path | None = None
 
 
-def run_to_exit(start_exe: Callable[..., Any], package: str, exe: str, args: list[str],
-                timeout: float = 120.0) -> tuple[int, str]:
+def run_to_exit(
+    start_exe: Callable[..., Any], package: str, exe: str, args: list[str], timeout: float = 120.0
+) -> tuple[int, str]:
     """Start an installed executable (the harness's ``start_exe``) and wait until it exits."""
     proc = start_exe(package, exe, args)
     try:
         code = proc.popen.wait(timeout)
     except Exception as err:  # subprocess.TimeoutExpired: it did not refuse, it ran on
-        raise AssertionError(f"{package} {exe} {args} still running after {timeout} s:\n"
-                             f"{proc.tail()}") from err
+        raise AssertionError(f"{package} {exe} {args} still running after {timeout} s:\n{proc.tail()}") from err
     return int(code), proc.output()
 
 
@@ -98,8 +98,12 @@ def bad_checkpoints(good: Path, folder: Path) -> list[BadFile]:
     return [
         BadFile("pickle payload", evil, r"refused to load \(UnpicklingError", marker),
         BadFile("truncated", truncated, r"refused to load"),
-        BadFile("other preprocessing", hsv, r"preprocessing differs: color: checkpoint "
-                r"'cv2.COLOR_RGB2HSV uint8'"),
+        BadFile(
+            "other preprocessing",
+            hsv,
+            r"preprocessing differs: color: checkpoint "
+            r"'cv2.COLOR_RGB2HSV uint8'",
+        ),
         BadFile("other action", two_deg, r"steps of 0\.0349\d* rad|label rule .*0\.0349"),
     ]
 
@@ -112,24 +116,42 @@ def sim_diagnostics_cdr(task: str) -> bytes:
     store = bag_io.make_typestore()
     t = store.types
     status = t["diagnostic_msgs/msg/DiagnosticStatus"](
-        level=0, name="sim: simulated hand", message="simulating, TEACH", hardware_id="mujoco",
-        values=[t["diagnostic_msgs/msg/KeyValue"](key=SIM_TASK_KEY, value=task),
-                t["diagnostic_msgs/msg/KeyValue"](key="mode", value="TEACH")])
-    header = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0),
-                                      frame_id="")
+        level=0,
+        name="sim: simulated hand",
+        message="simulating, TEACH",
+        hardware_id="mujoco",
+        values=[
+            t["diagnostic_msgs/msg/KeyValue"](key=SIM_TASK_KEY, value=task),
+            t["diagnostic_msgs/msg/KeyValue"](key="mode", value="TEACH"),
+        ],
+    )
+    header = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id="")
     msg = t["diagnostic_msgs/msg/DiagnosticArray"](header=header, status=[status])
     return bytes(store.serialize_cdr(msg, "diagnostic_msgs/msg/DiagnosticArray"))
 
 
-def write_sim_episode(path: Path, *, index: int, task: str = "cup", sim_task: str | None = None,
-                      drop: tuple[str, ...] = (), n_frames: int = 24) -> Path:
+def write_sim_episode(
+    path: Path,
+    *,
+    index: int,
+    task: str = "cup",
+    sim_task: str | None = None,
+    drop: tuple[str, ...] = (),
+    n_frames: int = 24,
+) -> Path:
     """An episode as the recorder writes one in the simulator (``EpisodeWriter``): the
     synthetic demonstration's camera and joint_states, plus the simulator's ``/diagnostics``
     naming ``sim_task`` (default: ``task``) once a second.  ``drop``: topics left out."""
-    source = synthetic.write_episode(path.with_name(path.name + ".source"), n_frames=n_frames,
-                                     task=task, episode_index=index)
-    writer = EpisodeWriter(path, fsync=False, custom_data=bag_io.EpisodeMetadata(
-        task=task, operator="test", episode_index=index, success="true").to_custom_data())
+    source = synthetic.write_episode(
+        path.with_name(path.name + ".source"), n_frames=n_frames, task=task, episode_index=index
+    )
+    writer = EpisodeWriter(
+        path,
+        fsync=False,
+        custom_data=bag_io.EpisodeMetadata(
+            task=task, operator="test", episode_index=index, success="true"
+        ).to_custom_data(),
+    )
     writer.open()
     diag = sim_diagnostics_cdr(sim_task or task)
     with bag_io.open_episode(source) as episode:
@@ -213,10 +235,8 @@ def bad_calibrations(good: Path, folder: Path) -> list[BadFile]:
     edit("negative scale", r"calibration scale must be > 0", joint("scale", -0.001))
     edit("half sign", r"calibration sign must be \+1 or -1", joint("sign", 0.5))
     edit("text offset", r"numeric offset, scale, sign", joint("offset", "2048 counts"))
-    edit("missing joint", rf"missing joints \['{first}'\]",
-         lambda body: body["joints"].pop(first))
-    edit("adc bits", r"adc_bits must be an integer in \[1, 24\], got 99",
-         lambda body: body.__setitem__("adc_bits", 99))
+    edit("missing joint", rf"missing joints \['{first}'\]", lambda body: body["joints"].pop(first))
+    edit("adc bits", r"adc_bits must be an integer in \[1, 24\], got 99", lambda body: body.__setitem__("adc_bits", 99))
     edit("version", r"calibration version 7", lambda body: body.__setitem__("version", 7))
     truncated = folder / "truncated.yaml"
     truncated.write_text(text[: len(text) // 2])

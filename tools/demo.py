@@ -36,9 +36,8 @@ from hiro_msgs_py.ros_isolation import isolate
 isolate("HIRO_DEMO_DOMAIN_ID")  # loopback discovery, a ROS domain of its own (before any ROS import)
 ROOT = Path(__file__).resolve().parents[1]
 
-from hiro_msgs_py.tasks import BC_TASKS  # noqa: E402
-
 from hiro_msgs_py import launch  # noqa: E402  (after the discovery settings)
+from hiro_msgs_py.tasks import BC_TASKS  # noqa: E402
 
 REDUCED_EPOCHS, REDUCED_STEPS = 6, 15
 """The reduced training schedule (a 2-core CPU); the paper's is 45 epochs x 45 steps."""
@@ -68,8 +67,7 @@ class Demo:
         print(f"\n==== step {self.step_no}: {title}", flush=True)
 
     # -- processes ---------------------------------------------------------------------------
-    def start(self, package: str, exe: str, args: Sequence[str], ready: str, timeout: float = 60.0
-              ) -> launch.Process:
+    def start(self, package: str, exe: str, args: Sequence[str], ready: str, timeout: float = 60.0) -> launch.Process:
         self.started += 1
         log = self.logs / f"{self.started:02d}_{exe}.log"
         self.say(f"starting {package} {exe} (log: {log.relative_to(self.out.parent)})")
@@ -80,16 +78,23 @@ class Demo:
         self.procs.append(proc)
         return proc
 
-    def run(self, package: str, exe: str, args: Sequence[str], timeout: float,
-            watch: Sequence[launch.Process] = ()) -> None:
+    def run(
+        self, package: str, exe: str, args: Sequence[str], timeout: float, watch: Sequence[launch.Process] = ()
+    ) -> None:
         """Run an executable in the foreground, streaming its output, failing on non-zero exit."""
         path = launch.executable_path(package, exe)
         self.say(f"running {package} {exe} {' '.join(args)}")
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
         # binary pipe: progress bars end their updates with '\r', which text mode would turn
         # into one line per update; passed through as they are, a terminal redraws them in place
-        with subprocess.Popen([str(path), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                              stdin=subprocess.DEVNULL, env=env, start_new_session=True) as popen:
+        with subprocess.Popen(
+            [str(path), *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=env,
+            start_new_session=True,
+        ) as popen:
             # A step that hangs silently is stopped at its deadline too (the loop below only
             # runs when the step prints).
             overdue = threading.Timer(timeout, launch.stop_process, (popen, signal.SIGINT, 5.0))
@@ -102,8 +107,7 @@ class Demo:
                     sys.stdout.flush()
                     for other in watch:
                         if not other.running():
-                            raise DemoError(f"{other.name} died while {exe} ran; its output:\n"
-                                            f"{other.tail()}")
+                            raise DemoError(f"{other.name} died while {exe} ran; its output:\n{other.tail()}")
                     if time.monotonic() > deadline:
                         raise DemoError(f"{package} {exe} took longer than {timeout:.0f} s")
                 popen.wait()
@@ -134,26 +138,49 @@ class Demo:
         self.logs.mkdir(parents=True, exist_ok=True)
         tasks = list(a.tasks)
         epochs, steps = (PAPER_EPOCHS, PAPER_STEPS) if a.full_schedule else (a.epochs, a.steps)
-        self.say(f"output folder {self.out}; ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
-                 f"discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
-        self.say(f"tasks {tasks}: {a.demos} demonstrations and {a.eval_episodes} evaluation "
-                 f"episodes each; training {epochs} epochs x {steps} steps"
-                 f"{' (the paper schedule)' if a.full_schedule else ' (reduced; --full-schedule for the paper)'}")
+        self.say(
+            f"output folder {self.out}; ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
+            f"discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}"
+        )
+        self.say(
+            f"tasks {tasks}: {a.demos} demonstrations and {a.eval_episodes} evaluation "
+            f"episodes each; training {epochs} epochs x {steps} steps"
+            f"{' (the paper schedule)' if a.full_schedule else ' (reduced; --full-schedule for the paper)'}"
+        )
         session = self.out / "bags" / "demo_session"
 
         self.step("start the simulator and the recorder")
-        sim = self.start("hiro_sim", "sim", ["--ros-args", "-p", f"time_mode:={a.teach_time_mode}",
-                                             "-p", f"real_time_factor:={a.teach_speed}"],
-                         ready=r"sim ready")
-        recorder = self.start("hiro_teach", "recorder", [
-            "--ros-args", "-p", f"output_dir:={session.parent}", "-p", f"session_name:={session.name}"],
-            ready=r"recorder ready")
+        sim = self.start(
+            "hiro_sim",
+            "sim",
+            ["--ros-args", "-p", f"time_mode:={a.teach_time_mode}", "-p", f"real_time_factor:={a.teach_speed}"],
+            ready=r"sim ready",
+        )
+        recorder = self.start(
+            "hiro_teach",
+            "recorder",
+            ["--ros-args", "-p", f"output_dir:={session.parent}", "-p", f"session_name:={session.name}"],
+            ready=r"recorder ready",
+        )
 
         self.step("the virtual wearer demonstrates each task (TEACH mode), the recorder records")
-        self.run("hiro_sim", "wearer", [
-            "--ros-args", "-p", f"tasks:=[{','.join(tasks)}]", "-p", f"episodes_per_task:={a.demos}",
-            "-p", f"seed:={a.seed}", "-p", "record:=true"],
-            timeout=a.step_timeout, watch=[sim, recorder])
+        self.run(
+            "hiro_sim",
+            "wearer",
+            [
+                "--ros-args",
+                "-p",
+                f"tasks:=[{','.join(tasks)}]",
+                "-p",
+                f"episodes_per_task:={a.demos}",
+                "-p",
+                f"seed:={a.seed}",
+                "-p",
+                "record:=true",
+            ],
+            timeout=a.step_timeout,
+            watch=[sim, recorder],
+        )
         self.stop(recorder)
         self.stop(sim)
 
@@ -162,10 +189,27 @@ class Demo:
 
         self.step("train the behaviour-cloning CNN on the demonstrations")
         train_dir = self.out / "train"
-        self.run("hiro_bc", "train", [
-            "--data", str(session), "--out", str(train_dir), "--epochs", str(epochs),
-            "--steps-per-epoch", str(steps), "--threads", "2", "--seed", str(a.seed),
-            "--cache-dir", str(self.out / "cache")], timeout=a.step_timeout)
+        self.run(
+            "hiro_bc",
+            "train",
+            [
+                "--data",
+                str(session),
+                "--out",
+                str(train_dir),
+                "--epochs",
+                str(epochs),
+                "--steps-per-epoch",
+                str(steps),
+                "--threads",
+                "2",
+                "--seed",
+                str(a.seed),
+                "--cache-dir",
+                str(self.out / "cache"),
+            ],
+            timeout=a.step_timeout,
+        )
         checkpoint = train_dir / "best.pt"
         if not checkpoint.is_file():
             raise DemoError(f"training wrote no checkpoint at {checkpoint}")
@@ -173,11 +217,27 @@ class Demo:
         self.step("deploy: the policy drives the simulated hand from its camera")
         eval_dir = self.out / "evaluation"
         sim = self.start("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=realtime"], ready=r"sim ready")
-        self.run("hiro_sim", "closed_loop", [
-            "--ros-args", "-p", f"checkpoint:={checkpoint}", "-p", f"tasks:=[{','.join(tasks)}]",
-            "-p", f"episodes_per_task:={a.eval_episodes}", "-p", f"seed:={a.seed + 1000}",
-            "-p", f"output_dir:={eval_dir}", "-p", "baseline:=true"],
-            timeout=a.step_timeout, watch=[sim])
+        self.run(
+            "hiro_sim",
+            "closed_loop",
+            [
+                "--ros-args",
+                "-p",
+                f"checkpoint:={checkpoint}",
+                "-p",
+                f"tasks:=[{','.join(tasks)}]",
+                "-p",
+                f"episodes_per_task:={a.eval_episodes}",
+                "-p",
+                f"seed:={a.seed + 1000}",
+                "-p",
+                f"output_dir:={eval_dir}",
+                "-p",
+                "baseline:=true",
+            ],
+            timeout=a.step_timeout,
+            watch=[sim],
+        )
         self.stop(sim)
 
         self.step("results")

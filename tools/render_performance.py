@@ -93,11 +93,22 @@ def render_report(doc: dict[str, Any]) -> str:
         "| --- | ---: | --- | --- | --- | --- | ---: | --- |",
     ]
     for fig in doc["figures"]:
-        lines.append("| " + " | ".join([
-            _cell(fig["name"]), _number(fig["value"]), _cell(fig["unit"]), _cell(fig.get("goal", "")),
-            _met(fig), _cell(fig.get("baseline", "")), _number(fig.get("baseline_value")),
-            _cell(fig.get("note", "")),
-        ]) + " |")
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    _cell(fig["name"]),
+                    _number(fig["value"]),
+                    _cell(fig["unit"]),
+                    _cell(fig.get("goal", "")),
+                    _met(fig),
+                    _cell(fig.get("baseline", "")),
+                    _number(fig.get("baseline_value")),
+                    _cell(fig.get("note", "")),
+                ]
+            )
+            + " |"
+        )
     return "\n".join(lines) + "\n"
 
 

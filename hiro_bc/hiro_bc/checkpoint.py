@@ -29,12 +29,12 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from hiro_msgs_py.joints import JOINT_STEP_RAD
 
 from hiro_bc import preprocessing
 from hiro_bc.errors import CheckpointError
 from hiro_bc.labels import LabelRule
 from hiro_bc.model import BcNet, ModelConfig, build_model
+from hiro_msgs_py.joints import JOINT_STEP_RAD
 
 FORMAT = "hiro_bc.checkpoint"
 VERSION = 1
@@ -56,24 +56,21 @@ class Checkpoint:
         return LabelRule.from_dict(self.meta["label_rule"])
 
 
-def make_meta(
-    model_cfg: ModelConfig,
-    rule: LabelRule,
-    dataset_fingerprint: str,
-    **extra: Any,
-) -> dict[str, Any]:
+def make_meta(model_cfg: ModelConfig, rule: LabelRule, dataset_fingerprint: str, **extra: Any) -> dict[str, Any]:
     """The JSON-able metadata of a checkpoint (``extra``: split, train config, epoch, history)."""
-    meta = {"model": model_cfg.to_dict(), "preprocessing": dict(preprocessing.PREPROCESSING),
-            "label_rule": rule.to_dict(), "dataset_fingerprint": dataset_fingerprint, **extra}
+    meta = {
+        "model": model_cfg.to_dict(),
+        "preprocessing": dict(preprocessing.PREPROCESSING),
+        "label_rule": rule.to_dict(),
+        "dataset_fingerprint": dataset_fingerprint,
+        **extra,
+    }
     json.dumps(meta)  # fail here, not at load time, if something is not plain data
     return meta
 
 
 def save_checkpoint(
-    path: Path,
-    model: torch.nn.Module,
-    meta: dict[str, Any],
-    optimizer: torch.optim.Optimizer | None = None,
+    path: Path, model: torch.nn.Module, meta: dict[str, Any], optimizer: torch.optim.Optimizer | None = None
 ) -> Path:
     """Write atomically (temporary file + rename) so a crash never leaves half a checkpoint."""
     missing = [k for k in REQUIRED_META if k not in meta]
@@ -102,8 +99,9 @@ def load_checkpoint(path: Path) -> Checkpoint:
     except FileNotFoundError as err:
         raise CheckpointError(f"{path}: no such checkpoint") from err
     except Exception as err:  # UnpicklingError for unsafe content, others for corrupt files
-        raise CheckpointError(f"{path}: refused to load ({type(err).__name__}: "
-                              f"{str(err).splitlines()[0] if str(err) else ''})") from err
+        raise CheckpointError(
+            f"{path}: refused to load ({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})"
+        ) from err
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not a hiro_bc checkpoint")
     if payload.get("version") != VERSION:
@@ -123,8 +121,11 @@ def load_checkpoint(path: Path) -> Checkpoint:
         LabelRule.from_dict(meta["label_rule"])
     except (KeyError, TypeError, ValueError) as err:
         raise CheckpointError(f"{path}: malformed model config or label rule ({err!r})") from err
-    bad = [k for k, v in state.items()
-           if not isinstance(v, torch.Tensor) or (v.is_floating_point() and not torch.isfinite(v).all())]
+    bad = [
+        k
+        for k, v in state.items()
+        if not isinstance(v, torch.Tensor) or (v.is_floating_point() and not torch.isfinite(v).all())
+    ]
     if bad:
         raise CheckpointError(f"{path}: non-finite or non-tensor weights in {bad[:5]}")
     return Checkpoint(meta=meta, model_state=state, optimizer_state=payload.get("optimizer_state"))
@@ -135,8 +136,10 @@ def require_action(ckpt: Checkpoint, path: Path) -> None:
     ``joint_step`` carries (its label rule's ``step_rad``)."""
     step = ckpt.label_rule.step_rad
     if abs(step - JOINT_STEP_RAD) > 1e-12:
-        raise CheckpointError(f"{path}: trained on steps of {step!r} rad; joint_step raises a "
-                              f"joint by {JOINT_STEP_RAD!r} rad (1 degree): refusing it")
+        raise CheckpointError(
+            f"{path}: trained on steps of {step!r} rad; joint_step raises a "
+            f"joint by {JOINT_STEP_RAD!r} rad (1 degree): refusing it"
+        )
 
 
 def require_resumable(path: Path, model_cfg: ModelConfig, rule: LabelRule) -> Checkpoint:
@@ -145,11 +148,13 @@ def require_resumable(path: Path, model_cfg: ModelConfig, rule: LabelRule) -> Ch
     ckpt = load_checkpoint(path)
     preprocessing.require_same(ckpt.meta["preprocessing"])
     if ckpt.model_config != model_cfg:
-        raise CheckpointError(f"{path}: model config {ckpt.meta['model']} != this run's "
-                              f"{model_cfg.to_dict()}; refusing to resume")
+        raise CheckpointError(
+            f"{path}: model config {ckpt.meta['model']} != this run's {model_cfg.to_dict()}; refusing to resume"
+        )
     if ckpt.label_rule != rule:
-        raise CheckpointError(f"{path}: label rule {ckpt.meta['label_rule']} != this run's "
-                              f"{rule.to_dict()}; refusing to resume")
+        raise CheckpointError(
+            f"{path}: label rule {ckpt.meta['label_rule']} != this run's {rule.to_dict()}; refusing to resume"
+        )
     return ckpt
 
 

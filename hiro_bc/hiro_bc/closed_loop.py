@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Protocol
 
 import numpy as np
+
 from hiro_msgs_py.tasks import BC_TASKS, CAMERA_RATE_HZ, PAPER_BC_SUCCESS
 
 NEVER_STEP = "never_step"
@@ -107,8 +108,12 @@ EpisodeRunner = Callable[[EpisodeSpec], EpisodeResult]
 
 
 def episode_specs(
-    policies: dict[str, str], rail: RailSource, tasks: Sequence[str] = BC_TASKS,
-    episodes_per_task: int = 10, seed: int = 1, camera_rate_hz: float = CAMERA_RATE_HZ,
+    policies: dict[str, str],
+    rail: RailSource,
+    tasks: Sequence[str] = BC_TASKS,
+    episodes_per_task: int = 10,
+    seed: int = 1,
+    camera_rate_hz: float = CAMERA_RATE_HZ,
 ) -> list[EpisodeSpec]:
     """Specs for every (policy label -> policy) x task x episode, policy by policy.  Episode e
     of task number i gets seed ``seed * 10000 + 100 * i + e + 1`` (uint32) for every policy, so
@@ -120,16 +125,23 @@ def episode_specs(
     unknown = [t for t in tasks if t not in PAPER_BC_SUCCESS]
     if not tasks or unknown:
         raise ValueError(f"tasks must be a non-empty list of {list(BC_TASKS)}, got {list(tasks)}")
-    seeds = {(t, e): ((seed * 10_000 + 100 * i + e + 1) & 0xFFFFFFFF) or 1
-             for i, t in enumerate(tasks) for e in range(episodes_per_task)}
+    seeds = {
+        (t, e): ((seed * 10_000 + 100 * i + e + 1) & 0xFFFFFFFF) or 1
+        for i, t in enumerate(tasks)
+        for e in range(episodes_per_task)
+    }
     motions = {key: rail(key[0], s) for key, s in seeds.items()}
-    return [EpisodeSpec(task=t, episode=e, seed=seeds[t, e], policy=p, rail=motions[t, e],
-                        camera_rate_hz=camera_rate_hz)
-            for p in policies.values() for t in tasks for e in range(episodes_per_task)]
+    return [
+        EpisodeSpec(task=t, episode=e, seed=seeds[t, e], policy=p, rail=motions[t, e], camera_rate_hz=camera_rate_hz)
+        for p in policies.values()
+        for t in tasks
+        for e in range(episodes_per_task)
+    ]
 
 
-def evaluate(specs: Sequence[EpisodeSpec], runner: EpisodeRunner,
-             progress: Callable[[EpisodeResult], None] | None = None) -> list[EpisodeResult]:
+def evaluate(
+    specs: Sequence[EpisodeSpec], runner: EpisodeRunner, progress: Callable[[EpisodeResult], None] | None = None
+) -> list[EpisodeResult]:
     """Run every spec; a runner error counts as a failed episode with the error as its note
     (``EvaluationAborted`` stops the run)."""
     results = []
@@ -181,11 +193,12 @@ def _mean(values: list[float]) -> float:
 def to_markdown(rows: Sequence[TaskRow]) -> str:
     """Columns: task, ``successes/N (rate)`` per policy label, the paper's rate; a mean row."""
     labels = list(rows[0].counts) if rows else []
-    out = ["| task | " + " | ".join(f"{label} successes/N" for label in labels) + " | paper rate |",
-           "|---|" + "---:|" * len(labels) + "---:|"]
+    out = [
+        "| task | " + " | ".join(f"{label} successes/N" for label in labels) + " | paper rate |",
+        "|---|" + "---:|" * len(labels) + "---:|",
+    ]
     for row in rows:
-        cells = [f"{row.counts[label][0]}/{row.counts[label][1]} ({row.rate(label):.2f})"
-                 for label in labels]
+        cells = [f"{row.counts[label][0]}/{row.counts[label][1]} ({row.rate(label):.2f})" for label in labels]
         out.append(f"| {row.task} | " + " | ".join(cells) + f" | {row.paper:.2f} |")
     means = [f"{_mean([r.rate(label) for r in rows]):.3f}" for label in labels]
     out.append("| **mean** | " + " | ".join(means) + f" | {_mean([r.paper for r in rows]):.3f} |")
@@ -197,11 +210,11 @@ def to_csv(rows: Sequence[TaskRow]) -> str:
     labels = list(rows[0].counts) if rows else []
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(["task"] + [f"{x}_{k}" for x in labels for k in ("successes", "episodes", "rate")]
-               + ["paper"])
+    w.writerow(["task"] + [f"{x}_{k}" for x in labels for k in ("successes", "episodes", "rate")] + ["paper"])
     for row in rows:
-        w.writerow([row.task] + [v for label in labels for v in
-                                 (*row.counts[label], round(row.rate(label), 4))] + [row.paper])
+        w.writerow(
+            [row.task] + [v for label in labels for v in (*row.counts[label], round(row.rate(label), 4))] + [row.paper]
+        )
     return buf.getvalue()
 
 

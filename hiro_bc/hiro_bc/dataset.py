@@ -22,16 +22,17 @@ import hashlib
 import json
 import os
 import shutil
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
 from hiro_bc import episode_reader, preprocessing
 from hiro_bc.errors import DatasetError, EpisodeError
 from hiro_bc.labels import LabelRule, interpolate_positions, step_labels
+from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
 CACHE_FORMAT = 1
 
@@ -60,8 +61,12 @@ class FrameDataset:
 def fingerprint(paths: list[Path], rule: LabelRule) -> str:
     """sha256 (first 16 hex digits) over the bags' files, the label rule and the cache format."""
     h = hashlib.sha256()
-    h.update(json.dumps({"format": CACHE_FORMAT, "rule": rule.to_dict(),
-                         "preprocessing": preprocessing.PREPROCESSING}, sort_keys=True).encode())
+    h.update(
+        json.dumps(
+            {"format": CACHE_FORMAT, "rule": rule.to_dict(), "preprocessing": preprocessing.PREPROCESSING},
+            sort_keys=True,
+        ).encode()
+    )
     for path in paths:
         h.update(f"{path.parent.name}/{path.name}\0".encode())
         for f in sorted(p for p in path.iterdir() if p.is_file()):
@@ -80,8 +85,10 @@ def select_episodes(
     chosen = [i for i in infos if (not tasks or i.task in tasks) and i.success in success]
     if not chosen:
         seen = sorted({(i.task, i.success) for i in infos})
-        raise DatasetError(f"no episode under {[str(r) for r in roots]} with task in {tasks or 'any'} "
-                           f"and success in {success}; found (task, success): {seen}")
+        raise DatasetError(
+            f"no episode under {[str(r) for r in roots]} with task in {tasks or 'any'} "
+            f"and success in {success}; found (task, success): {seen}"
+        )
     return chosen
 
 
@@ -100,8 +107,7 @@ class AlignedFrames:
     labels: np.ndarray
 
 
-def align_frames(frame_ns: np.ndarray, joint_ns: np.ndarray, joint_q: np.ndarray,
-                 rule: LabelRule) -> AlignedFrames:
+def align_frames(frame_ns: np.ndarray, joint_ns: np.ndarray, joint_q: np.ndarray, rule: LabelRule) -> AlignedFrames:
     """Pair camera frames (stamps ``(F,)`` ns, bag order) with the joint stream (the one rule
     of the training set and the LeRobot export): frames outside the joint-state time range are
     dropped, the rest sorted by stamp, positions interpolated and labels derived at their stamps.
@@ -110,11 +116,15 @@ def align_frames(frame_ns: np.ndarray, joint_ns: np.ndarray, joint_q: np.ndarray
     inside = np.flatnonzero((frame_ns >= joint_ns[0]) & (frame_ns <= joint_ns[-1]))
     order = inside[np.argsort(frame_ns[inside], kind="stable")]
     fns = frame_ns[order]
-    return AlignedFrames(order, fns, interpolate_positions(joint_ns, joint_q, fns),
-                         step_labels(fns, joint_ns, joint_q, rule))
+    return AlignedFrames(
+        order, fns, interpolate_positions(joint_ns, joint_q, fns), step_labels(fns, joint_ns, joint_q, rule)
+    )
 
 
-def _pair_episode(info: episode_reader.EpisodeInfo, rule: LabelRule):  # noqa: ANN202
+def _pair_episode(
+    info: episode_reader.EpisodeInfo, rule: LabelRule
+) -> tuple[list[np.ndarray | None], np.ndarray, np.ndarray]:
+    """One episode's model-size frames (in frame order), their labels ``(n, 15)`` and positions."""
     episode_reader.check_task(info)
     joint_ns, joint_q = episode_reader.read_joint_states(info.path)
     frame_ns = []
@@ -129,11 +139,7 @@ def _pair_episode(info: episode_reader.EpisodeInfo, rule: LabelRule):  # noqa: A
 
 
 def build_dataset(
-    infos: list[episode_reader.EpisodeInfo],
-    rule: LabelRule,
-    cache_dir: Path,
-    *,
-    progress: bool = False,
+    infos: list[episode_reader.EpisodeInfo], rule: LabelRule, cache_dir: Path, *, progress: bool = False
 ) -> FrameDataset:
     """Build (or reuse) the cached dataset of ``infos`` under ``cache_dir``."""
     if not infos:
@@ -146,15 +152,16 @@ def build_dataset(
     return load_cache(target)
 
 
-def _write_cache(infos, rule: LabelRule, target: Path, fp: str, progress: bool) -> None:  # noqa: ANN001
+def _write_cache(
+    infos: Sequence[episode_reader.EpisodeInfo], rule: LabelRule, target: Path, fp: str, progress: bool
+) -> None:
     counts = [episode_reader.count_images(i.path) for i in infos]
     tmp = target.with_name(f".{target.name}.tmp{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     try:
         h, w = preprocessing.INPUT_HEIGHT, preprocessing.INPUT_WIDTH
-        frames = np.lib.format.open_memmap(tmp / "frames.npy", mode="w+", dtype=np.uint8,
-                                           shape=(sum(counts), h, w, 3))
+        frames = np.lib.format.open_memmap(tmp / "frames.npy", mode="w+", dtype=np.uint8, shape=(sum(counts), h, w, 3))
         labels, positions, episode, episodes = [], [], [], []
         n = 0
         iterator = infos
@@ -165,16 +172,25 @@ def _write_cache(infos, rule: LabelRule, target: Path, fp: str, progress: bool) 
         for e, info in enumerate(iterator):
             ep_frames, ep_labels, ep_pos = _pair_episode(info, rule)
             if len(ep_frames) > counts[e]:  # ``frames`` was sized from the metadata's counts
-                raise EpisodeError(f"{info.path}: holds more camera images than its "
-                                   f"metadata.yaml counts ({counts[e]}); refusing the episode")
+                raise EpisodeError(
+                    f"{info.path}: holds more camera images than its "
+                    f"metadata.yaml counts ({counts[e]}); refusing the episode"
+                )
             for f in ep_frames:
                 frames[n] = f
                 n += 1
             labels.append(ep_labels)
             positions.append(ep_pos)
             episode.append(np.full(len(ep_frames), e, dtype=np.int32))
-            episodes.append({"key": info.key, "task": info.task, "success": info.success,
-                             "frames": len(ep_frames), "path": str(info.path)})
+            episodes.append(
+                {
+                    "key": info.key,
+                    "task": info.task,
+                    "success": info.success,
+                    "frames": len(ep_frames),
+                    "path": str(info.path),
+                }
+            )
         frames.flush()
         del frames
         if n != sum(counts):  # frames outside the joint-state range were dropped: shrink
@@ -186,8 +202,13 @@ def _write_cache(infos, rule: LabelRule, target: Path, fp: str, progress: bool) 
         np.save(tmp / "labels.npy", all_labels)
         np.save(tmp / "positions.npy", np.concatenate(positions))
         np.save(tmp / "episode.npy", np.concatenate(episode))
-        index = {"format": CACHE_FORMAT, "fingerprint": fp, "rule": rule.to_dict(),
-                 "episodes": episodes, "label_stats": label_stats(all_labels)}
+        index = {
+            "format": CACHE_FORMAT,
+            "fingerprint": fp,
+            "rule": rule.to_dict(),
+            "episodes": episodes,
+            "label_stats": label_stats(all_labels),
+        }
         (tmp / "index.json").write_text(json.dumps(index, indent=1))
         try:
             os.replace(tmp, target)
@@ -217,9 +238,7 @@ def load_cache(target: Path) -> FrameDataset:
         raise DatasetError(f"{target}: broken dataset cache ({err}); delete it to rebuild") from err
 
 
-def split_by_episode(
-    dataset: FrameDataset, val_fraction: float, seed: int
-) -> tuple[list[str], list[str]]:
+def split_by_episode(dataset: FrameDataset, val_fraction: float, seed: int) -> tuple[list[str], list[str]]:
     """Episode keys ``(train, val)``: a seeded shuffle of the episodes, never splitting one.
 
     ``val_fraction`` 0 gives no validation; otherwise at least one episode goes to each side.
@@ -230,8 +249,9 @@ def split_by_episode(
     if val_fraction == 0.0:
         return keys, []
     if len(keys) < 2:
-        raise DatasetError(f"a validation split needs >= 2 episodes, got {len(keys)} ({keys}); "
-                           "record more or pass val_fraction 0")
+        raise DatasetError(
+            f"a validation split needs >= 2 episodes, got {len(keys)} ({keys}); record more or pass val_fraction 0"
+        )
     rng = np.random.default_rng(seed)
     order = [keys[i] for i in rng.permutation(len(keys))]
     n_val = min(max(1, round(val_fraction * len(keys))), len(keys) - 1)
@@ -242,8 +262,10 @@ def label_stats(labels: np.ndarray) -> dict[str, dict[str, float]]:
     """Per joint: number of frames, positives and the positive rate."""
     n = int(labels.shape[0])
     pos = labels.sum(axis=0) if n else np.zeros(NUM_JOINTS)
-    return {name: {"frames": n, "positives": int(pos[j]), "rate": float(pos[j] / n) if n else 0.0}
-            for j, name in enumerate(JOINT_NAMES)}
+    return {
+        name: {"frames": n, "positives": int(pos[j]), "rate": float(pos[j] / n) if n else 0.0}
+        for j, name in enumerate(JOINT_NAMES)
+    }
 
 
 def format_label_stats(stats: dict[str, dict[str, float]]) -> str:

@@ -24,12 +24,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from hiro_msgs_py.errors import HiroError
-from hiro_teach.errors import BagError, NeedsRecoveryError
 
 from hiro_bc.errors import EpisodeError
 from hiro_msgs_py import image_codec, topics
+from hiro_msgs_py.errors import HiroError
 from hiro_teach import bag_io
+from hiro_teach.errors import BagError, NeedsRecoveryError
 
 
 @dataclass(frozen=True)
@@ -63,8 +63,9 @@ def find_episodes(roots: list[Path] | tuple[Path, ...]) -> list[Path]:
             if is_episode_dir(path):
                 found.add(path.resolve())
             elif bag_io.needs_recovery(path):
-                raise EpisodeError(f"{path}: not finalised (recorder killed?): run "
-                                   f"`ros2 run hiro_teach recover {path}` first")
+                raise EpisodeError(
+                    f"{path}: not finalised (recorder killed?): run `ros2 run hiro_teach recover {path}` first"
+                )
     return sorted(found)
 
 
@@ -78,11 +79,16 @@ def read_episode_info(path: Path) -> EpisodeInfo:
         raise EpisodeError(f"{path}: not a readable rosbag2 bag ({err})") from err
     success = custom.get("hiro.success", "unknown").lower()
     if success not in bag_io.SUCCESS_VALUES:
-        raise EpisodeError(f"{path}: hiro.success must be one of {bag_io.SUCCESS_VALUES}, "
-                           f"got {success!r}")
-    return EpisodeInfo(path=path, key=f"{path.parent.name}/{path.name}", task=meta.task,
-                       success=success, episode_index=meta.episode_index,
-                       operator=meta.operator, custom_data=custom)
+        raise EpisodeError(f"{path}: hiro.success must be one of {bag_io.SUCCESS_VALUES}, got {success!r}")
+    return EpisodeInfo(
+        path=path,
+        key=f"{path.parent.name}/{path.name}",
+        task=meta.task,
+        success=success,
+        episode_index=meta.episode_index,
+        operator=meta.operator,
+        custom_data=custom,
+    )
 
 
 @contextmanager
@@ -141,8 +147,9 @@ def iter_images(path: Path) -> Iterator[tuple[int, np.ndarray]]:
         for m in episode.messages([topic]):
             msg = m.msg
             try:
-                img = image_codec.decode(np.asarray(msg.data, dtype=np.uint8), int(msg.height),
-                                         int(msg.width), msg.encoding, int(msg.step))
+                img = image_codec.decode(
+                    np.asarray(msg.data, dtype=np.uint8), int(msg.height), int(msg.width), msg.encoding, int(msg.step)
+                )
             except HiroError as err:
                 raise EpisodeError(f"{path}: bad camera image at {m.log_time_ns} ns: {err}") from err
             if msg.encoding == "bgr8":
@@ -175,8 +182,10 @@ def check_task(info: EpisodeInfo) -> None:
     """EpisodeError when the simulator's recorded task is not the bag's ``hiro.task``."""
     task = recorded_task(info.path)
     if task is not None and task != info.task:
-        raise EpisodeError(f"{info.path}: metadata says task {info.task!r} but the simulator "
-                           f"recorded in it ran {task!r}; refusing the episode")
+        raise EpisodeError(
+            f"{info.path}: metadata says task {info.task!r} but the simulator "
+            f"recorded in it ran {task!r}; refusing the episode"
+        )
 
 
 def count_images(path: Path) -> int:

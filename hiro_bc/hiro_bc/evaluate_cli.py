@@ -48,18 +48,28 @@ def main(argv: list[str] | None = None) -> int:
                 raise DatasetError(f"validation episodes not found under --data: {sorted(missing)}")
         dataset = build_dataset(infos, ckpt.label_rule, args.cache_dir)
         idx = np.arange(len(dataset))
-        loss, metrics, _ = evaluate_frames(model, dataset, idx, ckpt.model_config, args.device,
-                                           threshold=args.threshold)
+        loss, metrics, _ = evaluate_frames(
+            model, dataset, idx, ckpt.model_config, args.device, threshold=args.threshold
+        )
     except (BcError, ValueError) as err:
         print(f"evaluate: {err}", file=sys.stderr)
         return 1
     print(f"{len(dataset)} frames of {len(dataset.episodes)} episodes; loss {loss:.4f}")
     print(format_table(metrics))
     if args.json:
-        args.json.write_text(json.dumps({
-            "checkpoint": str(args.checkpoint), "episodes": [e["key"] for e in dataset.episodes],
-            "frames": len(dataset), "loss": loss, "threshold": args.threshold,
-            **{k: [float(x) for x in v] for k, v in metrics.items()}}, indent=1))
+        args.json.write_text(
+            json.dumps(
+                {
+                    "checkpoint": str(args.checkpoint),
+                    "episodes": [e["key"] for e in dataset.episodes],
+                    "frames": len(dataset),
+                    "loss": loss,
+                    "threshold": args.threshold,
+                    **{k: [float(x) for x in v] for k, v in metrics.items()},
+                },
+                indent=1,
+            )
+        )
     return 0
 
 

@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 import numpy as np
+
 from hiro_msgs_py.joints import JOINT_STEP_RAD, NUM_JOINTS
 from hiro_msgs_py.tasks import CAMERA_RATE_HZ
 
@@ -55,13 +56,10 @@ class LabelRule:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> LabelRule:
-        return cls(kind=data["kind"], horizon_s=float(data["horizon_s"]),
-                   step_rad=float(data["step_rad"]))
+        return cls(kind=data["kind"], horizon_s=float(data["horizon_s"]), step_rad=float(data["step_rad"]))
 
 
-def interpolate_positions(
-    stamps_ns: np.ndarray, positions: np.ndarray, query_ns: np.ndarray
-) -> np.ndarray:
+def interpolate_positions(stamps_ns: np.ndarray, positions: np.ndarray, query_ns: np.ndarray) -> np.ndarray:
     """Positions ``(M, 15)`` at ``stamps_ns`` (M,) linearly interpolated at ``query_ns`` (K,).
 
     Held constant outside the recorded range.  Returns ``(K, 15)`` float64 radians.
@@ -75,10 +73,7 @@ def interpolate_positions(
 
 
 def step_labels(
-    frame_ns: np.ndarray,
-    joint_ns: np.ndarray,
-    joint_positions: np.ndarray,
-    rule: LabelRule = LabelRule(),
+    frame_ns: np.ndarray, joint_ns: np.ndarray, joint_positions: np.ndarray, rule: LabelRule = LabelRule()
 ) -> np.ndarray:
     """Per-frame labels ``(K, 15)`` uint8 for frames at ``frame_ns`` (K,), increasing.
 
@@ -93,7 +88,8 @@ def step_labels(
     if rule.kind == "lookahead":
         now = interpolate_positions(joint_ns, joint_positions, frame_ns)
         # a tiny tolerance so that an exact one-step rise counts despite float rounding
-        return (goal - now >= rule.step_rad - 1e-9).astype(np.uint8)
+        rises: np.ndarray = (goal - now >= rule.step_rad - 1e-9).astype(np.uint8)
+        return rises
     labels = np.zeros(goal.shape, dtype=np.uint8)
     ref = interpolate_positions(joint_ns, joint_positions, frame_ns[:1])[0]
     for k in range(goal.shape[0]):

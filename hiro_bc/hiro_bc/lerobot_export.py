@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hiro_msgs_py.joints import NUM_JOINTS
 
 from hiro_bc import episode_reader
 from hiro_bc import lerobot_format as F
@@ -27,6 +26,7 @@ from hiro_bc.dataset import AlignedFrames, align_frames
 from hiro_bc.errors import DatasetError
 from hiro_bc.labels import LabelRule, interpolate_positions
 from hiro_bc.lerobot_video import VideoWriter
+from hiro_msgs_py.joints import NUM_JOINTS
 
 
 class ExportError(DatasetError):
@@ -91,13 +91,15 @@ def common_camera(plans: list[EpisodePlan]) -> tuple[tuple[int, int], int]:
         if plan.size != first.size:
             raise ExportError(
                 f"mixed camera sizes: {first.info.key} is {first.size[1]}x{first.size[0]}, "
-                f"{plan.info.key} is {plan.size[1]}x{plan.size[0]} (export them separately)")
+                f"{plan.info.key} is {plan.size[1]}x{plan.size[0]} (export them separately)"
+            )
         other = max(plans, key=lambda p: abs(p.rate_hz - plan.rate_hz))
         if abs(plan.rate_hz / fps - 1) > RATE_TOLERANCE:
             raise ExportError(
                 f"mixed camera rates: {other.info.key} at {other.rate_hz:.2f} Hz, {plan.info.key} "
                 f"at {plan.rate_hz:.2f} Hz (one LeRobot dataset has one fps; export them "
-                "separately)")
+                "separately)"
+            )
     return first.size, fps
 
 
@@ -111,8 +113,14 @@ class ExportResult:
     fps: int
 
 
-def export(infos: list[episode_reader.EpisodeInfo], out: Path, *, rule: LabelRule | None = None,
-           vcodec: str = F.DEFAULT_VIDEO_CODEC, progress: bool = False) -> ExportResult:
+def export(
+    infos: list[episode_reader.EpisodeInfo],
+    out: Path,
+    *,
+    rule: LabelRule | None = None,
+    vcodec: str = F.DEFAULT_VIDEO_CODEC,
+    progress: bool = False,
+) -> ExportResult:
     """Write ``infos`` (sorted by key) as a LeRobot dataset at ``out`` (must not exist);
     ``rule`` defaults to ``LabelRule()``, the training default; ``vcodec`` names a
     ``lerobot_format.VIDEO_CODECS`` entry."""
@@ -138,8 +146,15 @@ def export(infos: list[episode_reader.EpisodeInfo], out: Path, *, rule: LabelRul
     return ExportResult(out, tuple(p.info.key for p in plans), frames, fps)
 
 
-def _write(plans: list[EpisodePlan], root: Path, fps: int, size: tuple[int, int],
-           rule: LabelRule, codec: F.VideoCodec, progress: bool) -> int:
+def _write(
+    plans: list[EpisodePlan],
+    root: Path,
+    fps: int,
+    size: tuple[int, int],
+    rule: LabelRule,
+    codec: F.VideoCodec,
+    progress: bool,
+) -> int:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -157,8 +172,7 @@ def _write(plans: list[EpisodePlan], root: Path, fps: int, size: tuple[int, int]
             frames = _export_episode(plan, video, fps, size, rule, codec, progress)
             images.merge(frames.images)
             data = _frame_columns(frames, e, start, fps, tasks[plan.info.task])
-            writer.write_table(pa.table({k: _arrow_column(pa, v) for k, v in data.items()},
-                                        schema=_data_schema(pa)))
+            writer.write_table(pa.table({k: _arrow_column(pa, v) for k, v in data.items()}, schema=_data_schema(pa)))
             for k, v in data.items():
                 columns.setdefault(k, []).append(v)
             stats = {k: F.vector_stats(v) for k, v in data.items()}
@@ -167,15 +181,29 @@ def _write(plans: list[EpisodePlan], root: Path, fps: int, size: tuple[int, int]
             start += len(frames)
     all_stats = {k: F.vector_stats(np.concatenate(v)) for k, v in columns.items()}
     all_stats[F.IMAGE] = images.stats()
-    _write_meta(pa, pq, root, episode_rows, tasks, all_stats, F.info_json(
-        fps=fps, height=size[0], width=size[1], episodes=len(plans), frames=start,
-        tasks=len(tasks), rule=rule, camera_rate_hz=float(np.median([p.rate_hz for p in plans])),
-        codec=codec))
+    _write_meta(
+        pa,
+        pq,
+        root,
+        episode_rows,
+        tasks,
+        all_stats,
+        F.info_json(
+            fps=fps,
+            height=size[0],
+            width=size[1],
+            episodes=len(plans),
+            frames=start,
+            tasks=len(tasks),
+            rule=rule,
+            camera_rate_hz=float(np.median([p.rate_hz for p in plans])),
+            codec=codec,
+        ),
+    )
     return start
 
 
-def _frame_columns(frames: EpisodeFrames, episode: int, start: int, fps: int,
-                   task_index: int) -> dict[str, np.ndarray]:
+def _frame_columns(frames: EpisodeFrames, episode: int, start: int, fps: int, task_index: int) -> dict[str, np.ndarray]:
     k = len(frames)
     frame = np.arange(k, dtype=np.int64)
     return {
@@ -193,10 +221,19 @@ def _frame_columns(frames: EpisodeFrames, episode: int, start: int, fps: int,
 
 def _data_schema(pa: Any) -> Any:
     vector = pa.list_(pa.float32(), NUM_JOINTS)
-    return pa.schema([(F.STATE, vector), (F.ACTION, vector), (F.JOINT_STEP, vector),
-                      (F.STAMP, pa.int64()), ("timestamp", pa.float32()),
-                      ("frame_index", pa.int64()), ("episode_index", pa.int64()),
-                      ("index", pa.int64()), ("task_index", pa.int64())])
+    return pa.schema(
+        [
+            (F.STATE, vector),
+            (F.ACTION, vector),
+            (F.JOINT_STEP, vector),
+            (F.STAMP, pa.int64()),
+            ("timestamp", pa.float32()),
+            ("frame_index", pa.int64()),
+            ("episode_index", pa.int64()),
+            ("index", pa.int64()),
+            ("task_index", pa.int64()),
+        ]
+    )
 
 
 def _arrow_column(pa: Any, values: np.ndarray) -> Any:
@@ -205,39 +242,69 @@ def _arrow_column(pa: Any, values: np.ndarray) -> Any:
     return pa.array(values)
 
 
-def _episode_row(info: episode_reader.EpisodeInfo, episode: int, start: int, k: int, fps: int,
-                 stats: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
+def _episode_row(
+    info: episode_reader.EpisodeInfo,
+    episode: int,
+    start: int,
+    k: int,
+    fps: int,
+    stats: dict[str, dict[str, np.ndarray]],
+) -> dict[str, Any]:
     chunk, file = F.video_file_index(episode)
     return {
-        "episode_index": episode, "tasks": [info.task], "length": k,
-        "data/chunk_index": 0, "data/file_index": 0,
-        "dataset_from_index": start, "dataset_to_index": start + k,
-        f"videos/{F.IMAGE}/chunk_index": chunk, f"videos/{F.IMAGE}/file_index": file,
-        f"videos/{F.IMAGE}/from_timestamp": 0.0, f"videos/{F.IMAGE}/to_timestamp": k / fps,
-        "meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
-        "hiro/source": info.key, "hiro/success": info.success, "hiro/operator": info.operator,
+        "episode_index": episode,
+        "tasks": [info.task],
+        "length": k,
+        "data/chunk_index": 0,
+        "data/file_index": 0,
+        "dataset_from_index": start,
+        "dataset_to_index": start + k,
+        f"videos/{F.IMAGE}/chunk_index": chunk,
+        f"videos/{F.IMAGE}/file_index": file,
+        f"videos/{F.IMAGE}/from_timestamp": 0.0,
+        f"videos/{F.IMAGE}/to_timestamp": k / fps,
+        "meta/episodes/chunk_index": 0,
+        "meta/episodes/file_index": 0,
+        "hiro/source": info.key,
+        "hiro/success": info.success,
+        "hiro/operator": info.operator,
         "hiro/calibration": info.custom_data.get("hiro.calibration", ""),
         "hiro/notes": info.custom_data.get("hiro.notes", ""),
         **F.flat_stats_row(stats),
     }
 
 
-def _write_meta(pa: Any, pq: Any, root: Path, rows: list[dict[str, Any]], tasks: dict[str, int],
-                stats: dict[str, dict[str, np.ndarray]], info: dict[str, Any]) -> None:
+def _write_meta(
+    pa: Any,
+    pq: Any,
+    root: Path,
+    rows: list[dict[str, Any]],
+    tasks: dict[str, int],
+    stats: dict[str, dict[str, np.ndarray]],
+    info: dict[str, Any],
+) -> None:
     import json
 
     (root / "meta/episodes/chunk-000").mkdir(parents=True)
     pq.write_table(pa.Table.from_pylist(rows), root / F.EPISODES_PATH)
-    table = pa.table({"task_index": pa.array(list(tasks.values()), pa.int64()),
-                      "task": pa.array(list(tasks), pa.string())})
+    table = pa.table(
+        {"task_index": pa.array(list(tasks.values()), pa.int64()), "task": pa.array(list(tasks), pa.string())}
+    )
     table = table.replace_schema_metadata({b"pandas": F.tasks_pandas_metadata()})
     pq.write_table(table, root / F.TASKS_PATH)
     (root / "meta/stats.json").write_text(json.dumps(F.to_json_stats(stats), indent=1))
     (root / "meta/info.json").write_text(json.dumps(info, indent=1))
 
 
-def _export_episode(plan: EpisodePlan, video: Path, fps: int, size: tuple[int, int],
-                    rule: LabelRule, codec: F.VideoCodec, progress: bool) -> EpisodeFrames:
+def _export_episode(
+    plan: EpisodePlan,
+    video: Path,
+    fps: int,
+    size: tuple[int, int],
+    rule: LabelRule,
+    codec: F.VideoCodec,
+    progress: bool,
+) -> EpisodeFrames:
     """Encode an episode's kept frames in one pass over the bag (a second pass only when its
     camera stamps are out of order), aligned by ``align_frames``."""
     video.parent.mkdir(parents=True, exist_ok=True)
@@ -245,8 +312,7 @@ def _export_episode(plan: EpisodePlan, video: Path, fps: int, size: tuple[int, i
     bar = _progress(plan, progress)
     try:
         images = _encode(video, _in_bag_order(plan, size, scan, bar), fps, size, codec)
-        aligned = align_frames(np.asarray(scan.stamps, dtype=np.int64), plan.joint_ns,
-                               plan.joint_q, rule)
+        aligned = align_frames(np.asarray(scan.stamps, dtype=np.int64), plan.joint_ns, plan.joint_q, rule)
         if scan.reordered:
             video.unlink()
             images = _encode(video, _in_stamp_order(plan, aligned.order, size), fps, size, codec)
@@ -256,19 +322,24 @@ def _export_episode(plan: EpisodePlan, video: Path, fps: int, size: tuple[int, i
         if bar is not None:
             bar.close()
     if len(aligned.order) < 2:
-        raise ExportError(f"{plan.info.path}: {len(aligned.order)} camera frame(s) within the "
-                          "joint_states time range; an episode needs at least 2")
+        raise ExportError(
+            f"{plan.info.path}: {len(aligned.order)} camera frame(s) within the "
+            "joint_states time range; an episode needs at least 2"
+        )
     rate = mean_rate_hz(aligned.stamp_ns)
     if abs(rate / fps - 1) > RATE_TOLERANCE:
-        raise ExportError(f"{plan.info.path}: camera at {rate:.2f} Hz over the episode, the "
-                          f"dataset's fps is {fps} (mixed camera rates; export it separately)")
+        raise ExportError(
+            f"{plan.info.path}: camera at {rate:.2f} Hz over the episode, the "
+            f"dataset's fps is {fps} (mixed camera rates; export it separately)"
+        )
     horizon_ns = np.int64(round(rule.horizon_s * 1e9))
     action = interpolate_positions(plan.joint_ns, plan.joint_q, aligned.stamp_ns + horizon_ns)
     return EpisodeFrames(aligned, action, images)
 
 
-def _encode(path: Path, frames: Iterator[np.ndarray], fps: int, size: tuple[int, int],
-            codec: F.VideoCodec) -> F.ImageStats:
+def _encode(
+    path: Path, frames: Iterator[np.ndarray], fps: int, size: tuple[int, int], codec: F.VideoCodec
+) -> F.ImageStats:
     stats = F.ImageStats()
     with VideoWriter(path, fps, size, codec) as video:
         for rgb in frames:
@@ -287,8 +358,7 @@ class _Scan:
     reordered: bool = False
 
 
-def _in_bag_order(plan: EpisodePlan, size: tuple[int, int], scan: _Scan, bar: Any
-                  ) -> Iterator[np.ndarray]:
+def _in_bag_order(plan: EpisodePlan, size: tuple[int, int], scan: _Scan, bar: Any) -> Iterator[np.ndarray]:
     """The frames inside the joint-state time range, in bag order, while their stamps do not
     decrease; after a decrease it only records the remaining stamps (``scan.reordered``)."""
     lo, hi = int(plan.joint_ns[0]), int(plan.joint_ns[-1])
@@ -308,8 +378,7 @@ def _in_bag_order(plan: EpisodePlan, size: tuple[int, int], scan: _Scan, bar: An
         yield rgb
 
 
-def _in_stamp_order(plan: EpisodePlan, order: np.ndarray, size: tuple[int, int]
-                    ) -> Iterator[np.ndarray]:
+def _in_stamp_order(plan: EpisodePlan, order: np.ndarray, size: tuple[int, int]) -> Iterator[np.ndarray]:
     """The frames ``order`` names, in that order (frames that arrive early are held)."""
     rank = {int(i): r for r, i in enumerate(order)}
     held: dict[int, np.ndarray] = {}
@@ -327,8 +396,10 @@ def _in_stamp_order(plan: EpisodePlan, order: np.ndarray, size: tuple[int, int]
 
 def _check_size(plan: EpisodePlan, index: int, rgb: np.ndarray, size: tuple[int, int]) -> None:
     if rgb.shape[:2] != size:
-        raise ExportError(f"{plan.info.path}: camera frame {index} is {rgb.shape[1]}x"
-                          f"{rgb.shape[0]}, the episode started at {size[1]}x{size[0]}")
+        raise ExportError(
+            f"{plan.info.path}: camera frame {index} is {rgb.shape[1]}x"
+            f"{rgb.shape[0]}, the episode started at {size[1]}x{size[0]}"
+        )
 
 
 def _progress(plan: EpisodePlan, enabled: bool) -> Any:

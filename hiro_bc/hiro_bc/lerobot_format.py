@@ -27,9 +27,9 @@ from dataclasses import dataclass, field
 from typing import Any, Final
 
 import numpy as np
-from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
 from hiro_bc.labels import LabelRule
+from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
 CODEBASE_VERSION: Final = "v3.0"
 ROBOT_TYPE: Final = "hiro_hand"
@@ -45,7 +45,6 @@ ACTION: Final = "action"
 JOINT_STEP: Final = "action.joint_step"
 STAMP: Final = "stamp_ns"
 QUANTILES: Final = (0.01, 0.10, 0.50, 0.90, 0.99)
-
 
 
 @dataclass(frozen=True)
@@ -91,11 +90,21 @@ def features(height: int, width: int, fps: int, codec: VideoCodec) -> dict[str, 
         STATE: {"dtype": "float32", "shape": [NUM_JOINTS], "names": joints},
         ACTION: {"dtype": "float32", "shape": [NUM_JOINTS], "names": joints},
         JOINT_STEP: {"dtype": "float32", "shape": [NUM_JOINTS], "names": joints},
-        IMAGE: {"dtype": "video", "shape": [height, width, 3],
-                "names": ["height", "width", "channels"],
-                "info": {"video.height": height, "video.width": width, "video.codec": codec.name,
-                         "video.pix_fmt": codec.pix_fmt, "video.is_depth_map": False,
-                         "video.fps": fps, "video.channels": 3, "has_audio": False}},
+        IMAGE: {
+            "dtype": "video",
+            "shape": [height, width, 3],
+            "names": ["height", "width", "channels"],
+            "info": {
+                "video.height": height,
+                "video.width": width,
+                "video.codec": codec.name,
+                "video.pix_fmt": codec.pix_fmt,
+                "video.is_depth_map": False,
+                "video.fps": fps,
+                "video.channels": 3,
+                "has_audio": False,
+            },
+        },
         STAMP: {"dtype": "int64", **scalar},
         "timestamp": {"dtype": "float32", **scalar},
         "frame_index": {"dtype": "int64", **scalar},
@@ -105,18 +114,34 @@ def features(height: int, width: int, fps: int, codec: VideoCodec) -> dict[str, 
     }
 
 
-def info_json(*, fps: int, height: int, width: int, episodes: int, frames: int, tasks: int,
-              rule: LabelRule, camera_rate_hz: float, codec: VideoCodec) -> dict[str, Any]:
+def info_json(
+    *,
+    fps: int,
+    height: int,
+    width: int,
+    episodes: int,
+    frames: int,
+    tasks: int,
+    rule: LabelRule,
+    camera_rate_hz: float,
+    codec: VideoCodec,
+) -> dict[str, Any]:
     """``meta/info.json``; ``hiro`` carries the label rule and what each feature means."""
     return {
-        "codebase_version": CODEBASE_VERSION, "robot_type": ROBOT_TYPE,
-        "total_episodes": episodes, "total_frames": frames, "total_tasks": tasks,
-        "chunks_size": CHUNKS_SIZE, "data_files_size_in_mb": 100, "video_files_size_in_mb": 200,
-        "fps": fps, "splits": {"train": f"0:{episodes}"},
-        "data_path": DATA_PATH, "video_path": VIDEO_PATH,
+        "codebase_version": CODEBASE_VERSION,
+        "robot_type": ROBOT_TYPE,
+        "total_episodes": episodes,
+        "total_frames": frames,
+        "total_tasks": tasks,
+        "chunks_size": CHUNKS_SIZE,
+        "data_files_size_in_mb": 100,
+        "video_files_size_in_mb": 200,
+        "fps": fps,
+        "splits": {"train": f"0:{episodes}"},
+        "data_path": DATA_PATH,
+        "video_path": VIDEO_PATH,
         "features": features(height, width, fps, codec),
-        "hiro": {"label_rule": rule.to_dict(), "camera_rate_hz": camera_rate_hz,
-                 "features": FEATURES_DOC},
+        "hiro": {"label_rule": rule.to_dict(), "camera_rate_hz": camera_rate_hz, "features": FEATURES_DOC},
     }
 
 
@@ -127,8 +152,13 @@ def info_json(*, fps: int, height: int, width: int, episodes: int, frames: int, 
 def vector_stats(values: np.ndarray) -> dict[str, np.ndarray]:
     """Stats of ``(N, D)`` values over axis 0 (float64 results, ``count`` shape (1,))."""
     v = np.asarray(values, dtype=np.float64).reshape(values.shape[0], -1)
-    out = {"min": v.min(axis=0), "max": v.max(axis=0), "mean": v.mean(axis=0),
-           "std": v.std(axis=0), "count": np.array([v.shape[0]])}
+    out = {
+        "min": v.min(axis=0),
+        "max": v.max(axis=0),
+        "mean": v.mean(axis=0),
+        "std": v.std(axis=0),
+        "count": np.array([v.shape[0]]),
+    }
     for q in QUANTILES:
         out[quantile_key(q)] = np.quantile(v, q, axis=0)
     return out
@@ -153,8 +183,11 @@ class ImageStats:
         # counts are exact below 2**24 pixels a frame.
         exact = rgb.shape[0] * rgb.shape[1] < 1 << 24
         for c in range(3):
-            self.hist[c] += (cv2.calcHist([rgb], [c], None, [256], [0, 256]).ravel().astype(np.int64)
-                             if exact else np.bincount(rgb[:, :, c].ravel(), minlength=256))
+            self.hist[c] += (
+                cv2.calcHist([rgb], [c], None, [256], [0, 256]).ravel().astype(np.int64)
+                if exact
+                else np.bincount(rgb[:, :, c].ravel(), minlength=256)
+            )
         self.frames += 1
 
     def merge(self, other: ImageStats) -> None:
@@ -168,9 +201,12 @@ class ImageStats:
         mean = (self.hist * levels).sum(axis=1) / n
         var = (self.hist * (levels[None, :] - mean[:, None]) ** 2).sum(axis=1) / n
         nonzero = [np.flatnonzero(h) for h in self.hist]
-        out = {"min": np.array([levels[z[0]] for z in nonzero]),
-               "max": np.array([levels[z[-1]] for z in nonzero]),
-               "mean": mean, "std": np.sqrt(var)}
+        out = {
+            "min": np.array([levels[z[0]] for z in nonzero]),
+            "max": np.array([levels[z[-1]] for z in nonzero]),
+            "mean": mean,
+            "std": np.sqrt(var),
+        }
         for q in QUANTILES:
             out[quantile_key(q)] = np.array([_hist_quantile(h, q) / 255.0 for h in self.hist])
         shaped = {k: v.reshape(3, 1, 1) for k, v in out.items()}
@@ -194,8 +230,7 @@ def to_json_stats(stats: dict[str, dict[str, np.ndarray]]) -> dict[str, dict[str
 
 def flat_stats_row(stats: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
     """``stats/<feature>/<stat>`` columns of an episode row (LeRobot's flattened layout)."""
-    return {f"stats/{key}/{name}": np.asarray(v).tolist()
-            for key, s in stats.items() for name, v in s.items()}
+    return {f"stats/{key}/{name}": np.asarray(v).tolist() for key, s in stats.items() for name, v in s.items()}
 
 
 # --------------------------------------------------------------------------------------------
@@ -205,16 +240,30 @@ def flat_stats_row(stats: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
 def tasks_pandas_metadata() -> bytes:
     """The ``pandas`` schema metadata of a table indexed by ``task`` with column ``task_index``."""
     columns = [
-        {"name": "task_index", "field_name": "task_index", "pandas_type": "int64",
-         "numpy_type": "int64", "metadata": None},
-        {"name": "task", "field_name": "task", "pandas_type": "unicode",
-         "numpy_type": "object", "metadata": None},
+        {
+            "name": "task_index",
+            "field_name": "task_index",
+            "pandas_type": "int64",
+            "numpy_type": "int64",
+            "metadata": None,
+        },
+        {"name": "task", "field_name": "task", "pandas_type": "unicode", "numpy_type": "object", "metadata": None},
     ]
-    meta = {"index_columns": ["task"],
-            "column_indexes": [{"name": None, "field_name": None, "pandas_type": "unicode",
-                                "numpy_type": "object", "metadata": {"encoding": "UTF-8"}}],
-            "columns": columns, "creator": {"library": "pyarrow", "version": ""},
-            "pandas_version": "2.2.0"}
+    meta = {
+        "index_columns": ["task"],
+        "column_indexes": [
+            {
+                "name": None,
+                "field_name": None,
+                "pandas_type": "unicode",
+                "numpy_type": "object",
+                "metadata": {"encoding": "UTF-8"},
+            }
+        ],
+        "columns": columns,
+        "creator": {"library": "pyarrow", "version": ""},
+        "pandas_version": "2.2.0",
+    }
     return json.dumps(meta).encode()
 
 

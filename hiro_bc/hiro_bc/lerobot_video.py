@@ -31,8 +31,7 @@ class VideoWriter:
         self.path, self.fps, self.size, self.codec = Path(path), fps, size, codec
         self._queue: queue.Queue[np.ndarray | None] = queue.Queue(maxsize=_QUEUE_FRAMES)
         self._error: BaseException | None = None
-        self._thread = threading.Thread(target=self._run, name=f"encode {self.path.name}",
-                                        daemon=True)
+        self._thread = threading.Thread(target=self._run, name=f"encode {self.path.name}", daemon=True)
 
     def __enter__(self) -> VideoWriter:
         os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1 prints its configuration at info level
@@ -49,8 +48,9 @@ class VideoWriter:
             except queue.Full:
                 continue
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         if exc_type is not None:
             self._stop_quietly()
             return
@@ -62,8 +62,7 @@ class VideoWriter:
 
         try:
             with av.open(str(self.path), "w") as container:
-                stream = container.add_stream(self.codec.encoder, rate=self.fps,
-                                              options=dict(self.codec.options))
+                stream = container.add_stream(self.codec.encoder, rate=self.fps, options=dict(self.codec.options))
                 if not isinstance(stream, av.VideoStream):
                     raise TypeError(f"{self.codec.encoder} gave a {type(stream).__name__}")
                 stream.pix_fmt = self.codec.pix_fmt

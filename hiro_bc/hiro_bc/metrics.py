@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from hiro_msgs_py.joints import JOINT_NAMES
 
 

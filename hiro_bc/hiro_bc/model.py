@@ -15,10 +15,10 @@ from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 import torch
-from hiro_msgs_py.joints import NUM_JOINTS
 from torch import nn
 
 from hiro_bc import preprocessing
+from hiro_msgs_py.joints import NUM_JOINTS
 
 Arch = Literal["paper", "pilotnet"]
 Loss = Literal["bce", "mse"]
@@ -50,23 +50,31 @@ class ModelConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ModelConfig:
-        return cls(**{k: data[k] for k in ("arch", "loss", "dropout", "num_outputs",
-                                             "input_height", "input_width")})
+        return cls(**{k: data[k] for k in ("arch", "loss", "dropout", "num_outputs", "input_height", "input_width")})
 
 
 def _features(cfg: ModelConfig) -> nn.Sequential:
     if cfg.arch == "paper":
         return nn.Sequential(
-            nn.Conv2d(3, 24, 5, stride=2), nn.ReLU(),
-            nn.Conv2d(24, 36, 5, stride=2), nn.ReLU(),
-            nn.Conv2d(36, 48, 5, stride=2), nn.ReLU(),
+            nn.Conv2d(3, 24, 5, stride=2),
+            nn.ReLU(),
+            nn.Conv2d(24, 36, 5, stride=2),
+            nn.ReLU(),
+            nn.Conv2d(36, 48, 5, stride=2),
+            nn.ReLU(),
             nn.Flatten(),
         )
     return nn.Sequential(
-        nn.Conv2d(3, 24, 5, stride=2), nn.ReLU(),
-        nn.Conv2d(24, 36, 5, stride=2), nn.BatchNorm2d(36), nn.ReLU(),
-        nn.Conv2d(36, 48, 5, stride=2), nn.BatchNorm2d(48), nn.ReLU(),
-        nn.Conv2d(48, 64, 3), nn.ReLU(),
+        nn.Conv2d(3, 24, 5, stride=2),
+        nn.ReLU(),
+        nn.Conv2d(24, 36, 5, stride=2),
+        nn.BatchNorm2d(36),
+        nn.ReLU(),
+        nn.Conv2d(36, 48, 5, stride=2),
+        nn.BatchNorm2d(48),
+        nn.ReLU(),
+        nn.Conv2d(48, 64, 3),
+        nn.ReLU(),
         nn.Dropout(cfg.dropout),
         nn.Flatten(),
     )
@@ -83,19 +91,23 @@ class BcNet(nn.Module):
             n_flat = self.features(torch.zeros(1, 3, cfg.input_height, cfg.input_width)).shape[1]
         if cfg.arch == "paper":
             self.head = nn.Sequential(
-                nn.Linear(n_flat, 50), nn.ReLU(),
-                nn.Linear(50, 10), nn.ReLU(),
-                nn.Linear(10, cfg.num_outputs),
+                nn.Linear(n_flat, 50), nn.ReLU(), nn.Linear(50, 10), nn.ReLU(), nn.Linear(10, cfg.num_outputs)
             )
         else:  # Keras order of the authors' code: Dense(relu) then BatchNorm
             self.head = nn.Sequential(
-                nn.Linear(n_flat, 50), nn.ReLU(), nn.BatchNorm1d(50), nn.Dropout(cfg.dropout),
-                nn.Linear(50, 10), nn.ReLU(), nn.BatchNorm1d(10),
+                nn.Linear(n_flat, 50),
+                nn.ReLU(),
+                nn.BatchNorm1d(50),
+                nn.Dropout(cfg.dropout),
+                nn.Linear(50, 10),
+                nn.ReLU(),
+                nn.BatchNorm1d(10),
                 nn.Linear(10, cfg.num_outputs),
             )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.head(self.features(x))
+        out: torch.Tensor = self.head(self.features(x))
+        return out
 
 
 def build_model(cfg: ModelConfig) -> BcNet:

@@ -12,6 +12,7 @@ import time
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -37,8 +38,9 @@ class PolicyOutput:
 class BcPolicy:
     """A loaded checkpoint ready to map camera images to joint steps."""
 
-    def __init__(self, checkpoint_path: str | Path, *, threshold: float = 0.5, device: str = "cpu",
-                 threads: int = 1) -> None:
+    def __init__(
+        self, checkpoint_path: str | Path, *, threshold: float = 0.5, device: str = "cpu", threads: int = 1
+    ) -> None:
         if not 0.0 < threshold < 1.0:
             raise ValueError(f"threshold must be in (0, 1), got {threshold}")
         if threads < 1:
@@ -52,8 +54,7 @@ class BcPolicy:
         # channels-last convolutions are ~1.3x faster on one CPU thread here (bench_bc.py)
         self.model = self.model.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         self._loss = self.checkpoint.model_config.loss
-        self._input = np.empty((1, 3, preprocessing.INPUT_HEIGHT, preprocessing.INPUT_WIDTH),
-                               dtype=np.float32)
+        self._input = np.empty((1, 3, preprocessing.INPUT_HEIGHT, preprocessing.INPUT_WIDTH), dtype=np.float32)
         # warm-up (first-call allocations); its output is not judged here, infer() judges
         with torch.inference_mode():
             self.model(self._tensor())
@@ -63,7 +64,7 @@ class BcPolicy:
         return x.contiguous(memory_format=torch.channels_last)
 
     @property
-    def meta(self) -> dict:
+    def meta(self) -> dict[str, Any]:
         return self.checkpoint.meta
 
     def infer(self, rgb: np.ndarray) -> PolicyOutput:
@@ -79,8 +80,12 @@ class BcPolicy:
         if not np.isfinite(raw).all():
             bad = np.flatnonzero(~np.isfinite(raw)).tolist()
             raise PolicyOutputError(f"network output is not finite at joints {bad}: {raw.tolist()}")
-        return PolicyOutput(steps=prob >= self.threshold, probabilities=prob,
-                            preprocess_ms=(t1 - t0) * 1e3, inference_ms=(t2 - t1) * 1e3)
+        return PolicyOutput(
+            steps=prob >= self.threshold,
+            probabilities=prob,
+            preprocess_ms=(t1 - t0) * 1e3,
+            inference_ms=(t2 - t1) * 1e3,
+        )
 
 
 class LatencyWindow:
@@ -102,5 +107,7 @@ class LatencyWindow:
 def describe(ckpt: Checkpoint) -> str:
     """One line about a checkpoint for logs."""
     m = ckpt.meta
-    return (f"{m['model']['arch']}/{m['model']['loss']} epoch {m.get('epoch', '?')} "
-            f"dataset {m['dataset_fingerprint']} tasks {m.get('tasks', [])}")
+    return (
+        f"{m['model']['arch']}/{m['model']['loss']} epoch {m.get('epoch', '?')} "
+        f"dataset {m['dataset_fingerprint']} tasks {m.get('tasks', [])}"
+    )

@@ -21,11 +21,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from hiro_msgs_py.conversions import array_to_joint_step, diagnostic_array, image_to_array, stamp_to_ns
-from hiro_msgs_py.errors import HiroError
-from hiro_msgs_py.node_utils import create_publisher, create_subscription, declare_config, run_node
-from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, IMAGE_QOS
-from hiro_msgs_py.validation import require_positive_fields
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 
@@ -33,6 +28,11 @@ from hiro_bc.errors import PolicyOutputError
 from hiro_bc.policy_core import BcPolicy, LatencyWindow, describe
 from hiro_interfaces.msg import JointStep
 from hiro_msgs_py import topics
+from hiro_msgs_py.conversions import array_to_joint_step, diagnostic_array, image_to_array, stamp_to_ns
+from hiro_msgs_py.errors import HiroError
+from hiro_msgs_py.node_utils import create_publisher, create_subscription, declare_config, run_node
+from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, IMAGE_QOS
+from hiro_msgs_py.validation import require_positive_fields
 
 
 @dataclass(frozen=True)
@@ -60,8 +60,9 @@ class PolicyNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("policy", **kwargs)
         self.cfg = declare_config(self, PolicyNodeConfig, "hiro_bc", "policy.yaml")
-        self.policy = BcPolicy(self.cfg.checkpoint, threshold=self.cfg.threshold,
-                               device=self.cfg.device, threads=self.cfg.num_threads)
+        self.policy = BcPolicy(
+            self.cfg.checkpoint, threshold=self.cfg.threshold, device=self.cfg.device, threads=self.cfg.num_threads
+        )
         self._lock = threading.Lock()
         self._state_lock = threading.Lock()
         self._wake = threading.Event()
@@ -80,8 +81,10 @@ class PolicyNode(Node):
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
         self._worker = threading.Thread(target=self._work, name="policy-inference", daemon=True)
         self._worker.start()
-        self.get_logger().info(f"policy ready: {describe(self.policy.checkpoint)}, threshold "
-                               f"{self.cfg.threshold}, {self.cfg.num_threads} thread(s)")
+        self.get_logger().info(
+            f"policy ready: {describe(self.policy.checkpoint)}, threshold "
+            f"{self.cfg.threshold}, {self.cfg.num_threads} thread(s)"
+        )
 
     # -- executor callbacks (never block) --------------------------------------------------
     def _on_image(self, msg: Image) -> None:
@@ -101,12 +104,19 @@ class PolicyNode(Node):
             return
         age = (self.get_clock().now().nanoseconds - last) * 1e-9
         if age > self.cfg.stale_timeout_s:
-            self._set_state("stale", "no_image", f"no camera image for {age:.2f} s "
-                                     f"(> stale_timeout_s {self.cfg.stale_timeout_s}): not publishing")
+            self._set_state(
+                "stale",
+                "no_image",
+                f"no camera image for {age:.2f} s (> stale_timeout_s {self.cfg.stale_timeout_s}): not publishing",
+            )
 
     def _publish_diagnostics(self) -> None:
-        level = {"running": DiagnosticStatus.OK, "waiting": DiagnosticStatus.WARN,
-                 "stale": DiagnosticStatus.WARN, "fault": DiagnosticStatus.ERROR}[self._state]
+        level = {
+            "running": DiagnosticStatus.OK,
+            "waiting": DiagnosticStatus.WARN,
+            "stale": DiagnosticStatus.WARN,
+            "fault": DiagnosticStatus.ERROR,
+        }[self._state]
         values = {
             "state": self._state,
             "latency_p50_ms": f"{self._latency.percentile(50):.3f}",
@@ -121,9 +131,16 @@ class PolicyNode(Node):
             "checkpoint": self.cfg.checkpoint,
             "dataset_fingerprint": str(self.policy.meta["dataset_fingerprint"]),
         }
-        self._diag_pub.publish(diagnostic_array(
-            f"{self.get_name()}: behaviour-cloning policy", level, self._reason, values,
-            self.get_clock().now().to_msg(), hardware_id="hiro_hand"))
+        self._diag_pub.publish(
+            diagnostic_array(
+                f"{self.get_name()}: behaviour-cloning policy",
+                level,
+                self._reason,
+                values,
+                self.get_clock().now().to_msg(),
+                hardware_id="hiro_hand",
+            )
+        )
 
     # -- worker thread ---------------------------------------------------------------------
     def _set_state(self, state: str, cause: str, reason: str) -> None:
@@ -158,8 +175,11 @@ class PolicyNode(Node):
         age_s = (now_ns - stamp_ns) * 1e-9 if stamp_ns > 0 else (now_ns - receipt_ns) * 1e-9
         if age_s > self.cfg.stale_timeout_s:
             self._refused += 1
-            self._set_state("stale", "old_stamp", f"image stamped {age_s:.2f} s ago (> stale_timeout_s "
-                                     f"{self.cfg.stale_timeout_s}): not publishing")
+            self._set_state(
+                "stale",
+                "old_stamp",
+                f"image stamped {age_s:.2f} s ago (> stale_timeout_s {self.cfg.stale_timeout_s}): not publishing",
+            )
             return
         try:
             rgb = image_to_array(msg)
@@ -176,8 +196,7 @@ class PolicyNode(Node):
             self.get_logger().error(f"camera image refused: {err}", throttle_duration_sec=5.0)
             return
         self._latency.add(out.latency_ms)
-        self._step_pub.publish(array_to_joint_step(out.steps, stamp_ns=stamp_ns,
-                                                   frame_id=msg.header.frame_id))
+        self._step_pub.publish(array_to_joint_step(out.steps, stamp_ns=stamp_ns, frame_id=msg.header.frame_id))
         self._published += 1
         self._set_state("running", "ok", "publishing joint_step")
 

@@ -24,10 +24,10 @@ from typing import Any, Final
 
 import cv2
 import numpy as np
-from hiro_msgs_py.errors import ImageFormatError
-from hiro_msgs_py.tasks import CAMERA_HEIGHT_PX, CAMERA_WIDTH_PX
 
 from hiro_bc.errors import PreprocessingMismatch
+from hiro_msgs_py.errors import ImageFormatError
+from hiro_msgs_py.tasks import CAMERA_HEIGHT_PX, CAMERA_WIDTH_PX
 
 INPUT_HEIGHT: Final[int] = CAMERA_HEIGHT_PX
 INPUT_WIDTH: Final[int] = CAMERA_WIDTH_PX
@@ -107,12 +107,11 @@ def preprocess_batch(rgb: np.ndarray) -> np.ndarray:
 def adjust_brightness(rgb: np.ndarray, factor: float) -> np.ndarray:
     """RGB uint8 times ``factor``, rounded and clipped to [0, 255] (imgaug's Multiply)."""
     _check_rgb(rgb)
-    return np.clip(np.rint(rgb.astype(np.float32) * np.float32(factor)), 0, 255).astype(np.uint8)
+    out: np.ndarray = np.clip(np.rint(rgb.astype(np.float32) * np.float32(factor)), 0, 255).astype(np.uint8)
+    return out
 
 
-def augment_batch(
-    rgb: np.ndarray, rng: np.random.Generator, probability: float = 0.5
-) -> np.ndarray:
+def augment_batch(rgb: np.ndarray, rng: np.random.Generator, probability: float = 0.5) -> np.ndarray:
     """Training augmentation: each image, with ``probability``, gets a brightness factor drawn
     from U(BRIGHTNESS_RANGE) (the authors' code applies it to half the images).  Returns a copy."""
     out = rgb.copy()

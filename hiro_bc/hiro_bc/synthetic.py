@@ -14,10 +14,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hiro_msgs_py.joints import JOINT_NAMES, JOINT_STEP_RAD, NUM_JOINTS
-from hiro_msgs_py.tasks import CAMERA_HEIGHT_PX, CAMERA_RATE_HZ, CAMERA_WIDTH_PX
 
 from hiro_msgs_py import topics
+from hiro_msgs_py.joints import JOINT_NAMES, JOINT_STEP_RAD, NUM_JOINTS
+from hiro_msgs_py.tasks import CAMERA_HEIGHT_PX, CAMERA_RATE_HZ, CAMERA_WIDTH_PX
 
 CLOSING_JOINTS: tuple[int, ...] = (1, 2, 4, 5, 7, 8, 10, 11, 13, 14)
 """mcp_pitch and pip of every finger: the joints that close in the synthetic grasp."""
@@ -36,9 +36,7 @@ def synthetic_image(progress: float, brightness: float = 1.0) -> np.ndarray:
     return np.clip(img, 0, 255).astype(np.uint8)
 
 
-def synthetic_trajectory(
-    t_s: np.ndarray, duration_s: float, close_rate_steps: float = 1.5
-) -> np.ndarray:
+def synthetic_trajectory(t_s: np.ndarray, duration_s: float, close_rate_steps: float = 1.5) -> np.ndarray:
     """Joint positions ``(len(t_s), 15)`` radians: still, then CLOSING_JOINTS rise from mid-way."""
     q = np.zeros((t_s.shape[0], NUM_JOINTS))
     rate = close_rate_steps * JOINT_STEP_RAD * CAMERA_RATE_HZ  # rad/s
@@ -88,10 +86,8 @@ def write_episode(
         writer.set_custom_data("hiro.success", success)
         writer.set_custom_data("hiro.episode_index", str(episode_index))
         writer.set_custom_data("hiro.operator", operator)
-        cam = writer.add_connection(topic_prefix + topics.CAMERA_IMAGE, "sensor_msgs/msg/Image",
-                                    typestore=ts)
-        js = writer.add_connection(topic_prefix + topics.JOINT_STATES, "sensor_msgs/msg/JointState",
-                                   typestore=ts)
+        cam = writer.add_connection(topic_prefix + topics.CAMERA_IMAGE, "sensor_msgs/msg/Image", typestore=ts)
+        js = writer.add_connection(topic_prefix + topics.JOINT_STATES, "sensor_msgs/msg/JointState", typestore=ts)
         n_joint = int(duration_s * joint_rate_hz) + 1
         joint_t = np.arange(n_joint) / joint_rate_hz
         frame_t = np.arange(n_frames) / CAMERA_RATE_HZ
@@ -101,29 +97,41 @@ def write_episode(
         for t, kind, i in sorted(events):
             ns = start_ns + int(round(t * 1e9))
             if kind == 0:
-                msg = JointState(header=header(ns), name=list(JOINT_NAMES),
-                                 position=q[i].astype(np.float64),
-                                 velocity=np.zeros(0), effort=np.zeros(0))
+                msg = JointState(
+                    header=header(ns),
+                    name=list(JOINT_NAMES),
+                    position=q[i].astype(np.float64),
+                    velocity=np.zeros(0),
+                    effort=np.zeros(0),
+                )
                 writer.write(js, ns, ts.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
             else:
                 img = synthetic_image(i / max(n_frames - 1, 1), brightness)
-                msg = Image(header=header(ns, "hiro_camera_optical"), height=img.shape[0],
-                            width=img.shape[1], encoding="rgb8", is_bigendian=0,
-                            step=img.shape[1] * 3, data=img.reshape(-1))
+                msg = Image(
+                    header=header(ns, "hiro_camera_optical"),
+                    height=img.shape[0],
+                    width=img.shape[1],
+                    encoding="rgb8",
+                    is_bigendian=0,
+                    step=img.shape[1] * 3,
+                    data=img.reshape(-1),
+                )
                 writer.write(cam, ns, ts.serialize_cdr(msg, "sensor_msgs/msg/Image"))
     finally:
         writer.close()
     return Path(path)
 
 
-def write_session(
-    root: Path, session: str = "session_synthetic", n_episodes: int = 3, **kwargs: object
-) -> Path:
+def write_session(root: Path, session: str = "session_synthetic", n_episodes: int = 3, **kwargs: object) -> Path:
     """Write ``n_episodes`` episodes under ``root/session/episode_NNNN`` and return the session dir."""
     session_dir = Path(root) / session
     session_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(0)
     for i in range(n_episodes):
-        write_episode(session_dir / f"episode_{i:04d}", episode_index=i,
-                      brightness=float(rng.uniform(0.8, 1.1)), **kwargs)  # type: ignore[arg-type]
+        write_episode(
+            session_dir / f"episode_{i:04d}",
+            episode_index=i,
+            brightness=float(rng.uniform(0.8, 1.1)),
+            **kwargs,  # type: ignore[arg-type]
+        )
     return session_dir

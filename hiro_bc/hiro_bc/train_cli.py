@@ -28,14 +28,23 @@ DEFAULT_CACHE = Path.home() / ".cache" / "hiro_bc"
 
 def parser() -> argparse.ArgumentParser:
     d = TrainConfig()
-    p = argparse.ArgumentParser(prog="train", description=__doc__.split("\n")[0],
-                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--data", type=Path, nargs="+", required=True,
-                   help="episode, session or recording folders (searched for rosbag2 bags)")
+    p = argparse.ArgumentParser(
+        prog="train", description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    p.add_argument(
+        "--data",
+        type=Path,
+        nargs="+",
+        required=True,
+        help="episode, session or recording folders (searched for rosbag2 bags)",
+    )
     p.add_argument("--out", type=Path, required=True, help="run folder for checkpoints and plots")
     p.add_argument("--task", action="append", default=[], help="keep only this task (repeatable)")
-    p.add_argument("--include-unknown", action="store_true",
-                   help="also train on episodes whose hiro.success is 'unknown' (never 'false')")
+    p.add_argument(
+        "--include-unknown",
+        action="store_true",
+        help="also train on episodes whose hiro.success is 'unknown' (never 'false')",
+    )
     p.add_argument("--epochs", type=int, default=d.epochs)
     p.add_argument("--steps-per-epoch", type=int, default=d.steps_per_epoch)
     p.add_argument("--batch-size", type=int, default=d.batch_size)
@@ -43,8 +52,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=d.seed)
     p.add_argument("--val-fraction", type=float, default=d.val_fraction)
     p.add_argument("--augment-probability", type=float, default=d.augment_probability)
-    p.add_argument("--no-prior-bias", dest="prior_bias", action="store_false",
-                   help="start the output bias at 0 instead of the labels' per-joint log-odds")
+    p.add_argument(
+        "--no-prior-bias",
+        dest="prior_bias",
+        action="store_false",
+        help="start the output bias at 0 instead of the labels' per-joint log-odds",
+    )
     p.add_argument("--arch", choices=("pilotnet", "paper"), default="pilotnet")
     p.add_argument("--loss", choices=("bce", "mse"), default="bce")
     p.add_argument("--device", choices=("cpu", "cuda"), default=d.device)
@@ -60,11 +73,18 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
-        cfg = TrainConfig(epochs=args.epochs, steps_per_epoch=args.steps_per_epoch,
-                          batch_size=args.batch_size, lr=args.lr, seed=args.seed,
-                          val_fraction=args.val_fraction,
-                          augment_probability=args.augment_probability, device=args.device,
-                          threads=args.threads, prior_bias=args.prior_bias)
+        cfg = TrainConfig(
+            epochs=args.epochs,
+            steps_per_epoch=args.steps_per_epoch,
+            batch_size=args.batch_size,
+            lr=args.lr,
+            seed=args.seed,
+            val_fraction=args.val_fraction,
+            augment_probability=args.augment_probability,
+            device=args.device,
+            threads=args.threads,
+            prior_bias=args.prior_bias,
+        )
         model_cfg = ModelConfig(arch=args.arch, loss=args.loss)
         rule = LabelRule(kind=args.label_rule, horizon_s=args.horizon_s)
         if args.resume is not None:  # refuse an unusable checkpoint before decoding any bag
@@ -76,11 +96,14 @@ def main(argv: list[str] | None = None) -> int:
         stats = label_stats(dataset.labels)
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "label_stats.json").write_text(json.dumps(stats, indent=1))
-        print(f"dataset {dataset.fingerprint}: {len(dataset)} frames from {len(dataset.episodes)} "
-              f"episodes ({len(train_keys)} train, {len(val_keys)} validation)")
+        print(
+            f"dataset {dataset.fingerprint}: {len(dataset)} frames from {len(dataset.episodes)} "
+            f"episodes ({len(train_keys)} train, {len(val_keys)} validation)"
+        )
         print(format_label_stats(stats))
-        result = train(dataset, train_keys, val_keys, model_cfg, cfg, args.out,
-                       resume=args.resume, progress=not args.no_progress)
+        result = train(
+            dataset, train_keys, val_keys, model_cfg, cfg, args.out, resume=args.resume, progress=not args.no_progress
+        )
     except (BcError, ValueError, ArithmeticError) as err:
         print(f"train: {err}", file=sys.stderr)
         return 1

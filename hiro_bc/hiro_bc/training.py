@@ -82,8 +82,9 @@ def seed_epoch(seed: int, epoch: int) -> np.random.Generator:
     return np.random.default_rng([seed, epoch])
 
 
-def load_batch(dataset: FrameDataset, idx: np.ndarray, rng: np.random.Generator | None,
-               augment_probability: float) -> tuple[np.ndarray, np.ndarray]:
+def load_batch(
+    dataset: FrameDataset, idx: np.ndarray, rng: np.random.Generator | None, augment_probability: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Frames ``idx`` -> ``(x (B, 3, 160, 320) float32, y (B, 15) float32)``; augments if ``rng``."""
     order = np.argsort(idx, kind="stable")  # sorted reads are kinder to the memmap
     rgb = np.empty((len(idx), *dataset.frames.shape[1:]), dtype=np.uint8)
@@ -93,15 +94,17 @@ def load_batch(dataset: FrameDataset, idx: np.ndarray, rng: np.random.Generator 
     return preprocessing.preprocess_batch(rgb), dataset.labels[idx].astype(np.float32)
 
 
-def draw_batch(dataset: FrameDataset, train_idx: np.ndarray, rng: np.random.Generator,
-               cfg: TrainConfig) -> tuple[np.ndarray, np.ndarray]:
+def draw_batch(
+    dataset: FrameDataset, train_idx: np.ndarray, rng: np.random.Generator, cfg: TrainConfig
+) -> tuple[np.ndarray, np.ndarray]:
     """One training batch: ``batch_size`` frames drawn with replacement, augmented, preprocessed."""
     idx = rng.choice(train_idx, size=cfg.batch_size, replace=True)
     return load_batch(dataset, idx, rng, cfg.augment_probability)
 
 
-def train_step(model: torch.nn.Module, optimizer: torch.optim.Optimizer, loss_fn: torch.nn.Module,
-               x: torch.Tensor, y: torch.Tensor) -> tuple[float, torch.Tensor]:
+def train_step(
+    model: torch.nn.Module, optimizer: torch.optim.Optimizer, loss_fn: torch.nn.Module, x: torch.Tensor, y: torch.Tensor
+) -> tuple[float, torch.Tensor]:
     """One optimiser step; returns the loss and the (detached) outputs."""
     optimizer.zero_grad(set_to_none=True)
     out = model(x)
@@ -113,16 +116,22 @@ def train_step(model: torch.nn.Module, optimizer: torch.optim.Optimizer, loss_fn
     return float(loss.detach()), out.detach()
 
 
-def evaluate_frames(model: torch.nn.Module, dataset: FrameDataset, idx: np.ndarray,
-                    model_cfg: ModelConfig, device: str, batch_size: int = 75,
-                    threshold: float = 0.5) -> tuple[float, dict[str, np.ndarray], np.ndarray]:
+def evaluate_frames(
+    model: torch.nn.Module,
+    dataset: FrameDataset,
+    idx: np.ndarray,
+    model_cfg: ModelConfig,
+    device: str,
+    batch_size: int = 75,
+    threshold: float = 0.5,
+) -> tuple[float, dict[str, np.ndarray], np.ndarray]:
     """Mean loss, per-joint metrics and probabilities ``(len(idx), 15)`` over frames ``idx``."""
     loss_fn = loss_function(model_cfg.loss)
     model.eval()
     total, probs = 0.0, []
     with torch.inference_mode():
         for start in range(0, len(idx), batch_size):
-            x, y = load_batch(dataset, idx[start:start + batch_size], None, 0.0)
+            x, y = load_batch(dataset, idx[start : start + batch_size], None, 0.0)
             out = model(torch.from_numpy(x).to(device))
             yt = torch.from_numpy(y).to(device)
             total += float(loss_fn(out, yt)) * len(x)
@@ -138,12 +147,19 @@ def save_history(history: list[EpochRecord], out_dir: Path) -> None:
     (out_dir / "history.json").write_text(json.dumps(rows, indent=1))
     with open(out_dir / "history.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["epoch", "train_loss", "val_loss", "val_mean_accuracy", "val_mean_f1",
-                    "seconds", "samples_per_s"])
+        w.writerow(["epoch", "train_loss", "val_loss", "val_mean_accuracy", "val_mean_f1", "seconds", "samples_per_s"])
         for r in history:
-            w.writerow([r.epoch, r.train_loss, r.val_loss,
-                        np.mean(r.val_accuracy) if r.val_accuracy else "",
-                        np.mean(r.val_f1) if r.val_f1 else "", r.seconds, r.samples_per_s])
+            w.writerow(
+                [
+                    r.epoch,
+                    r.train_loss,
+                    r.val_loss,
+                    np.mean(r.val_accuracy) if r.val_accuracy else "",
+                    np.mean(r.val_f1) if r.val_f1 else "",
+                    r.seconds,
+                    r.samples_per_s,
+                ]
+            )
     import matplotlib
 
     matplotlib.use("Agg")
@@ -153,8 +169,7 @@ def save_history(history: list[EpochRecord], out_dir: Path) -> None:
     epochs = [r.epoch for r in history]
     ax.plot(epochs, [r.train_loss for r in history], marker="o", label="training")
     if any(r.val_loss is not None for r in history):
-        ax.plot(epochs, [np.nan if r.val_loss is None else r.val_loss for r in history], marker="o",
-                label="validation")
+        ax.plot(epochs, [np.nan if r.val_loss is None else r.val_loss for r in history], marker="o", label="validation")
     ax.set_xlabel("epoch")
     ax.set_ylabel("loss")
     ax.set_title("hiro_bc training loss")
@@ -178,13 +193,13 @@ def set_prior_bias(model: torch.nn.Module, labels: np.ndarray, loss: str) -> np.
     otherwise starts at probability 0.5 and needs many steps to fall below the threshold; a short
     schedule leaves it stepping falsely in closed loop, which bends the grasp out of shape.
     """
-    rates = np.clip(np.asarray(labels, dtype=np.float64).mean(axis=0), PRIOR_RATE_CLIP,
-                    1.0 - PRIOR_RATE_CLIP)
+    rates = np.clip(np.asarray(labels, dtype=np.float64).mean(axis=0), PRIOR_RATE_CLIP, 1.0 - PRIOR_RATE_CLIP)
     last = [m for m in model.modules() if isinstance(m, torch.nn.Linear)][-1]
     value = np.log(rates / (1.0 - rates)) if loss == "bce" else rates
     with torch.no_grad():
         last.bias.copy_(torch.as_tensor(value, dtype=last.bias.dtype))
-    return rates
+    clipped: np.ndarray = rates
+    return clipped
 
 
 def train(
@@ -226,8 +241,10 @@ def train(
         ckpt = checkpoint.load_checkpoint(resume)
         preprocessing.require_same(ckpt.meta["preprocessing"])
         if ckpt.meta["dataset_fingerprint"] != dataset.fingerprint:
-            raise CheckpointError(f"{resume}: trained on dataset {ckpt.meta['dataset_fingerprint']}, "
-                                  f"this dataset is {dataset.fingerprint}; refusing to resume")
+            raise CheckpointError(
+                f"{resume}: trained on dataset {ckpt.meta['dataset_fingerprint']}, "
+                f"this dataset is {dataset.fingerprint}; refusing to resume"
+            )
         if ckpt.meta["model"] != model_cfg.to_dict():
             raise CheckpointError(f"{resume}: model config {ckpt.meta['model']} != {model_cfg.to_dict()}")
         model.load_state_dict(ckpt.model_state)
@@ -240,9 +257,15 @@ def train(
 
     def meta(epoch: int) -> dict[str, Any]:
         return checkpoint.make_meta(
-            model_cfg, dataset.rule, dataset.fingerprint, epoch=epoch,
-            train_config=asdict(cfg), train_episodes=train_keys, val_episodes=val_keys,
-            history=[asdict(r) for r in result.history], best_loss=best,
+            model_cfg,
+            dataset.rule,
+            dataset.fingerprint,
+            epoch=epoch,
+            train_config=asdict(cfg),
+            train_episodes=train_keys,
+            val_episodes=val_keys,
+            history=[asdict(r) for r in result.history],
+            best_loss=best,
             tasks=sorted({e["task"] for e in dataset.episodes}),
         )
 
@@ -270,12 +293,16 @@ def train(
             if bar is not None:
                 bar.set_postfix(loss=f"{losses[-1]:.4f}")
         train_s = time.perf_counter() - t0
-        record = EpochRecord(epoch=epoch, train_loss=float(np.mean(losses)), val_loss=None,
-                             train_accuracy=correct / max(seen, 1), seconds=train_s,
-                             samples_per_s=cfg.batch_size * cfg.steps_per_epoch / train_s)
+        record = EpochRecord(
+            epoch=epoch,
+            train_loss=float(np.mean(losses)),
+            val_loss=None,
+            train_accuracy=correct / max(seen, 1),
+            seconds=train_s,
+            samples_per_s=cfg.batch_size * cfg.steps_per_epoch / train_s,
+        )
         if len(val_idx):
-            vloss, vm, _ = evaluate_frames(model, dataset, val_idx, model_cfg, cfg.device,
-                                           cfg.val_batch_size)
+            vloss, vm, _ = evaluate_frames(model, dataset, val_idx, model_cfg, cfg.device, cfg.val_batch_size)
             record.val_loss = vloss
             record.val_accuracy = accuracy = [float(v) for v in vm["accuracy"]]
             record.val_f1 = f1 = [float(v) for v in vm["f1"]]
@@ -284,12 +311,13 @@ def train(
             val_text = ""
         result.history.append(record)
         score = record.val_loss if record.val_loss is not None else record.train_loss
-        log(f"epoch {epoch}/{cfg.epochs} train_loss {record.train_loss:.4f}{val_text} "
-            f"({record.samples_per_s:.1f} samples/s)")
+        log(
+            f"epoch {epoch}/{cfg.epochs} train_loss {record.train_loss:.4f}{val_text} "
+            f"({record.samples_per_s:.1f} samples/s)"
+        )
         if score < best:
             best = score
             result.best_checkpoint = checkpoint.save_checkpoint(out_dir / "best.pt", model, meta(epoch))
-        result.last_checkpoint = checkpoint.save_checkpoint(out_dir / "last.pt", model, meta(epoch),
-                                                            optimizer)
+        result.last_checkpoint = checkpoint.save_checkpoint(out_dir / "last.pt", model, meta(epoch), optimizer)
         save_history(result.history, out_dir)
     return result

@@ -17,7 +17,8 @@ def recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
     synthetic.write_session(root, "session_a", n_episodes=4, n_frames=24)
     b = root / "session_b"
     b.mkdir()
-    synthetic.write_episode(b / "episode_0000", n_frames=24, storage="sqlite3", episode_index=0,
-                            topic_prefix="")  # relative topic names
+    synthetic.write_episode(
+        b / "episode_0000", n_frames=24, storage="sqlite3", episode_index=0, topic_prefix=""
+    )  # relative topic names
     synthetic.write_episode(b / "episode_0001", n_frames=24, success="false", episode_index=1)
     return root

@@ -35,8 +35,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 torch.library.define("torchvision::nms", "(Tensor dets, Tensor scores, float iou_threshold) -> Tensor")
-torch.library.define("torchvision::qnms",
-                     "(Tensor qdets, Tensor qscores, float iou_threshold) -> Tensor")
+torch.library.define("torchvision::qnms", "(Tensor qdets, Tensor qscores, float iou_threshold) -> Tensor")
 
 from ledataset.datasets import lerobot_dataset  # noqa: E402
 from ledataset.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
@@ -44,8 +43,9 @@ from ledataset.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 _decoded: dict[str, tuple[np.ndarray, np.ndarray, float]] = {}
 
 
-def decode_video_frames_pyav(video_path: Path | str, timestamps: list[float], tolerance_s: float,
-                             backend: str | None = None) -> torch.Tensor:
+def decode_video_frames_pyav(
+    video_path: Path | str, timestamps: list[float], tolerance_s: float, backend: str | None = None
+) -> torch.Tensor:
     """torchcodec's contract (see the module docstring), decoding with PyAV."""
     del backend
     key = str(video_path)
@@ -70,21 +70,32 @@ def main(root: Path, out: Path) -> int:
     lerobot_dataset.decode_video_frames = decode_video_frames_pyav
     dataset = LeRobotDataset("local/hiro_export", root=root)
     items = [dataset[i] for i in range(len(dataset))]
-    arrays = {key: torch.stack([it[key] for it in items]).numpy()
-              for key in items[0] if isinstance(items[0][key], torch.Tensor)}
+    arrays = {
+        key: torch.stack([it[key] for it in items]).numpy()
+        for key in items[0]
+        if isinstance(items[0][key], torch.Tensor)
+    }
     arrays["images_uint8"] = np.round(arrays.pop("observation.images.hand") * 255).astype(np.uint8)
     meta = dataset.meta
-    stats = {key: {name: np.asarray(v).tolist() for name, v in s.items()}
-             for key, s in (meta.stats or {}).items()}
+    stats = {key: {name: np.asarray(v).tolist() for name, v in s.items()} for key, s in (meta.stats or {}).items()}
     episodes = meta.episodes.to_pandas().to_dict(orient="list")
     summary = {
-        "repr": repr(dataset), "fps": dataset.fps, "num_episodes": dataset.num_episodes,
-        "num_frames": dataset.num_frames, "features": dataset.features,
-        "codebase_version": meta.info["codebase_version"], "hiro": meta.info.get("hiro"),
-        "tasks": [it["task"] for it in items], "task_table": meta.tasks.index.tolist(),
-        "stats": stats, "camera_keys": meta.camera_keys, "video_keys": meta.video_keys,
-        "episodes": {k: [v if isinstance(v, (str, int, float)) else np.asarray(v).tolist()
-                         for v in vals] for k, vals in episodes.items()},
+        "repr": repr(dataset),
+        "fps": dataset.fps,
+        "num_episodes": dataset.num_episodes,
+        "num_frames": dataset.num_frames,
+        "features": dataset.features,
+        "codebase_version": meta.info["codebase_version"],
+        "hiro": meta.info.get("hiro"),
+        "tasks": [it["task"] for it in items],
+        "task_table": meta.tasks.index.tolist(),
+        "stats": stats,
+        "camera_keys": meta.camera_keys,
+        "video_keys": meta.video_keys,
+        "episodes": {
+            k: [v if isinstance(v, (str, int, float)) else np.asarray(v).tolist() for v in vals]
+            for k, vals in episodes.items()
+        },
         "shapes": {k: list(v) for k, v in meta.shapes.items()},
     }
     np.savez(out, **arrays)

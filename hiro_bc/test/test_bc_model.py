@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+
 from hiro_bc.model import ModelConfig, build_model, loss_function, probabilities
 
 
@@ -25,8 +26,7 @@ def test_output_shape_and_layers(arch: str) -> None:
 def test_losses_and_probabilities() -> None:
     logits = torch.tensor([[-20.0, 0.0, 20.0]])
     assert torch.allclose(probabilities(logits, "bce"), torch.tensor([[0.0, 0.5, 1.0]]), atol=1e-6)
-    assert torch.equal(probabilities(torch.tensor([[-0.5, 0.3, 1.7]]), "mse"),
-                       torch.tensor([[0.0, 0.3, 1.0]]))
+    assert torch.equal(probabilities(torch.tensor([[-0.5, 0.3, 1.7]]), "mse"), torch.tensor([[0.0, 0.3, 1.0]]))
     assert isinstance(loss_function("bce"), torch.nn.BCEWithLogitsLoss)
     assert isinstance(loss_function("mse"), torch.nn.MSELoss)
 
@@ -42,6 +42,7 @@ def test_config_validation_and_round_trip() -> None:
 
 def test_per_joint_metrics() -> None:
     import numpy as np
+
     from hiro_bc.metrics import format_table, per_joint_metrics
 
     truth = np.zeros((4, 15), np.uint8)

@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+
+from hiro_bc import checkpoint, preprocessing
 from hiro_bc.errors import CheckpointError, PreprocessingMismatch
 from hiro_bc.labels import LabelRule
 from hiro_bc.model import ModelConfig, build_model
 from hiro_bc.policy_core import BcPolicy
 from hiro_bc.synthetic import synthetic_image
-
-from hiro_bc import checkpoint, preprocessing
 
 
 def save(path: Path, cfg: ModelConfig | None = None, **meta_changes) -> torch.nn.Module:
@@ -60,8 +60,9 @@ class Payload:
 def test_malicious_pickle_is_refused_without_running(tmp_path: Path) -> None:
     marker = tmp_path / "pwned"
     evil = tmp_path / "evil.pt"
-    torch.save({"format": checkpoint.FORMAT, "version": 1, "meta_json": "{}",
-                "model_state": {}, "hook": Payload(marker)}, evil)
+    torch.save(
+        {"format": checkpoint.FORMAT, "version": 1, "meta_json": "{}", "model_state": {}, "hook": Payload(marker)}, evil
+    )
     with pytest.raises(CheckpointError, match="refused to load"):
         checkpoint.load_checkpoint(evil)
     assert not marker.exists()

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from hiro_msgs_py.tasks import BC_TASKS, PAPER_BC_SUCCESS
 
 from hiro_bc import closed_loop as cl
+from hiro_msgs_py.tasks import BC_TASKS, PAPER_BC_SUCCESS
 
 
 @dataclass(frozen=True)
@@ -29,8 +29,10 @@ class FakeRail:
 def test_specs_take_the_rail_motion_from_the_rail_source() -> None:
     """The real source: hiro_sim.rail_profile (the profile the wearer's demonstrations follow)."""
     from hiro_sim import rail_profile
-    specs = cl.episode_specs({"bc": "x.pt"}, rail_profile.make_rail_profile, tasks=["cup"],
-                             episodes_per_task=2, seed=1001)
+
+    specs = cl.episode_specs(
+        {"bc": "x.pt"}, rail_profile.make_rail_profile, tasks=["cup"], episodes_per_task=2, seed=1001
+    )
     for spec in specs:
         expected = rail_profile.make_rail_profile("cup", spec.seed)
         assert spec.rail == expected and spec.duration_s == pytest.approx(expected.duration)
@@ -51,8 +53,7 @@ def test_specs_table_and_outputs(tmp_path: Path) -> None:
     specs = cl.episode_specs(labels, FakeRail, episodes_per_task=4, seed=7)
     assert len(specs) == 2 * len(BC_TASKS) * 4
     # both policies see the same scenes
-    assert [s.seed for s in specs if s.policy == cl.NEVER_STEP] == \
-        [s.seed for s in specs if s.policy == labels["bc"]]
+    assert [s.seed for s in specs if s.policy == cl.NEVER_STEP] == [s.seed for s in specs if s.policy == labels["bc"]]
     assert all(s.rail == FakeRail(s.task, s.seed) for s in specs)
     assert len({s.seed for s in specs}) == len(BC_TASKS) * 4 and min(s.seed for s in specs) > 0
     seen = []
@@ -69,8 +70,16 @@ def test_specs_table_and_outputs(tmp_path: Path) -> None:
     assert "| cup | 2/4 (0.50) | 0/4 (0.00) | 0.67 |" in md
     assert md.rstrip().endswith("| 0.754 |")  # the mean of the paper's five rates (its text says 0.722)
     table = list(csv.reader(io.StringIO(cl.to_csv(rows))))
-    assert table[0] == ["task", "bc_successes", "bc_episodes", "bc_rate", "never_step_successes",
-                        "never_step_episodes", "never_step_rate", "paper"]
+    assert table[0] == [
+        "task",
+        "bc_successes",
+        "bc_episodes",
+        "bc_rate",
+        "never_step_successes",
+        "never_step_episodes",
+        "never_step_rate",
+        "paper",
+    ]
     assert table[2][:4] == ["cup", "2", "4", "0.5"]
     png = cl.plot_success(rows, tmp_path / "success.png")
     assert png.read_bytes()[:4] == b"\x89PNG"
@@ -85,8 +94,7 @@ def test_spec_validation() -> None:
     with pytest.raises(ValueError, match="seed must be > 0"):
         cl.EpisodeSpec(task="cup", episode=0, seed=0, policy=cl.NEVER_STEP, rail=rail)
     with pytest.raises(ValueError, match="last > 0 s, got 0.0"):
-        cl.EpisodeSpec(task="cup", episode=0, seed=1, policy=cl.NEVER_STEP,
-                       rail=FakeRail("cup", 1, duration=0.0))
+        cl.EpisodeSpec(task="cup", episode=0, seed=1, policy=cl.NEVER_STEP, rail=FakeRail("cup", 1, duration=0.0))
     with pytest.raises(ValueError, match="'juggling'"):
         cl.episode_specs({"bc": "x.pt"}, FakeRail, tasks=["juggling"])
 

@@ -6,19 +6,25 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hiro_bc.errors import DatasetError, EpisodeError
-from hiro_bc.labels import LabelRule, step_labels
-from hiro_msgs_py.tasks import CAMERA_RATE_HZ
 
 from hiro_bc import dataset as ds
 from hiro_bc import episode_reader, synthetic
+from hiro_bc.errors import DatasetError, EpisodeError
+from hiro_bc.labels import LabelRule, step_labels
+from hiro_msgs_py.tasks import CAMERA_RATE_HZ
 
 
 def test_reader_sees_the_layout(recordings: Path) -> None:
     paths = episode_reader.find_episodes([recordings])
     keys = [episode_reader.read_episode_info(p).key for p in paths]
-    assert keys == ["session_a/episode_0000", "session_a/episode_0001", "session_a/episode_0002",
-                    "session_a/episode_0003", "session_b/episode_0000", "session_b/episode_0001"]
+    assert keys == [
+        "session_a/episode_0000",
+        "session_a/episode_0001",
+        "session_a/episode_0002",
+        "session_a/episode_0003",
+        "session_b/episode_0000",
+        "session_b/episode_0001",
+    ]
     info = episode_reader.read_episode_info(paths[-1])
     assert (info.task, info.success, info.episode_index, info.operator) == ("cup", "false", 1, "synthetic")
     sqlite = recordings / "session_b" / "episode_0000"
@@ -113,30 +119,40 @@ def _recorder_episode(path: Path, n_frames: int = 6, finalise: bool = True) -> P
     store = make_typestore()
     Time = store.types["builtin_interfaces/msg/Time"]
     Header = store.types["std_msgs/msg/Header"]
-    writer = EpisodeWriter(path, storage="mcap", fsync=False,
-                           custom_data={"hiro.task": "cup", "hiro.success": "true",
-                                        "hiro.episode_index": "0", "hiro.operator": "ada"})
+    writer = EpisodeWriter(
+        path,
+        storage="mcap",
+        fsync=False,
+        custom_data={"hiro.task": "cup", "hiro.success": "true", "hiro.episode_index": "0", "hiro.operator": "ada"},
+    )
     writer.open()
-    for name, msgtype in (("/camera/image_raw", "sensor_msgs/msg/Image"),
-                          ("/joint_states", "sensor_msgs/msg/JointState"),
-                          ("/joint_step", "hiro_interfaces/msg/JointStep")):
+    for name, msgtype in (
+        ("/camera/image_raw", "sensor_msgs/msg/Image"),
+        ("/joint_states", "sensor_msgs/msg/JointState"),
+        ("/joint_step", "hiro_interfaces/msg/JointStep"),
+    ):
         writer.add_topic(TopicSpec(name, msgtype))
     t0 = 2_000_000_000_000
     for k in range(n_frames * 14):  # joint states at 14x the camera rate
         ns = t0 + k * 66_666_667 // 14
         hdr = Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="")
         js = store.types["sensor_msgs/msg/JointState"](
-            header=hdr, name=list(synthetic.JOINT_NAMES),
-            position=np.full(15, 0.01 * k), velocity=np.zeros(0), effort=np.zeros(0))
+            header=hdr,
+            name=list(synthetic.JOINT_NAMES),
+            position=np.full(15, 0.01 * k),
+            velocity=np.zeros(0),
+            effort=np.zeros(0),
+        )
         writer.write("/joint_states", ns, store.serialize_cdr(js, "sensor_msgs/msg/JointState"))
         if k % 14 == 0:
             img = synthetic.synthetic_image(k / (14 * n_frames))
             msg = store.types["sensor_msgs/msg/Image"](
-                header=hdr, height=160, width=320, encoding="rgb8", is_bigendian=0, step=960,
-                data=img.reshape(-1))
+                header=hdr, height=160, width=320, encoding="rgb8", is_bigendian=0, step=960, data=img.reshape(-1)
+            )
             writer.write("/camera/image_raw", ns, store.serialize_cdr(msg, "sensor_msgs/msg/Image"))
             step = store.types["hiro_interfaces/msg/JointStep"](
-                header=hdr, name=list(synthetic.JOINT_NAMES), step=np.ones(15, dtype=bool))
+                header=hdr, name=list(synthetic.JOINT_NAMES), step=np.ones(15, dtype=bool)
+            )
             writer.write("/joint_step", ns, store.serialize_cdr(step, "hiro_interfaces/msg/JointStep"))
     if finalise:
         writer.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from hiro_bc.labels import LabelRule, interpolate_positions, replay, step_labels
 from hiro_msgs_py.joints import JOINT_STEP_RAD
 

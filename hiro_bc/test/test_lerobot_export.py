@@ -10,33 +10,48 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from hiro_bc import lerobot_format as F
 from hiro_bc.dataset import align_frames
 from hiro_bc.export_lerobot_cli import main as export_main
 from hiro_bc.labels import LabelRule
 from hiro_msgs_py.joints import JOINT_NAMES
-from hiro_teach.episode_writer import EpisodeWriter, TopicSpec
-
-from hiro_bc import lerobot_format as F
 from hiro_teach import bag_io
+from hiro_teach.episode_writer import EpisodeWriter, TopicSpec
 
 JS, IMG = "sensor_msgs/msg/JointState", "sensor_msgs/msg/Image"
 
 
 def _header(ns: int):  # noqa: ANN202
     t = bag_io.make_typestore().types
-    return t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](
-        sec=ns // 10**9, nanosec=ns % 10**9), frame_id="cam")
+    return t["std_msgs/msg/Header"](
+        stamp=t["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9), frame_id="cam"
+    )
 
 
-def write_bag(path: Path, *, frames: int = 12, rate_hz: float = 15.0, size: tuple[int, int] = (16, 32),
-              success: str = "true", task: str = "cup", joints: bool = True, camera: bool = True,
-              finalise: bool = True, bad_frame: int | None = None, swap: tuple[int, int] | None = None,
-              slow_after: int | None = None) -> Path:
+def write_bag(
+    path: Path,
+    *,
+    frames: int = 12,
+    rate_hz: float = 15.0,
+    size: tuple[int, int] = (16, 32),
+    success: str = "true",
+    task: str = "cup",
+    joints: bool = True,
+    camera: bool = True,
+    finalise: bool = True,
+    bad_frame: int | None = None,
+    swap: tuple[int, int] | None = None,
+    slow_after: int | None = None,
+) -> Path:
     """An episode bag: joint_states at 100 Hz around ``frames`` camera frames at ``rate_hz``."""
     store = bag_io.make_typestore()
     t = store.types
-    w = EpisodeWriter(path, storage="mcap", custom_data={
-        "hiro.task": task, "hiro.operator": "bob", "hiro.calibration": "offsets: [0.5]\n"})
+    w = EpisodeWriter(
+        path,
+        storage="mcap",
+        custom_data={"hiro.task": task, "hiro.operator": "bob", "hiro.calibration": "offsets: [0.5]\n"},
+    )
     w.open()
     if joints:
         w.add_topic(TopicSpec("/joint_states", JS))
@@ -44,8 +59,7 @@ def write_bag(path: Path, *, frames: int = 12, rate_hz: float = 15.0, size: tupl
         w.add_topic(TopicSpec("/camera/image_raw", IMG))
     t0 = 10**18
     # frame i at (i + 0.5) periods; from ``slow_after`` on, every second period only
-    at = [i + 0.5 + max(0, i - slow_after) if slow_after is not None else i + 0.5
-          for i in range(frames)]
+    at = [i + 0.5 + max(0, i - slow_after) if slow_after is not None else i + 0.5 for i in range(frames)]
     stamps = {i: t0 + int(a / rate_hz * 1e9) for i, a in enumerate(at)}
     end_ns = t0 + int((at[-1] + 0.5) / rate_hz * 1e9)
     events = [(t0 + i * 10_000_000, 0, i) for i in range(int((end_ns - t0) / 1e7) + 1)]
@@ -55,14 +69,22 @@ def write_bag(path: Path, *, frames: int = 12, rate_hz: float = 15.0, size: tupl
     for ns, kind, i in sorted(events):
         if kind == 0 and joints:
             q = 0.1 * np.sin(i / 20 + np.arange(15)) + 0.002 * i
-            msg = t[JS](header=_header(ns), name=list(JOINT_NAMES), position=q,
-                        velocity=np.zeros(0), effort=np.zeros(0))
+            msg = t[JS](
+                header=_header(ns), name=list(JOINT_NAMES), position=q, velocity=np.zeros(0), effort=np.zeros(0)
+            )
             w.write("/joint_states", ns, bytes(store.serialize_cdr(msg, JS)))
         elif kind == 1 and camera:
             h, wd = (size[0] // 2, size[1]) if i == bad_frame else size
             img = np.full((h, wd, 3), (i * 17) % 256, dtype=np.uint8)
-            msg = t[IMG](header=_header(stamps[i]), height=h, width=wd, encoding="rgb8", is_bigendian=0,
-                         step=wd * 3, data=img.reshape(-1))
+            msg = t[IMG](
+                header=_header(stamps[i]),
+                height=h,
+                width=wd,
+                encoding="rgb8",
+                is_bigendian=0,
+                step=wd * 3,
+                data=img.reshape(-1),
+            )
             w.write("/camera/image_raw", ns, bytes(store.serialize_cdr(msg, IMG)))
     if finalise:
         w.close({"hiro.success": success, "hiro.episode_index": path.name[-1]})
@@ -89,8 +111,9 @@ def test_unfinalised_bag_points_to_recover(tmp_path, capsys):
     assert_nothing_written(tmp_path / "ds")
 
 
-@pytest.mark.parametrize(("kwargs", "missing"), [({"camera": False}, "camera/image_raw"),
-                                                 ({"joints": False}, "joint_states")])
+@pytest.mark.parametrize(
+    ("kwargs", "missing"), [({"camera": False}, "camera/image_raw"), ({"joints": False}, "joint_states")]
+)
 def test_bag_without_camera_or_joints(tmp_path, capsys, kwargs, missing):
     write_bag(tmp_path / "s" / "episode_0000")
     write_bag(tmp_path / "s" / "episode_0001", **kwargs)
@@ -100,8 +123,9 @@ def test_bag_without_camera_or_joints(tmp_path, capsys, kwargs, missing):
     assert_nothing_written(tmp_path / "ds")
 
 
-@pytest.mark.parametrize(("kwargs", "message"), [({"size": (20, 40)}, "mixed camera sizes"),
-                                                 ({"rate_hz": 10.0}, "mixed camera rates")])
+@pytest.mark.parametrize(
+    ("kwargs", "message"), [({"size": (20, 40)}, "mixed camera sizes"), ({"rate_hz": 10.0}, "mixed camera rates")]
+)
 def test_mixed_cameras(tmp_path, capsys, kwargs, message):
     write_bag(tmp_path / "s" / "episode_0000")
     write_bag(tmp_path / "s" / "episode_0001", **kwargs)
@@ -145,17 +169,18 @@ def test_failed_and_unknown_left_out_unless_asked(tmp_path, capsys):
     assert rc == 0
     info = json.loads((tmp_path / "a/meta/info.json").read_text())
     assert (info["total_episodes"], info["total_tasks"], info["fps"]) == (1, 1, 15)
-    rc, _ = run_export(capsys, "--data", str(tmp_path / "s"), "--out", str(tmp_path / "b"),
-                       "--include-failed", "--include-unknown")
+    rc, _ = run_export(
+        capsys, "--data", str(tmp_path / "s"), "--out", str(tmp_path / "b"), "--include-failed", "--include-unknown"
+    )
     assert rc == 0
     info = json.loads((tmp_path / "b/meta/info.json").read_text())
     assert (info["total_episodes"], info["total_tasks"]) == (3, 2)
-    rc, _ = run_export(capsys, "--data", str(tmp_path / "s"), "--out", str(tmp_path / "c"),
-                       "--include-failed", "--task", "ball")
+    rc, _ = run_export(
+        capsys, "--data", str(tmp_path / "s"), "--out", str(tmp_path / "c"), "--include-failed", "--task", "ball"
+    )
     assert rc == 0
     assert json.loads((tmp_path / "c/meta/info.json").read_text())["total_episodes"] == 1
-    rc, text = run_export(capsys, "--data", str(tmp_path / "s"), "--out", str(tmp_path / "d"),
-                          "--task", "ball")
+    rc, text = run_export(capsys, "--data", str(tmp_path / "s"), "--out", str(tmp_path / "d"), "--task", "ball")
     assert rc == 1 and "no episode" in text
     assert_nothing_written(tmp_path / "d")
 
@@ -183,8 +208,7 @@ def test_image_stats_equal_numpy_over_all_pixels():
     want = F.vector_stats(pixels)
     assert got["count"].tolist() == [5]
     for name in ("min", "max", "mean", "std", "q01", "q10", "q50", "q90", "q99"):
-        np.testing.assert_allclose(got[name].reshape(3), want[name], rtol=0, atol=1e-12,
-                                   err_msg=name)
+        np.testing.assert_allclose(got[name].reshape(3), want[name], rtol=0, atol=1e-12, err_msg=name)
 
 
 def test_frames_with_stamps_out_of_bag_order_are_sorted(tmp_path, capsys):

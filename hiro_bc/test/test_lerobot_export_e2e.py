@@ -19,14 +19,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hiro_bc.labels import LabelRule, step_labels
-from hiro_bc.synthetic import synthetic_image
-from hiro_msgs_py.conversions import array_to_image, arrays_to_joint_state
-from hiro_msgs_py.joints import JOINT_NAMES
 
 from hiro_bc import lerobot_format as F
+from hiro_bc.labels import LabelRule, step_labels
+from hiro_bc.synthetic import synthetic_image
 from hiro_msgs_py import qos as Q
 from hiro_msgs_py import topics as T
+from hiro_msgs_py.conversions import array_to_image, arrays_to_joint_state
+from hiro_msgs_py.joints import JOINT_NAMES
 from hiro_teach import bag_io
 from tests.harness import executable_path
 
@@ -49,17 +49,20 @@ def record_session(ros_node, start_exe, out: Path) -> dict[int, np.ndarray]:  # 
     calibration = out / "calibration.yaml"
     out.mkdir(parents=True)
     calibration.write_text("offsets: [0.1, 0.2]\n")
-    start_exe("hiro_teach", "recorder", ["--ros-args", "-p", f"output_dir:={out}",
-                                         "-p", "session_name:=s1",
-                                         "-p", f"calibration_file:={calibration}"],
-              ready="recorder ready")
+    start_exe(
+        "hiro_teach",
+        "recorder",
+        ["--ros-args", "-p", f"output_dir:={out}", "-p", "session_name:=s1", "-p", f"calibration_file:={calibration}"],
+        ready="recorder ready",
+    )
     node = ros_node.node
     js = node.create_publisher(JointState, T.JOINT_STATES, Q.to_rclpy(Q.STATE_QOS))
     img = node.create_publisher(Image, T.CAMERA_IMAGE, Q.to_rclpy(Q.IMAGE_QOS))
     start = node.create_client(StartEpisode, T.START_EPISODE)
     stop = node.create_client(StopEpisode, T.STOP_EPISODE)
-    assert ros_node.spin_until(lambda: js.get_subscription_count() > 0
-                               and img.get_subscription_count() > 0, 20), "recorder did not subscribe"
+    assert ros_node.spin_until(lambda: js.get_subscription_count() > 0 and img.get_subscription_count() > 0, 20), (
+        "recorder did not subscribe"
+    )
     frames: dict[int, np.ndarray] = {}
     for task, success, duration in EPISODES:
         res = ros_node.call(start, StartEpisode.Request(task=task, operator_name="alice"))
@@ -99,9 +102,12 @@ def expected_episode(bag: Path, rule: LabelRule) -> dict[str, np.ndarray]:
         x, xp = (at - jt[0]).astype(np.float64), (jt - jt[0]).astype(np.float64)
         return np.stack([np.interp(x, xp, traj.position[:, j]) for j in range(15)], axis=1)
 
-    return {"stamp_ns": cam, "observation.state": interp(cam).astype(np.float32),
-            "action": interp(cam + round(rule.horizon_s * 1e9)).astype(np.float32),
-            "action.joint_step": step_labels(cam, jt, traj.position, rule).astype(np.float32)}
+    return {
+        "stamp_ns": cam,
+        "observation.state": interp(cam).astype(np.float32),
+        "action": interp(cam + round(rule.horizon_s * 1e9)).astype(np.float32),
+        "action.joint_step": step_labels(cam, jt, traj.position, rule).astype(np.float32),
+    }
 
 
 def load_with_lerobot(datasets: list[Path], work: Path) -> list[tuple[dict[str, np.ndarray], dict]]:
@@ -109,12 +115,18 @@ def load_with_lerobot(datasets: list[Path], work: Path) -> list[tuple[dict[str, 
     if not LEROBOT_PYTHON.is_file():
         pytest.fail(f"{LEROBOT_PYTHON} missing: run tools/setup_lerobot.sh (make setup does)")
     work.mkdir()
-    env = {"PATH": os.environ["PATH"], "HOME": str(work), "HF_HOME": str(work / "hf"),
-           "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1"}
+    env = {
+        "PATH": os.environ["PATH"],
+        "HOME": str(work),
+        "HF_HOME": str(work / "hf"),
+        "HF_HUB_OFFLINE": "1",
+        "HF_DATASETS_OFFLINE": "1",
+    }
     outs = [work / f"loaded_{d.name}.npz" for d in datasets]
     pairs = [str(x) for d, o in zip(datasets, outs, strict=True) for x in (d, o)]
-    proc = subprocess.run([str(LEROBOT_PYTHON), str(CHECK), *pairs], env=env,
-                          capture_output=True, text=True, timeout=400)
+    proc = subprocess.run(
+        [str(LEROBOT_PYTHON), str(CHECK), *pairs], env=env, capture_output=True, text=True, timeout=400
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     loaded = []
     for out in outs:
@@ -130,9 +142,20 @@ def test_recorded_session_loads_in_lerobot_equal_to_the_bags(ros_node, start_exe
     datasets = []
     for codec in F.VIDEO_CODECS:
         dataset = tmp_path / f"lerobot_{codec}"
-        proc = subprocess.run([str(executable_path("hiro_bc", "export_lerobot")), "--data",
-                               str(session), "--out", str(dataset), "--vcodec", codec],
-                              capture_output=True, text=True, timeout=300)
+        proc = subprocess.run(
+            [
+                str(executable_path("hiro_bc", "export_lerobot")),
+                "--data",
+                str(session),
+                "--out",
+                str(dataset),
+                "--vcodec",
+                codec,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert proc.returncode == 0, proc.stderr
         for key in ("s1/episode_0000", "s1/episode_0002"):  # one progress bar per episode
             assert f"{key}: 100%" in proc.stderr
@@ -143,8 +166,9 @@ def test_recorded_session_loads_in_lerobot_equal_to_the_bags(ros_node, start_exe
         check_dataset(loaded, meta, codec, session, frames)
 
 
-def check_dataset(loaded: dict[str, np.ndarray], meta: dict, codec: str, session: Path,
-                  frames: dict[int, np.ndarray]) -> None:
+def check_dataset(
+    loaded: dict[str, np.ndarray], meta: dict, codec: str, session: Path, frames: dict[int, np.ndarray]
+) -> None:
     print(meta["repr"])
     rule = LabelRule()
     want = [expected_episode(session / f"episode_{i:04d}", rule) for i in (0, 2)]
@@ -171,8 +195,7 @@ def check_dataset(loaded: dict[str, np.ndarray], meta: dict, codec: str, session
     for e, w in enumerate(want):
         rows = ep == e
         assert (loaded["frame_index"][rows] == np.arange(lengths[e])).all()
-        np.testing.assert_array_equal(loaded["timestamp"][rows],
-                                      (np.arange(lengths[e]) / 15).astype(np.float32))
+        np.testing.assert_array_equal(loaded["timestamp"][rows], (np.arange(lengths[e]) / 15).astype(np.float32))
         for key, values in w.items():
             np.testing.assert_array_equal(loaded[key][rows], values, err_msg=key)
         for i, stamp in enumerate(w["stamp_ns"]):
@@ -182,16 +205,28 @@ def check_dataset(loaded: dict[str, np.ndarray], meta: dict, codec: str, session
             psnr = 10 * np.log10(255.0**2 / max(((got - src) ** 2).mean(), 1e-12))
             assert mae <= max_mae and psnr >= min_psnr, (codec, e, i, mae, psnr)
             errors.append((mae, psnr))
-    print(f"{codec} codec error over {len(errors)} frames: mean abs error <= "
-          f"{max(c[0] for c in errors):.2f} levels, PSNR >= {min(c[1] for c in errors):.1f} dB")
+    print(
+        f"{codec} codec error over {len(errors)} frames: mean abs error <= "
+        f"{max(c[0] for c in errors):.2f} levels, PSNR >= {min(c[1] for c in errors):.1f} dB"
+    )
 
     stats = meta["stats"]
-    for key in (F.STATE, F.ACTION, F.JOINT_STEP, F.STAMP, "timestamp", "frame_index",
-                "episode_index", "index", "task_index"):
+    for key in (
+        F.STATE,
+        F.ACTION,
+        F.JOINT_STEP,
+        F.STAMP,
+        "timestamp",
+        "frame_index",
+        "episode_index",
+        "index",
+        "task_index",
+    ):
         recomputed = F.vector_stats(loaded[key].reshape(len(ep), -1))
         for name, value in recomputed.items():
-            np.testing.assert_allclose(np.asarray(stats[key][name]).reshape(value.shape), value,
-                                       rtol=1e-12, atol=0, err_msg=f"{key} {name}")
+            np.testing.assert_allclose(
+                np.asarray(stats[key][name]).reshape(value.shape), value, rtol=1e-12, atol=0, err_msg=f"{key} {name}"
+            )
     pixels = np.stack([frames[int(s)] for w in want for s in w["stamp_ns"]]).reshape(-1, 3)
     source = F.vector_stats(pixels.astype(np.float64) / 255.0)
     decoded = F.vector_stats(loaded["images_uint8"].transpose(0, 2, 3, 1).reshape(-1, 3) / 255.0)

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 import torch
+
+from hiro_bc import checkpoint, preprocessing
 from hiro_bc.labels import LabelRule
 from hiro_bc.model import ModelConfig, build_model
 from hiro_bc.synthetic import synthetic_image
-
-from hiro_bc import checkpoint, preprocessing
 
 pytestmark = pytest.mark.e2e
 
@@ -44,21 +44,23 @@ class Harness:
 
     def __init__(self, ros_node) -> None:  # noqa: ANN001
         from diagnostic_msgs.msg import DiagnosticArray
-        from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, IMAGE_QOS, to_rclpy
         from sensor_msgs.msg import Image
 
         from hiro_interfaces.msg import JointStep
         from hiro_msgs_py import topics
+        from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, IMAGE_QOS, to_rclpy
 
         self.ros = ros_node
         node = ros_node.node
         self.steps: list = []
         self.diagnostics: list = []
         node.create_subscription(JointStep, topics.JOINT_STEP, self.steps.append, to_rclpy(COMMAND_QOS))
-        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
-                                 lambda m: self.diagnostics.extend(
-                                     s for s in m.status if "behaviour-cloning" in s.name),
-                                 to_rclpy(DIAGNOSTICS_QOS))
+        node.create_subscription(
+            DiagnosticArray,
+            topics.DIAGNOSTICS,
+            lambda m: self.diagnostics.extend(s for s in m.status if "behaviour-cloning" in s.name),
+            to_rclpy(DIAGNOSTICS_QOS),
+        )
         self.pub = node.create_publisher(Image, topics.CAMERA_IMAGE, to_rclpy(IMAGE_QOS))
 
     def stream(self, seconds: float, rate_hz: float = 15.0, stamp_offset_s: float = 0.0) -> int:
@@ -69,8 +71,9 @@ class Harness:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             now = self.ros.node.get_clock().now().nanoseconds
-            self.pub.publish(array_to_image(img, stamp_ns=now - int(stamp_offset_s * 1e9),
-                                            frame_id="hiro_camera_optical"))
+            self.pub.publish(
+                array_to_image(img, stamp_ns=now - int(stamp_offset_s * 1e9), frame_id="hiro_camera_optical")
+            )
             sent += 1
             self.ros.spin_for(1.0 / rate_hz)
         return sent
@@ -81,10 +84,13 @@ class Harness:
 
 def test_policy_publishes_steps_from_images(tmp_path: Path, start_exe, ros_node) -> None:
     ckpt = pattern_checkpoint(tmp_path / "pattern.pt")
-    proc = start_exe("hiro_bc", "policy", ["--ros-args", "-p", f"checkpoint:={ckpt}",
-                                           "-p", "stale_timeout_s:=0.4",
-                                           "-p", "diagnostics_period_s:=0.3"],
-                     ready="policy ready", timeout=60)
+    proc = start_exe(
+        "hiro_bc",
+        "policy",
+        ["--ros-args", "-p", f"checkpoint:={ckpt}", "-p", "stale_timeout_s:=0.4", "-p", "diagnostics_period_s:=0.3"],
+        ready="policy ready",
+        timeout=60,
+    )
     h = Harness(ros_node)
     assert ros_node.spin_until(lambda: h.pub.get_subscription_count() > 0, 20)
     sent = h.stream(3.0)
@@ -121,9 +127,13 @@ def test_policy_publishes_steps_from_images(tmp_path: Path, start_exe, ros_node)
 
 def test_threshold_parameter(tmp_path: Path, start_exe, ros_node) -> None:
     ckpt = pattern_checkpoint(tmp_path / "pattern.pt")  # probabilities sigmoid(+-4) = 0.982 / 0.018
-    start_exe("hiro_bc", "policy", ["--ros-args", "-p", f"checkpoint:={ckpt}",
-                                    "-p", "threshold:=0.99", "-p", "num_threads:=2"],
-              ready="policy ready", timeout=60)
+    start_exe(
+        "hiro_bc",
+        "policy",
+        ["--ros-args", "-p", f"checkpoint:={ckpt}", "-p", "threshold:=0.99", "-p", "num_threads:=2"],
+        ready="policy ready",
+        timeout=60,
+    )
     h = Harness(ros_node)
     assert ros_node.spin_until(lambda: h.pub.get_subscription_count() > 0, 20)
     h.stream(1.0)
@@ -135,9 +145,13 @@ def test_threshold_parameter(tmp_path: Path, start_exe, ros_node) -> None:
 
 def test_non_finite_output_stops_publishing(tmp_path: Path, start_exe, ros_node) -> None:
     ckpt = pattern_checkpoint(tmp_path / "overflow.pt", overflow=True)
-    proc = start_exe("hiro_bc", "policy", ["--ros-args", "-p", f"checkpoint:={ckpt}",
-                                           "-p", "diagnostics_period_s:=0.3"],
-                     ready="policy ready", timeout=60)
+    proc = start_exe(
+        "hiro_bc",
+        "policy",
+        ["--ros-args", "-p", f"checkpoint:={ckpt}", "-p", "diagnostics_period_s:=0.3"],
+        ready="policy ready",
+        timeout=60,
+    )
     h = Harness(ros_node)
     assert ros_node.spin_until(lambda: h.pub.get_subscription_count() > 0, 20)
     sent = h.stream(1.5)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hiro_bc.errors import PreprocessingMismatch
-from hiro_msgs_py.errors import ImageFormatError
 
 from hiro_bc import preprocessing
+from hiro_bc.errors import PreprocessingMismatch
+from hiro_msgs_py.errors import ImageFormatError
 
 
 def reference_preprocess(rgb: np.ndarray) -> tuple[np.ndarray, float]:
@@ -22,7 +22,7 @@ def reference_preprocess(rgb: np.ndarray) -> tuple[np.ndarray, float]:
     k = np.outer([1, 2, 1], [1, 2, 1]) / 16.0
     padded = np.pad(yuv, ((1, 1), (1, 1), (0, 0)), mode="reflect")  # reflect == REFLECT_101
     h, w = rgb.shape[:2]
-    blurred = sum(k[i, j] * padded[i:i + h, j:j + w] for i in range(3) for j in range(3))
+    blurred = sum(k[i, j] * padded[i : i + h, j : j + w] for i in range(3) for j in range(3))
     blurred = np.rint(blurred)
     std = max(blurred.std(), 1.0 / np.sqrt(blurred.size))
     return np.transpose((blurred - blurred.mean()) / std, (2, 0, 1)), float(std)

@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+
+from hiro_bc import checkpoint, evaluate_cli, train_cli
 from hiro_bc.dataset import build_dataset, select_episodes, split_by_episode
 from hiro_bc.errors import CheckpointError
 from hiro_bc.labels import LabelRule
 from hiro_bc.model import ModelConfig, build_model
 from hiro_bc.training import TrainConfig, evaluate_frames, seed_epoch, train
-
-from hiro_bc import checkpoint, evaluate_cli, train_cli
 
 TINY = dict(steps_per_epoch=5, batch_size=8, threads=1, val_batch_size=32)
 
@@ -33,8 +33,7 @@ def test_tiny_training_lowers_the_loss(data, tmp_path: Path) -> None:
     idx = data.indices_of(set(train_keys))
     seed_epoch(cfg.seed, 0)
     before, _, _ = evaluate_frames(build_model(model_cfg), data, idx, model_cfg, "cpu")
-    result = train(data, train_keys, val_keys, model_cfg, cfg, tmp_path / "run", progress=False,
-                   log=lambda _: None)
+    result = train(data, train_keys, val_keys, model_cfg, cfg, tmp_path / "run", progress=False, log=lambda _: None)
     model, ckpt = checkpoint.load_model(result.last_checkpoint)
     after, metrics, _ = evaluate_frames(model, data, idx, model_cfg, "cpu")
     assert after < 0.92 * before, (before, after)  # deterministic: seeded, 1 thread
@@ -52,12 +51,18 @@ def test_resume_continues_exactly(data, tmp_path: Path) -> None:
     model_cfg = ModelConfig(arch="paper")
     quiet = dict(progress=False, log=lambda _: None)
     TINY = dict(steps_per_epoch=3, batch_size=4, threads=1)  # noqa: N806 - exactness needs no size
-    full = train(data, train_keys, val_keys, model_cfg, TrainConfig(epochs=2, **TINY),
-                 tmp_path / "full", **quiet)
-    train(data, train_keys, val_keys, model_cfg, TrainConfig(epochs=1, **TINY), tmp_path / "part",
-          **quiet)
-    resumed = train(data, train_keys, val_keys, model_cfg, TrainConfig(epochs=2, **TINY),
-                    tmp_path / "part", resume=tmp_path / "part" / "last.pt", **quiet)
+    full = train(data, train_keys, val_keys, model_cfg, TrainConfig(epochs=2, **TINY), tmp_path / "full", **quiet)
+    train(data, train_keys, val_keys, model_cfg, TrainConfig(epochs=1, **TINY), tmp_path / "part", **quiet)
+    resumed = train(
+        data,
+        train_keys,
+        val_keys,
+        model_cfg,
+        TrainConfig(epochs=2, **TINY),
+        tmp_path / "part",
+        resume=tmp_path / "part" / "last.pt",
+        **quiet,
+    )
     a = checkpoint.load_checkpoint(full.last_checkpoint).model_state
     b = checkpoint.load_checkpoint(resumed.last_checkpoint).model_state
     for k in a:
@@ -65,23 +70,60 @@ def test_resume_continues_exactly(data, tmp_path: Path) -> None:
     assert [r.epoch for r in resumed.history] == [1, 2]
     assert resumed.history[1].train_loss == pytest.approx(full.history[1].train_loss, rel=1e-4)
     with pytest.raises(CheckpointError, match="model config"):
-        train(data, train_keys, val_keys, ModelConfig(arch="pilotnet"), TrainConfig(epochs=3, **TINY),
-              tmp_path / "other", resume=tmp_path / "part" / "last.pt", **quiet)
+        train(
+            data,
+            train_keys,
+            val_keys,
+            ModelConfig(arch="pilotnet"),
+            TrainConfig(epochs=3, **TINY),
+            tmp_path / "other",
+            resume=tmp_path / "part" / "last.pt",
+            **quiet,
+        )
 
 
 def test_train_and_evaluate_executables(recordings: Path, tmp_path: Path, capsys) -> None:
     out, cache = tmp_path / "run", tmp_path / "cache"
-    rc = train_cli.main(["--data", str(recordings), "--out", str(out), "--epochs", "1",
-                         "--steps-per-epoch", "2", "--batch-size", "4", "--threads", "1",
-                         "--cache-dir", str(cache), "--no-progress", "--arch", "paper",
-                         "--loss", "mse"])
+    rc = train_cli.main(
+        [
+            "--data",
+            str(recordings),
+            "--out",
+            str(out),
+            "--epochs",
+            "1",
+            "--steps-per-epoch",
+            "2",
+            "--batch-size",
+            "4",
+            "--threads",
+            "1",
+            "--cache-dir",
+            str(cache),
+            "--no-progress",
+            "--arch",
+            "paper",
+            "--loss",
+            "mse",
+        ]
+    )
     assert rc == 0
     text = capsys.readouterr().out
     assert "5 episodes (4 train, 1 validation)" in text and "epoch 1/1 train_loss" in text
     for name in ("last.pt", "best.pt", "loss.png", "history.csv", "history.json", "label_stats.json"):
         assert (out / name).is_file(), name
-    rc = evaluate_cli.main(["--checkpoint", str(out / "best.pt"), "--data", str(recordings),
-                            "--cache-dir", str(cache), "--json", str(tmp_path / "eval.json")])
+    rc = evaluate_cli.main(
+        [
+            "--checkpoint",
+            str(out / "best.pt"),
+            "--data",
+            str(recordings),
+            "--cache-dir",
+            str(cache),
+            "--json",
+            str(tmp_path / "eval.json"),
+        ]
+    )
     assert rc == 0
     scores = json.loads((tmp_path / "eval.json").read_text())
     meta = checkpoint.load_checkpoint(out / "best.pt").meta
@@ -95,12 +137,13 @@ def test_train_and_evaluate_executables(recordings: Path, tmp_path: Path, capsys
 def test_prior_bias_starts_each_joint_at_its_label_rate() -> None:
     import numpy as np
     import torch
+
     from hiro_bc.model import ModelConfig, build_model
     from hiro_bc.training import PRIOR_RATE_CLIP, set_prior_bias
 
     labels = np.zeros((200, 15), dtype=np.uint8)
     labels[:80, 5] = 1  # index_pip steps in 40 % of the frames; the other joints never
-    labels[:, 7] = 1    # middle_mcp_pitch always
+    labels[:, 7] = 1  # middle_mcp_pitch always
     for loss in ("bce", "mse"):
         model = build_model(ModelConfig(loss=loss)).eval()
         rates = set_prior_bias(model, labels, loss)

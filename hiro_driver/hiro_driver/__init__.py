@@ -4,3 +4,7 @@ Pure modules (no rclpy): ``pid``, ``controller``, ``limits``, ``plant``, ``senso
 ``calibration``, ``protocol``, ``board``, ``transport``, ``link``, ``driver_config``.
 ``driver_node`` is the ROS glue; ``emulator`` and ``calibrate`` are executables.
 """
+
+from hiro_driver.errors import CommandRejected, ConfigError, DriverError, LinkError, ProtocolError
+
+__all__ = ["CommandRejected", "ConfigError", "DriverError", "LinkError", "ProtocolError"]

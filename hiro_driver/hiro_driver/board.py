@@ -20,13 +20,13 @@ import collections
 from dataclasses import dataclass
 
 import numpy as np
-from hiro_msgs_py.joints import NUM_JOINTS
 
 from hiro_driver import protocol as proto
 from hiro_driver.calibration import Calibration
 from hiro_driver.plant import HandPlant, PlantParams
 from hiro_driver.protocol import BoardMode, Fault, MsgType
 from hiro_driver.sensor_model import PotentiometerModel, SensorParams
+from hiro_msgs_py.joints import NUM_JOINTS
 
 FIRMWARE_VERSION = 0x0100
 STALL_DUTY = 0.2
@@ -44,9 +44,15 @@ class ReceivedFrame:
 
 
 class Board:
-    def __init__(self, mounting: Calibration, now: float, plant: PlantParams | None = None,
-                 sensor: SensorParams | None = None, seed: int | None = None,
-                 history: int = 8192) -> None:
+    def __init__(
+        self,
+        mounting: Calibration,
+        now: float,
+        plant: PlantParams | None = None,
+        sensor: SensorParams | None = None,
+        seed: int | None = None,
+        history: int = 8192,
+    ) -> None:
         self.plant = HandPlant(plant)
         self.pots = PotentiometerModel(mounting, sensor, seed)
         self.parser = proto.FrameParser()
@@ -99,8 +105,14 @@ class Board:
                 self.hello_done = True
                 self.watchdog_ms = max(10, hello.watchdog_ms)
                 self.faults &= ~Fault.RESET
-            ack = proto.HelloAck(proto.PROTOCOL_MAJOR, proto.PROTOCOL_MINOR, NUM_JOINTS,
-                                 self.pots.params.adc_bits, FIRMWARE_VERSION, self.watchdog_ms)
+            ack = proto.HelloAck(
+                proto.PROTOCOL_MAJOR,
+                proto.PROTOCOL_MINOR,
+                NUM_JOINTS,
+                self.pots.params.adc_bits,
+                FIRMWARE_VERSION,
+                self.watchdog_ms,
+            )
             return self._frame(MsgType.HELLO_ACK, ack.pack())
         if kind is MsgType.SET_MODE:
             mode = proto.unpack_mode(frame.payload)
@@ -136,8 +148,7 @@ class Board:
             return
         dt = now - self.last_advance
         self.last_advance = now
-        if self.mode is BoardMode.DRIVE and self.duty.any() and \
-                now - self.last_command > self.watchdog_ms / 1000.0:
+        if self.mode is BoardMode.DRIVE and self.duty.any() and now - self.last_command > self.watchdog_ms / 1000.0:
             self.duty = np.zeros(NUM_JOINTS)
             self._raise_fault(Fault.WATCHDOG, f"no command for {self.watchdog_ms} ms: motors off")
         applied = self.duty if self.mode is BoardMode.DRIVE else np.zeros(NUM_JOINTS)
@@ -161,8 +172,9 @@ class Board:
 
     def state_frame(self, now: float) -> bytes:
         adc = self.pots.read(self.plant.q)
-        state = proto.State(int((now - self.boot_time) * 1e6), self.status(), int(self.faults),
-                            self.ack_seq, tuple(int(a) for a in adc))
+        state = proto.State(
+            int((now - self.boot_time) * 1e6), self.status(), int(self.faults), self.ack_seq, tuple(int(a) for a in adc)
+        )
         return self._frame(MsgType.STATE, state.pack())
 
     # -------------------------------------------------------------- helpers
@@ -173,8 +185,7 @@ class Board:
     def _raise_fault(self, flag: Fault, text: str) -> None:
         if not self.faults & flag:
             self.faults |= flag
-            self._pending_faults.append(
-                self._frame(MsgType.FAULT, proto.FaultReport(int(self.faults), text).pack()))
+            self._pending_faults.append(self._frame(MsgType.FAULT, proto.FaultReport(int(self.faults), text).pack()))
 
     def take_fault_frames(self) -> bytes:
         out = b"".join(self._pending_faults)

@@ -25,7 +25,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from hiro_msgs_py.joints import JOINT_INDEX, JOINT_NAMES
 
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.errors import ConfigError, DriverError
@@ -33,12 +32,12 @@ from hiro_driver.limits import JointLimits, default_limits
 from hiro_driver.link import BoardLink
 from hiro_driver.protocol import BoardMode, MsgType, pack_mode
 from hiro_driver.transport import SerialTransport
+from hiro_msgs_py.joints import JOINT_INDEX, JOINT_NAMES
 
 MIN_SPAN_COUNTS = 20
 
 
-def fit_joint(samples: np.ndarray, rest_n: int, lower: float, upper: float
-              ) -> tuple[float, float, float]:
+def fit_joint(samples: np.ndarray, rest_n: int, lower: float, upper: float) -> tuple[float, float, float]:
     """``(offset, scale, sign)`` of one joint from its ADC samples (first ``rest_n`` at rest)."""
     if samples.size <= rest_n:
         raise ConfigError("too few samples recorded")
@@ -46,8 +45,9 @@ def fit_joint(samples: np.ndarray, rest_n: int, lower: float, upper: float
     lo, hi = float(np.min(samples)), float(np.max(samples))
     span = hi - lo
     if span < MIN_SPAN_COUNTS:
-        raise ConfigError(f"the joint moved only {span:.0f} ADC counts (need >= "
-                          f"{MIN_SPAN_COUNTS}): was it moved through its range?")
+        raise ConfigError(
+            f"the joint moved only {span:.0f} ADC counts (need >= {MIN_SPAN_COUNTS}): was it moved through its range?"
+        )
     away = np.flatnonzero(np.abs(samples[rest_n:] - rest) > 0.25 * span)
     first = samples[rest_n + away[0]]
     sign = 1.0 if first > rest else -1.0
@@ -83,26 +83,29 @@ def run(args: argparse.Namespace) -> int:
         time.sleep(0.05)
     if not link.connected:
         link.stop()
-        print(f"calibrate: no board on {args.port} ({link.stats.last_loss_reason})",
-              file=sys.stderr)
+        print(f"calibrate: no board on {args.port} ({link.stats.last_loss_reason})", file=sys.stderr)
         return 1
     offset, scale, sign = base.offset.copy(), base.scale.copy(), base.sign.copy()
     try:
         link.send_mode(BoardMode.TEACH)
         for name in joints:
             i = JOINT_INDEX[name]
-            print(f"calibrate: joint {name}: hold it at rest, then move it to its positive "
-                  f"limit and back, through its whole range [recording {args.seconds:.1f} s]",
-                  flush=True)
+            print(
+                f"calibrate: joint {name}: hold it at rest, then move it to its positive "
+                f"limit and back, through its whole range [recording {args.seconds:.1f} s]",
+                flush=True,
+            )
             if args.prompt:
                 input("calibrate: press Enter to start ")
             rest = record(link, args.rest_s)
             moved = record(link, args.seconds)
             samples = np.concatenate([rest[:, i], moved[:, i]])
-            offset[i], scale[i], sign[i] = fit_joint(samples, len(rest), limits.lower[i],
-                                                     limits.upper[i])
-            print(f"calibrate: {name}: offset {offset[i]:.0f} counts, scale "
-                  f"{scale[i]:.6f} rad/count, sign {sign[i]:+.0f}", flush=True)
+            offset[i], scale[i], sign[i] = fit_joint(samples, len(rest), limits.lower[i], limits.upper[i])
+            print(
+                f"calibrate: {name}: offset {offset[i]:.0f} counts, scale "
+                f"{scale[i]:.6f} rad/count, sign {sign[i]:+.0f}",
+                flush=True,
+            )
     except (ConfigError, DriverError) as err:
         print(f"calibrate: failed: {err}", file=sys.stderr)
         return 1
@@ -115,8 +118,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="calibrate", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="calibrate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--port", required=True)
     p.add_argument("--baud", type=int, default=1_000_000)
     p.add_argument("--output", type=Path, required=True)

@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import yaml
-from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
 from hiro_driver.errors import ConfigError
 from hiro_driver.kernels import counts_to_radians, warm_up
+from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
 CALIBRATION_VERSION = 1
 POT_RANGE_RAD = math.radians(300.0)
@@ -47,8 +47,7 @@ class Calibration:
         for name in ("offset", "scale", "sign"):
             arr = np.asarray(getattr(self, name), dtype=np.float64).reshape(-1)
             if arr.shape != (NUM_JOINTS,):
-                raise ConfigError(f"calibration {name} needs {NUM_JOINTS} values, "
-                                  f"got {arr.shape[0]}")
+                raise ConfigError(f"calibration {name} needs {NUM_JOINTS} values, got {arr.shape[0]}")
             if not np.all(np.isfinite(arr)):
                 raise ConfigError(f"calibration {name} must be finite, got {arr.tolist()}")
             arrays[name] = arr
@@ -58,8 +57,7 @@ class Calibration:
             raise ConfigError(f"calibration sign must be +1 or -1, got {arrays['sign'].tolist()}")
         for name, arr in arrays.items():
             object.__setattr__(self, name, arr)
-        object.__setattr__(self, "_block", np.stack((arrays["offset"], arrays["sign"],
-                                                     arrays["scale"])))
+        object.__setattr__(self, "_block", np.stack((arrays["offset"], arrays["sign"], arrays["scale"])))
         warm_up()  # load the kernels now, not inside the first reading (once per process)
 
     @property
@@ -85,10 +83,16 @@ class Calibration:
 
     # ------------------------------------------------------------------ I/O
     def to_dict(self) -> dict[str, Any]:
-        return {"hiro_calibration": {
-            "version": CALIBRATION_VERSION, "adc_bits": int(self.adc_bits),
-            "joints": {n: {"offset": float(self.offset[i]), "scale": float(self.scale[i]),
-                           "sign": int(self.sign[i])} for i, n in enumerate(JOINT_NAMES)}}}
+        return {
+            "hiro_calibration": {
+                "version": CALIBRATION_VERSION,
+                "adc_bits": int(self.adc_bits),
+                "joints": {
+                    n: {"offset": float(self.offset[i]), "scale": float(self.scale[i]), "sign": int(self.sign[i])}
+                    for i, n in enumerate(JOINT_NAMES)
+                },
+            }
+        }
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(yaml.safe_dump(self.to_dict(), sort_keys=False))
@@ -101,24 +105,20 @@ class Calibration:
         except (KeyError, TypeError):
             raise ConfigError(f"{where}: expected a 'hiro_calibration: joints:' mapping") from None
         if body.get("version") != CALIBRATION_VERSION:
-            raise ConfigError(f"{where}: calibration version {body.get('version')!r}, "
-                              f"expected {CALIBRATION_VERSION}")
+            raise ConfigError(f"{where}: calibration version {body.get('version')!r}, expected {CALIBRATION_VERSION}")
         unknown = sorted(set(joints) - set(JOINT_NAMES))
         missing = [n for n in JOINT_NAMES if n not in joints]
         if unknown or missing:
             raise ConfigError(f"{where}: unknown joints {unknown}, missing joints {missing}")
         try:
-            cols = {k: [float(joints[n][k]) for n in JOINT_NAMES]
-                    for k in ("offset", "scale", "sign")}
+            cols = {k: [float(joints[n][k]) for n in JOINT_NAMES] for k in ("offset", "scale", "sign")}
         except (KeyError, TypeError, ValueError) as err:
-            raise ConfigError(f"{where}: each joint needs numeric offset, scale, sign ({err})") \
-                from err
+            raise ConfigError(f"{where}: each joint needs numeric offset, scale, sign ({err})") from err
         bits = body.get("adc_bits", 12)
         if isinstance(bits, bool) or not isinstance(bits, int) or not 1 <= bits <= 24:
             raise ConfigError(f"{where}: adc_bits must be an integer in [1, 24], got {bits!r}")
         try:
-            return cls(np.array(cols["offset"]), np.array(cols["scale"]), np.array(cols["sign"]),
-                       bits)
+            return cls(np.array(cols["offset"]), np.array(cols["scale"]), np.array(cols["sign"]), bits)
         except ConfigError as err:
             raise ConfigError(f"{where}: {err}") from err
 

@@ -15,11 +15,11 @@ from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
+
+from hiro_driver.errors import CommandRejected
 from hiro_msgs_py.conversions import joint_state_to_arrays, joint_step_to_array
 from hiro_msgs_py.errors import JointNameError, JointValueError
 from hiro_msgs_py.joints import NUM_JOINTS
-
-from hiro_driver.errors import CommandRejected
 
 
 class CommandSink(Protocol):
@@ -63,8 +63,7 @@ class CommandHandlers:
         """Log a rejection once per reason (``/diagnostics`` counts them all)."""
         if reason not in self._logged:
             self._logged.add(reason)
-            self.logger.warning(f"command rejected ({reason}): {err} "
-                                "(further rejections are counted in diagnostics)")
+            self.logger.warning(f"command rejected ({reason}): {err} (further rejections are counted in diagnostics)")
 
     def count(self, err: Exception, reason: str) -> None:
         """Count and log a rejection the controller did not see."""
@@ -95,8 +94,10 @@ class CommandHandlers:
     def on_pwm(self, msg: Any) -> None:
         """``pwm_command`` (std_msgs/Float64MultiArray): NUM_JOINTS joint-space duties."""
         if len(msg.data) != NUM_JOINTS:
-            self.count(CommandRejected("wrong_shape", f"pwm_command needs {NUM_JOINTS} duties, "
-                                                      f"got {len(msg.data)}"), "wrong_shape")
+            self.count(
+                CommandRejected("wrong_shape", f"pwm_command needs {NUM_JOINTS} duties, got {len(msg.data)}"),
+                "wrong_shape",
+            )
             return
         try:
             self.sink.set_pwm(np.asarray(msg.data, dtype=np.float64))

@@ -32,13 +32,13 @@ from typing import Final, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
-from hiro_msgs_py.joints import JOINT_NAMES, JOINT_STEP_RAD, NUM_JOINTS
-from hiro_msgs_py.validation import require_positive
 
 from hiro_driver.errors import CommandRejected, ConfigError
 from hiro_driver.kernels import ACTION_PID, ACTION_PWM, ACTION_ZERO, controller_output, warm_up
 from hiro_driver.limits import JointLimits
 from hiro_driver.pid import JointPid, PidConfig
+from hiro_msgs_py.joints import JOINT_NAMES, JOINT_STEP_RAD, NUM_JOINTS
+from hiro_msgs_py.validation import require_positive
 
 
 class Mode(enum.IntEnum):
@@ -69,8 +69,7 @@ class ControllerConfig:
         require_positive("command_timeout_s", self.command_timeout_s, ConfigError)
         for name in ("position_watchdog_action", "pwm_watchdog_action"):
             if getattr(self, name) not in WATCHDOG_ACTIONS:
-                raise ConfigError(f"{name} must be one of {WATCHDOG_ACTIONS}, "
-                                  f"got {getattr(self, name)!r}")
+                raise ConfigError(f"{name} must be one of {WATCHDOG_ACTIONS}, got {getattr(self, name)!r}")
 
 
 class ControlBuffers(NamedTuple):
@@ -100,8 +99,7 @@ class ControlBuffers(NamedTuple):
 def _as_joint_vector(values: npt.ArrayLike, what: str) -> np.ndarray:
     arr = np.asarray(values, dtype=np.float64)
     if arr.shape != (NUM_JOINTS,):
-        raise CommandRejected("wrong_shape", f"{what} must have shape ({NUM_JOINTS},), "
-                                             f"got {arr.shape}")
+        raise CommandRejected("wrong_shape", f"{what} must have shape ({NUM_JOINTS},), got {arr.shape}")
     return arr
 
 
@@ -113,8 +111,7 @@ class HandController:
         self.limits = limits
         pid_cfg = config.pid
         if pid_cfg.max_duty > config.max_duty:
-            pid_cfg = PidConfig(pid_cfg.kp, pid_cfg.ki, pid_cfg.kd, config.max_duty,
-                                pid_cfg.integral_limit)
+            pid_cfg = PidConfig(pid_cfg.kp, pid_cfg.ki, pid_cfg.kd, config.max_duty, pid_cfg.integral_limit)
         self.pid = JointPid(pid_cfg)
         self.mode = Mode.DISARMED
         self.targets = np.full(NUM_JOINTS, np.nan)  # rad, POSITION mode
@@ -130,21 +127,20 @@ class HandController:
         warm_up()  # the kernels are loaded before the first control period needs them
 
     # ---------------------------------------------------------------- mode
-    def set_mode(self, mode: int, now: float, measured: npt.ArrayLike | None = None,
-                 reason: str = "requested") -> None:
+    def set_mode(self, mode: int, now: float, measured: npt.ArrayLike | None = None, reason: str = "requested") -> None:
         """Switch mode.  POSITION needs a finite measurement (targets start there, clipped)."""
         try:
             new = Mode(int(mode))
         except ValueError:
             self.rejected["bad_mode"] += 1
-            raise CommandRejected("bad_mode", f"unknown mode {mode}; expected one of "
-                                              f"{[f'{m.value}={m.name}' for m in Mode]}") from None
+            raise CommandRejected(
+                "bad_mode", f"unknown mode {mode}; expected one of {[f'{m.value}={m.name}' for m in Mode]}"
+            ) from None
         if new is Mode.POSITION:
             q = self._last_measured if measured is None else np.asarray(measured, dtype=float)
             if q.shape != (NUM_JOINTS,) or not np.all(np.isfinite(q)):
                 self.rejected["no_state"] += 1
-                raise CommandRejected("no_state", "cannot enter POSITION: no complete, finite "
-                                                  "joint measurement yet")
+                raise CommandRejected("no_state", "cannot enter POSITION: no complete, finite joint measurement yet")
             self.targets = self.limits.clip(q)
             self.pid.reset()
         self.pwm = np.zeros(NUM_JOINTS)
@@ -162,11 +158,9 @@ class HandController:
     def _require(self, mode: Mode, what: str) -> None:
         if self.mode is not mode:
             self.rejected["wrong_mode"] += 1
-            raise CommandRejected("wrong_mode", f"{what} needs mode {mode.name}, "
-                                                f"the controller is {self.mode.name}")
+            raise CommandRejected("wrong_mode", f"{what} needs mode {mode.name}, the controller is {self.mode.name}")
 
-    def set_joint_targets(self, positions: npt.ArrayLike, now: float,
-                          present: npt.ArrayLike | None = None) -> None:
+    def set_joint_targets(self, positions: npt.ArrayLike, now: float, present: npt.ArrayLike | None = None) -> None:
         """New position targets, ``(15,)`` rad.  Joints not ``present`` (or NaN with
         ``present=None``) keep their target.  Non-finite or out-of-limit values reject the
         whole command (nothing changes)."""
@@ -191,8 +185,7 @@ class HandController:
         s = np.asarray(steps)
         if s.shape != (NUM_JOINTS,):
             self.rejected["wrong_shape"] += 1
-            raise CommandRejected("wrong_shape", f"steps must have shape ({NUM_JOINTS},), "
-                                                 f"got {s.shape}")
+            raise CommandRejected("wrong_shape", f"steps must have shape ({NUM_JOINTS},), got {s.shape}")
         raised = self.targets + np.where(s.astype(bool), JOINT_STEP_RAD, 0.0)
         self.targets = np.minimum(raised, self.limits.upper)
         self._command_seen(now)
@@ -206,8 +199,7 @@ class HandController:
             raise CommandRejected("non_finite", f"non-finite duties {d.tolist()}")
         if np.any(np.abs(d) > self.config.max_duty):
             self.rejected["out_of_range"] += 1
-            raise CommandRejected("out_of_range", f"duties beyond +-{self.config.max_duty}: "
-                                                  f"{d.tolist()}")
+            raise CommandRejected("out_of_range", f"duties beyond +-{self.config.max_duty}: {d.tolist()}")
         self.pwm = d.copy()
         self._command_seen(now)
 
@@ -233,8 +225,7 @@ class HandController:
             self.watchdog_trips += 1
             self.watchdog_active = True
         if self.watchdog_active:
-            action = (self.config.position_watchdog_action if mode is Mode.POSITION
-                      else self.config.pwm_watchdog_action)
+            action = self.config.position_watchdog_action if mode is Mode.POSITION else self.config.pwm_watchdog_action
             if action == "zero":
                 if mode is Mode.POSITION:
                     self.pid.reset()
@@ -255,8 +246,7 @@ class HandController:
         if mode is Mode.DISARMED or mode is Mode.TEACH:
             return ACTION_ZERO, False
         if self.watchdog_active:
-            action = (self.config.position_watchdog_action if mode is Mode.POSITION
-                      else self.config.pwm_watchdog_action)
+            action = self.config.position_watchdog_action if mode is Mode.POSITION else self.config.pwm_watchdog_action
             if action == "zero":
                 return ACTION_ZERO, False  # plan's pid.reset() already ran; it is idempotent
             return (ACTION_PWM if mode is Mode.PWM else ACTION_PID), False
@@ -267,9 +257,17 @@ class HandController:
         arithmetic itself (the simulator's fused tick): valid until the next command or mode
         switch (targets and duties are replaced then), so take them again after one."""
         pid = self.pid
-        return ControlBuffers(self.targets, self.pwm, pid.gains_block, pid.state_block,
-                              self._last_measured, pid.max_duty, self.max_duty,
-                              self._last_command, self.config.command_timeout_s)
+        return ControlBuffers(
+            self.targets,
+            self.pwm,
+            pid.gains_block,
+            pid.state_block,
+            self._last_measured,
+            pid.max_duty,
+            self.max_duty,
+            self._last_command,
+            self.config.command_timeout_s,
+        )
 
     @property
     def last_command_time(self) -> float:
@@ -293,6 +291,16 @@ class HandController:
         out = np.zeros(NUM_JOINTS)
         if action != ACTION_ZERO:
             pid = self.pid
-            controller_output(action, q, self.targets, self.pwm, dt, pid.max_duty,
-                              pid.gains_block, pid.state_block, self.max_duty, out)
+            controller_output(
+                action,
+                q,
+                self.targets,
+                self.pwm,
+                dt,
+                pid.max_duty,
+                pid.gains_block,
+                pid.state_block,
+                self.max_duty,
+                out,
+            )
         return out

@@ -5,17 +5,22 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from hiro_msgs_py.validation import require_positive
-
 from hiro_driver.controller import ControllerConfig
 from hiro_driver.errors import ConfigError
 from hiro_driver.limits import JointLimits, default_limits
 from hiro_driver.link import LinkConfig
 from hiro_driver.pid import PidConfig
+from hiro_msgs_py.validation import require_positive
 
 CONTROLLER_PARAMETERS: tuple[str, ...] = (
-    "kp", "ki", "kd", "integral_limit", "max_duty", "command_timeout_s",
-    "position_watchdog_action", "pwm_watchdog_action",
+    "kp",
+    "ki",
+    "kd",
+    "integral_limit",
+    "max_duty",
+    "command_timeout_s",
+    "position_watchdog_action",
+    "pwm_watchdog_action",
 )
 """The driver's parameters that configure the HandController; the simulator's ``sim`` node takes
 the same parameters with the same defaults, read from the driver's installed YAML."""
@@ -26,11 +31,12 @@ def controller_config_from(params: Any) -> ControllerConfig:
     (DriverConfig, the simulator's SimConfig).  PidConfig and ControllerConfig validate the values
     (ConfigError naming the parameter)."""
     return ControllerConfig(
-        pid=PidConfig(list(params.kp), list(params.ki), list(params.kd), params.max_duty,
-                      params.integral_limit),
-        max_duty=params.max_duty, command_timeout_s=params.command_timeout_s,
+        pid=PidConfig(list(params.kp), list(params.ki), list(params.kd), params.max_duty, params.integral_limit),
+        max_duty=params.max_duty,
+        command_timeout_s=params.command_timeout_s,
         position_watchdog_action=params.position_watchdog_action,
-        pwm_watchdog_action=params.pwm_watchdog_action)
+        pwm_watchdog_action=params.pwm_watchdog_action,
+    )
 
 
 def installed_controller_defaults() -> dict[str, object]:
@@ -72,16 +78,23 @@ class DriverConfig:
             raise ConfigError("port must not be empty")
         if self.baud <= 0:
             raise ConfigError(f"baud must be > 0, got {self.baud}")
-        for name in ("link_timeout_s", "reconnect_initial_s", "reconnect_max_s",
-                     "control_rate_hz", "publish_rate_hz", "diagnostics_rate_hz",
-                     "velocity_cutoff_hz", "command_timeout_s"):
+        for name in (
+            "link_timeout_s",
+            "reconnect_initial_s",
+            "reconnect_max_s",
+            "control_rate_hz",
+            "publish_rate_hz",
+            "diagnostics_rate_hz",
+            "velocity_cutoff_hz",
+            "command_timeout_s",
+        ):
             require_positive(name, getattr(self, name), ConfigError)
         if self.publish_rate_hz > self.control_rate_hz:
-            raise ConfigError(f"publish_rate_hz ({self.publish_rate_hz}) must not exceed "
-                              f"control_rate_hz ({self.control_rate_hz})")
+            raise ConfigError(
+                f"publish_rate_hz ({self.publish_rate_hz}) must not exceed control_rate_hz ({self.control_rate_hz})"
+            )
         if not 10 <= self.firmware_watchdog_ms <= 60_000:
-            raise ConfigError(f"firmware_watchdog_ms must be in 10..60000, "
-                              f"got {self.firmware_watchdog_ms}")
+            raise ConfigError(f"firmware_watchdog_ms must be in 10..60000, got {self.firmware_watchdog_ms}")
         if not 0 <= self.thread_priority <= 99:
             raise ConfigError(f"thread_priority must be in 0..99, got {self.thread_priority}")
         if bool(self.joint_lower) != bool(self.joint_upper):
@@ -97,9 +110,11 @@ class DriverConfig:
         return controller_config_from(self)
 
     def link_config(self) -> LinkConfig:
-        return LinkConfig(link_timeout_s=self.link_timeout_s,
-                          reconnect_initial_s=self.reconnect_initial_s,
-                          reconnect_max_s=self.reconnect_max_s,
-                          watchdog_ms=self.firmware_watchdog_ms,
-                          velocity_cutoff_hz=self.velocity_cutoff_hz,
-                          thread_priority=self.thread_priority)
+        return LinkConfig(
+            link_timeout_s=self.link_timeout_s,
+            reconnect_initial_s=self.reconnect_initial_s,
+            reconnect_max_s=self.reconnect_max_s,
+            watchdog_ms=self.firmware_watchdog_ms,
+            velocity_cutoff_hz=self.velocity_cutoff_hz,
+            thread_priority=self.thread_priority,
+        )

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from hiro_msgs_py.joints import NUM_JOINTS
 
 from hiro_driver import protocol as proto
 from hiro_driver.calibration import Calibration
@@ -29,9 +28,14 @@ from hiro_driver.link import BoardLink, JointReading
 from hiro_driver.protocol import BoardMode, MsgType
 from hiro_driver.realtime import set_thread_priority
 from hiro_driver.transport import Transport
+from hiro_msgs_py.joints import NUM_JOINTS
 
-_BOARD_MODE = {Mode.DISARMED: BoardMode.DISARMED, Mode.TEACH: BoardMode.TEACH,
-               Mode.POSITION: BoardMode.DRIVE, Mode.PWM: BoardMode.DRIVE}
+_BOARD_MODE = {
+    Mode.DISARMED: BoardMode.DISARMED,
+    Mode.TEACH: BoardMode.TEACH,
+    Mode.POSITION: BoardMode.DRIVE,
+    Mode.PWM: BoardMode.DRIVE,
+}
 
 
 @dataclass
@@ -42,13 +46,19 @@ class Event:
 
 
 class HandDriver:
-    def __init__(self, config: DriverConfig, transport: Transport, calibration: Calibration,
-                 on_state: Callable[[JointReading], None] | None = None,
-                 on_event: Callable[[Event], None] | None = None) -> None:
+    def __init__(
+        self,
+        config: DriverConfig,
+        transport: Transport,
+        calibration: Calibration,
+        on_state: Callable[[JointReading], None] | None = None,
+        on_event: Callable[[Event], None] | None = None,
+    ) -> None:
         self.config = config
         self.controller = HandController(config.controller_config(), config.limits())
-        self.link = BoardLink(transport, calibration, config.link_config(),
-                              on_lost=self._link_lost, on_up=self._link_up)
+        self.link = BoardLink(
+            transport, calibration, config.link_config(), on_lost=self._link_lost, on_up=self._link_up
+        )
         self.on_state = on_state or (lambda reading: None)
         self.on_event = on_event or (lambda event: None)
         self._lock = threading.RLock()  # controller access from ROS callbacks vs. the loop
@@ -75,9 +85,11 @@ class HandDriver:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
         zero = proto.pack_pwm(np.zeros(NUM_JOINTS))
-        final = (self.link.frame(MsgType.PWM, zero)
-                 + self.link.frame(MsgType.SET_MODE, proto.pack_mode(BoardMode.DISARMED))
-                 + self.link.frame(MsgType.PWM, zero))
+        final = (
+            self.link.frame(MsgType.PWM, zero)
+            + self.link.frame(MsgType.SET_MODE, proto.pack_mode(BoardMode.DISARMED))
+            + self.link.frame(MsgType.PWM, zero)
+        )
         self.link.stop(final_frames=final)
 
     # ------------------------------------------------------------- commands
@@ -121,8 +133,11 @@ class HandDriver:
             self.controller.force_disarm(time.monotonic(), "link (re)connected")
             self._mode_sent_at = -1.0
         hello = self.link.hello
-        self._emit("info", f"board connected on {self.link.transport.name} (protocol "
-                           f"{hello and hello.major}.{hello and hello.minor}); DISARMED")
+        self._emit(
+            "info",
+            f"board connected on {self.link.transport.name} (protocol "
+            f"{hello and hello.major}.{hello and hello.minor}); DISARMED",
+        )
 
     def _emit(self, level: str, text: str) -> None:
         self.on_event(Event(time.monotonic(), level, text))

@@ -46,13 +46,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from hiro_msgs_py.joints import JOINT_INDEX, JOINT_NAMES
 
 from hiro_driver import protocol as proto
 from hiro_driver.board import Board
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.realtime import set_thread_priority
 from hiro_driver.sensor_model import SensorParams
+from hiro_msgs_py.joints import JOINT_INDEX, JOINT_NAMES
 
 if TYPE_CHECKING:
     from hiro_driver.hil.board import SimulatedBoard
@@ -69,13 +69,21 @@ class Emulator:
         if args.firmware:
             from hiro_driver.hil.board import SimulatedBoard
 
-            self.board = SimulatedBoard(Calibration.load(cal_path), time.monotonic(),
-                                        sensor=SensorParams(noise_counts=args.noise),
-                                        seed=args.seed, elf=Path(args.firmware),
-                                        speed=args.sim_speed)
+            self.board = SimulatedBoard(
+                Calibration.load(cal_path),
+                time.monotonic(),
+                sensor=SensorParams(noise_counts=args.noise),
+                seed=args.seed,
+                elf=Path(args.firmware),
+                speed=args.sim_speed,
+            )
         else:
-            self.board = Board(Calibration.load(cal_path), time.monotonic(),
-                               sensor=SensorParams(noise_counts=args.noise), seed=args.seed)
+            self.board = Board(
+                Calibration.load(cal_path),
+                time.monotonic(),
+                sensor=SensorParams(noise_counts=args.noise),
+                seed=args.seed,
+            )
         self.rng = random.Random(args.seed)
         self.drop_rate = args.drop_rate
         self.corrupt_rate = args.corrupt_rate
@@ -107,8 +115,7 @@ class Emulator:
                 os.unlink(tmp)
             os.symlink(self.port, tmp)
             os.replace(tmp, self.args.link)
-        print(f"mcu_emulator: port {self.port}" + (f" link {self.args.link}" if self.args.link
-                                                    else ""), flush=True)
+        print(f"mcu_emulator: port {self.port}" + (f" link {self.args.link}" if self.args.link else ""), flush=True)
 
     def close_pty(self) -> None:
         for fd in (self.master, self.slave):
@@ -149,8 +156,7 @@ class Emulator:
         """Bytes the UART could have sent since the last call.  A real UART never loses wire
         time; this process may be descheduled for a few ms on a busy host, so up to 20 ms of
         wire time is caught up in a burst (beyond that the board is considered stalled)."""
-        self.tx_credit = min(self.tx_credit + (now - self.tx_time) * self.byte_rate,
-                             0.02 * self.byte_rate)
+        self.tx_credit = min(self.tx_credit + (now - self.tx_time) * self.byte_rate, 0.02 * self.byte_rate)
         self.tx_time = now
         return self.tx_credit
 
@@ -265,23 +271,33 @@ class Emulator:
         if cmd == "status":
             last = b.last_pwm()
             last_frame = b.history[-1] if b.history else None
-            return {"ok": True, "port": self.port, "mode": b.mode.name, "faults": int(b.faults),
-                    "hello_done": b.hello_done, "connected": self.master is not None,
-                    "last_pwm": None if last is None else last.tolist(),
-                    "last_frame_type": None if last_frame is None else
-                    proto.MsgType(last_frame.type).name,
-                    "rx_counts": dict(b.rx_counts), "rx_crc_errors": b.parser.stats.crc_errors,
-                    "state_sent": self.state_sent, "tx_dropped": self.tx_dropped,
-                    "q": b.plant.q.tolist(), "time": now}
+            return {
+                "ok": True,
+                "port": self.port,
+                "mode": b.mode.name,
+                "faults": int(b.faults),
+                "hello_done": b.hello_done,
+                "connected": self.master is not None,
+                "last_pwm": None if last is None else last.tolist(),
+                "last_frame_type": None if last_frame is None else proto.MsgType(last_frame.type).name,
+                "rx_counts": dict(b.rx_counts),
+                "rx_crc_errors": b.parser.stats.crc_errors,
+                "state_sent": self.state_sent,
+                "tx_dropped": self.tx_dropped,
+                "q": b.plant.q.tolist(),
+                "time": now,
+            }
         if cmd == "pwm_log":
             since = float(req.get("since", 0.0))
-            return {"ok": True, "log": [[r.time, float(np.max(np.abs(r.duty)))]
-                                        for r in b.history if r.duty is not None and
-                                        r.time >= since]}
+            return {
+                "ok": True,
+                "log": [
+                    [r.time, float(np.max(np.abs(r.duty)))] for r in b.history if r.duty is not None and r.time >= since
+                ],
+            }
         if cmd == "frames":
             n = int(req.get("last", 20))
-            return {"ok": True, "frames": [[r.time, proto.MsgType(r.type).name]
-                                           for r in list(b.history)[-n:]]}
+            return {"ok": True, "frames": [[r.time, proto.MsgType(r.type).name] for r in list(b.history)[-n:]]}
         if cmd == "drop":
             self.drop_rate = float(req["rate"])
         elif cmd == "corrupt":
@@ -321,27 +337,41 @@ def request(control_path: str, req: dict[str, Any], timeout: float = 5.0) -> dic
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="mcu_emulator", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="mcu_emulator", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--link", default="", help="keep a symlink at PATH to the current pty")
     p.add_argument("--control", default="", help="control socket path (JSON lines)")
-    p.add_argument("--ctl", default="", help="with --control: send this JSON (or a bare "
-                                             "command name) to a running emulator, print answer")
-    p.add_argument("--state-rate", type=float, default=1000.0,
-                   help="STATE frames per second (0: as fast as --baud allows; the reference "
-                        "firmware streams at protocol.BOARD_STATE_RATE_HZ)")
-    p.add_argument("--firmware", default="", help="run this firmware .elf on a simulated "
-                                                  "ATmega2560 instead of the board model")
-    p.add_argument("--sim-speed", type=float, default=1.0,
-                   help="with --firmware: simulated time per wall-clock time (0: unpaced)")
+    p.add_argument(
+        "--ctl",
+        default="",
+        help="with --control: send this JSON (or a bare command name) to a running emulator, print answer",
+    )
+    p.add_argument(
+        "--state-rate",
+        type=float,
+        default=1000.0,
+        help="STATE frames per second (0: as fast as --baud allows; the reference "
+        "firmware streams at protocol.BOARD_STATE_RATE_HZ)",
+    )
+    p.add_argument(
+        "--firmware", default="", help="run this firmware .elf on a simulated ATmega2560 instead of the board model"
+    )
+    p.add_argument(
+        "--sim-speed", type=float, default=1.0, help="with --firmware: simulated time per wall-clock time (0: unpaced)"
+    )
     p.add_argument("--baud", type=int, default=proto.DEFAULT_BAUD)
     p.add_argument("--calibration", default="", help="pot mounting (default: installed file)")
     p.add_argument("--noise", type=float, default=1.0, help="pot noise, ADC counts RMS")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--drop-rate", type=float, default=0.0)
     p.add_argument("--corrupt-rate", type=float, default=0.0)
-    p.add_argument("--rt-priority", type=int, default=0,
-                   help="SCHED_FIFO priority (1..99), as a dedicated MCU would have; 0 = normal")
+    p.add_argument(
+        "--rt-priority",
+        type=int,
+        default=0,
+        help="SCHED_FIFO priority (1..99), as a dedicated MCU would have; 0 = normal",
+    )
     return p.parse_args(argv)
 
 

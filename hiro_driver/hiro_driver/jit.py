@@ -56,9 +56,9 @@ class KernelCache(FunctionCache):
         self.source_files: tuple[str, ...] = tuple(files)
         """The files whose contents the cached entries depend on."""
         stamp = tuple(_file_hash(f) for f in files)
-        self._cache_file = IndexDataCacheFile(cache_path=self._cache_path,
-                                              filename_base=self._impl.filename_base,
-                                              source_stamp=stamp)
+        self._cache_file = IndexDataCacheFile(
+            cache_path=self._cache_path, filename_base=self._impl.filename_base, source_stamp=stamp
+        )
 
 
 def _compile(func: F, calls: Sequence[ModuleType], nogil: bool) -> F:

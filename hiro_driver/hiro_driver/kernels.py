@@ -28,9 +28,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hiro_msgs_py.joints import NUM_JOINTS
 
 from hiro_driver.jit import njit
+from hiro_msgs_py.joints import NUM_JOINTS
 
 # Actions of ``controller_output`` / ``hand_tick`` (chosen by HandController.plan in Python).
 ACTION_ZERO = 0
@@ -64,8 +64,9 @@ def clip_scalar(x: float, lo: float, hi: float) -> float:
 
 
 @njit
-def pot_counts(q: np.ndarray, mount: np.ndarray, noise: np.ndarray, k: int,
-               noise_counts: float, adc_max: float, out: np.ndarray) -> None:
+def pot_counts(
+    q: np.ndarray, mount: np.ndarray, noise: np.ndarray, k: int, noise_counts: float, adc_max: float, out: np.ndarray
+) -> None:
     """Raw ADC counts (as float) of the angles ``q`` (rad, flat: readings of ``n`` joints one
     after the other, ``n = mount.shape[1]``) into ``out`` (same size).
 
@@ -92,8 +93,9 @@ def counts_to_radians(adc: np.ndarray, cal: np.ndarray, out: np.ndarray) -> None
 
 
 @njit
-def pid_kernel(q_m: np.ndarray, q_d: np.ndarray, dt: float, max_duty: float,
-               gains: np.ndarray, state: np.ndarray, out: np.ndarray) -> None:
+def pid_kernel(
+    q_m: np.ndarray, q_d: np.ndarray, dt: float, max_duty: float, gains: np.ndarray, state: np.ndarray, out: np.ndarray
+) -> None:
     """One step of ``n`` joint PIDs (``hiro_driver.pid`` states the law), in place.
 
     ``q_m``, ``q_d``: ``(n,)`` measured and desired angle, rad; ``dt`` > 0 s; ``gains``:
@@ -128,9 +130,18 @@ def pid_kernel(q_m: np.ndarray, q_d: np.ndarray, dt: float, max_duty: float,
 
 
 @njit
-def controller_output(action: int, q: np.ndarray, targets: np.ndarray, pwm: np.ndarray,
-                      dt: float, pid_max_duty: float, gains: np.ndarray, state: np.ndarray,
-                      max_duty: float, out: np.ndarray) -> None:
+def controller_output(
+    action: int,
+    q: np.ndarray,
+    targets: np.ndarray,
+    pwm: np.ndarray,
+    dt: float,
+    pid_max_duty: float,
+    gains: np.ndarray,
+    state: np.ndarray,
+    max_duty: float,
+    out: np.ndarray,
+) -> None:
     """The controller's duties for ``action`` (``ACTION_*``) into ``out``: the PID's (POSITION)
     or ``pwm``, each non-finite duty replaced by 0, clipped to ``+-max_duty``; or zeros."""
     n = q.shape[0]
@@ -179,11 +190,28 @@ def motor_commands(u: np.ndarray, motor: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit
-def hand_tick(qpos: np.ndarray, qpos_index: np.ndarray, mount: np.ndarray, noise: np.ndarray,
-              k: int, noise_counts: float, adc_max: float, cal: np.ndarray, action: int,
-              targets: np.ndarray, pwm: np.ndarray, dt: float, pid_max_duty: float,
-              gains: np.ndarray, state: np.ndarray, max_duty: float, motor: np.ndarray,
-              tick: np.ndarray, last_measured: np.ndarray, motor_out: np.ndarray) -> None:
+def hand_tick(
+    qpos: np.ndarray,
+    qpos_index: np.ndarray,
+    mount: np.ndarray,
+    noise: np.ndarray,
+    k: int,
+    noise_counts: float,
+    adc_max: float,
+    cal: np.ndarray,
+    action: int,
+    targets: np.ndarray,
+    pwm: np.ndarray,
+    dt: float,
+    pid_max_duty: float,
+    gains: np.ndarray,
+    state: np.ndarray,
+    max_duty: float,
+    motor: np.ndarray,
+    tick: np.ndarray,
+    last_measured: np.ndarray,
+    motor_out: np.ndarray,
+) -> None:
     """One simulated control period before the physics step, fused:
 
     ``q = qpos[qpos_index]`` (the true angles, gathered from a state vector) -> ``pot_counts``
@@ -201,8 +229,7 @@ def hand_tick(qpos: np.ndarray, qpos_index: np.ndarray, mount: np.ndarray, noise
     counts_to_radians(measured, cal, measured)
     for i in range(n):
         last_measured[i] = measured[i]
-    controller_output(action, measured, targets, pwm, dt, pid_max_duty, gains, state, max_duty,
-                      duties)
+    controller_output(action, measured, targets, pwm, dt, pid_max_duty, gains, state, max_duty, duties)
     motor_commands(duties, motor, motor_out)
 
 

@@ -12,10 +12,10 @@ from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
-from hiro_kinematics.hand_model import load_hand_model
-from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
 from hiro_driver.errors import ConfigError
+from hiro_kinematics.hand_model import load_hand_model
+from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
 
 @dataclass(frozen=True)
@@ -30,8 +30,9 @@ class JointLimits:
         lo = np.asarray(self.lower, dtype=np.float64).reshape(-1)
         hi = np.asarray(self.upper, dtype=np.float64).reshape(-1)
         if lo.shape != (NUM_JOINTS,) or hi.shape != (NUM_JOINTS,):
-            raise ConfigError(f"joint limits need {NUM_JOINTS} values each, got "
-                              f"{lo.shape[0]} lower and {hi.shape[0]} upper")
+            raise ConfigError(
+                f"joint limits need {NUM_JOINTS} values each, got {lo.shape[0]} lower and {hi.shape[0]} upper"
+            )
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             raise ConfigError(f"joint limits must be finite, got {lo.tolist()} / {hi.tolist()}")
         if np.any(lo >= hi):
@@ -41,8 +42,7 @@ class JointLimits:
         object.__setattr__(self, "upper", hi)
 
     @classmethod
-    def from_sequences(cls, lower: Sequence[float], upper: Sequence[float],
-                       source: str = "parameters") -> JointLimits:
+    def from_sequences(cls, lower: Sequence[float], upper: Sequence[float], source: str = "parameters") -> JointLimits:
         return cls(np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64), source)
 
     def contains(self, q: npt.ArrayLike, tol: float = 1e-9) -> np.ndarray:
@@ -61,6 +61,8 @@ def default_limits() -> JointLimits:
         model = load_hand_model()
     except (OSError, ValueError) as err:
         raise ConfigError(f"hiro_kinematics hand description unusable: {err}") from err
-    return JointLimits(np.asarray(model.lower_limits, dtype=np.float64),
-                       np.asarray(model.upper_limits, dtype=np.float64),
-                       source="hiro_kinematics hand description")
+    return JointLimits(
+        np.asarray(model.lower_limits, dtype=np.float64),
+        np.asarray(model.upper_limits, dtype=np.float64),
+        source="hiro_kinematics hand description",
+    )

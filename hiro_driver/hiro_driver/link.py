@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from hiro_msgs_py.joints import NUM_JOINTS
 
 from hiro_driver import protocol as proto
 from hiro_driver.calibration import Calibration
@@ -31,6 +30,7 @@ from hiro_driver.errors import LinkError, ProtocolError
 from hiro_driver.protocol import BoardMode, Fault, MsgType
 from hiro_driver.realtime import set_thread_priority
 from hiro_driver.transport import Transport, TransportTimeout
+from hiro_msgs_py.joints import NUM_JOINTS
 
 
 @dataclass(frozen=True)
@@ -71,15 +71,18 @@ class LinkStats:
     fault_reports: int = 0
     last_fault_text: str = ""
     last_loss_reason: str = ""
-    round_trip_s: collections.deque[float] = field(
-        default_factory=lambda: collections.deque(maxlen=4000))
+    round_trip_s: collections.deque[float] = field(default_factory=lambda: collections.deque(maxlen=4000))
 
 
 class BoardLink:
-    def __init__(self, transport: Transport, calibration: Calibration,
-                 config: LinkConfig | None = None,
-                 on_lost: Callable[[str], None] | None = None,
-                 on_up: Callable[[], None] | None = None) -> None:
+    def __init__(
+        self,
+        transport: Transport,
+        calibration: Calibration,
+        config: LinkConfig | None = None,
+        on_lost: Callable[[str], None] | None = None,
+        on_up: Callable[[], None] | None = None,
+    ) -> None:
         self.transport = transport
         self.calibration = calibration
         self.config = config or LinkConfig()
@@ -154,8 +157,7 @@ class BoardLink:
 
     def send_pwm(self, duties: npt.ArrayLike, max_duty: float) -> bool:
         d = np.asarray(duties, dtype=np.float64)
-        if d.shape != (NUM_JOINTS,) or not np.all(np.isfinite(d)) or \
-                np.any(np.abs(d) > max_duty):
+        if d.shape != (NUM_JOINTS,) or not np.all(np.isfinite(d)) or np.any(np.abs(d) > max_duty):
             raise ProtocolError(f"refusing to send duties {d.tolist()} (max {max_duty})")
         return self.send(MsgType.PWM, proto.pack_pwm(d))
 
@@ -216,9 +218,11 @@ class BoardLink:
         ack = self.hello
         if ack is None or ack.major != proto.PROTOCOL_MAJOR or ack.num_joints != NUM_JOINTS:
             self.transport.close()
-            raise LinkError(f"board speaks protocol {ack and (ack.major, ack.minor)} with "
-                            f"{ack and ack.num_joints} joints; this driver needs "
-                            f"{proto.PROTOCOL_MAJOR}.x with {NUM_JOINTS}")
+            raise LinkError(
+                f"board speaks protocol {ack and (ack.major, ack.minor)} with "
+                f"{ack and ack.num_joints} joints; this driver needs "
+                f"{proto.PROTOCOL_MAJOR}.x with {NUM_JOINTS}"
+            )
         self._last_state_time = time.monotonic()
 
     def _read_until_lost(self) -> None:
@@ -251,9 +255,14 @@ class BoardLink:
                 if frame.type == MsgType.STATE:
                     st = proto.State.unpack(frame.payload)
                     self.stats.state_frames += 1
-                    if self.connected and (not st.status & proto.STATUS_HELLO_DONE or (
-                            self._prev is not None and st.mcu_time_us < self._prev[0]
-                            and self._prev[0] - st.mcu_time_us < 2**31)):
+                    if self.connected and (
+                        not st.status & proto.STATUS_HELLO_DONE
+                        or (
+                            self._prev is not None
+                            and st.mcu_time_us < self._prev[0]
+                            and self._prev[0] - st.mcu_time_us < 2**31
+                        )
+                    ):
                         reset = True
                     self._ack(st.ack_seq, now)
                     newest = st
@@ -298,8 +307,7 @@ class BoardLink:
         self._last_state_time = now
         with self._lock:
             count = self._reading.count + 1 if self._reading is not None else 1
-            self._reading = JointReading(q, self._velocity.copy(), adc, now, st.mcu_time_us,
-                                         st.mode, st.faults, count)
+            self._reading = JointReading(q, self._velocity.copy(), adc, now, st.mcu_time_us, st.mode, st.faults, count)
 
     def _lose(self, reason: str) -> None:
         if self.connected:

@@ -22,8 +22,9 @@ class ModeHolder(Protocol):
     def set_mode(self, mode: int) -> object: ...
 
 
-def answer_set_mode(holder: ModeHolder, request: SetMode.Request, response: SetMode.Response,
-                    logger: Any) -> SetMode.Response:
+def answer_set_mode(
+    holder: ModeHolder, request: SetMode.Request, response: SetMode.Response, logger: Any
+) -> SetMode.Response:
     """Switch ``holder`` to ``request.mode``; fill ``response`` (success, message, mode now)."""
     try:
         holder.set_mode(request.mode)

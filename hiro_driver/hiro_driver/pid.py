@@ -42,10 +42,10 @@ from typing import Final
 
 import numpy as np
 import numpy.typing as npt
-from hiro_msgs_py.joints import NUM_JOINTS
 
 from hiro_driver.errors import ConfigError
 from hiro_driver.kernels import STATE_INTEGRAL, STATE_PREV_ERROR, pid_kernel
+from hiro_msgs_py.joints import NUM_JOINTS
 
 PAPER_KP: Final[float] = 0.5
 """Paper's proportional gain (here: duty per radian)."""
@@ -92,8 +92,7 @@ class PidConfig:
 
     def gains(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(kp, ki, kd)`` each ``(15,)`` float64."""
-        return (broadcast_gain(self.kp, "kp"), broadcast_gain(self.ki, "ki"),
-                broadcast_gain(self.kd, "kd"))
+        return (broadcast_gain(self.kp, "kp"), broadcast_gain(self.ki, "ki"), broadcast_gain(self.kd, "kd"))
 
 
 class JointPid:

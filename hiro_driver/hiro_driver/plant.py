@@ -21,10 +21,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from hiro_msgs_py.joints import NUM_JOINTS
 
 from hiro_driver.errors import ConfigError
 from hiro_driver.limits import JointLimits, default_limits
+from hiro_msgs_py.joints import NUM_JOINTS
 
 
 def apply_deadband(duty: npt.ArrayLike, deadband: npt.ArrayLike) -> np.ndarray:
@@ -62,8 +62,7 @@ class HandPlant:
 
     MAX_SUBSTEP = 0.001
 
-    def __init__(self, params: PlantParams | None = None,
-                 q0: npt.ArrayLike | None = None) -> None:
+    def __init__(self, params: PlantParams | None = None, q0: npt.ArrayLike | None = None) -> None:
         self.params = params or PlantParams()
         lim = self.params.limits
         rest = lim.clip(np.full(NUM_JOINTS, self.params.q_rest))

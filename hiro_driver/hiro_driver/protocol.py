@@ -22,9 +22,9 @@ from typing import Final
 
 import numpy as np
 import numpy.typing as npt
-from hiro_msgs_py.joints import NUM_JOINTS
 
 from hiro_driver.errors import ProtocolError
+from hiro_msgs_py.joints import NUM_JOINTS
 
 START: Final[bytes] = b"\xa5\x5a"
 HEADER_LEN: Final[int] = 5  # start(2) len type seq
@@ -142,7 +142,7 @@ class FrameParser:
             end = pos + HEADER_LEN + length + 2
             if end > n:
                 break
-            body = bytes(buf[pos + 2:end - 2])
+            body = bytes(buf[pos + 2 : end - 2])
             (crc,) = struct.unpack_from("<H", buf, end - 2)
             if crc16(body) != crc:
                 self.stats.crc_errors += 1
@@ -194,8 +194,9 @@ class HelloAck:
     _FMT = "<BBBBHH"
 
     def pack(self) -> bytes:
-        return struct.pack(self._FMT, self.major, self.minor, self.num_joints, self.adc_bits,
-                           self.firmware_version, self.watchdog_ms)
+        return struct.pack(
+            self._FMT, self.major, self.minor, self.num_joints, self.adc_bits, self.firmware_version, self.watchdog_ms
+        )
 
     @classmethod
     def unpack(cls, payload: bytes) -> HelloAck:
@@ -224,8 +225,9 @@ class State:
         return BoardMode(m) if m <= BoardMode.DRIVE else BoardMode.DISARMED
 
     def pack(self) -> bytes:
-        return struct.pack(_STATE_FMT, self.mcu_time_us & 0xFFFFFFFF, self.status, self.faults,
-                           self.ack_seq & 0xFF, *self.adc)
+        return struct.pack(
+            _STATE_FMT, self.mcu_time_us & 0xFFFFFFFF, self.status, self.faults, self.ack_seq & 0xFF, *self.adc
+        )
 
     @classmethod
     def unpack(cls, payload: bytes) -> State:

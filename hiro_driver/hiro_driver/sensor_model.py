@@ -50,8 +50,7 @@ class SensorParams:
 class PotentiometerModel:
     """Angles (15,) rad -> raw ADC counts (15,) uint16, with noise and quantisation."""
 
-    def __init__(self, mounting: Calibration, params: SensorParams | None = None,
-                 seed: int | None = None) -> None:
+    def __init__(self, mounting: Calibration, params: SensorParams | None = None, seed: int | None = None) -> None:
         self.mounting = mounting
         self.params = params or SensorParams()
         self.rng = np.random.default_rng(seed)
@@ -102,6 +101,5 @@ class PotentiometerModel:
             raise ValueError(f"angles must have shape (..., {self.n}), got {q.shape}")
         noise, k = self.take_noise(q.size) if self.noise_counts > 0 else (self._noise, 0)
         out = self._counts if q.shape == (self.n,) else np.empty(q.shape)
-        pot_counts(q.reshape(-1), self.mount_block, noise, k, self.noise_counts, self.adc_max,
-                   out.reshape(-1))
+        pot_counts(q.reshape(-1), self.mount_block, noise, k, self.noise_counts, self.adc_max, out.reshape(-1))
         return out

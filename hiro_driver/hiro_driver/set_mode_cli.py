@@ -28,13 +28,15 @@ NAMES: dict[int, str] = {v: k for k, v in MODES.items()}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, run_node
     from rclpy.node import Node
     from rclpy.utilities import remove_ros_args
 
+    from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, run_node
+
     args_in = list(sys.argv if argv is None else ["set_mode", *argv])
-    parser = argparse.ArgumentParser(prog="set_mode", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="set_mode", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("mode", choices=sorted(MODES, key=MODES.__getitem__))
     parser.add_argument("--service", default=topics.SET_MODE, help="service name (default: %(default)s)")
     parser.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the node")
@@ -46,19 +48,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         deadline = time.monotonic() + args.timeout
         while not client.service_is_ready():
             if time.monotonic() > deadline:
-                print(f"set_mode: no node serves {node.resolve_service_name(args.service)} "
-                      f"(is the driver or sim running, on this ROS_DOMAIN_ID?)", file=sys.stderr)
+                print(
+                    f"set_mode: no node serves {node.resolve_service_name(args.service)} "
+                    f"(is the driver or sim running, on this ROS_DOMAIN_ID?)",
+                    file=sys.stderr,
+                )
                 return 2
             time.sleep(0.05)
         try:
-            response = ServiceCall(client, SetMode.Request(mode=MODES[args.mode]), idempotent=False,
-                                   timeout_s=max(0.1, deadline - time.monotonic())).wait()
+            response = ServiceCall(
+                client,
+                SetMode.Request(mode=MODES[args.mode]),
+                idempotent=False,
+                timeout_s=max(0.1, deadline - time.monotonic()),
+            ).wait()
         except ServiceCallError:
             print("set_mode: the node did not answer in time", file=sys.stderr)
             return 2
         mode = NAMES.get(response.mode, str(response.mode))
-        print(f"set_mode: {'ok' if response.success else 'refused'}: mode now {mode}"
-              f"{': ' + response.message if response.message else ''}")
+        print(
+            f"set_mode: {'ok' if response.success else 'refused'}: mode now {mode}"
+            f"{': ' + response.message if response.message else ''}"
+        )
         return 0 if response.success else 1
 
     return run_node(lambda: Node("set_mode_cli"), args_in, job=call)

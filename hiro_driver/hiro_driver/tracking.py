@@ -12,9 +12,14 @@ import numpy as np
 import numpy.typing as npt
 
 
-def step_metrics(t: npt.ArrayLike, y: npt.ArrayLike, y0: float, y1: float,
-                 band_rad: float = math.radians(2.0), steady_window_s: float = 1.0
-                 ) -> dict[str, float]:
+def step_metrics(
+    t: npt.ArrayLike,
+    y: npt.ArrayLike,
+    y0: float,
+    y1: float,
+    band_rad: float = math.radians(2.0),
+    steady_window_s: float = 1.0,
+) -> dict[str, float]:
     """Figures of a step ``y0 -> y1`` (rad) from samples ``y`` at times ``t`` (s, from the step).
 
     ``steady_error_deg``: mean |y - y1| over the last ``steady_window_s``;
@@ -38,13 +43,18 @@ def step_metrics(t: npt.ArrayLike, y: npt.ArrayLike, y0: float, y1: float,
         settle = float(t[outside[-1] + 1] - t[0])
     else:
         settle = math.inf
-    return {"steady_error_deg": math.degrees(steady), "overshoot_pct": overshoot,
-            "settling_time_s": settle}
+    return {"steady_error_deg": math.degrees(steady), "overshoot_pct": overshoot, "settling_time_s": settle}
 
 
-def sine_metrics(t: npt.ArrayLike, y: npt.ArrayLike, offset: float, amplitude: float,
-                 freq_hz: float, skip_s: float = 2.0, max_lag_s: float = 1.0
-                 ) -> dict[str, float]:
+def sine_metrics(
+    t: npt.ArrayLike,
+    y: npt.ArrayLike,
+    offset: float,
+    amplitude: float,
+    freq_hz: float,
+    skip_s: float = 2.0,
+    max_lag_s: float = 1.0,
+) -> dict[str, float]:
     """RMS error (deg) against ``offset + amplitude sin(2 pi f t)`` after ``skip_s``, and the
     time lag (s) that best explains the response."""
     t = np.asarray(t, dtype=np.float64)

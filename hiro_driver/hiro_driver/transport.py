@@ -59,8 +59,7 @@ class SerialTransport:
         import serial
 
         try:
-            s = serial.Serial(self.port, self.baud, timeout=0.0, write_timeout=self.write_timeout,
-                              exclusive=True)
+            s = serial.Serial(self.port, self.baud, timeout=0.0, write_timeout=self.write_timeout, exclusive=True)
             s.reset_input_buffer()
         except (serial.SerialException, OSError, ValueError) as err:
             raise LinkError(f"cannot open {self.port}: {err}") from err
@@ -115,9 +114,14 @@ class SerialTransport:
 class BoardTransport:
     """An in-process board on the wall clock; it streams STATE at ``state_rate_hz``."""
 
-    def __init__(self, mounting: Calibration, state_rate_hz: float = 1000.0,
-                 plant: PlantParams | None = None, sensor: SensorParams | None = None,
-                 seed: int | None = 0) -> None:
+    def __init__(
+        self,
+        mounting: Calibration,
+        state_rate_hz: float = 1000.0,
+        plant: PlantParams | None = None,
+        sensor: SensorParams | None = None,
+        seed: int | None = 0,
+    ) -> None:
         self.name = "board:in-process"
         self.board = Board(mounting, time.monotonic(), plant, sensor, seed)
         self.period = 1.0 / state_rate_hz

@@ -6,13 +6,14 @@ from __future__ import annotations
 from collections import Counter
 
 import numpy as np
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
 from hiro_driver.command_handlers import AtClock, CommandHandlers
 from hiro_driver.controller import ControllerConfig, HandController, Mode
 from hiro_driver.limits import default_limits
 from hiro_msgs_py.conversions import array_to_joint_step
 from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 
 class Log:

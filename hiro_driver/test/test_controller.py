@@ -6,12 +6,12 @@ import math
 
 import numpy as np
 import pytest
+
 from hiro_driver.controller import ControllerConfig, HandController, Mode
 from hiro_driver.errors import CommandRejected, ConfigError
 from hiro_driver.limits import JointLimits, default_limits
-from hiro_msgs_py.joints import JOINT_INDEX, JOINT_STEP_RAD
-
 from hiro_interfaces.srv import SetMode
+from hiro_msgs_py.joints import JOINT_INDEX, JOINT_STEP_RAD
 
 N = 15
 

@@ -12,11 +12,11 @@ from typing import Any
 
 import numpy as np
 import pytest
+
 from hiro_driver.emulator import request
 from hiro_driver.tracking import sine_metrics, step_metrics
-from hiro_msgs_py.joints import JOINT_INDEX, JOINT_NAMES
-
 from hiro_msgs_py import topics
+from hiro_msgs_py.joints import JOINT_INDEX, JOINT_NAMES
 
 pytestmark = pytest.mark.e2e
 
@@ -75,45 +75,58 @@ def backend(request: pytest.FixtureRequest) -> list[str]:
 @pytest.fixture
 def rig(start_exe: Any, ros_node: Any, tmp_path: Path, backend: list[str]) -> Rig:
     from diagnostic_msgs.msg import DiagnosticArray
-    from hiro_msgs_py.conversions import joint_positions
-    from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, to_rclpy
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
     from hiro_interfaces.srv import SetMode
+    from hiro_msgs_py.conversions import joint_positions
+    from hiro_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS, to_rclpy
 
     link, control = str(tmp_path / "mcu"), str(tmp_path / "mcu.sock")
-    emulator = start_exe("hiro_driver", "mcu_emulator",
-                         ["--link", link, "--control", control, "--seed", "7", *backend],
-                         ready=r"mcu_emulator: ready")
-    driver = start_exe("hiro_driver", "driver",
-                       # link_timeout 1 s (default 0.25): this test machine is shared and
-                       # heavily loaded; a descheduled emulator must not read as a lost link
-                       ["--ros-args", "-p", f"port:={link}", "-p", "diagnostics_rate_hz:=5.0",
-                        "-p", "link_timeout_s:=1.0"],
-                       ready=r"board connected")
+    emulator = start_exe(
+        "hiro_driver",
+        "mcu_emulator",
+        ["--link", link, "--control", control, "--seed", "7", *backend],
+        ready=r"mcu_emulator: ready",
+    )
+    driver = start_exe(
+        "hiro_driver",
+        "driver",
+        # link_timeout 1 s (default 0.25): this test machine is shared and
+        # heavily loaded; a descheduled emulator must not read as a lost link
+        ["--ros-args", "-p", f"port:={link}", "-p", "diagnostics_rate_hz:=5.0", "-p", "link_timeout_s:=1.0"],
+        ready=r"board connected",
+    )
     r = Rig(ros_node, emulator, driver, control)
     node = ros_node.node
     node.create_subscription(
-        JointState, topics.JOINT_STATES,
-        lambda m: r.states.append((time.monotonic(), joint_positions(m))), to_rclpy(STATE_QOS))
+        JointState,
+        topics.JOINT_STATES,
+        lambda m: r.states.append((time.monotonic(), joint_positions(m))),
+        to_rclpy(STATE_QOS),
+    )
 
     def on_diag(msg: DiagnosticArray) -> None:
         for s in msg.status:
             if "board link" in s.name:
                 r.diags.append({kv.key: kv.value for kv in s.values})
-                r.levels.append(int.from_bytes(s.level, "little") if isinstance(s.level, bytes)
-                                else int(s.level))
+                r.levels.append(int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level))
 
-    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag,
-                             to_rclpy(DIAGNOSTICS_QOS))
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, to_rclpy(DIAGNOSTICS_QOS))
     r.mode_client = node.create_client(SetMode, topics.SET_MODE)  # type: ignore[attr-defined]
-    r.cmd_pub = node.create_publisher(JointState, topics.JOINT_COMMAND,  # type: ignore
-                                      to_rclpy(COMMAND_QOS))
-    r.pwm_pub = node.create_publisher(Float64MultiArray, topics.PWM_COMMAND,  # type: ignore
-                                      to_rclpy(COMMAND_QOS))
-    assert ros_node.spin_until(lambda: len(r.states) > 20 and r.diags, 15.0), \
+    r.cmd_pub = node.create_publisher(
+        JointState,
+        topics.JOINT_COMMAND,  # type: ignore
+        to_rclpy(COMMAND_QOS),
+    )
+    r.pwm_pub = node.create_publisher(
+        Float64MultiArray,
+        topics.PWM_COMMAND,  # type: ignore
+        to_rclpy(COMMAND_QOS),
+    )
+    assert ros_node.spin_until(lambda: len(r.states) > 20 and r.diags, 15.0), (
         f"no joint_states/diagnostics from the driver; output:\n{driver.output()[-3000:]}"
+    )
     return r
 
 
@@ -135,8 +148,7 @@ def test_pid_tracks_a_step_and_a_sine(rig: Rig) -> None:
     y = np.array([s[1][idx] for s in rig.states[n0:]])
     for k, j in enumerate(joints):
         m = step_metrics(t, y[:, k], float(y0[k]), goal[j])
-        print(f"\nstep {j} {y0[k]:.3f} -> {goal[j]} rad: " +
-              ", ".join(f"{key} {v:.3f}" for key, v in m.items()))
+        print(f"\nstep {j} {y0[k]:.3f} -> {goal[j]} rad: " + ", ".join(f"{key} {v:.3f}" for key, v in m.items()))
         assert m["steady_error_deg"] < 4.0 and m["overshoot_pct"] < 25.0
         assert m["settling_time_s"] < 6.0
 
@@ -151,8 +163,7 @@ def test_pid_tracks_a_step_and_a_sine(rig: Rig) -> None:
     t = np.array([s[0] for s in rig.states[n0:]]) - t0
     y = np.array([s[1][JOINT_INDEX["index_pip"]] for s in rig.states[n0:]])
     m = sine_metrics(t, y, 0.5, 0.3, 0.25)
-    print("sine index_pip 0.5 + 0.3 sin(2 pi 0.25 t) rad: " +
-          ", ".join(f"{key} {v:.3f}" for key, v in m.items()))
+    print("sine index_pip 0.5 + 0.3 sin(2 pi 0.25 t) rad: " + ", ".join(f"{key} {v:.3f}" for key, v in m.items()))
     # the paper's gains give a closed-loop bandwidth of about kp * v_max = 4 rad/s on the
     # emulated plant: a 0.25 Hz sine is followed with a lag, not exactly
     assert m["rms_error_deg"] < 10.0 and m["lag_s"] < 0.8 and m["rms_error_after_lag_deg"] < 5.0
@@ -166,8 +177,7 @@ def test_teach_watchdog_and_bad_input(rig: Rig) -> None:
     t_teach = time.monotonic()
     rig.emu("wearer", positions={"index_pip": 0.7})
     n0 = len(rig.states)
-    assert rig.ros.spin_until(lambda: abs(rig.states[-1][1][JOINT_INDEX["index_pip"]] - 0.7)
-                              < 0.02, 5.0)
+    assert rig.ros.spin_until(lambda: abs(rig.states[-1][1][JOINT_INDEX["index_pip"]] - 0.7) < 0.02, 5.0)
     rig.ros.spin_for(1.0)
     assert len(rig.states) - n0 > 100  # 200 Hz nominal: streaming goes on in TEACH
     log = rig.emu("pwm_log", since=t_teach)["log"]
@@ -262,8 +272,9 @@ def test_sigterm_sends_zero_pwm_and_disarm_last(rig: Rig) -> None:
 
 
 def test_corrupted_dropped_and_stalled_link(rig: Rig, start_exe: Any) -> None:
-    ctl = start_exe("hiro_driver", "mcu_emulator",
-                    ["--control", rig.control, "--ctl", '{"cmd": "corrupt", "rate": 0.002}'])
+    ctl = start_exe(
+        "hiro_driver", "mcu_emulator", ["--control", rig.control, "--ctl", '{"cmd": "corrupt", "rate": 0.002}']
+    )
     assert ctl.popen.wait(20) == 0 and '"ok": true' in ctl.output()
     rig.emu("drop", rate=0.001)
     n = len(rig.states)
@@ -296,13 +307,18 @@ def test_calibrate_recovers_the_mounting(start_exe: Any, tmp_path: Path) -> None
         true.scale[i] *= 1.1
     true.save(tmp_path / "true.yaml")
     link, control = str(tmp_path / "mcu"), str(tmp_path / "mcu.sock")
-    start_exe("hiro_driver", "mcu_emulator",
-              ["--link", link, "--control", control, "--calibration", str(tmp_path / "true.yaml")],
-              ready=r"mcu_emulator: ready")
+    start_exe(
+        "hiro_driver",
+        "mcu_emulator",
+        ["--link", link, "--control", control, "--calibration", str(tmp_path / "true.yaml")],
+        ready=r"mcu_emulator: ready",
+    )
     out = tmp_path / "calibration.yaml"
-    proc = start_exe("hiro_driver", "calibrate",
-                     ["--port", link, "--output", str(out), "--joints", ",".join(joints),
-                      "--seconds", "1.5", "--rest-s", "0.4"])
+    proc = start_exe(
+        "hiro_driver",
+        "calibrate",
+        ["--port", link, "--output", str(out), "--joints", ",".join(joints), "--seconds", "1.5", "--rest-s", "0.4"],
+    )
     from hiro_driver.limits import default_limits
 
     lim = default_limits()
@@ -317,8 +333,11 @@ def test_calibrate_recovers_the_mounting(start_exe: Any, tmp_path: Path) -> None
                     q = 0.0
                 else:  # rest -> upper -> lower -> rest, full range
                     s = (t - 0.5) / 1.2
-                    q = lim.upper[i] * math.sin(min(s, 1.0) * 2 * math.pi) if lim.lower[i] < 0 \
+                    q = (
+                        lim.upper[i] * math.sin(min(s, 1.0) * 2 * math.pi)
+                        if lim.lower[i] < 0
                         else lim.upper[i] * math.sin(min(s, 1.0) * math.pi)
+                    )
                 request(control, {"cmd": "wearer", "positions": {j: float(q)}})
                 time.sleep(0.01)
 

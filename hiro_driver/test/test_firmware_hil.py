@@ -9,12 +9,12 @@ import time
 
 import numpy as np
 import pytest
-from hiro_driver.hil.board import McuParser
-from hiro_driver.hil.mcu import SimulatedMcu, symbol_address
-from hiro_driver.protocol import BoardMode, FrameParser, MsgType
 
 from hiro_driver import protocol as proto
+from hiro_driver.hil.board import McuParser
 from hiro_driver.hil.build import ensure_built
+from hiro_driver.hil.mcu import SimulatedMcu, symbol_address
+from hiro_driver.protocol import BoardMode, FrameParser, MsgType
 
 pytestmark = pytest.mark.e2e
 RX_BYTES_PER_MS = 50
@@ -54,6 +54,7 @@ def test_a_million_random_bytes_change_nothing() -> None:
         def settled() -> bool:
             drain()
             return bool(states) and states[-1].ack_seq == 3 and mcu.outputs.stby
+
         wait_for(settled, 20.0, "the board to take HELLO, DRIVE and PWM")
         parser = McuParser(mcu)
         before = parser.stats
@@ -64,8 +65,7 @@ def test_a_million_random_bytes_change_nothing() -> None:
         mcu.limit_rx(RX_BYTES_PER_MS)
         sent_until = mcu.cycle + len(noise) // RX_BYTES_PER_MS * 16_000
         mcu.uart_write(noise)
-        wait_for(lambda: (drain(), mcu.cycle > sent_until + 1_600_000)[1], 300.0,
-                 "the MCU to take 10^6 bytes")
+        wait_for(lambda: (drain(), mcu.cycle > sent_until + 1_600_000)[1], 300.0, "the MCU to take 10^6 bytes")
         after = parser.stats
         lost = mcu.read_memory(*symbol_address(elf, "hiro_rx_lost"))[0]
     drain()
@@ -79,8 +79,8 @@ def test_a_million_random_bytes_change_nothing() -> None:
     assert lost == 0  # the firmware kept up with the wire: every byte reached its parser
     times = np.array([s.mcu_time_us for s in states], dtype=np.int64)
     assert np.all(np.diff(times) > 0), "mcu_time_us ran backwards: the MCU was reset"
-    assert all(s.status & proto.STATUS_HELLO_DONE and s.mode is BoardMode.DRIVE and
-               s.ack_seq == 3 for s in during)
+    assert all(s.status & proto.STATUS_HELLO_DONE and s.mode is BoardMode.DRIVE and s.ack_seq == 3 for s in during)
     assert len(mcu.output_log) == n_outputs and mcu.outputs == outputs_before  # no PWM change
-    np.testing.assert_allclose(outputs_before.duty[2::3], np.rint(duty[2::3] * 10_000),
-                               atol=40)  # the pip motors' duties are on the pins
+    np.testing.assert_allclose(
+        outputs_before.duty[2::3], np.rint(duty[2::3] * 10_000), atol=40
+    )  # the pip motors' duties are on the pins

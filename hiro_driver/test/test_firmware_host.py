@@ -11,17 +11,17 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from hiro_driver.board import FIRMWARE_VERSION, Board
-from hiro_driver.calibration import Calibration, default_calibration_path
-from hiro_driver.hil.board import PARSER_STATS_OFFSET
-from hiro_driver.hil.mcu import repo_root
-from hiro_driver.kernels import motor_commands
-from hiro_driver.protocol import BoardMode, Fault, FrameParser, MsgType
 from hypothesis import given, settings
 from test_protocol import frames_st, random_frames
 
 from hiro_driver import protocol as proto
+from hiro_driver.board import FIRMWARE_VERSION, Board
+from hiro_driver.calibration import Calibration, default_calibration_path
+from hiro_driver.hil.board import PARSER_STATS_OFFSET
 from hiro_driver.hil.build import ensure_built
+from hiro_driver.hil.mcu import repo_root
+from hiro_driver.kernels import motor_commands
+from hiro_driver.protocol import BoardMode, Fault, FrameParser, MsgType
 
 N = 15
 
@@ -33,12 +33,10 @@ def load_lib() -> ctypes.CDLL:
     so.hiro_crc16.restype = ctypes.c_uint16
     so.hiro_crc16.argtypes = [ctypes.c_char_p, ctypes.c_uint16]
     so.host_parse.restype = ctypes.c_size_t
-    so.host_parse.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t,
-                              ctypes.c_void_p, ctypes.c_size_t]
+    so.host_parse.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_size_t]
     so.host_take_tx.restype = ctypes.c_size_t
     so.host_take_tx.argtypes = [ctypes.c_void_p, ctypes.c_size_t]
-    so.host_board_rx.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t,
-                                 ctypes.c_uint32]
+    so.host_board_rx.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t, ctypes.c_uint32]
     so.hiro_board_reset.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
     so.hiro_board_tick.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
     so.hiro_board_send_state.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
@@ -67,7 +65,7 @@ class CParser:
         raw, pos = self.out.raw, 0
         for _ in range(count):
             t, s, n = raw[pos], raw[pos + 1], raw[pos + 2]
-            yield proto.Frame(t, s, raw[pos + 3:pos + 3 + n])
+            yield proto.Frame(t, s, raw[pos + 3 : pos + 3 + n])
             pos += 3 + n
 
     def stats(self) -> tuple[int, ...]:
@@ -119,14 +117,13 @@ def test_parser_agrees_with_python_on_a_million_bytes(lib: ctypes.CDLL, kind: st
     """The same 10^6 bytes through both parsers: the same frames and the same counters
     (frames, bad CRC, bad length, bytes skipped)."""
     rng = np.random.default_rng(1234)
-    stream = (rng.integers(0, 256, 1_000_000, dtype=np.uint8).tobytes() if kind == "random"
-              else _corrupt(rng, 1_000_000))
+    stream = rng.integers(0, 256, 1_000_000, dtype=np.uint8).tobytes() if kind == "random" else _corrupt(rng, 1_000_000)
     c, py = CParser(lib), FrameParser()
     got_c: list[proto.Frame] = []
     got_py: list[proto.Frame] = []
     for pos in range(0, len(stream), 4096):
-        got_c += c.feed(stream[pos:pos + 4096])
-        got_py += py.feed(stream[pos:pos + 4096])
+        got_c += c.feed(stream[pos : pos + 4096])
+        got_py += py.feed(stream[pos : pos + 4096])
     assert got_c == got_py
     assert c.stats() == py_stats(py)
     if kind == "random":
@@ -207,9 +204,9 @@ def test_pwm_mixing_refusal_and_watchdog(lib: ctypes.CDLL) -> None:
     before = b.motors()
     bad = np.zeros(N, dtype="<i2")
     bad[4] = 10_001
-    out = b.rx(proto.encode_frame(MsgType.PWM, 4, b"".join(int(v).to_bytes(2, "little",
-                                                                          signed=True)
-                                                          for v in bad)), 2000)
+    out = b.rx(
+        proto.encode_frame(MsgType.PWM, 4, b"".join(int(v).to_bytes(2, "little", signed=True) for v in bad)), 2000
+    )
     (fault,) = frames_of(out)
     assert proto.FaultReport.unpack(fault.payload).faults & Fault.BAD_COMMAND
     np.testing.assert_array_equal(b.motors(), before)  # refused, not clipped
@@ -259,14 +256,21 @@ def test_readme_pin_table_is_the_header() -> None:
     import re
 
     fw = repo_root() / "hiro_driver" / "firmware"
-    header = re.findall(r"X\((\d+), (\d), ([ABC]), ([A-L]), (\d), (\d+), ([A-L]), (\d), (\d+), "
-                        r"([A-L]), (\d), (\d+)\)", (fw / "src" / "hiro_pins.h").read_text())
-    table = re.findall(r"^\| (\d+) `\w+` \| D(\d+) \(P([A-L])(\d)\) \| OC(\d)([ABC]) .*?\| "
-                       r"D(\d+) \(P([A-L])(\d)\) \| D(\d+) \(P([A-L])(\d)\) \|$",
-                       (fw / "README.md").read_text(), re.M)
+    header = re.findall(
+        r"X\((\d+), (\d), ([ABC]), ([A-L]), (\d), (\d+), ([A-L]), (\d), (\d+), "
+        r"([A-L]), (\d), (\d+)\)",
+        (fw / "src" / "hiro_pins.h").read_text(),
+    )
+    table = re.findall(
+        r"^\| (\d+) `\w+` \| D(\d+) \(P([A-L])(\d)\) \| OC(\d)([ABC]) .*?\| "
+        r"D(\d+) \(P([A-L])(\d)\) \| D(\d+) \(P([A-L])(\d)\) \|$",
+        (fw / "README.md").read_text(),
+        re.M,
+    )
     assert len(header) == N
-    assert [(m, pn, pp, pb, t, ch, n1, p1, b1, n2, p2, b2)
-            for m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2 in header] == table
+    assert [
+        (m, pn, pp, pb, t, ch, n1, p1, b1, n2, p2, b2) for m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2 in header
+    ] == table
 
 
 def test_state_rate_is_the_protocols() -> None:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.jit import JIT_OPTIONS
 
@@ -50,8 +51,7 @@ def test_kernels_are_compiled_with_the_project_options() -> None:
     from hiro_driver import kernels
 
     assert JIT_OPTIONS["cache"] is True and JIT_OPTIONS["fastmath"] is False
-    for name in ("pot_counts", "counts_to_radians", "pid_kernel", "controller_output",
-                 "motor_commands", "hand_tick"):
+    for name in ("pot_counts", "counts_to_radians", "pid_kernel", "controller_output", "motor_commands", "hand_tick"):
         fn = getattr(kernels, name)
         assert fn.targetoptions.get("fastmath") in (None, False), name
         assert fn._cache.__class__.__name__ == "FunctionCache", name  # cache=True
@@ -63,8 +63,12 @@ def test_cache_is_created_reused_and_safe_for_concurrent_first_compiles(tmp_path
     the same numbers and leave whole cache files; a third process only loads them."""
     cache = tmp_path / "numba-cache"  # does not exist yet: numba creates it
     env = _probe_env(cache)
-    procs = [subprocess.Popen([sys.executable, "-c", PROBE], env=env, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", PROBE], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        for _ in range(2)
+    ]
     outs = []
     for p in procs:
         out, err = p.communicate(timeout=300)
@@ -75,8 +79,9 @@ def test_cache_is_created_reused_and_safe_for_concurrent_first_compiles(tmp_path
     data = list(cache.rglob("kernels.*.nbc"))
     assert index and data, sorted(p.name for p in cache.rglob("*"))
     assert not list(cache.rglob("*.tmp.*")), "a half-written cache file was left behind"
-    third = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True,
-                           text=True, timeout=300, check=True)
+    third = subprocess.run(
+        [sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=300, check=True
+    )
     result = json.loads(third.stdout.strip().splitlines()[-1])
     assert result["duties"] == outs[0]["duties"]
     assert all(n >= 1 for n in result["hits"].values()), result
@@ -113,13 +118,14 @@ def keyed(x):
 def unkeyed(x):
     return scaled(x) + 1.0
 """
-CALL = ("import json, caller; print(json.dumps({'keyed': caller.keyed(2.0), "
-        "'unkeyed': caller.unkeyed(2.0), 'hits': sum(caller.keyed.stats.cache_hits.values())}))")
+CALL = (
+    "import json, caller; print(json.dumps({'keyed': caller.keyed(2.0), "
+    "'unkeyed': caller.unkeyed(2.0), 'hits': sum(caller.keyed.stats.cache_hits.values())}))"
+)
 
 
 @pytest.mark.slow
-def test_a_kernel_keyed_on_the_module_it_calls_is_recompiled_when_that_module_changes(
-        tmp_path: Path) -> None:
+def test_a_kernel_keyed_on_the_module_it_calls_is_recompiled_when_that_module_changes(tmp_path: Path) -> None:
     """``njit(calls=...)``: an edit of the called module alone recompiles the caller on its next
     first call; numba's own stamp (the caller's file) keeps the stale machine code."""
     src, cache = tmp_path / "src", tmp_path / "cache"
@@ -129,8 +135,9 @@ def test_a_kernel_keyed_on_the_module_it_calls_is_recompiled_when_that_module_ch
 
     def run(scale: float) -> dict[str, float]:
         (src / "callee.py").write_text(CALLEE.format(scale=scale))
-        out = subprocess.run([sys.executable, "-c", CALL], env=env, capture_output=True,
-                             text=True, timeout=300, check=True)
+        out = subprocess.run(
+            [sys.executable, "-c", CALL], env=env, capture_output=True, text=True, timeout=300, check=True
+        )
         return json.loads(out.stdout.strip().splitlines()[-1])  # type: ignore[no-any-return]
 
     first = run(3.0)

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from hiro_driver import protocol as proto
 from hiro_driver.board import Board
 from hiro_driver.calibration import Calibration
 from hiro_driver.controller import Mode
@@ -15,8 +17,6 @@ from hiro_driver.driver_core import HandDriver
 from hiro_driver.errors import CommandRejected, ConfigError
 from hiro_driver.protocol import BoardMode, Fault, MsgType
 from hiro_driver.transport import BoardTransport
-
-from hiro_driver import protocol as proto
 
 CAL = Calibration.load(Path(__file__).parents[1] / "config" / "calibration.yaml")
 N = 15
@@ -38,8 +38,7 @@ def test_board_firmware_duties() -> None:
     pwm = proto.encode_frame(MsgType.PWM, 1, proto.pack_pwm(np.full(N, 0.5)))
     b.receive(pwm, t)  # before HELLO and disarmed: ignored
     assert not b.duty.any()
-    refused = b.receive(proto.encode_frame(MsgType.SET_MODE, 2, proto.pack_mode(BoardMode.DRIVE)),
-                        t)
+    refused = b.receive(proto.encode_frame(MsgType.SET_MODE, 2, proto.pack_mode(BoardMode.DRIVE)), t)
     assert b.mode is BoardMode.DISARMED and b.faults & Fault.BAD_COMMAND
     assert list(proto.FrameParser().feed(refused))[0].type == MsgType.FAULT
     ack = b.receive(proto.encode_frame(MsgType.HELLO, 3, proto.Hello(watchdog_ms=50).pack()), t)
@@ -74,8 +73,7 @@ def driver():
     tr = BoardTransport(CAL, 1000.0)
     events: list = []
     # a generous link timeout: this machine is shared and a test must not flake on load
-    d = HandDriver(DriverConfig(port="in-process", link_timeout_s=1.0), tr, CAL,
-                   on_event=events.append)
+    d = HandDriver(DriverConfig(port="in-process", link_timeout_s=1.0), tr, CAL, on_event=events.append)
     d.start()
     assert wait(lambda: d.link.latest() is not None)
     d.events = events  # type: ignore[attr-defined]
@@ -117,8 +115,7 @@ def test_core_link_loss_disarms_and_reconnects(driver) -> None:
 
 def test_core_board_reset_detected(driver) -> None:
     driver.set_mode(Mode.TEACH)
-    assert wait(lambda: driver.link.latest() and driver.link.latest().board_mode
-                is BoardMode.TEACH)
+    assert wait(lambda: driver.link.latest() and driver.link.latest().board_mode is BoardMode.TEACH)
     with driver.transport._lock:
         driver.transport.board.reset(time.monotonic())
     assert wait(lambda: driver.link.stats.board_resets == 1 and driver.link.connected)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from hiro_driver.calibrate import fit_joint
 from hiro_driver.calibration import Calibration, nominal_calibration
 from hiro_driver.errors import ConfigError
@@ -31,17 +32,19 @@ def test_calibration_round_trip_and_inverse(tmp_path: Path) -> None:
     np.testing.assert_allclose(cal.to_radians(cal.to_counts(q)), q)
     cal.save(tmp_path / "c.yaml")
     again = Calibration.load(tmp_path / "c.yaml")
-    np.testing.assert_allclose(again.to_radians(1000.0 * np.ones(N)),
-                               cal.to_radians(1000.0 * np.ones(N)))
+    np.testing.assert_allclose(again.to_radians(1000.0 * np.ones(N)), cal.to_radians(1000.0 * np.ones(N)))
 
 
-@pytest.mark.parametrize("edit,match", [
-    (lambda d: d["hiro_calibration"]["joints"].pop("index_pip"), "missing joints"),
-    (lambda d: d["hiro_calibration"]["joints"].update(bogus={}), "unknown joints"),
-    (lambda d: d["hiro_calibration"]["joints"]["index_pip"].update(sign=0), "sign"),
-    (lambda d: d["hiro_calibration"]["joints"]["index_pip"].update(scale=-1.0), "scale"),
-    (lambda d: d["hiro_calibration"].update(version=7), "version"),
-])
+@pytest.mark.parametrize(
+    "edit,match",
+    [
+        (lambda d: d["hiro_calibration"]["joints"].pop("index_pip"), "missing joints"),
+        (lambda d: d["hiro_calibration"]["joints"].update(bogus={}), "unknown joints"),
+        (lambda d: d["hiro_calibration"]["joints"]["index_pip"].update(sign=0), "sign"),
+        (lambda d: d["hiro_calibration"]["joints"]["index_pip"].update(scale=-1.0), "scale"),
+        (lambda d: d["hiro_calibration"].update(version=7), "version"),
+    ],
+)
 def test_bad_calibration_files_are_rejected(edit, match: str) -> None:
     data = nominal_calibration().to_dict()
     edit(data)
@@ -69,8 +72,7 @@ def test_potentiometer_quantisation_noise_and_clipping() -> None:
 
 
 def test_deadband() -> None:
-    np.testing.assert_allclose(apply_deadband([0.02, -0.02, 1.0, -1.0, 0.515], 0.03),
-                               [0, 0, 1, -1, 0.5])
+    np.testing.assert_allclose(apply_deadband([0.02, -0.02, 1.0, -1.0, 0.515], 0.03), [0, 0, 1, -1, 0.5])
 
 
 def test_plant_spring_return_limits_and_first_order_speed() -> None:

@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hiro_driver.errors import ConfigError
-from hiro_driver.pid import PAPER_KI, PAPER_KP, JointPid, PidConfig
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from hiro_driver.errors import ConfigError
+from hiro_driver.pid import PAPER_KI, PAPER_KP, JointPid, PidConfig
 
 N = 15
 
@@ -98,8 +99,10 @@ def test_non_finite_input_gives_zero_duty_for_that_joint() -> None:
     assert np.all(np.isfinite(duty)) and duty[4] == 0 and duty[7] == 0 and duty[0] > 0
 
 
-@pytest.mark.parametrize("bad", [{"kp": -1.0}, {"ki": [0.1, 0.2]}, {"kd": math.nan},
-                                 {"max_duty": 0.0}, {"max_duty": 1.5}, {"integral_limit": -1}])
+@pytest.mark.parametrize(
+    "bad",
+    [{"kp": -1.0}, {"ki": [0.1, 0.2]}, {"kd": math.nan}, {"max_duty": 0.0}, {"max_duty": 1.5}, {"integral_limit": -1}],
+)
 def test_bad_config_is_rejected_with_the_value(bad: dict) -> None:
     with pytest.raises(ConfigError) as err:
         PidConfig(**bad)
@@ -112,9 +115,11 @@ def test_bad_dt_raises() -> None:
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.one_of(st.floats(-1e6, 1e6), st.just(math.nan), st.just(math.inf)),
-                min_size=N, max_size=N),
-       st.floats(1e-5, 1.0), st.floats(0.01, 1.0))
+@given(
+    st.lists(st.one_of(st.floats(-1e6, 1e6), st.just(math.nan), st.just(math.inf)), min_size=N, max_size=N),
+    st.floats(1e-5, 1.0),
+    st.floats(0.01, 1.0),
+)
 def test_output_always_finite_and_bounded(q: list[float], dt: float, max_duty: float) -> None:
     pid = JointPid(PidConfig(kp=0.5, ki=0.1, kd=0.01, max_duty=max_duty))
     for _ in range(3):

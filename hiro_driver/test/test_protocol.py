@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hiro_driver.errors import ProtocolError
-from hiro_driver.protocol import FrameParser, MsgType
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hiro_driver import protocol as proto
+from hiro_driver.errors import ProtocolError
+from hiro_driver.protocol import FrameParser, MsgType
 
 N = 15
 
@@ -19,9 +19,13 @@ def test_crc_is_ccitt_false() -> None:
 
 
 def _state(rng: np.random.Generator) -> bytes:
-    return proto.State(int(rng.integers(0, 2**32)), int(rng.integers(0, 16)),
-                       int(rng.integers(0, 2**16)), int(rng.integers(0, 256)),
-                       tuple(int(v) for v in rng.integers(0, 4096, N))).pack()
+    return proto.State(
+        int(rng.integers(0, 2**32)),
+        int(rng.integers(0, 16)),
+        int(rng.integers(0, 2**16)),
+        int(rng.integers(0, 256)),
+        tuple(int(v) for v in rng.integers(0, 4096, N)),
+    ).pack()
 
 
 def random_frames(rng: np.random.Generator, n: int) -> list[proto.Frame]:
@@ -40,16 +44,16 @@ def random_frames(rng: np.random.Generator, n: int) -> list[proto.Frame]:
         elif kind is MsgType.SET_MODE:
             payload = proto.pack_mode(proto.BoardMode(int(rng.integers(0, 3))))
         elif kind is MsgType.FAULT:
-            payload = proto.FaultReport(int(rng.integers(0, 64)), "x" * int(rng.integers(0, 20))
-                                        ).pack()
+            payload = proto.FaultReport(int(rng.integers(0, 64)), "x" * int(rng.integers(0, 20))).pack()
         else:
             payload = b""
         out.append(proto.Frame(int(kind), int(rng.integers(0, 256)), payload))
     return out
 
 
-frames_st = st.builds(lambda seed, n: random_frames(np.random.default_rng(seed), n),
-                      st.integers(0, 2**32 - 1), st.integers(1, 30))
+frames_st = st.builds(
+    lambda seed, n: random_frames(np.random.default_rng(seed), n), st.integers(0, 2**32 - 1), st.integers(1, 30)
+)
 
 
 @settings(max_examples=200, deadline=None)
@@ -68,7 +72,7 @@ def test_random_fragmentation(frames: list[proto.Frame], cuts: list[int]) -> Non
     pos, k = 0, 0
     while pos < len(wire):
         size = cuts[k % len(cuts)]
-        got += parser.feed(wire[pos:pos + size])
+        got += parser.feed(wire[pos : pos + size])
         pos += size
         k += 1
     assert got == frames
@@ -79,8 +83,7 @@ def test_random_fragmentation(frames: list[proto.Frame], cuts: list[int]) -> Non
 def test_resync_after_garbage(frames: list[proto.Frame], before: bytes, between: bytes) -> None:
     # garbage that happens to be a whole valid frame would be a frame: keep it marker-free
     before, between = before.replace(b"\xa5", b"\x00"), between.replace(b"\xa5", b"\x00")
-    wire = before + b"".join(proto.encode_frame(f.type, f.seq, f.payload) + between
-                             for f in frames)
+    wire = before + b"".join(proto.encode_frame(f.type, f.seq, f.payload) + between for f in frames)
     assert list(FrameParser().feed(wire)) == frames
 
 
@@ -132,7 +135,7 @@ def test_corrupted_stream_accepts_only_intact_frames(seed: int) -> None:
     pos = 0
     while pos < len(stream):
         n = int(rng.integers(1, 4096))
-        got += parser.feed(stream[pos:pos + n])
+        got += parser.feed(stream[pos : pos + n])
         pos += n
     # every accepted frame equals a frame that was sent, in sending order (a corrupted frame
     # can still be accepted with its content intact, e.g. when a dropped CRC byte happens to
@@ -148,8 +151,7 @@ def test_payload_codecs() -> None:
     s = proto.State(123456, 0x0A, 0x0003, 9, tuple(range(N)))
     assert proto.State.unpack(s.pack()) == s and s.mode is proto.BoardMode.DRIVE
     d = np.linspace(-1, 1, N)
-    np.testing.assert_array_equal(proto.unpack_pwm(proto.pack_pwm(d)),
-                                  np.rint(d * proto.DUTY_SCALE))
+    np.testing.assert_array_equal(proto.unpack_pwm(proto.pack_pwm(d)), np.rint(d * proto.DUTY_SCALE))
     with pytest.raises(ProtocolError):
         proto.pack_pwm(np.full(N, 1.01))
     with pytest.raises(ProtocolError):
@@ -158,8 +160,7 @@ def test_payload_codecs() -> None:
         proto.State.unpack(b"\x00" * 3)
     h = proto.HelloAck(1, 0, 15, 12, 256, 100)
     assert proto.HelloAck.unpack(h.pack()) == h
-    assert proto.FaultReport.unpack(proto.FaultReport(5, "stall").pack()) == \
-        proto.FaultReport(5, "stall")
+    assert proto.FaultReport.unpack(proto.FaultReport(5, "stall").pack()) == proto.FaultReport(5, "stall")
     with pytest.raises(ProtocolError):
         proto.encode_frame(MsgType.FAULT, 0, b"x" * 65)
 

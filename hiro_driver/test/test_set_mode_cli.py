@@ -22,8 +22,12 @@ def set_mode(*args: str) -> subprocess.CompletedProcess[str]:
 def test_set_mode_against_the_emulated_board(start_exe: Any, tmp_path: Path) -> None:
     link = str(tmp_path / "mcu")
     start_exe("hiro_driver", "mcu_emulator", ["--link", link, "--seed", "3"], ready=r"mcu_emulator: ready")
-    driver = start_exe("hiro_driver", "driver", ["--ros-args", "-p", f"port:={link}", "-p", "link_timeout_s:=1.0"],
-                       ready=r"board connected")
+    driver = start_exe(
+        "hiro_driver",
+        "driver",
+        ["--ros-args", "-p", f"port:={link}", "-p", "link_timeout_s:=1.0"],
+        ready=r"board connected",
+    )
     teach = set_mode("teach", "--timeout", "30")
     assert teach.returncode == 0, teach.stdout + teach.stderr + driver.tail()
     assert "ok: mode now teach" in teach.stdout

@@ -63,7 +63,8 @@ def coupling_angle_eq1(geom: CouplingGeometry, theta3: npt.ArrayLike) -> np.ndar
     r, l1, l3, s = geom.r, geom.l1, geom.l3, geom.s
     c1 = l3**2 + s**2 - l1**2 - 2.0 * r**2
     num = c1 + 2.0 * l1 * np.sqrt(np.maximum(2.0 * r**2 * (1.0 - np.cos(t)), 0.0)) + 2.0 * r**2 * np.cos(t)
-    return geom.gamma - np.arccos(np.clip(num / (2.0 * l3 * s), -1.0, 1.0))
+    out: np.ndarray = geom.gamma - np.arccos(np.clip(num / (2.0 * l3 * s), -1.0, 1.0))
+    return out
 
 
 def coupling_derivative_unchecked(geom: CouplingGeometry, theta3: np.ndarray) -> np.ndarray:
@@ -92,9 +93,7 @@ def coupling_inverse(geom: CouplingGeometry, theta4: npt.ArrayLike) -> np.ndarra
     lo, hi = coupling_range(geom)
     bad = (t4 < lo - _EPS) | (t4 > hi + _EPS)
     if bad.any():
-        raise CouplingDomainError(
-            f"DIP angles {t4[bad][:5].tolist()} rad outside lambda's range [{lo}, {hi:.6f}] rad"
-        )
+        raise CouplingDomainError(f"DIP angles {t4[bad][:5].tolist()} rad outside lambda's range [{lo}, {hi:.6f}] rad")
     beta = geom.gamma - t4
     l2 = np.sqrt(np.maximum(geom.l3**2 + geom.s**2 - 2.0 * geom.l3 * geom.s * np.cos(beta), 0.0))
     chord = geom.l1 - l2
@@ -104,4 +103,5 @@ def coupling_inverse(geom: CouplingGeometry, theta4: npt.ArrayLike) -> np.ndarra
 def coupling_table(geom: CouplingGeometry, n: int = 10, upper: float = np.pi / 2) -> np.ndarray:
     """``(n + 1, 2)`` table of (theta3, lambda(theta3)) in degrees over [0, upper] (for docs)."""
     t = np.linspace(0.0, upper, n + 1)
-    return np.degrees(np.stack([t, coupling_angle(geom, t)], axis=1))
+    table: np.ndarray = np.degrees(np.stack([t, coupling_angle(geom, t)], axis=1))
+    return table

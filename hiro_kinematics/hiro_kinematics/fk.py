@@ -24,11 +24,11 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from hiro_msgs_py.joints import JOINT_NAMES, NUM_FINGERS, NUM_JOINTS
 
 from hiro_kinematics.coupling import check_pip_domain, coupling_angle_unchecked
 from hiro_kinematics.errors import JointInputError, JointLimitError
 from hiro_kinematics.hand_model import FingerModel, HandModel, Pose, load_hand_model
+from hiro_msgs_py.joints import JOINT_NAMES, NUM_FINGERS, NUM_JOINTS
 
 LIMIT_TOLERANCE = 1e-9
 """Radians by which an angle may exceed a limit (float round-off) before it is rejected."""
@@ -99,9 +99,7 @@ def _model(model: HandModel | None) -> HandModel:
     return load_hand_model() if model is None else model
 
 
-def check_joints(
-    model: HandModel, q: npt.ArrayLike, *, check_limits: bool = True
-) -> tuple[np.ndarray, bool]:
+def check_joints(model: HandModel, q: npt.ArrayLike, *, check_limits: bool = True) -> tuple[np.ndarray, bool]:
     """Validate joint angles; return ``((N, 15) float64, was_single)``.
 
     Raises JointInputError (wrong shape, NaN/inf), JointLimitError (outside the limits, when
@@ -120,9 +118,7 @@ def check_joints(
     finite = np.isfinite(arr)
     if not finite.all():
         row, col = np.argwhere(~finite)[0]
-        raise JointInputError(
-            f"non-finite joint angle {JOINT_NAMES[col]} = {arr[row, col]} (sample {row})"
-        )
+        raise JointInputError(f"non-finite joint angle {JOINT_NAMES[col]} = {arr[row, col]} (sample {row})")
     if check_limits:
         lo, hi = model.lower_limits, model.upper_limits
         bad = (arr < lo - LIMIT_TOLERANCE) | (arr > hi + LIMIT_TOLERANCE)
@@ -277,7 +273,7 @@ def _closed_form(
         _combine(terms[2], local, c.pos_offset[2]),
     )
     if not rotations:
-        return pos, None  # type: ignore[return-value]
+        return pos, None
     # R_local = Rz(th1) Rx(alpha1) Rz(phi), columns x_t, y_t, z_t; R_palm = R_mount @ R_local
     ca, sa = c.cos_alpha1, c.sin_alpha1
     s1ca, c1ca = s1 * ca, c1 * ca
@@ -287,12 +283,10 @@ def _closed_form(
         (s1 * sa, -c1 * sa, ca),
     )
     rot = tuple(tuple(_combine(terms[i], cols[k], 0.0) for k in range(3)) for i in range(3))
-    return pos, rot  # type: ignore[return-value]
+    return pos, rot
 
 
-def _finger_block(
-    c: _FingerConstants, q3: np.ndarray, pos_out: np.ndarray, rot_out: np.ndarray | None
-) -> None:
+def _finger_block(c: _FingerConstants, q3: np.ndarray, pos_out: np.ndarray, rot_out: np.ndarray | None) -> None:
     """The closed form for a block of samples, joint-major: ``q3`` ``(3, n)`` (roll, pitch, pip),
     written into ``pos_out`` ``(3, n)`` and ``rot_out`` ``(3, 3, n)`` (contiguous rows: fast)."""
     pos, rot = _closed_form(c, q3[0], q3[1], q3[2], _ArrayMath, rot_out is not None)
@@ -305,11 +299,7 @@ def _finger_block(
 
 
 def forward_kinematics(
-    model: HandModel | None,
-    q: npt.ArrayLike,
-    *,
-    check_limits: bool = True,
-    rotations: bool = True,
+    model: HandModel | None, q: npt.ArrayLike, *, check_limits: bool = True, rotations: bool = True
 ) -> FingertipPoses:
     """Fingertip poses of the five fingers in the palm frame.
 
@@ -328,10 +318,7 @@ def forward_kinematics(
             p, r = _closed_form(c, row[3 * i], row[3 * i + 1], row[3 * i + 2], _ScalarMath, rotations)
             pos_list.append(p)
             rot_list.append(r)
-        return FingertipPoses(
-            np.array(pos_list),
-            np.array(rot_list) if rotations else np.empty((0, NUM_FINGERS, 3, 3)),
-        )
+        return FingertipPoses(np.array(pos_list), np.array(rot_list) if rotations else np.empty((0, NUM_FINGERS, 3, 3)))
     # joint-major working layout: every array the closed form touches is a contiguous row
     n = arr.shape[0]
     q_t = np.ascontiguousarray(arr.T)
@@ -352,9 +339,7 @@ def forward_kinematics(
     )
 
 
-def fingertip_positions(
-    model: HandModel | None, q: npt.ArrayLike, *, check_limits: bool = True
-) -> np.ndarray:
+def fingertip_positions(model: HandModel | None, q: npt.ArrayLike, *, check_limits: bool = True) -> np.ndarray:
     """Fingertip positions ``(N, 5, 3)`` (or ``(5, 3)``), palm frame, metres."""
     return forward_kinematics(model, q, check_limits=check_limits, rotations=False).positions
 
@@ -388,9 +373,7 @@ def _dh_matrices(a: float, alpha: float, d: float, theta: np.ndarray) -> np.ndar
     return out
 
 
-def link_frames(
-    model: HandModel | None, q: npt.ArrayLike, *, check_limits: bool = True
-) -> dict[str, np.ndarray]:
+def link_frames(model: HandModel | None, q: npt.ArrayLike, *, check_limits: bool = True) -> dict[str, np.ndarray]:
     """Every D-H frame of every finger in the palm frame, by the literal matrix product.
 
     Returns finger name -> ``(N, rows + 1, 4, 4)``: index 0 is the finger base (MCP roll) frame
@@ -417,6 +400,7 @@ def fk_reference(model: HandModel, q: Sequence[float]) -> list[tuple[list[float]
     ``q``: 15 floats, canonical order, radians (not validated).  Returns, per finger in
     FINGER_NAMES order, ``(position [3], rotation [3][3])`` in the palm frame.
     """
+
     def matmul(x: list[list[float]], y: list[list[float]]) -> list[list[float]]:
         return [[sum(x[i][k] * y[k][j] for k in range(4)) for j in range(4)] for i in range(4)]
 

@@ -23,12 +23,6 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray
-from hiro_msgs_py.conversions import arrays_to_joint_state, joint_positions
-from hiro_msgs_py.errors import HiroError
-from hiro_msgs_py.joints import FINGER_NAMES
-from hiro_msgs_py.node_utils import create_publisher, create_subscription, declare_config, run_node
-from hiro_msgs_py.qos import STATE_QOS
-from hiro_msgs_py.validation import require_positive
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
@@ -40,6 +34,12 @@ from hiro_kinematics.hand_model import HandModel, load_hand_model
 from hiro_kinematics.ik import IKOptions, solve_hand_ik
 from hiro_kinematics.transforms import quaternion_from_rotation_rows
 from hiro_msgs_py import topics
+from hiro_msgs_py.conversions import arrays_to_joint_state, joint_positions
+from hiro_msgs_py.errors import HiroError
+from hiro_msgs_py.joints import FINGER_NAMES
+from hiro_msgs_py.node_utils import create_publisher, create_subscription, declare_config, run_node
+from hiro_msgs_py.qos import STATE_QOS
+from hiro_msgs_py.validation import require_positive
 
 PACKAGE = "hiro_kinematics"
 NODE_NAME = "fk_server"
@@ -67,11 +67,7 @@ class FkServerConfig:
         self.ik_options()  # validates the IK settings with their own messages
 
     def ik_options(self) -> IKOptions:
-        return IKOptions(
-            tolerance=self.ik_tolerance,
-            damping=self.ik_damping,
-            max_iterations=self.ik_max_iterations,
-        )
+        return IKOptions(tolerance=self.ik_tolerance, damping=self.ik_damping, max_iterations=self.ik_max_iterations)
 
 
 def poses_to_msgs(positions: np.ndarray, rotations: np.ndarray) -> list[Pose]:
@@ -165,8 +161,7 @@ class FkServer(Node):
         except (HiroError, ValueError) as err:
             self.bad_joint_states += 1
             self.get_logger().warning(
-                f"dropping joint state ({self.bad_joint_states} so far): {err}",
-                throttle_duration_sec=5.0,
+                f"dropping joint state ({self.bad_joint_states} so far): {err}", throttle_duration_sec=5.0
             )
             return
         array = PoseArray()
@@ -176,9 +171,7 @@ class FkServer(Node):
         self._poses_pub.publish(array)
         self._markers_pub.publish(self._markers(msg, poses.positions, frames))
 
-    def _markers(
-        self, msg: JointState, positions: np.ndarray, frames: dict[str, np.ndarray]
-    ) -> MarkerArray:
+    def _markers(self, msg: JointState, positions: np.ndarray, frames: dict[str, np.ndarray]) -> MarkerArray:
         out = MarkerArray()
         r = self.config.marker_radius
         for i, name in enumerate(FINGER_NAMES):
@@ -206,9 +199,7 @@ def ik_targets(
 ) -> dict[str, tuple[float, float, float]]:
     """Validate an IK request's lists; raise TargetError naming the problem."""
     if frame_id not in ("", topics.PALM_FRAME):
-        raise TargetError(
-            f"targets must be in the palm frame {topics.PALM_FRAME!r} (or ''), got {frame_id!r}"
-        )
+        raise TargetError(f"targets must be in the palm frame {topics.PALM_FRAME!r} (or ''), got {frame_id!r}")
     names = list(finger_names)
     if len(names) != len(targets):
         raise TargetError(f"{len(names)} finger names for {len(targets)} targets")

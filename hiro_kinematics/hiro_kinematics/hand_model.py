@@ -27,9 +27,9 @@ from typing import Any
 
 import numpy as np
 import yaml
-from hiro_msgs_py.joints import FINGER_JOINT_TYPES, FINGER_NAMES, FINGERS_WITH_DIP
 
 from hiro_kinematics.errors import HandModelError
+from hiro_msgs_py.joints import FINGER_JOINT_TYPES, FINGER_NAMES, FINGERS_WITH_DIP
 
 PACKAGE = "hiro_kinematics"
 HAND_FILE = "hand.yaml"
@@ -383,9 +383,7 @@ def _finger_from_dict(name: str, data: Mapping[str, Any]) -> FingerModel:
     coupling = None
     if "coupling" in data and data["coupling"] is not None:
         c = data["coupling"]
-        coupling = CouplingGeometry(
-            **{k: float(_get(c, k, f"{where}.coupling")) for k in ("r", "l1", "l3", "s")}
-        )
+        coupling = CouplingGeometry(**{k: float(_get(c, k, f"{where}.coupling")) for k in ("r", "l1", "l3", "s")})
     return FingerModel(
         name=name,
         dh=tuple(rows),

@@ -16,13 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from hiro_msgs_py.joints import FINGER_NAMES
-from hiro_msgs_py.validation import require_positive
 
 from hiro_kinematics.coupling import coupling_derivative_unchecked
 from hiro_kinematics.errors import TargetError, UnreachableTargetError
 from hiro_kinematics.fk import check_joints, finger_positions, finger_row_angles
 from hiro_kinematics.hand_model import FingerModel, HandModel, load_hand_model
+from hiro_msgs_py.joints import FINGER_NAMES
+from hiro_msgs_py.validation import require_positive
 
 
 @dataclass(frozen=True)
@@ -109,9 +109,7 @@ def hand_jacobian(model: HandModel | None, q: npt.ArrayLike) -> np.ndarray:
     """
     hand = load_hand_model() if model is None else model
     arr, single = check_joints(hand, q)
-    out = np.stack(
-        [finger_jacobian(f, arr[:, 3 * i : 3 * i + 3]) for i, f in enumerate(hand.fingers)], axis=1
-    )
+    out = np.stack([finger_jacobian(f, arr[:, 3 * i : 3 * i + 3]) for i, f in enumerate(hand.fingers)], axis=1)
     return out[0] if single else out
 
 
@@ -171,10 +169,7 @@ def _dls(
 
 
 def solve_finger_ik(
-    finger: FingerModel,
-    targets: npt.ArrayLike,
-    seed: npt.ArrayLike | None = None,
-    options: IKOptions | None = None,
+    finger: FingerModel, targets: npt.ArrayLike, seed: npt.ArrayLike | None = None, options: IKOptions | None = None
 ) -> FingerIKResult:
     """Joint angles of ``finger`` that bring its tip to ``targets`` (palm frame, metres).
 
@@ -242,7 +237,6 @@ def solve_hand_ik(
     if strict and not result.success:
         failed = {k: v for k, v in residuals.items() if not reached[k]}
         raise UnreachableTargetError(
-            "unreachable: " + ", ".join(f"{k} residual {v * 1e3:.3f} mm" for k, v in failed.items()),
-            failed,
+            "unreachable: " + ", ".join(f"{k} residual {v * 1e3:.3f} mm" for k, v in failed.items()), failed
         )
     return result

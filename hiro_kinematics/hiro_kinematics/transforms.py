@@ -23,20 +23,49 @@ def quaternion_from_matrix(rot: npt.ArrayLike) -> np.ndarray:
     q = np.empty((*r.shape[:-2], 4))
     # w largest
     t = np.sqrt(np.maximum(1.0 + trace, 1e-300)) * 2.0
-    qw = np.stack([(r[..., 2, 1] - r[..., 1, 2]) / t, (r[..., 0, 2] - r[..., 2, 0]) / t,
-                   (r[..., 1, 0] - r[..., 0, 1]) / t, 0.25 * t], axis=-1)
+    qw = np.stack(
+        [
+            (r[..., 2, 1] - r[..., 1, 2]) / t,
+            (r[..., 0, 2] - r[..., 2, 0]) / t,
+            (r[..., 1, 0] - r[..., 0, 1]) / t,
+            0.25 * t,
+        ],
+        axis=-1,
+    )
     t = np.sqrt(np.maximum(1.0 + m00 - m11 - m22, 1e-300)) * 2.0
-    qx = np.stack([0.25 * t, (r[..., 0, 1] + r[..., 1, 0]) / t, (r[..., 0, 2] + r[..., 2, 0]) / t,
-                   (r[..., 2, 1] - r[..., 1, 2]) / t], axis=-1)
+    qx = np.stack(
+        [
+            0.25 * t,
+            (r[..., 0, 1] + r[..., 1, 0]) / t,
+            (r[..., 0, 2] + r[..., 2, 0]) / t,
+            (r[..., 2, 1] - r[..., 1, 2]) / t,
+        ],
+        axis=-1,
+    )
     t = np.sqrt(np.maximum(1.0 - m00 + m11 - m22, 1e-300)) * 2.0
-    qy = np.stack([(r[..., 0, 1] + r[..., 1, 0]) / t, 0.25 * t, (r[..., 1, 2] + r[..., 2, 1]) / t,
-                   (r[..., 0, 2] - r[..., 2, 0]) / t], axis=-1)
+    qy = np.stack(
+        [
+            (r[..., 0, 1] + r[..., 1, 0]) / t,
+            0.25 * t,
+            (r[..., 1, 2] + r[..., 2, 1]) / t,
+            (r[..., 0, 2] - r[..., 2, 0]) / t,
+        ],
+        axis=-1,
+    )
     t = np.sqrt(np.maximum(1.0 - m00 - m11 + m22, 1e-300)) * 2.0
-    qz = np.stack([(r[..., 0, 2] + r[..., 2, 0]) / t, (r[..., 1, 2] + r[..., 2, 1]) / t, 0.25 * t,
-                   (r[..., 1, 0] - r[..., 0, 1]) / t], axis=-1)
+    qz = np.stack(
+        [
+            (r[..., 0, 2] + r[..., 2, 0]) / t,
+            (r[..., 1, 2] + r[..., 2, 1]) / t,
+            0.25 * t,
+            (r[..., 1, 0] - r[..., 0, 1]) / t,
+        ],
+        axis=-1,
+    )
     q = np.choose(pick[..., None], [qw, qx, qy, qz])
     q *= np.where(q[..., 3:4] < 0.0, -1.0, 1.0)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    out: np.ndarray = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return out
 
 
 def matrix_from_quaternion(quat: npt.ArrayLike) -> np.ndarray:

@@ -23,12 +23,12 @@ from pathlib import Path
 from xml.sax.saxutils import escape
 
 import numpy as np
-from hiro_msgs_py.topics import PALM_FRAME
 
 from hiro_kinematics.coupling import coupling_angle
 from hiro_kinematics.errors import KinematicsError
 from hiro_kinematics.fk import finger_positions
 from hiro_kinematics.hand_model import FingerModel, HandModel, load_hand_model, matrix_to_rpy
+from hiro_msgs_py.topics import PALM_FRAME
 
 
 @dataclass(frozen=True)
@@ -113,10 +113,7 @@ def _inertial(mass: float, length: float, radius: float, along_x: bool = True) -
 def _cylinder(length: float, radius: float) -> str:
     geom = f'<geometry><cylinder length="{length:.9g}" radius="{radius:.9g}"/></geometry>'
     origin = f'<origin xyz="{_fmt((length / 2, 0.0, 0.0))}" rpy="0 1.5707963267949 0"/>'
-    return (
-        f'<visual>{origin}{geom}<material name="hiro_white"/></visual>'
-        f"<collision>{origin}{geom}</collision>"
-    )
+    return f'<visual>{origin}{geom}<material name="hiro_white"/></visual><collision>{origin}{geom}</collision>'
 
 
 def hand_to_urdf(hand: HandModel, name: str = "hiro_hand") -> tuple[str, list[MimicFit]]:

@@ -15,11 +15,11 @@ import sys
 from collections.abc import Sequence
 
 import numpy as np
-from hiro_msgs_py.joints import FINGER_NAMES
 
 from hiro_kinematics.errors import KinematicsError
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_kinematics.workspace import compute_workspace, plot_workspace
+from hiro_msgs_py.joints import FINGER_NAMES
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -27,10 +27,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--finger", choices=FINGER_NAMES, default="middle")
     p.add_argument("--samples", type=int, default=200_000, help="Monte Carlo samples")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--roll-deg", type=float, nargs=2, default=(-90.0, 90.0), metavar=("LO", "HI"),
-                   help="MCP roll range in degrees (default: the paper's +-90)")
-    p.add_argument("--roll-limits", action="store_true",
-                   help="use the hand description's MCP roll limits instead of --roll-deg")
+    p.add_argument(
+        "--roll-deg",
+        type=float,
+        nargs=2,
+        default=(-90.0, 90.0),
+        metavar=("LO", "HI"),
+        help="MCP roll range in degrees (default: the paper's +-90)",
+    )
+    p.add_argument(
+        "--roll-limits", action="store_true", help="use the hand description's MCP roll limits instead of --roll-deg"
+    )
     p.add_argument("--voxel-mm", type=float, default=2.0, help="voxel edge (mm) of the volume estimate")
     p.add_argument("--palm-frame", action="store_true", help="points in the palm frame")
     p.add_argument("--hand", default=None, help="hand description YAML (default: installed)")
@@ -50,8 +57,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             roll = (math.radians(args.roll_deg[0]), math.radians(args.roll_deg[1]))
         flex = (finger.limits[1].lower, finger.limits[1].upper)
         ws = compute_workspace(
-            finger, args.samples, seed=args.seed, roll_range=roll, flex_range=flex,
-            voxel=args.voxel_mm * 1e-3, in_palm_frame=args.palm_frame,
+            finger,
+            args.samples,
+            seed=args.seed,
+            roll_range=roll,
+            flex_range=flex,
+            voxel=args.voxel_mm * 1e-3,
+            in_palm_frame=args.palm_frame,
         )
         out = plot_workspace(ws, args.output)
         if args.points:
@@ -61,12 +73,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     lo, hi = ws.points.min(axis=0) * 1e3, ws.points.max(axis=0) * 1e3
     print(f"finger: {ws.finger}  samples: {len(ws.points)}  frame: {ws.frame}")
-    print(f"roll: [{math.degrees(roll[0]):.1f}, {math.degrees(roll[1]):.1f}] deg  "
-          f"pitch/pip: [{math.degrees(flex[0]):.1f}, {math.degrees(flex[1]):.1f}] deg (dip = lambda(pip))")
-    print(f"bounding box (mm): x [{lo[0]:.1f}, {hi[0]:.1f}]  y [{lo[1]:.1f}, {hi[1]:.1f}]  "
-          f"z [{lo[2]:.1f}, {hi[2]:.1f}]")
-    print(f"volume: {ws.volume * 1e6:.2f} cm^3 ({args.voxel_mm:g} mm voxels; "
-          f"{ws.volume_half_samples * 1e6:.2f} cm^3 from half the samples)")
+    print(
+        f"roll: [{math.degrees(roll[0]):.1f}, {math.degrees(roll[1]):.1f}] deg  "
+        f"pitch/pip: [{math.degrees(flex[0]):.1f}, {math.degrees(flex[1]):.1f}] deg (dip = lambda(pip))"
+    )
+    print(
+        f"bounding box (mm): x [{lo[0]:.1f}, {hi[0]:.1f}]  y [{lo[1]:.1f}, {hi[1]:.1f}]  z [{lo[2]:.1f}, {hi[2]:.1f}]"
+    )
+    print(
+        f"volume: {ws.volume * 1e6:.2f} cm^3 ({args.voxel_mm:g} mm voxels; "
+        f"{ws.volume_half_samples * 1e6:.2f} cm^3 from half the samples)"
+    )
     print(f"wrote {out}")
     return 0
 

@@ -6,6 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+
 from hiro_kinematics.hand_model import HandModel, load_hand_model
 
 

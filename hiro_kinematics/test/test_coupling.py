@@ -6,6 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from hiro_kinematics.coupling import (
     coupling_angle,
     coupling_angle_eq1,
@@ -16,8 +19,6 @@ from hiro_kinematics.coupling import (
 )
 from hiro_kinematics.errors import CouplingDomainError, HandModelError
 from hiro_kinematics.hand_model import CouplingGeometry, load_hand_model
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 GEOM = load_hand_model().finger("middle").coupling
 assert GEOM is not None

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from hiro_kinematics.coupling import coupling_angle
 from hiro_kinematics.end_effector import end_effector_vector, end_effector_vector_eq5
 

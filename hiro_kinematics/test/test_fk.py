@@ -6,19 +6,14 @@ import math
 
 import numpy as np
 import pytest
-from hiro_kinematics.coupling import coupling_angle
-from hiro_kinematics.errors import CouplingDomainError, JointInputError, JointLimitError
-from hiro_kinematics.fk import (
-    finger_positions,
-    fingertip_positions,
-    fk_reference,
-    forward_kinematics,
-    link_frames,
-)
-from hiro_msgs_py.joints import JOINT_INDEX
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+
+from hiro_kinematics.coupling import coupling_angle
+from hiro_kinematics.errors import CouplingDomainError, JointInputError, JointLimitError
+from hiro_kinematics.fk import finger_positions, fingertip_positions, fk_reference, forward_kinematics, link_frames
+from hiro_msgs_py.joints import JOINT_INDEX
 
 MIDDLE = 2  # finger index of the middle finger
 

@@ -8,17 +8,17 @@ import random
 import numpy as np
 import pytest
 from geometry_msgs.msg import Point, PoseArray
-from hiro_kinematics.fk import forward_kinematics
-from hiro_kinematics.fk_server_node import FkServer, FkServerConfig, ik_targets
-from hiro_kinematics.transforms import matrix_from_quaternion, quaternion_from_matrix
-from hiro_msgs_py.conversions import arrays_to_joint_state
-from hiro_msgs_py.joints import FINGER_NAMES, JOINT_NAMES
-from hiro_msgs_py.qos import STATE_QOS, to_rclpy
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from hiro_interfaces.srv import ForwardKinematics, InverseKinematics
+from hiro_kinematics.fk import forward_kinematics
+from hiro_kinematics.fk_server_node import FkServer, FkServerConfig, ik_targets
+from hiro_kinematics.transforms import matrix_from_quaternion, quaternion_from_matrix
 from hiro_msgs_py import topics
+from hiro_msgs_py.conversions import arrays_to_joint_state
+from hiro_msgs_py.joints import FINGER_NAMES, JOINT_NAMES
+from hiro_msgs_py.qos import STATE_QOS, to_rclpy
 
 READY = r"fk_server ready"
 
@@ -113,8 +113,10 @@ def test_installed_fk_server_services_and_topics(hand, rng, start_exe, ros_node,
     tips = forward_kinematics(hand, goal).positions
     req = InverseKinematics.Request(
         finger_names=["ring", "thumb"],
-        targets=[Point(x=float(tips[3][0]), y=float(tips[3][1]), z=float(tips[3][2])),
-                 Point(x=float(tips[0][0]), y=float(tips[0][1]), z=float(tips[0][2]))],
+        targets=[
+            Point(x=float(tips[3][0]), y=float(tips[3][1]), z=float(tips[3][2])),
+            Point(x=float(tips[0][0]), y=float(tips[0][1]), z=float(tips[0][2])),
+        ],
     )
     resp = ros_node.call(ik, req)
     assert resp.success, resp.message
@@ -196,6 +198,7 @@ def test_fk_server_uses_the_hand_description_parameter(tmp_path, start_exe, ros_
     from pathlib import Path
 
     import yaml
+
     from hiro_kinematics.hand_model import default_hand_path, load_hand_model
 
     data = yaml.safe_load(Path(default_hand_path()).read_text())

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+
 from hiro_kinematics.errors import HandModelError
 from hiro_kinematics.hand_model import (
     default_hand_path,

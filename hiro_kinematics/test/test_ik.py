@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from hiro_kinematics.errors import JointLimitError, TargetError, UnreachableTargetError
 from hiro_kinematics.fk import finger_positions, fingertip_positions
 from hiro_kinematics.ik import IKOptions, finger_jacobian, hand_jacobian, solve_finger_ik, solve_hand_ik
 from hiro_msgs_py.joints import FINGER_NAMES
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 
 def finger_box(finger):

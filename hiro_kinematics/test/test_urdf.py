@@ -8,6 +8,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+
 from hiro_kinematics.coupling import coupling_angle
 from hiro_kinematics.fk import forward_kinematics
 from hiro_kinematics.hand_model import rpy_to_matrix
@@ -116,7 +117,10 @@ def test_installed_export_urdf(tmp_path) -> None:
     out = tmp_path / "hiro_hand.urdf"
     done = subprocess.run(
         [str(executable_path("hiro_kinematics", "export_urdf")), "--output", str(out)],
-        capture_output=True, text=True, timeout=60, check=False,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
     )
     assert done.returncode == 0, done.stderr
     assert "middle: dip = " in done.stderr and "fingertip error <=" in done.stderr

@@ -7,6 +7,7 @@ import subprocess
 
 import numpy as np
 import pytest
+
 from hiro_kinematics.workspace import compute_workspace, voxel_volume
 from hiro_kinematics.workspace_cli import main as workspace_main
 
@@ -56,9 +57,20 @@ def test_installed_workspace_executable(tmp_path) -> None:
 
     png = tmp_path / "fig5b.png"
     done = subprocess.run(
-        [str(executable_path("hiro_kinematics", "workspace")), "--samples", "4000", "--roll-limits",
-         "--finger", "index", "--output", str(png)],
-        capture_output=True, text=True, timeout=120, check=False,
+        [
+            str(executable_path("hiro_kinematics", "workspace")),
+            "--samples",
+            "4000",
+            "--roll-limits",
+            "--finger",
+            "index",
+            "--output",
+            str(png),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
     )
     assert done.returncode == 0, done.stderr
     assert "roll: [-20.0, 20.0] deg" in done.stdout

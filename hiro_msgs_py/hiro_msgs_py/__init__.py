@@ -6,3 +6,21 @@ reserved ROS domain for tests, benchmarks and the demo), ``launch`` (start and s
 executables).  ``conversions`` converts ROS messages and so imports the message packages;
 ``node_utils`` holds the small rclpy helpers every node shares; ``cli`` is the ``hiro`` command.
 """
+
+from hiro_msgs_py.errors import HiroError, ImageFormatError, JointNameError, JointValueError
+from hiro_msgs_py.joints import FINGER_NAMES, JOINT_INDEX, JOINT_NAMES, JOINT_STEP_RAD, NUM_JOINTS
+from hiro_msgs_py.tasks import BC_TASKS, PAPER_BC_SUCCESS
+
+__all__ = [
+    "BC_TASKS",
+    "FINGER_NAMES",
+    "JOINT_INDEX",
+    "JOINT_NAMES",
+    "JOINT_STEP_RAD",
+    "NUM_JOINTS",
+    "PAPER_BC_SUCCESS",
+    "HiroError",
+    "ImageFormatError",
+    "JointNameError",
+    "JointValueError",
+]

@@ -49,15 +49,19 @@ def ns_to_stamp(ns: int) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
-def diagnostic_array(name: str, level: int | bytes, message: str, values: Mapping[str, object],
-                     stamp: Time, hardware_id: str = "") -> DiagnosticArray:
+def diagnostic_array(
+    name: str, level: int | bytes, message: str, values: Mapping[str, object], stamp: Time, hardware_id: str = ""
+) -> DiagnosticArray:
     """One ``/diagnostics`` message holding one status.  ``level``: DiagnosticStatus.OK, WARN,
     ERROR or STALE (the bytes constants) or the same as an int 0..3; ``values`` become
     key/value strings in their order."""
     status = DiagnosticStatus(
-        level=level if isinstance(level, bytes) else bytes([int(level)]), name=name,
-        message=message, hardware_id=hardware_id,
-        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
+        level=level if isinstance(level, bytes) else bytes([int(level)]),
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+    )
     msg = DiagnosticArray(status=[status])
     msg.header.stamp = stamp
     return msg
@@ -143,9 +147,7 @@ def image_to_array(msg: Image) -> np.ndarray:
     )
 
 
-def array_to_image(
-    image: np.ndarray, encoding: str = "rgb8", *, stamp_ns: int = 0, frame_id: str = ""
-) -> Image:
+def array_to_image(image: np.ndarray, encoding: str = "rgb8", *, stamp_ns: int = 0, frame_id: str = "") -> Image:
     """Image array -> sensor_msgs/Image.  Assigns ``bytes`` (fast; a numpy array is ~1000x slower)."""
     data, height, width, step = image_codec.encode(image, encoding)
     msg = Image()

@@ -22,9 +22,7 @@ def channels_of(encoding: str) -> int:
     try:
         return CHANNELS[encoding]
     except KeyError:
-        raise ImageFormatError(
-            f"unsupported image encoding {encoding!r}; supported: {sorted(CHANNELS)}"
-        ) from None
+        raise ImageFormatError(f"unsupported image encoding {encoding!r}; supported: {sorted(CHANNELS)}") from None
 
 
 def decode(

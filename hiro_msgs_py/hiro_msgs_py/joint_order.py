@@ -49,9 +49,7 @@ def to_canonical(
     """
     arr = np.asarray(values, dtype=np.float64).reshape(-1)
     if arr.shape[0] != len(names):
-        raise JointValueError(
-            f"{field} has {arr.shape[0]} values for {len(names)} joint names"
-        )
+        raise JointValueError(f"{field} has {arr.shape[0]} values for {len(names)} joint names")
     idx = canonical_indices(names, allow_subset=allow_subset)
     out = np.full(NUM_JOINTS, fill, dtype=np.float64)
     present = np.zeros(NUM_JOINTS, dtype=bool)

@@ -31,8 +31,7 @@ def executable_path(package: str, exe: str) -> Path:
     try:
         prefix = Path(get_package_prefix(package))
     except PackageNotFoundError:
-        raise LaunchError(f"package {package!r} not found (is the workspace built and "
-                          f"`source env.sh` done?)") from None
+        raise LaunchError(f"package {package!r} not found (is the workspace built and `source env.sh` done?)") from None
     path = prefix / "lib" / package / exe
     if not (path.is_file() and os.access(path, os.X_OK)):
         raise LaunchError(f"no executable {exe!r} in package {package!r} ({path})")
@@ -66,12 +65,13 @@ class Process:
             if regex is None and ready():  # type: ignore[operator]
                 return
             if not self.running():
-                raise LaunchError(f"{self.name} exited with code {self.popen.returncode} before "
-                                  f"it was ready; its output:\n{self.tail()}")
+                raise LaunchError(
+                    f"{self.name} exited with code {self.popen.returncode} before "
+                    f"it was ready; its output:\n{self.tail()}"
+                )
             if time.monotonic() > deadline:
                 what = f"print {ready!r}" if regex is not None else "become ready"
-                raise LaunchError(f"{self.name} did not {what} within {timeout:.0f} s; "
-                                  f"its output:\n{self.tail()}")
+                raise LaunchError(f"{self.name} did not {what} within {timeout:.0f} s; its output:\n{self.tail()}")
             time.sleep(0.05)
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int | None:
@@ -79,8 +79,7 @@ class Process:
         return stop_process(self.popen, sig, timeout)
 
 
-def stop_process(popen: subprocess.Popen[Any], sig: int = signal.SIGINT,
-                 timeout: float = 10.0) -> int | None:
+def stop_process(popen: subprocess.Popen[Any], sig: int = signal.SIGINT, timeout: float = 10.0) -> int | None:
     """Stop a process started with ``start_new_session=True`` and everything in its group.
 
     Sends ``sig`` (SIGINT: a node's Ctrl-C, so it cleans up) to the process group, waits
@@ -121,12 +120,15 @@ def start(
     """
     path = executable_path(package, exe)
     log_path.parent.mkdir(parents=True, exist_ok=True)
-    full_env = {**os.environ, "PYTHONUNBUFFERED": "1", "RCUTILS_LOGGING_BUFFERED_STREAM": "0",
-                **(env or {})}
+    full_env = {**os.environ, "PYTHONUNBUFFERED": "1", "RCUTILS_LOGGING_BUFFERED_STREAM": "0", **(env or {})}
     with open(log_path, "wb") as log:
         popen = subprocess.Popen(
-            [str(path), *args], stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            env=full_env, start_new_session=True,
+            [str(path), *args],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=full_env,
+            start_new_session=True,
         )
     proc = Process(f"{package}/{exe}", popen, log_path)
     if ready is not None:

@@ -78,12 +78,7 @@ def _coerce_default(hint: Any, value: Any) -> Any:
 
 
 def declare_config(
-    node: Any,
-    cls: Callable[..., T],
-    package: str,
-    file_name: str,
-    *,
-    extra_defaults: dict[str, Any] | None = None,
+    node: Any, cls: Callable[..., T], package: str, file_name: str, *, extra_defaults: dict[str, Any] | None = None
 ) -> T:
     """Declare one ROS parameter per field of dataclass ``cls`` and build the validated config.
 
@@ -148,15 +143,16 @@ def create_publisher(node: Any, msg_type: Any, topic: str, qos: Any, **kwargs: A
     profile) tunable by parameter (``qos_overrides``).  A QosSpec gives each entity a profile
     of its own: rclpy writes an override into the profile object it is given, so a profile
     shared by two entities would carry one's override to the other."""
-    return node.create_publisher(msg_type, topic, _profile(qos),
-                                 qos_overriding_options=qos_overrides(), **kwargs)
+    return node.create_publisher(msg_type, topic, _profile(qos), qos_overriding_options=qos_overrides(), **kwargs)
 
 
-def create_subscription(node: Any, msg_type: Any, topic: str, callback: Callable[[Any], None],
-                        qos: Any, **kwargs: Any) -> Any:
+def create_subscription(
+    node: Any, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: Any, **kwargs: Any
+) -> Any:
     """``node.create_subscription`` with QoS tunable by parameter (see ``create_publisher``)."""
-    return node.create_subscription(msg_type, topic, callback, _profile(qos),
-                                    qos_overriding_options=qos_overrides(), **kwargs)
+    return node.create_subscription(
+        msg_type, topic, callback, _profile(qos), qos_overriding_options=qos_overrides(), **kwargs
+    )
 
 
 def _profile(qos: Any) -> Any:
@@ -176,8 +172,16 @@ class ServiceCall:
     ``poll()`` never blocks (a timer callback's state machine uses it); ``wait()`` blocks the
     calling thread, which must not be the thread spinning the node's executor."""
 
-    def __init__(self, client: Any, request: Any, *, timeout_s: float, what: str = "",
-                 idempotent: bool = True, retry_s: float = RETRY_S) -> None:
+    def __init__(
+        self,
+        client: Any,
+        request: Any,
+        *,
+        timeout_s: float,
+        what: str = "",
+        idempotent: bool = True,
+        retry_s: float = RETRY_S,
+    ) -> None:
         self.what = what or str(client.srv_name)
         self._client, self._request = client, request
         self._timeout_s, self._retry_s, self._idempotent = timeout_s, retry_s, idempotent
@@ -213,8 +217,7 @@ class ServiceCall:
         return result
 
 
-def spin_until(executor: Any, predicate: Callable[[], bool], timeout_s: float, what: str,
-               poll_s: float = 0.02) -> None:
+def spin_until(executor: Any, predicate: Callable[[], bool], timeout_s: float, what: str, poll_s: float = 0.02) -> None:
     """Spin ``executor`` in this thread until ``predicate()`` holds; TimeoutError naming
     ``what`` when ``timeout_s`` passes first (a bench's or a tool's "wait until ready")."""
     deadline = time.monotonic() + timeout_s
@@ -224,8 +227,9 @@ def spin_until(executor: Any, predicate: Callable[[], bool], timeout_s: float, w
         executor.spin_once(timeout_sec=poll_s)
 
 
-def spin_call(executor: Any, client: Any, request: Any, timeout_s: float, what: str = "", *,
-              idempotent: bool = True) -> Any:
+def spin_call(
+    executor: Any, client: Any, request: Any, timeout_s: float, what: str = "", *, idempotent: bool = True
+) -> Any:
     """A ``ServiceCall`` answered while spinning ``executor`` in this thread (no background
     executor), sent once the service is discovered; TimeoutError when it is not, and
     ServiceCallError when no answer came, within ``timeout_s``.  ``idempotent=False`` for a
@@ -244,9 +248,13 @@ def spin_call(executor: Any, client: Any, request: Any, timeout_s: float, what: 
     return answer[0]
 
 
-def run_node(node_factory: Callable[[], N], args: Sequence[str] | None = None, *,
-             job: Callable[[N], int] | None = None,
-             executor: Callable[[], Any] | None = None) -> int:
+def run_node(
+    node_factory: Callable[[], N],
+    args: Sequence[str] | None = None,
+    *,
+    job: Callable[[N], int] | None = None,
+    executor: Callable[[], Any] | None = None,
+) -> int:
     """Init rclpy, build the node, spin it, and always clean up; returns the exit code.
 
     Without ``job`` the node spins until Ctrl-C, SIGTERM or an external shutdown (exit code
@@ -278,16 +286,16 @@ def run_node(node_factory: Callable[[], N], args: Sequence[str] | None = None, *
         if job is None:
             spin.spin()
         else:
-            spinner = threading.Thread(target=_spin_in_background, args=(spin, failed, job_done),
-                                       name="executor", daemon=True)
+            spinner = threading.Thread(
+                target=_spin_in_background, args=(spin, failed, job_done), name="executor", daemon=True
+            )
             spinner.start()
             code = INTERRUPTED
             code = job(node)
             job_done.set()
     except (KeyboardInterrupt, ExternalShutdownException):
         if failed:  # a callback raised: the job was interrupted so that it does not wait forever
-            rclpy.logging.get_logger("hiro").fatal(
-                f"a callback failed: {type(failed[0]).__name__}: {failed[0]}")
+            rclpy.logging.get_logger("hiro").fatal(f"a callback failed: {type(failed[0]).__name__}: {failed[0]}")
             code = 1
     finally:
         job_done.set()  # from here on, the background executor ends quietly
@@ -301,8 +309,7 @@ def run_node(node_factory: Callable[[], N], args: Sequence[str] | None = None, *
     return code
 
 
-def _spin_in_background(executor: Any, failed: list[BaseException], job_done: threading.Event
-                        ) -> None:
+def _spin_in_background(executor: Any, failed: list[BaseException], job_done: threading.Event) -> None:
     """A job's executor: ends quietly when the context shuts down or the job is over; when a
     callback raises while the job runs, the error goes to ``failed`` (printed with its
     traceback) and the main thread is interrupted, so the job does not wait forever.  (After

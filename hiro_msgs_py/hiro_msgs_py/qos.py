@@ -72,14 +72,8 @@ def to_rclpy(spec: QosSpec) -> QoSProfile:
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=spec.depth,
-        reliability=(
-            ReliabilityPolicy.RELIABLE
-            if spec.reliability == "reliable"
-            else ReliabilityPolicy.BEST_EFFORT
-        ),
+        reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT),
         durability=(
-            DurabilityPolicy.TRANSIENT_LOCAL
-            if spec.durability == "transient_local"
-            else DurabilityPolicy.VOLATILE
+            DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local" else DurabilityPolicy.VOLATILE
         ),
     )

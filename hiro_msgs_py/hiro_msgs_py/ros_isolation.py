@@ -70,8 +70,10 @@ def reserve_domain(lock_dir: str | os.PathLike[str] | None = None) -> int:
         domain = lo + (start + k) % count
         if _hold(domain, lock_dir):
             return domain
-    raise DomainError(f"every ROS domain {lo}..{hi} is held by another process on this machine "
-                      f"(lock files {lock_path(lo, lock_dir).parent}/hiro_ros_domain_*.lock)")
+    raise DomainError(
+        f"every ROS domain {lo}..{hi} is held by another process on this machine "
+        f"(lock files {lock_path(lo, lock_dir).parent}/hiro_ros_domain_*.lock)"
+    )
 
 
 def isolate(override_var: str, env: MutableMapping[str, str] | None = None) -> int:

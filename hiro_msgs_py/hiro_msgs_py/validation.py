@@ -12,15 +12,13 @@ def require_positive(name: str, value: object, error: type[Exception] = ValueErr
     The one "finite and > 0" check of the suite: rates, periods, timeouts and sizes of every
     config dataclass go through it, so they all refuse NaN, inf, 0, negatives and non-numbers
     (a bool included) with the same message."""
-    ok = (isinstance(value, (int, float)) and not isinstance(value, bool)
-          and math.isfinite(value) and value > 0)
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
     if not ok:
         raise error(f"{name} must be finite and > 0, got {value!r}")
     return float(value)  # type: ignore[arg-type]
 
 
-def require_positive_fields(obj: object, names: Iterable[str],
-                            error: type[Exception] = ValueError) -> None:
+def require_positive_fields(obj: object, names: Iterable[str], error: type[Exception] = ValueError) -> None:
     """``require_positive`` on each attribute ``names`` of ``obj`` (a config dataclass)."""
     for name in names:
         require_positive(name, getattr(obj, name), error)

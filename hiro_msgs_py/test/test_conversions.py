@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hiro_msgs_py.errors import ImageFormatError, JointNameError, JointValueError
-from hiro_msgs_py.joints import JOINT_NAMES
 from hypothesis import given
 from hypothesis import strategies as st
 from sensor_msgs.msg import Image, JointState
 
 from hiro_msgs_py import conversions, image_codec
+from hiro_msgs_py.errors import ImageFormatError, JointNameError, JointValueError
+from hiro_msgs_py.joints import JOINT_NAMES
 
 
 def test_joint_state_round_trip_with_stamp():
@@ -102,11 +102,11 @@ def test_image_rejects_bad_sizes_strides_and_encodings():
 def test_diagnostic_array_holds_one_status_with_string_values() -> None:
     from builtin_interfaces.msg import Time
     from diagnostic_msgs.msg import DiagnosticStatus
+
     from hiro_msgs_py.conversions import diagnostic_array
 
     for level in (DiagnosticStatus.WARN, 1):
-        msg = diagnostic_array("n: x", level, "why", {"a": 1, "b": "two"}, Time(sec=3, nanosec=4),
-                               hardware_id="hw")
+        msg = diagnostic_array("n: x", level, "why", {"a": 1, "b": "two"}, Time(sec=3, nanosec=4), hardware_id="hw")
         (status,) = msg.status
         assert status.level == DiagnosticStatus.WARN
         assert (status.name, status.message, status.hardware_id) == ("n: x", "why", "hw")

@@ -37,8 +37,7 @@ def fake_package(tmp_path, monkeypatch):
 
 
 def test_defaults_from_yaml_and_overrides(ros_context, fake_package):
-    node = Node("example", context=ros_context,
-                parameter_overrides=[Parameter("port", value="/dev/pts/7")])
+    node = Node("example", context=ros_context, parameter_overrides=[Parameter("port", value="/dev/pts/7")])
     try:
         cfg = node_utils.declare_config(node, ExampleConfig, "hiro_fake", "example.yaml")
         assert cfg == ExampleConfig(rate_hz=200.0, port="/dev/pts/7", gains=[1.0, 2.0], retries=3)
@@ -49,8 +48,7 @@ def test_defaults_from_yaml_and_overrides(ros_context, fake_package):
 
 
 def test_validation_error_shows_the_value(ros_context, fake_package):
-    node = Node("example", context=ros_context,
-                parameter_overrides=[Parameter("rate_hz", value=-1.0)])
+    node = Node("example", context=ros_context, parameter_overrides=[Parameter("rate_hz", value=-1.0)])
     try:
         with pytest.raises(ValueError, match="rate_hz must be > 0, got -1.0"):
             node_utils.declare_config(node, ExampleConfig, "hiro_fake", "example.yaml")
@@ -81,7 +79,8 @@ def test_missing_section_and_unknown_keys(ros_context, fake_package):
 def sim_time_package(fake_package):
     (fake_package / "share/hiro_fake/config/example.yaml").write_text(
         "example:\n  ros__parameters:\n    use_sim_time: true\n    rate_hz: 200\n"
-        "    port: /dev/ttyACM0\n    gains: [1, 2]\n")
+        "    port: /dev/ttyACM0\n    gains: [1, 2]\n"
+    )
     return fake_package
 
 
@@ -190,8 +189,9 @@ def test_run_node_job_returns_its_code_and_a_failed_callback_ends_it(mode, code,
 
     script = tmp_path / "worker.py"
     script.write_text(RUN_NODE_SCRIPT)
-    res = subprocess.run([sys.executable, str(script), mode], capture_output=True, text=True,
-                         timeout=60, stdin=subprocess.DEVNULL)
+    res = subprocess.run(
+        [sys.executable, str(script), mode], capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL
+    )
     assert res.returncode == code, res.stdout + res.stderr
     assert text in res.stdout + res.stderr
     if mode == "raise":

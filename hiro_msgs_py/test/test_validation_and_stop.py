@@ -9,6 +9,7 @@ import sys
 import time
 
 import pytest
+
 from hiro_msgs_py.launch import stop_process
 from hiro_msgs_py.validation import require_positive, require_positive_fields
 
@@ -55,8 +56,9 @@ def _alive(pid: int) -> bool:
 
 
 def test_stop_process_escalates_to_sigkill_and_stops_the_group() -> None:
-    popen = subprocess.Popen([sys.executable, "-c", STUBBORN], stdout=subprocess.PIPE, text=True,
-                             start_new_session=True)
+    popen = subprocess.Popen(
+        [sys.executable, "-c", STUBBORN], stdout=subprocess.PIPE, text=True, start_new_session=True
+    )
     assert popen.stdout is not None
     child = int(popen.stdout.readline())
     start = time.monotonic()
@@ -70,8 +72,9 @@ def test_stop_process_escalates_to_sigkill_and_stops_the_group() -> None:
 
 
 def test_stop_process_returns_the_code_of_a_clean_exit() -> None:
-    popen = subprocess.Popen([sys.executable, "-c", "import time\ntry:\n time.sleep(60)\n"
-                              "except KeyboardInterrupt:\n raise SystemExit(3)"],
-                             start_new_session=True)
+    popen = subprocess.Popen(
+        [sys.executable, "-c", "import time\ntry:\n time.sleep(60)\nexcept KeyboardInterrupt:\n raise SystemExit(3)"],
+        start_new_session=True,
+    )
     time.sleep(0.5)
     assert stop_process(popen) == 3

@@ -8,11 +8,11 @@ import sys
 
 import numpy as np
 import pytest
-from hiro_msgs_py.errors import JointNameError, JointValueError
 from hypothesis import given
 from hypothesis import strategies as st
 
 from hiro_msgs_py import joint_order, joints, qos, tasks, topics
+from hiro_msgs_py.errors import JointNameError, JointValueError
 
 
 def test_fifteen_joints_finger_major():

@@ -12,3 +12,7 @@ import os as _os
 # MuJoCo picks its OpenGL back-end when it is first imported: default to EGL (works headless
 # with Mesa's software renderer); set MUJOCO_GL=osmesa before importing to override.
 _os.environ.setdefault("MUJOCO_GL", "egl")
+
+from hiro_sim.errors import ModelBuildError, ModelLoadError, SimConfigError, SimError, TaskError  # noqa: E402
+
+__all__ = ["ModelBuildError", "ModelLoadError", "SimConfigError", "SimError", "TaskError"]

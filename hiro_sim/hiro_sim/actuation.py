@@ -27,6 +27,7 @@ from typing import Final
 
 import numpy as np
 import numpy.typing as npt
+
 from hiro_driver.kernels import motor_commands
 from hiro_msgs_py.joint_order import require_shape
 from hiro_msgs_py.joints import FINGER_NAMES, NUM_JOINTS
@@ -40,9 +41,7 @@ TENDON_COEF: Final[float] = 0.5
 MOTOR_KINDS: Final[tuple[str, ...]] = ("mcp_left", "mcp_right", "pip")
 """The three motors of one finger, in motor order."""
 
-MOTOR_NAMES: Final[tuple[str, ...]] = tuple(
-    f"{finger}_{kind}_motor" for finger in FINGER_NAMES for kind in MOTOR_KINDS
-)
+MOTOR_NAMES: Final[tuple[str, ...]] = tuple(f"{finger}_{kind}_motor" for finger in FINGER_NAMES for kind in MOTOR_KINDS)
 """The 15 motors (MuJoCo actuator names), finger-major like the joints."""
 
 

@@ -20,8 +20,7 @@ def _load_mj_step() -> ctypes._CFuncPtr:  # type: ignore[name-defined]
     """MuJoCo's C ``mj_step(const mjModel*, mjData*)`` from the library the bindings use."""
     path = os.path.join(os.path.dirname(mujoco.__file__), f"libmujoco.so.{mujoco.__version__}")
     if not os.path.isfile(path):
-        candidates = sorted(f for f in os.listdir(os.path.dirname(mujoco.__file__))
-                            if f.startswith("libmujoco.so"))
+        candidates = sorted(f for f in os.listdir(os.path.dirname(mujoco.__file__)) if f.startswith("libmujoco.so"))
         if not candidates:
             raise ImportError(f"no libmujoco.so beside {mujoco.__file__}")
         path = os.path.join(os.path.dirname(mujoco.__file__), candidates[-1])

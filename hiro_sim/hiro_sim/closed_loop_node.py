@@ -39,20 +39,20 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+from hiro_bc import closed_loop as cl
 from hiro_bc.checkpoint import load_model
 from hiro_bc.errors import BcError
+from hiro_interfaces.msg import JointStep
+from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
+from hiro_msgs_py import launch, node_utils, topics
 from hiro_msgs_py.conversions import joint_step_to_array
 from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
 from hiro_msgs_py.qos import COMMAND_QOS
 from hiro_msgs_py.tasks import BC_TASKS, CAMERA_RATE_HZ
 from hiro_msgs_py.validation import require_positive_fields
-from rclpy.node import Node
-from std_msgs.msg import Float64
-
-from hiro_bc import closed_loop as cl
-from hiro_interfaces.msg import JointStep
-from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
-from hiro_msgs_py import launch, node_utils, topics
 from hiro_sim.rail_profile import make_rail_profile
 
 POSITION = SetMode.Request.MODE_POSITION
@@ -96,15 +96,14 @@ class ClosedLoopConfig:
         if not self.tasks or unknown:
             raise BcError(f"tasks must be a non-empty list of {list(BC_TASKS)}, got {list(self.tasks)}")
         if self.episodes_per_task < 1 or self.seed < 0:
-            raise BcError(f"episodes_per_task must be >= 1 and seed >= 0, got "
-                          f"{self.episodes_per_task}, {self.seed}")
+            raise BcError(f"episodes_per_task must be >= 1 and seed >= 0, got {self.episodes_per_task}, {self.seed}")
         if not self.output_dir:
             raise BcError("output_dir must not be empty")
         if not 0.0 < self.threshold < 1.0 or self.num_threads < 1:
-            raise BcError(f"threshold must be in (0, 1) and num_threads >= 1, got "
-                          f"{self.threshold}, {self.num_threads}")
-        require_positive_fields(self, ("command_rate_hz", "service_timeout_s",
-                                       "policy_start_timeout_s", "episode_timeout_s"), BcError)
+            raise BcError(f"threshold must be in (0, 1) and num_threads >= 1, got {self.threshold}, {self.num_threads}")
+        require_positive_fields(
+            self, ("command_rate_hz", "service_timeout_s", "policy_start_timeout_s", "episode_timeout_s"), BcError
+        )
         if not self.settle_s >= 0:
             raise BcError(f"settle_s must be >= 0, got {self.settle_s}")
 
@@ -180,13 +179,15 @@ class SimRunner:
         clock = "no /clock" if self.node.now_s() <= 0 else "/clock ok"
         raise cl.EvaluationAborted(
             f"no simulator: services {missing or 'ok'}, {clock} after {self.cfg.service_timeout_s:g} s "
-            "(start `ros2 run hiro_sim sim --ros-args -p time_mode:=realtime` on this ROS_DOMAIN_ID)")
+            "(start `ros2 run hiro_sim sim --ros-args -p time_mode:=realtime` on this ROS_DOMAIN_ID)"
+        )
 
     def call(self, name: str, request: Any) -> Any:
         """Call a sim service (re-sent while unanswered); EvaluationAborted on a timeout."""
         try:
-            return ServiceCall(self.node.clients_[name], request, what=name,
-                               timeout_s=self.cfg.service_timeout_s).wait()
+            return ServiceCall(
+                self.node.clients_[name], request, what=name, timeout_s=self.cfg.service_timeout_s
+            ).wait()
         except ServiceCallError as err:
             raise cl.EvaluationAborted(f"{err} (did the simulator stop?)") from None
 
@@ -205,17 +206,32 @@ class SimRunner:
             return
         if self.policy is not None and self.policy_checkpoint == checkpoint:
             if not self.policy.running():
-                raise cl.EvaluationAborted(f"the policy process exited (code "
-                                           f"{self.policy.popen.returncode}):\n{self.policy.tail(2000)}")
+                raise cl.EvaluationAborted(
+                    f"the policy process exited (code {self.policy.popen.returncode}):\n{self.policy.tail(2000)}"
+                )
             return
         self.stop_policy()
         log = self.out_dir / "policy.log"
         print(f"[closed_loop] starting hiro_bc policy for {checkpoint} (log {log})", flush=True)
         try:
-            self.policy = launch.start("hiro_bc", "policy", [
-                "--ros-args", "-p", f"checkpoint:={checkpoint}", "-p", f"threshold:={self.cfg.threshold}",
-                "-p", f"num_threads:={self.cfg.num_threads}", "-p", "use_sim_time:=true"],
-                log_path=log, ready=r"policy ready", timeout=self.cfg.policy_start_timeout_s)
+            self.policy = launch.start(
+                "hiro_bc",
+                "policy",
+                [
+                    "--ros-args",
+                    "-p",
+                    f"checkpoint:={checkpoint}",
+                    "-p",
+                    f"threshold:={self.cfg.threshold}",
+                    "-p",
+                    f"num_threads:={self.cfg.num_threads}",
+                    "-p",
+                    "use_sim_time:=true",
+                ],
+                log_path=log,
+                ready=r"policy ready",
+                timeout=self.cfg.policy_start_timeout_s,
+            )
         except launch.LaunchError as err:
             raise cl.EvaluationAborted(f"the policy did not start: {err}") from None
         self.policy_checkpoint = checkpoint
@@ -223,8 +239,10 @@ class SimRunner:
         deadline = time.monotonic() + self.cfg.service_timeout_s
         while self.node.count_publishers(topics.JOINT_STEP) < 1:
             if time.monotonic() > deadline:
-                raise cl.EvaluationAborted(f"the policy's {topics.JOINT_STEP} publisher was not "
-                                           f"discovered within {self.cfg.service_timeout_s:g} s")
+                raise cl.EvaluationAborted(
+                    f"the policy's {topics.JOINT_STEP} publisher was not "
+                    f"discovered within {self.cfg.service_timeout_s:g} s"
+                )
             time.sleep(0.05)
         time.sleep(0.5)
 
@@ -264,10 +282,10 @@ class SimRunner:
             if time.monotonic() > deadline:
                 raise cl.EvaluationAborted(
                     f"{tag}: episode not done after {cfg.episode_timeout_s:g} s wall "
-                    f"(simulated {t:.1f} of {spec.duration_s:.1f} s): is the sim running?")
+                    f"(simulated {t:.1f} of {spec.duration_s:.1f} s): is the sim running?"
+                )
             if self.policy is not None and not self.policy.running():
-                raise cl.EvaluationAborted(f"the policy process exited during {tag}:\n"
-                                           f"{self.policy.tail(2000)}")
+                raise cl.EvaluationAborted(f"the policy process exited during {tag}:\n{self.policy.tail(2000)}")
             if t0 + t >= next_cmd:
                 next_cmd += period
                 self.node.rail_pub.publish(Float64(data=float(spec.rail.target(t))))
@@ -279,11 +297,14 @@ class SimRunner:
         note = f"{status.detail}; {steps} joint steps in {messages} joint_step messages"
         first = self.node.first_step_since()
         if first is not None and hasattr(spec.rail, "phase_start"):
-            note += (f", first at t = {first - t0:.1f} s (rail reaches the grasp height at "
-                     f"{spec.rail.phase_start('dwell'):.1f} s)")
+            note += (
+                f", first at t = {first - t0:.1f} s (rail reaches the grasp height at "
+                f"{spec.rail.phase_start('dwell'):.1f} s)"
+            )
         print(f"{tag}: {'success' if success else 'failure'} ({note})", flush=True)
-        return cl.EpisodeResult(spec, success, duration_s=time.monotonic() - wall_start,
-                                steps_published=steps, note=note)
+        return cl.EpisodeResult(
+            spec, success, duration_s=time.monotonic() - wall_start, steps_published=steps, note=note
+        )
 
 
 def write_episodes(results: Sequence[cl.EpisodeResult], labels: dict[str, str], path: Path) -> Path:
@@ -293,8 +314,18 @@ def write_episodes(results: Sequence[cl.EpisodeResult], labels: dict[str, str], 
         w = csv.writer(f)
         w.writerow(["label", "task", "episode", "seed", "success", "wall_s", "joint_steps", "note"])
         for r in results:
-            w.writerow([by_policy.get(r.spec.policy, r.spec.policy), r.spec.task, r.spec.episode,
-                        r.spec.seed, int(r.success), round(r.duration_s, 2), r.steps_published, r.note])
+            w.writerow(
+                [
+                    by_policy.get(r.spec.policy, r.spec.policy),
+                    r.spec.task,
+                    r.spec.episode,
+                    r.spec.seed,
+                    int(r.success),
+                    round(r.duration_s, 2),
+                    r.steps_published,
+                    r.note,
+                ]
+            )
     return path
 
 
@@ -307,12 +338,20 @@ def run(node: ClosedLoopNode) -> int:
     labels = {POLICY_LABEL: checkpoint}
     if cfg.baseline:
         labels[BASELINE_LABEL] = cl.NEVER_STEP
-    specs = cl.episode_specs(labels, make_rail_profile, tasks=cfg.tasks,
-                             episodes_per_task=cfg.episodes_per_task, seed=cfg.seed,
-                             camera_rate_hz=CAMERA_RATE_HZ)
+    specs = cl.episode_specs(
+        labels,
+        make_rail_profile,
+        tasks=cfg.tasks,
+        episodes_per_task=cfg.episodes_per_task,
+        seed=cfg.seed,
+        camera_rate_hz=CAMERA_RATE_HZ,
+    )
     runner = SimRunner(node, out_dir)
-    print(f"[closed_loop] {len(specs)} episodes: {cfg.tasks} x {cfg.episodes_per_task} x "
-          f"{list(labels)}; output {out_dir}", flush=True)
+    print(
+        f"[closed_loop] {len(specs)} episodes: {cfg.tasks} x {cfg.episodes_per_task} x "
+        f"{list(labels)}; output {out_dir}",
+        flush=True,
+    )
     try:
         runner.wait_for_sim()
         results = cl.evaluate(specs, runner)

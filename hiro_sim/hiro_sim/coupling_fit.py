@@ -11,9 +11,9 @@ from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
+
 from hiro_kinematics.coupling import coupling_angle
 from hiro_kinematics.hand_model import CouplingGeometry
-
 from hiro_sim.errors import ModelBuildError
 
 COUPLING_DEGREE: Final[int] = 4
@@ -30,8 +30,9 @@ class CouplingFit:
     pip_range: tuple[float, float]
 
 
-def coupling_fit(coupling: CouplingGeometry, pip_lower: float, pip_upper: float,
-                 degree: int = COUPLING_DEGREE) -> CouplingFit:
+def coupling_fit(
+    coupling: CouplingGeometry, pip_lower: float, pip_upper: float, degree: int = COUPLING_DEGREE
+) -> CouplingFit:
     """Least-squares fit of lambda over ``[pip_lower, pip_upper]`` (radians)."""
     if not 1 <= degree <= 4:
         raise ModelBuildError(f"MuJoCo polycoef allows degree 1..4, got {degree}")
@@ -41,6 +42,6 @@ def coupling_fit(coupling: CouplingGeometry, pip_lower: float, pip_upper: float,
     powers = np.stack([grid**k for k in range(1, degree + 1)], axis=1)
     coefs = np.linalg.lstsq(powers, lam, rcond=None)[0]
     full = np.zeros(5)
-    full[1: degree + 1] = coefs
+    full[1 : degree + 1] = coefs
     err = np.abs(np.polynomial.polynomial.polyval(grid, full) - lam)
     return CouplingFit(full, float(err.max()), (pip_lower, pip_upper))

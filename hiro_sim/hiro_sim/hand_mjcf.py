@@ -35,11 +35,11 @@ from dataclasses import dataclass, field
 from typing import Final
 
 import numpy as np
+
 from hiro_driver.plant import PlantParams
 from hiro_kinematics.hand_model import FingerModel, HandModel, load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, JOINT_NAMES
 from hiro_msgs_py.topics import CAMERA_FRAME, PALM_FRAME
-
 from hiro_sim.actuation import MOTOR_NAMES, RATED_TORQUE_NM, TENDON_COEF
 from hiro_sim.coupling_fit import coupling_fit
 from hiro_sim.errors import ModelBuildError
@@ -89,8 +89,7 @@ class SimPhysics:
     coupling_solref: tuple[float, float] = (0.005, 1.0)
 
     def __post_init__(self) -> None:
-        for name in ("timestep", "glove_kv", "rail_kp", "rail_kv", "carriage_mass",
-                     "finger_friction", "dip_armature"):
+        for name in ("timestep", "glove_kv", "rail_kp", "rail_kv", "carriage_mass", "finger_friction", "dip_armature"):
             if not getattr(self, name) > 0:
                 raise ModelBuildError(f"{name} must be > 0, got {getattr(self, name)}")
 
@@ -116,14 +115,41 @@ class SimPhysics:
 
 def _assets(root: ET.Element) -> None:
     asset = sub(root, "asset")
-    sub(asset, "texture", name="grid", type="2d", builtin="checker", rgb1=(0.2, 0.3, 0.4),
-         rgb2=(0.1, 0.2, 0.3), width="256", height="256")
+    sub(
+        asset,
+        "texture",
+        name="grid",
+        type="2d",
+        builtin="checker",
+        rgb1=(0.2, 0.3, 0.4),
+        rgb2=(0.1, 0.2, 0.3),
+        width="256",
+        height="256",
+    )
     sub(asset, "material", name="floor", texture="grid", texrepeat=(8, 8), reflectance=0)
-    sub(asset, "texture", name="egg_crate", type="2d", builtin="checker",
-         rgb1=(0.95, 0.87, 0.58), rgb2=(0.80, 0.70, 0.42), width="64", height="64")
+    sub(
+        asset,
+        "texture",
+        name="egg_crate",
+        type="2d",
+        builtin="checker",
+        rgb1=(0.95, 0.87, 0.58),
+        rgb2=(0.80, 0.70, 0.42),
+        width="64",
+        height="64",
+    )
     sub(asset, "material", name="foam", texture="egg_crate", texrepeat=(6, 6), reflectance=0)
-    sub(asset, "texture", name="wire", type="2d", builtin="checker", rgb1=(0.75, 0.75, 0.8),
-         rgb2=(0.15, 0.15, 0.18), width="32", height="32")
+    sub(
+        asset,
+        "texture",
+        name="wire",
+        type="2d",
+        builtin="checker",
+        rgb1=(0.75, 0.75, 0.8),
+        rgb2=(0.15, 0.15, 0.18),
+        width="32",
+        height="32",
+    )
     sub(asset, "material", name="wire", texture="wire", texrepeat=(10, 10), reflectance=0)
     sub(asset, "material", name="printed", rgba=(0.92, 0.92, 0.9, 1), reflectance=0)
     sub(asset, "material", name="palm", rgba=(0.25, 0.27, 0.3, 1), reflectance=0)
@@ -138,22 +164,25 @@ RENDER_SLICES, RENDER_STACKS = 12, 6
 def header(name: str, physics: SimPhysics) -> ET.Element:
     root = ET.Element("mujoco", model=name)
     sub(root, "compiler", angle="radian", autolimits="true")
-    sub(root, "option", timestep=physics.timestep, integrator="implicitfast",
-         cone="elliptic", actuatorgroupdisable=str(GLOVE_GROUP))
+    sub(
+        root,
+        "option",
+        timestep=physics.timestep,
+        integrator="implicitfast",
+        cone="elliptic",
+        actuatorgroupdisable=str(GLOVE_GROUP),
+    )
     visual = sub(root, "visual")
     # No shadows, no multisampling, and capsules/cylinders/spheres tessellated 12 x 6 instead of
     # MuJoCo's 28 x 16: at 160 x 320 pixels the facets are not visible, and the software
     # renderer (llvmpipe, no GPU here) spends most of a frame on vertices (5.5 -> 2.6 ms).
-    sub(visual, "quality", shadowsize="0", offsamples="0", numslices=str(RENDER_SLICES),
-         numstacks=str(RENDER_STACKS))
+    sub(visual, "quality", shadowsize="0", offsamples="0", numslices=str(RENDER_SLICES), numstacks=str(RENDER_STACKS))
     sub(visual, "global", offwidth="640", offheight="480")
-    sub(visual, "headlight", ambient=(0.4, 0.4, 0.4), diffuse=(0.6, 0.6, 0.6),
-         specular=(0, 0, 0))
+    sub(visual, "headlight", ambient=(0.4, 0.4, 0.4), diffuse=(0.6, 0.6, 0.6), specular=(0, 0, 0))
     sub(visual, "map", znear="0.01")
     default = sub(root, "default")
     hand = sub(default, "default", class_="hand")
-    sub(hand, "geom", friction=(physics.finger_friction, 0.01, 0.001), condim="4",
-         material="printed", **HAND_COLLISION)
+    sub(hand, "geom", friction=(physics.finger_friction, 0.01, 0.001), condim="4", material="printed", **HAND_COLLISION)
     sub(hand, "joint", frictionloss=physics.joint_frictionloss)
     world = sub(default, "default", class_="world")
     sub(world, "geom", condim="4", **WORLD_COLLISION)
@@ -168,16 +197,16 @@ def _finger(parent: ET.Element, finger: FingerModel, physics: SimPhysics) -> Non
     body = sub(parent, "body", name=finger.links[0].name, pos=mount.xyz, quat=mat_to_quat(rot), childclass="hand")
     limits = finger.limits
     n = len(finger.dh)
-    for i, (row, joint_name, link) in enumerate(zip(finger.dh, finger.joint_names, finger.links,
-                                                     strict=True)):
+    for i, (row, joint_name, link) in enumerate(zip(finger.dh, finger.joint_names, finger.links, strict=True)):
         if i > 0:
             rot_i = rx(finger.dh[i - 1].alpha) @ rz(row.theta_offset)
             prev = finger.dh[i - 1]
-            body = sub(body, "body", name=link.name, pos=(prev.a, 0.0, prev.d),
-                        quat=mat_to_quat(rot_i))
+            body = sub(body, "body", name=link.name, pos=(prev.a, 0.0, prev.d), quat=mat_to_quat(rot_i))
         is_dip = joint_name.endswith("_dip")
         attrs: dict[str, AttrValue] = {
-            "name": joint_name, "type": "hinge", "axis": (0, 0, 1),
+            "name": joint_name,
+            "type": "hinge",
+            "axis": (0, 0, 1),
             "range": (limits[i].lower, limits[i].upper),
         }
         if is_dip:
@@ -188,24 +217,36 @@ def _finger(parent: ET.Element, finger: FingerModel, physics: SimPhysics) -> Non
                 attrs.update(damping=physics.motor_damping, armature=physics.motor_armature)
         sub(body, "joint", **attrs)
         end = (row.a, 0.0, row.d)
-        sub(body, "geom", name=f"{link.name}_geom", type="capsule", size=(link.radius,),
-             fromto=(0, 0, 0, *end), mass=link.mass)
+        sub(
+            body,
+            "geom",
+            name=f"{link.name}_geom",
+            type="capsule",
+            size=(link.radius,),
+            fromto=(0, 0, 0, *end),
+            mass=link.mass,
+        )
         if i == n - 1:
-            sub(body, "site", name=FINGERTIP_SITE.format(finger=finger.name), pos=end,
-                 size=(0.002,), rgba=(1, 0.2, 0.2, 1), group="4")
+            sub(
+                body,
+                "site",
+                name=FINGERTIP_SITE.format(finger=finger.name),
+                pos=end,
+                size=(0.002,),
+                rgba=(1, 0.2, 0.2, 1),
+                group="4",
+            )
 
 
 def palm(parent: ET.Element, hand: HandModel, physics: SimPhysics) -> ET.Element:
     """The palm body (origin and axes = its parent frame's) with the camera and the fingers."""
     palm = sub(parent, "body", name=PALM_FRAME, childclass="hand")
     size = np.asarray(hand.palm.size) / 2.0
-    sub(palm, "geom", name="palm_geom", type="box", size=size, mass=hand.palm.mass,
-         material="palm")
+    sub(palm, "geom", name="palm_geom", type="box", size=size, mass=hand.palm.mass, material="palm")
     fwd = np.array([math.cos(CAMERA_PITCH_DOWN_RAD), 0.0, -math.sin(CAMERA_PITCH_DOWN_RAD)])
     up = np.array([0.0, 1.0, 0.0])
     right = np.cross(fwd, up)
-    sub(palm, "camera", name=CAMERA_NAME, pos=CAMERA_POS_PALM, xyaxes=(*right, *up),
-         fovy=CAMERA_FOVY_DEG)
+    sub(palm, "camera", name=CAMERA_NAME, pos=CAMERA_POS_PALM, xyaxes=(*right, *up), fovy=CAMERA_FOVY_DEG)
     sub(palm, "site", name=CAMERA_FRAME, pos=CAMERA_POS_PALM, size=(0.004,), group="4")
     for finger in hand.fingers:
         _finger(palm, finger, physics)
@@ -217,8 +258,13 @@ def hand_actuation(root: ET.Element, hand: HandModel, physics: SimPhysics) -> li
     tendon = sub(root, "tendon")
     for f in FINGER_NAMES:
         for side, sign in (("left", 1.0), ("right", -1.0)):
-            t = sub(tendon, "fixed", name=f"{f}_mcp_{side}",
-                     damping=2.0 * physics.motor_damping, armature=2.0 * physics.motor_armature)
+            t = sub(
+                tendon,
+                "fixed",
+                name=f"{f}_mcp_{side}",
+                damping=2.0 * physics.motor_damping,
+                armature=2.0 * physics.motor_armature,
+            )
             sub(t, "joint", joint=f"{f}_mcp_pitch", coef=TENDON_COEF)
             sub(t, "joint", joint=f"{f}_mcp_roll", coef=sign * TENDON_COEF)
     equality = sub(root, "equality")
@@ -227,25 +273,39 @@ def hand_actuation(root: ET.Element, hand: HandModel, physics: SimPhysics) -> li
             continue
         pip = finger.limits[2]
         fit = coupling_fit(finger.coupling, pip.lower, pip.upper)
-        sub(equality, "joint", name=f"{finger.name}_coupling", joint1=f"{finger.name}_dip",
-             joint2=f"{finger.name}_pip", polycoef=fit.coefs, solref=physics.coupling_solref)
+        sub(
+            equality,
+            "joint",
+            name=f"{finger.name}_coupling",
+            joint1=f"{finger.name}_dip",
+            joint2=f"{finger.name}_pip",
+            polycoef=fit.coefs,
+            solref=physics.coupling_solref,
+        )
     actuator = sub(root, "actuator")
     names = []
     for motor in MOTOR_NAMES:
         finger_name, kind = motor.split("_", 1)
         kind = kind.removesuffix("_motor")
-        target = ({"tendon": f"{finger_name}_{kind}"} if kind.startswith("mcp")
-                  else {"joint": f"{finger_name}_pip"})
-        sub(actuator, "motor", name=motor, gear=(RATED_TORQUE_NM,), ctrlrange=(-1, 1),
-             group=str(MOTOR_GROUP), **target)
+        target = {"tendon": f"{finger_name}_{kind}"} if kind.startswith("mcp") else {"joint": f"{finger_name}_pip"}
+        sub(actuator, "motor", name=motor, gear=(RATED_TORQUE_NM,), ctrlrange=(-1, 1), group=str(MOTOR_GROUP), **target)
         names.append(motor)
     lower, upper = hand.lower_limits, hand.upper_limits
     for j, joint in enumerate(JOINT_NAMES):
         # The wearer's finger is force-limited to the motors' rated torque, so whatever the
         # glove demonstrates the motors can reproduce (0.784 N*m per joint).
-        sub(actuator, "position", name=f"{joint}_glove", joint=joint, kp=physics.glove_kp,
-             kv=physics.glove_kv, ctrlrange=(lower[j], upper[j]), forcelimited="true",
-             forcerange=(-RATED_TORQUE_NM, RATED_TORQUE_NM), group=str(GLOVE_GROUP))
+        sub(
+            actuator,
+            "position",
+            name=f"{joint}_glove",
+            joint=joint,
+            kp=physics.glove_kp,
+            kv=physics.glove_kv,
+            ctrlrange=(lower[j], upper[j]),
+            forcelimited="true",
+            forcerange=(-RATED_TORQUE_NM, RATED_TORQUE_NM),
+            group=str(GLOVE_GROUP),
+        )
         names.append(f"{joint}_glove")
     return names
 
@@ -257,8 +317,7 @@ coupling equalities and actuators.  ``hiro_hand.xml`` and every scene ``<include
 scenes put the bodies on the rail carriage), so the hand is written once."""
 
 
-def hand_fragments(hand: HandModel | None = None,
-                   physics: SimPhysics | None = None) -> dict[str, str]:
+def hand_fragments(hand: HandModel | None = None, physics: SimPhysics | None = None) -> dict[str, str]:
     """File name -> text of the hand's two fragments (``HAND_BODY_FILE``,
     ``HAND_ACTUATION_FILE``), each an MJCF ``<mujoco>`` whose children the include inserts."""
     hand = hand or load_hand_model()
@@ -269,8 +328,9 @@ def hand_fragments(hand: HandModel | None = None,
     return {HAND_BODY_FILE: to_text(bodies), HAND_ACTUATION_FILE: to_text(actuation)}
 
 
-def add_hand(world_parent: ET.Element, root: ET.Element, hand: HandModel, physics: SimPhysics,
-             *, include: bool) -> None:
+def add_hand(
+    world_parent: ET.Element, root: ET.Element, hand: HandModel, physics: SimPhysics, *, include: bool
+) -> None:
     """The hand's bodies under ``world_parent`` and its actuation under ``root``: as
     ``<include>`` of the fragments (``include=True``, a model file beside them) or inline
     (a self-contained model, e.g. compiled from a string)."""
@@ -282,8 +342,7 @@ def add_hand(world_parent: ET.Element, root: ET.Element, hand: HandModel, physic
         hand_actuation(root, hand, physics)
 
 
-def build_hand_xml(hand: HandModel | None = None, physics: SimPhysics | None = None, *,
-                   include: bool = False) -> str:
+def build_hand_xml(hand: HandModel | None = None, physics: SimPhysics | None = None, *, include: bool = False) -> str:
     """``hiro_hand.xml``: the hand with its palm fixed in the world at the origin, ``home``
     keyframe (open hand).  ``include``: include the fragments (the committed file) instead of
     writing the hand inline (a self-contained text, as the measurement rigs use)."""

@@ -36,21 +36,41 @@ from __future__ import annotations
 from itertools import accumulate
 from typing import Any, NamedTuple
 
-import hiro_driver.controller
-import hiro_driver.kernels
 import numpy as np
-from hiro_driver.controller import ControlBuffers
-from hiro_driver.jit import njit, njit_nogil
-from hiro_driver.kernels import TICK_MEASURED, clip_scalar, hand_tick
-from hiro_msgs_py.joints import NUM_JOINTS
 from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
 
-__all__ = ["OBS_COLUMNS", "OBS_HINGE", "OBS_POS", "OBS_QUAT", "OBS_TIME",
-           "SNAP_COLUMNS", "SNAP_EFFORT", "SNAP_MASK", "SNAP_MEASURED", "SNAP_POSE", "SNAP_RAIL",
-           "SNAP_TIME", "SNAP_VELOCITY", "BatchLogs", "BatchPlan", "ControlBuffers",
-           "SensorBuffers", "SimBuffers", "call_step", "log_snapshot", "sim_ticks"]
+import hiro_driver.controller
+import hiro_driver.kernels
+from hiro_driver.controller import ControlBuffers
+from hiro_driver.jit import njit, njit_nogil
+from hiro_driver.kernels import TICK_MEASURED, clip_scalar, hand_tick
+from hiro_msgs_py.joints import NUM_JOINTS
+
+__all__ = [
+    "OBS_COLUMNS",
+    "OBS_HINGE",
+    "OBS_POS",
+    "OBS_QUAT",
+    "OBS_TIME",
+    "SNAP_COLUMNS",
+    "SNAP_EFFORT",
+    "SNAP_MASK",
+    "SNAP_MEASURED",
+    "SNAP_POSE",
+    "SNAP_RAIL",
+    "SNAP_TIME",
+    "SNAP_VELOCITY",
+    "BatchLogs",
+    "BatchPlan",
+    "ControlBuffers",
+    "SensorBuffers",
+    "SimBuffers",
+    "call_step",
+    "log_snapshot",
+    "sim_ticks",
+]
 
 
 def _offsets(*widths: int) -> tuple[int, ...]:
@@ -68,9 +88,9 @@ quaternion, the hinge angle (rad; 0 without a hinge)."""
 RAIL_WIDTH = 2
 """The rail carriage's position (m) and velocity (m/s)."""
 
-(SNAP_TIME, SNAP_MASK, SNAP_MEASURED, SNAP_VELOCITY, SNAP_EFFORT, SNAP_RAIL, SNAP_POSE,
- SNAP_COLUMNS) = _offsets(1, 1, NUM_JOINTS, NUM_JOINTS, NUM_JOINTS, RAIL_WIDTH,
-                          POSITION_WIDTH + QUAT_WIDTH)
+(SNAP_TIME, SNAP_MASK, SNAP_MEASURED, SNAP_VELOCITY, SNAP_EFFORT, SNAP_RAIL, SNAP_POSE, SNAP_COLUMNS) = _offsets(
+    1, 1, NUM_JOINTS, NUM_JOINTS, NUM_JOINTS, RAIL_WIDTH, POSITION_WIDTH + QUAT_WIDTH
+)
 """Columns of the snapshot log (``log_snapshot``): time (s); the bit mask of the streams due
 (bit ``s`` = column ``s`` of the schedule); the calibrated readings (rad, the tick's
 ``TICK_MEASURED``), joint velocities (rad/s) and actuator efforts (N*m, ``qfrc_actuator``) in
@@ -176,8 +196,7 @@ class BatchPlan(NamedTuple):
 
 
 @njit
-def log_snapshot(t: float, sim: SimBuffers, logs: BatchLogs, n_snap: int,
-                 measured: np.ndarray) -> int:
+def log_snapshot(t: float, sim: SimBuffers, logs: BatchLogs, n_snap: int, measured: np.ndarray) -> int:
     """After a control tick ending at simulated time ``t``: every stream ``s`` whose due time
     ``logs.schedule[0, s]`` has come (``t + 1e-9 >= due``) is due, and its due time moves on by
     its period ``schedule[1, s]``; if any is due, write row ``logs.snap[n_snap]`` (``SNAP_*``
@@ -235,9 +254,15 @@ def call_step(typingctx, fn, a, b):  # type: ignore[no-untyped-def]
 
 
 @njit_nogil(calls=(hiro_driver.kernels, hiro_driver.controller))
-def sim_ticks(step_fn: int, sim_fields: Fields, control_fields: Fields, sensor_fields: Fields,
-              plan_fields: Fields, noise: np.ndarray,
-              logs_fields: Fields) -> tuple[int, int, int, float, float]:
+def sim_ticks(
+    step_fn: int,
+    sim_fields: Fields,
+    control_fields: Fields,
+    sensor_fields: Fields,
+    plan_fields: Fields,
+    noise: np.ndarray,
+    logs_fields: Fields,
+) -> tuple[int, int, int, float, float]:
     """The fields of a ``SimBuffers``, ``ControlBuffers``, ``SensorBuffers``, ``BatchPlan`` and
     ``BatchLogs`` as plain tuples (``tuple(buffers)``: numba's dispatcher types a plain tuple
     in C, a NamedTuple field by field in Python, several microseconds per call) and the noise
@@ -279,11 +304,28 @@ def sim_ticks(step_fn: int, sim_fields: Fields, control_fields: Fields, sensor_f
                 break
             a, dt = plan.action, t - t_start
         t_start = t
-        hand_tick(sim.qpos, sim.joint_qpos, sensor.mount, noise,
-                  plan.noise_start + plan.noise_stride * j, sensor.noise_counts, sensor.adc_max,
-                  sensor.calibration, a, control.targets, control.pwm, dt, control.pid_max_duty,
-                  control.gains, control.pid_state, control.max_duty, sim.motor_block, tick,
-                  control.last_measured, sim.motor_ctrl)
+        hand_tick(
+            sim.qpos,
+            sim.joint_qpos,
+            sensor.mount,
+            noise,
+            plan.noise_start + plan.noise_stride * j,
+            sensor.noise_counts,
+            sensor.adc_max,
+            sensor.calibration,
+            a,
+            control.targets,
+            control.pwm,
+            dt,
+            control.pid_max_duty,
+            control.gains,
+            control.pid_state,
+            control.max_duty,
+            sim.motor_block,
+            tick,
+            control.last_measured,
+            sim.motor_ctrl,
+        )
         target = ctrl[sim.rail_actuator]
         if target != sim.rail_goal:
             target += clip_scalar(sim.rail_goal - target, -plan.rail_max_move, plan.rail_max_move)

@@ -14,7 +14,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from hiro_kinematics.hand_model import HandModel, load_hand_model
-
 from hiro_sim.hand_mjcf import SimPhysics, build_hand_xml, hand_fragments
 from hiro_sim.scene_mjcf import build_scene_xml
 from hiro_sim.tasks import TASKS
@@ -23,15 +22,13 @@ from hiro_sim.tasks import TASKS
 def model_files(hand: HandModel | None = None, physics: SimPhysics | None = None) -> dict[str, str]:
     """File name -> text of every generated model file."""
     hand = hand or load_hand_model()
-    files = {"hiro_hand.xml": build_hand_xml(hand, physics, include=True),
-             **hand_fragments(hand, physics)}
+    files = {"hiro_hand.xml": build_hand_xml(hand, physics, include=True), **hand_fragments(hand, physics)}
     for name in TASKS:
         files[f"scene_{name}.xml"] = build_scene_xml(name, hand, physics)
     return files
 
 
-def write_model_folder(out_dir: Path, hand: HandModel | None = None,
-                       physics: SimPhysics | None = None) -> list[Path]:
+def write_model_folder(out_dir: Path, hand: HandModel | None = None, physics: SimPhysics | None = None) -> list[Path]:
     """Write the generated files into ``out_dir`` (created if needed); returns their paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -42,8 +39,7 @@ def write_model_folder(out_dir: Path, hand: HandModel | None = None,
     return paths
 
 
-def stale_files(model_dir: Path, hand: HandModel | None = None,
-                physics: SimPhysics | None = None) -> list[str]:
+def stale_files(model_dir: Path, hand: HandModel | None = None, physics: SimPhysics | None = None) -> list[str]:
     """Names of generated files that are missing in ``model_dir`` or differ from a fresh build."""
     stale = []
     for name, text in model_files(hand, physics).items():
@@ -60,10 +56,12 @@ def source_model_dir() -> Path:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=source_model_dir(),
-                        help="model folder (default: the package's models/hiro_hand)")
-    parser.add_argument("--check", action="store_true",
-                        help="only report files that differ from a fresh generation (exit 1)")
+    parser.add_argument(
+        "--out", type=Path, default=source_model_dir(), help="model folder (default: the package's models/hiro_hand)"
+    )
+    parser.add_argument(
+        "--check", action="store_true", help="only report files that differ from a fresh generation (exit 1)"
+    )
     args = parser.parse_args(argv)
     if args.check:
         stale = stale_files(args.out)

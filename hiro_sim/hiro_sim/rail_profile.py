@@ -51,8 +51,7 @@ class RailVariation:
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.timing < 1.0 and 0.0 <= self.speed < 1.0 and self.depth_m >= 0.0):
-            raise TaskError(f"variation must have 0 <= timing, speed < 1 and depth_m >= 0, "
-                            f"got {self}")
+            raise TaskError(f"variation must have 0 <= timing, speed < 1 and depth_m >= 0, got {self}")
 
 
 @dataclass(frozen=True)
@@ -113,9 +112,9 @@ class RailProfile:
         return t, np.asarray(self.target(t), dtype=np.float64)
 
 
-def make_rail_profile(task: str, seed: int | None = None, *,
-                      timing: RailTiming | None = None,
-                      variation: RailVariation | None = None) -> RailProfile:
+def make_rail_profile(
+    task: str, seed: int | None = None, *, timing: RailTiming | None = None, variation: RailVariation | None = None
+) -> RailProfile:
     """The rail profile of ``task`` for ``seed`` (None: nominal, no variation).
 
     Start height = object height + the task's start height; grasp height = the task's
@@ -150,8 +149,7 @@ def make_rail_profile(task: str, seed: int | None = None, *,
     )
     times = np.concatenate([[0.0], np.cumsum(durations)])
     heights = (start, start, grasp, grasp, top, top)
-    return RailProfile(spec.name, seed, tuple(float(t) for t in times),
-                       tuple(float(h) for h in heights))
+    return RailProfile(spec.name, seed, tuple(float(t) for t in times), tuple(float(h) for h in heights))
 
 
 def _task_key(name: str) -> int:
@@ -171,5 +169,12 @@ def latest_dwell_start(task: str | TaskSpec, variation: RailVariation | None = N
     return base.settle_s * (1.0 + var.timing) + (start - grasp) / v_down
 
 
-__all__ = ["PHASES", "POLICY_FULL_CURL_S", "RailProfile", "RailTiming", "RailVariation",
-           "latest_dwell_start", "make_rail_profile"]
+__all__ = [
+    "PHASES",
+    "POLICY_FULL_CURL_S",
+    "RailProfile",
+    "RailTiming",
+    "RailVariation",
+    "latest_dwell_start",
+    "make_rail_profile",
+]

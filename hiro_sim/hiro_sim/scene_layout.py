@@ -13,9 +13,9 @@ from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
+
 from hiro_kinematics.coupling import coupling_angle
 from hiro_kinematics.hand_model import HandModel
-
 from hiro_sim.errors import ModelBuildError
 from hiro_sim.rig_setup import RAIL_TRAVEL_M, TABLE_TOP_Z
 from hiro_sim.tasks import TaskSpec
@@ -41,7 +41,7 @@ def hand_points(hand: HandModel, q15: Sequence[float] | np.ndarray) -> np.ndarra
     q15 = np.asarray(q15, dtype=np.float64)
     out = []
     for fi, finger in enumerate(hand.fingers):
-        q = list(q15[3 * fi: 3 * fi + 3])
+        q = list(q15[3 * fi : 3 * fi + 3])
         if finger.coupling is not None:
             q.append(float(coupling_angle(finger.coupling, np.array([q[2]]))[0]))
         t = finger.mount.matrix
@@ -111,9 +111,11 @@ class SceneLayout:
         z = TABLE_TOP_Z + task.obj.geometry.rest_z
         rail_start = task.obj.height + task.start_height
         if not 0.0 <= rail_start <= RAIL_TRAVEL_M:
-            raise ModelBuildError(f"task {task.name}: start rail position {rail_start} m is "
-                                  f"outside the travel [0, {RAIL_TRAVEL_M}]")
+            raise ModelBuildError(
+                f"task {task.name}: start rail position {rail_start} m is outside the travel [0, {RAIL_TRAVEL_M}]"
+            )
         pos = (float(g[0] + ox), float(g[1] + oy), z)
         tracked = tuple(p + d for p, d in zip(pos, task.obj.geometry.tracked_offset, strict=True))
-        return SceneLayout(rail_base_z, (float(g[0]), float(g[1])), pos, rail_start,
-                           (tracked[0], tracked[1], tracked[2]))
+        return SceneLayout(
+            rail_base_z, (float(g[0]), float(g[1])), pos, rail_start, (tracked[0], tracked[1], tracked[2])
+        )

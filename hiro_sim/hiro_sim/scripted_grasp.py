@@ -8,9 +8,9 @@ PIP at its upper limit, so the coupled DIP curls too), then the rail lifts and h
 from __future__ import annotations
 
 import numpy as np
+
 from hiro_driver.controller import Mode
 from hiro_msgs_py.joints import FINGERS_WITH_DIP, JOINT_INDEX
-
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.success import DetectorStatus
 from hiro_sim.tasks import task_spec
@@ -36,9 +36,14 @@ def hook_targets(runner: HandSimRunner, pitch: float = HOOK_PITCH_RAD) -> np.nda
     return targets
 
 
-def scripted_cup_grasp(runner: HandSimRunner, *, lift_m: float = 0.06, hold_s: float = 2.5,
-                       gap: float = GRASP_GAP_M, pitch: float = HOOK_PITCH_RAD
-                       ) -> tuple[DetectorStatus, float]:
+def scripted_cup_grasp(
+    runner: HandSimRunner,
+    *,
+    lift_m: float = 0.06,
+    hold_s: float = 2.5,
+    gap: float = GRASP_GAP_M,
+    pitch: float = HOOK_PITCH_RAD,
+) -> tuple[DetectorStatus, float]:
     """Run the grasp on the current episode; returns the detector's final status and the
     cup's final height above its resting height (m)."""
     sim = runner.sim

@@ -10,7 +10,6 @@ from hiro_driver.controller import ControllerConfig
 from hiro_driver.driver_config import DriverConfig, controller_config_from
 from hiro_driver.errors import ConfigError
 from hiro_msgs_py.validation import require_positive
-
 from hiro_sim.errors import SimConfigError
 from hiro_sim.tasks import TASKS
 
@@ -57,17 +56,26 @@ class SimConfig:
             raise SimConfigError(f"time_mode must be one of {TIME_MODES}, got {self.time_mode!r}")
         if not 0 <= self.seed < 2**32:
             raise SimConfigError(f"seed must be in [0, 2^32), got {self.seed}")
-        for name in ("real_time_factor", "control_rate_hz", "publish_rate_hz", "aux_rate_hz",
-                     "clock_rate_hz", "fast_batch_max_s",
-                     "diagnostics_rate_hz", "rail_max_speed_mps",
-                     "command_timeout_s"):
+        for name in (
+            "real_time_factor",
+            "control_rate_hz",
+            "publish_rate_hz",
+            "aux_rate_hz",
+            "clock_rate_hz",
+            "fast_batch_max_s",
+            "diagnostics_rate_hz",
+            "rail_max_speed_mps",
+            "command_timeout_s",
+        ):
             require_positive(name, getattr(self, name), SimConfigError)
         if self.camera_rate_hz != 0 and not 1.0 <= self.camera_rate_hz <= 60.0:
-            raise SimConfigError(f"camera_rate_hz must be 0 (off) or in [1, 60] "
-                                 f"(the paper: 15-30), got {self.camera_rate_hz}")
+            raise SimConfigError(
+                f"camera_rate_hz must be 0 (off) or in [1, 60] (the paper: 15-30), got {self.camera_rate_hz}"
+            )
         if self.publish_rate_hz > self.control_rate_hz:
-            raise SimConfigError(f"publish_rate_hz ({self.publish_rate_hz}) must not exceed "
-                                 f"control_rate_hz ({self.control_rate_hz})")
+            raise SimConfigError(
+                f"publish_rate_hz ({self.publish_rate_hz}) must not exceed control_rate_hz ({self.control_rate_hz})"
+            )
         if self.sensor_noise_counts < 0:
             raise SimConfigError(f"sensor_noise_counts must be >= 0, got {self.sensor_noise_counts}")
         try:  # the driver's own checks of the controller parameters
@@ -89,6 +97,7 @@ class SimConfig:
         ratio = 1.0 / (self.control_rate_hz * timestep)
         n = int(round(ratio))
         if n < 1 or abs(ratio - n) > 1e-6:
-            raise SimConfigError(f"control period 1/{self.control_rate_hz} s must be a whole "
-                                 f"number of physics steps of {timestep} s")
+            raise SimConfigError(
+                f"control period 1/{self.control_rate_hz} s must be a whole number of physics steps of {timestep} s"
+            )
         return n

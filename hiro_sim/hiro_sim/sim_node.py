@@ -32,10 +32,19 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Float64, Float64MultiArray, UInt32
+
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.command_handlers import AtClock, CommandHandlers
 from hiro_driver.driver_config import installed_controller_defaults
 from hiro_driver.mode_service import answer_set_mode
+from hiro_interfaces.msg import JointStep
+from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
+from hiro_msgs_py import topics
 from hiro_msgs_py.conversions import (
     array_to_image,
     arrays_to_joint_state,
@@ -47,15 +56,7 @@ from hiro_msgs_py.errors import JointNameError, JointValueError
 from hiro_msgs_py.joints import NUM_JOINTS
 from hiro_msgs_py.node_utils import create_publisher, create_subscription, declare_config, run_node
 from hiro_msgs_py.qos import CAMERA_PUBLISHER_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
-from rclpy.node import Node
-from rclpy.qos import QoSProfile
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import CameraInfo, Image, JointState
-from std_msgs.msg import Float64, Float64MultiArray, UInt32
-
-from hiro_interfaces.msg import JointStep
-from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
-from hiro_msgs_py import topics
+from hiro_sim.camera import CameraThread
 from hiro_sim.camera_info import camera_info
 from hiro_sim.errors import SimError
 from hiro_sim.hand_mjcf import CAMERA_FOVY_DEG
@@ -71,7 +72,7 @@ from hiro_sim.kernels import (
 )
 from hiro_sim.sim_config import SimConfig
 from hiro_sim.sim_runner import BATCH_MAX_TICKS, HandSimRunner
-from hiro_sim.simulation import CameraThread, Simulation
+from hiro_sim.simulation import Simulation
 from hiro_sim.stepping import Inbox, PublishQueue
 
 SIM_STEP: str = "sim/step"
@@ -103,18 +104,23 @@ class SimNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         """``node_kwargs``: rclpy ``Node`` arguments (``context``, ``parameter_overrides``)."""
         super().__init__("sim", **node_kwargs)
-        cfg = declare_config(self, SimConfig, "hiro_sim", "sim.yaml",
-                             extra_defaults=installed_controller_defaults())
+        cfg = declare_config(self, SimConfig, "hiro_sim", "sim.yaml", extra_defaults=installed_controller_defaults())
         self.config = cfg
         seed = cfg.seed
         self.sim = Simulation(cfg.task, seed, rail_max_speed=cfg.rail_max_speed_mps)
         cal = Calibration.load(cfg.calibration_file or str(default_calibration_path()))
-        self.runner = HandSimRunner(self.sim, cfg.controller_config(),
-                                    control_rate_hz=cfg.control_rate_hz, calibration=cal,
-                                    noise_counts=cfg.sensor_noise_counts, seed=seed)
+        self.runner = HandSimRunner(
+            self.sim,
+            cfg.controller_config(),
+            control_rate_hz=cfg.control_rate_hz,
+            calibration=cal,
+            noise_counts=cfg.sensor_noise_counts,
+            seed=seed,
+        )
         self._inbox = Inbox(self.runner.interrupt)
-        self._out = PublishQueue(self._on_publish_error,
-                                 poll_s=FAST_PUBLISH_POLL_S if cfg.time_mode == "fast" else None)
+        self._out = PublishQueue(
+            self._on_publish_error, poll_s=FAST_PUBLISH_POLL_S if cfg.time_mode == "fast" else None
+        )
         self._rng = np.random.default_rng()
         self._logged: set[str] = set()
         self._pending_ticks = 0
@@ -137,16 +143,17 @@ class SimNode(Node):
         self._aux_period = 1.0 / cfg.aux_rate_hz
         self._cam_period = 1.0 / cfg.camera_rate_hz if cfg.camera_rate_hz > 0 else math.inf
         self._clock_period = 1.0 / cfg.clock_rate_hz
-        self._fast_batch_ticks = max(1, min(BATCH_MAX_TICKS, int(round(
-            cfg.fast_batch_max_s / self.runner.control_period))))
+        self._fast_batch_ticks = max(
+            1, min(BATCH_MAX_TICKS, int(round(cfg.fast_batch_max_s / self.runner.control_period)))
+        )
         self._restart_schedule()
         # The camera renders on its own thread (overlapped with stepping) unless disabled.
-        self._camera_thread = (CameraThread(self.sim) if cfg.camera_thread and cfg.camera_rate_hz > 0
-                               else None)
+        self._camera_thread = CameraThread(self.sim) if cfg.camera_thread and cfg.camera_rate_hz > 0 else None
 
         # Commands reach the controller on the stepping thread, at simulated time.
-        self._commands = CommandHandlers(AtClock(self.runner.controller, lambda: self.sim.time),
-                                         self.runner.controller.rejected, self.get_logger())
+        self._commands = CommandHandlers(
+            AtClock(self.runner.controller, lambda: self.sim.time), self.runner.controller.rejected, self.get_logger()
+        )
         pub, posted, called = functools.partial(create_publisher, self), self._posted, self._called
         sub = functools.partial(create_subscription, self)
         self.state_pub = pub(JointState, topics.JOINT_STATES, STATE_QOS)
@@ -165,8 +172,7 @@ class SimNode(Node):
         self.create_service(SetMode, topics.SET_MODE, called(self._on_set_mode))
         self.create_service(SelectTask, topics.SELECT_TASK, called(self._on_select_task))
         self.create_service(GetTaskStatus, topics.TASK_STATUS, called(self._on_task_status))
-        self.create_timer(1.0 / cfg.diagnostics_rate_hz,
-                          lambda: self._inbox.post(self._publish_diagnostics))
+        self.create_timer(1.0 / cfg.diagnostics_rate_hz, lambda: self._inbox.post(self._publish_diagnostics))
         # The stepping thread's failure is raised on the executor (out of spin, as a callback's
         # error would be): the node stops with the error instead of hanging.
         self._failure: BaseException | None = None
@@ -178,7 +184,8 @@ class SimNode(Node):
         self.get_logger().info(
             f"sim ready: task {cfg.task} (seed {seed}), {cfg.time_mode} time, control "
             f"{cfg.control_rate_hz:g} Hz ({self.runner.steps_per_tick} x {self.sim.timestep:g} s "
-            f"physics), camera {cfg.camera_rate_hz:g} Hz; DISARMED")
+            f"physics), camera {cfg.camera_rate_hz:g} Hz; DISARMED"
+        )
 
     # ------------------------------------------------------------ executor -> stepping thread
     def _posted(self, handler: Callable[[Any], None]) -> Callable[[Any], None]:
@@ -199,8 +206,9 @@ class SimNode(Node):
     # ------------------------------------------------------------------ stepping
     def _run(self) -> None:
         """The stepping thread: jobs from the callbacks, then physics, until shutdown."""
-        step = {"realtime": self._step_realtime, "fast": self._step_fast,
-                "stepped": self._step_stepped}[self.config.time_mode]
+        step = {"realtime": self._step_realtime, "fast": self._step_fast, "stepped": self._step_stepped}[
+            self.config.time_mode
+        ]
         inbox = self._inbox
         try:
             while not inbox.closed:
@@ -255,8 +263,7 @@ class SimNode(Node):
         done = runner.run_ticks(n_max, self._next_cam, 1e-9, stop, eps)
         queued = False
         if runner.n_snapshots:
-            self._out.put(functools.partial(self._emit_snapshots,
-                                            runner.snapshots[:runner.n_snapshots].copy()))
+            self._out.put(functools.partial(self._emit_snapshots, runner.snapshots[: runner.n_snapshots].copy()))
             queued = True
         if self.sim.data.time + 1e-9 >= self._next_cam:
             self._next_cam += self._cam_period
@@ -269,8 +276,7 @@ class SimNode(Node):
     def _restart_schedule(self) -> None:
         """Every stream publishes at the next tick, then at its rate (simulated time)."""
         now = self.sim.time
-        periods = {"joint_states": self._pub_period, "aux": self._aux_period,
-                   "clock": self._clock_period}
+        periods = {"joint_states": self._pub_period, "aux": self._aux_period, "clock": self._clock_period}
         self.runner.schedule = np.array([[now] * len(STREAMS), [periods[s] for s in STREAMS]])
         self._next_cam = now if self.config.camera_rate_hz > 0 else math.inf
 
@@ -293,12 +299,16 @@ class SimNode(Node):
         for row in rows:
             stamp, mask = int(round(float(row[SNAP_TIME]) * 1e9)), int(row[SNAP_MASK])
             if mask & STREAM_BIT_STATE:
-                self._emit_state(stamp, row[SNAP_MEASURED:SNAP_MEASURED + NUM_JOINTS].tobytes(),
-                                 row[SNAP_VELOCITY:SNAP_VELOCITY + NUM_JOINTS].tobytes(),
-                                 row[SNAP_EFFORT:SNAP_EFFORT + NUM_JOINTS].tobytes())
+                self._emit_state(
+                    stamp,
+                    row[SNAP_MEASURED : SNAP_MEASURED + NUM_JOINTS].tobytes(),
+                    row[SNAP_VELOCITY : SNAP_VELOCITY + NUM_JOINTS].tobytes(),
+                    row[SNAP_EFFORT : SNAP_EFFORT + NUM_JOINTS].tobytes(),
+                )
             if mask & STREAM_BIT_AUX:
-                self._emit_aux(stamp, (float(row[SNAP_RAIL]), float(row[SNAP_RAIL + 1])),
-                               row[SNAP_POSE:SNAP_COLUMNS].tolist())
+                self._emit_aux(
+                    stamp, (float(row[SNAP_RAIL]), float(row[SNAP_RAIL + 1])), row[SNAP_POSE:SNAP_COLUMNS].tolist()
+                )
             if mask & STREAM_BIT_CLOCK:
                 self._emit_clock(stamp)
 
@@ -355,8 +365,7 @@ class SimNode(Node):
         self._out.put(functools.partial(self._emit_image, image, stamp))
 
     def _emit_image(self, image: np.ndarray, stamp: int) -> None:
-        self.image_pub.publish(array_to_image(image, "rgb8", stamp_ns=stamp,
-                                              frame_id=topics.CAMERA_FRAME))
+        self.image_pub.publish(array_to_image(image, "rgb8", stamp_ns=stamp, frame_id=topics.CAMERA_FRAME))
         self._camera_info.header.stamp = ns_to_stamp(stamp)
         self.info_pub.publish(self._camera_info)
 
@@ -366,8 +375,7 @@ class SimNode(Node):
         reason = f"{type(err).__name__}: {err}"
         if reason not in self._logged:
             self._logged.add(reason)
-            self.get_logger().error(f"publishing failed ({reason}); further failures like it "
-                                    "are not logged")
+            self.get_logger().error(f"publishing failed ({reason}); further failures like it are not logged")
 
     # ------------------------------------------------------------------ commands
     def _on_rail(self, msg: Float64) -> None:
@@ -385,18 +393,17 @@ class SimNode(Node):
 
     def _on_step_request(self, msg: UInt32) -> None:
         if self.config.time_mode != "stepped":
-            self._commands.reject(SimError(f"sim/step needs time_mode 'stepped', running "
-                                           f"{self.config.time_mode!r}"), "step_not_stepped")
+            self._commands.reject(
+                SimError(f"sim/step needs time_mode 'stepped', running {self.config.time_mode!r}"), "step_not_stepped"
+            )
             return
         self._pending_ticks += int(msg.data)
 
     # ------------------------------------------------------------------ services
-    def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response
-                     ) -> SetMode.Response:
+    def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response) -> SetMode.Response:
         return answer_set_mode(self.runner, request, response, self.get_logger())
 
-    def _on_select_task(self, request: SelectTask.Request, response: SelectTask.Response
-                        ) -> SelectTask.Response:
+    def _on_select_task(self, request: SelectTask.Request, response: SelectTask.Response) -> SelectTask.Response:
         seed = int(request.seed) or int(self._rng.integers(1, 2**32))
         if self._camera_thread is not None:
             self._publish_frames(wait=True)  # the old episode's last frame goes out first
@@ -409,14 +416,17 @@ class SimNode(Node):
         self._wall_start, self._sim_start = time.monotonic(), self.sim.time
         p = self.sim.pose
         response.success = True
-        response.message = (f"task {self.sim.task.name}, seed {seed}: object offset "
-                            f"({p.dx * 1e3:.1f}, {p.dy * 1e3:.1f}) mm, yaw "
-                            f"{math.degrees(p.yaw):.1f} deg; mode {self.runner.mode.name}")
+        response.message = (
+            f"task {self.sim.task.name}, seed {seed}: object offset "
+            f"({p.dx * 1e3:.1f}, {p.dy * 1e3:.1f}) mm, yaw "
+            f"{math.degrees(p.yaw):.1f} deg; mode {self.runner.mode.name}"
+        )
         self.get_logger().info(response.message)
         return response
 
-    def _on_task_status(self, request: GetTaskStatus.Request, response: GetTaskStatus.Response
-                        ) -> GetTaskStatus.Response:
+    def _on_task_status(
+        self, request: GetTaskStatus.Request, response: GetTaskStatus.Response
+    ) -> GetTaskStatus.Response:
         status = self.sim.task_status()
         response.success = True
         response.task = self.sim.task.name
@@ -433,16 +443,21 @@ class SimNode(Node):
         render_p50_ms = statistics.median(self._render_s) * 1e3 if self._render_s else math.nan
         warnings = self.sim.warnings()
         values: dict[str, object] = {
-            "task": self.sim.task.name, "seed": self.sim.seed, "mode": ctrl.mode.name,
-            "mode_reason": ctrl.mode_reason, "time_mode": self.config.time_mode,
+            "task": self.sim.task.name,
+            "seed": self.sim.seed,
+            "mode": ctrl.mode.name,
+            "mode_reason": ctrl.mode_reason,
+            "time_mode": self.config.time_mode,
             "sim_time_s": round(self.sim.time, 4),
             "real_time_factor": round((self.sim.time - self._sim_start) / wall, 3),
-            "control_ticks": self.runner.ticks, "joint_states_published": self._published,
+            "control_ticks": self.runner.ticks,
+            "joint_states_published": self._published,
             "camera_frames": self._frames,
             "render_p50_ms": round(render_p50_ms, 3),
             "task_success": self.sim.task_status().success,
             "task_detail": self.sim.task_status().detail,
-            "watchdog_trips": ctrl.watchdog_trips, "watchdog_active": ctrl.watchdog_active,
+            "watchdog_trips": ctrl.watchdog_trips,
+            "watchdog_active": ctrl.watchdog_active,
             "commands_rejected": sum(ctrl.rejected.values()),
             "mujoco_warnings": ",".join(f"{k}={v}" for k, v in warnings.items()) or "none",
         }
@@ -454,15 +469,15 @@ class SimNode(Node):
             level, message = DiagnosticStatus.OK, f"simulating, {ctrl.mode.name}"
         # The numbers are read here (one consistent snapshot); the message is built and sent
         # on the publish thread (~0.5 ms of message construction).
-        self._out.put(functools.partial(self._emit_diagnostics, level, message, values,
-                                        self._stamp()))
+        self._out.put(functools.partial(self._emit_diagnostics, level, message, values, self._stamp()))
         self._out.wake()
 
-    def _emit_diagnostics(self, level: bytes, message: str, values: dict[str, object],
-                          stamp: int) -> None:
-        self.diag_pub.publish(diagnostic_array(
-            f"{self.get_name()}: simulated hand", level, message, values, ns_to_stamp(stamp),
-            hardware_id="mujoco"))
+    def _emit_diagnostics(self, level: bytes, message: str, values: dict[str, object], stamp: int) -> None:
+        self.diag_pub.publish(
+            diagnostic_array(
+                f"{self.get_name()}: simulated hand", level, message, values, ns_to_stamp(stamp), hardware_id="mujoco"
+            )
+        )
 
     def destroy_node(self) -> None:
         self._inbox.close()

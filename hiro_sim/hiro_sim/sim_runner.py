@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 import numpy.typing as npt
+
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.controller import ControllerConfig, HandController, Mode
 from hiro_driver.kernels import TICK_DUTIES, TICK_MEASURED, hand_tick
@@ -33,7 +34,6 @@ from hiro_driver.limits import default_limits
 from hiro_driver.sensor_model import PotentiometerModel, SensorParams
 from hiro_msgs_py.joint_order import require_shape
 from hiro_msgs_py.joints import NUM_JOINTS
-
 from hiro_sim.batch import MJ_STEP_ADDRESS
 from hiro_sim.errors import SimError
 from hiro_sim.kernels import (
@@ -58,28 +58,37 @@ KEEP_ALIVE_PERIOD_S = 0.01
 class HandSimRunner:
     """Simulation + controller + sensors, advanced one control period at a time."""
 
-    def __init__(self, sim: Simulation, controller_config: ControllerConfig | None = None, *,
-                 control_rate_hz: float = 500.0, calibration: Calibration | None = None,
-                 noise_counts: float = 1.0, seed: int | None = 0) -> None:
+    def __init__(
+        self,
+        sim: Simulation,
+        controller_config: ControllerConfig | None = None,
+        *,
+        control_rate_hz: float = 500.0,
+        calibration: Calibration | None = None,
+        noise_counts: float = 1.0,
+        seed: int | None = 0,
+    ) -> None:
         self.sim = sim
         self.controller = HandController(controller_config or ControllerConfig(), default_limits())
         self.calibration = calibration or Calibration.load(default_calibration_path())
         self.pots = PotentiometerModel(
-            self.calibration, SensorParams(noise_counts=noise_counts,
-                                           adc_bits=_adc_bits(self.calibration)), seed=seed)
+            self.calibration, SensorParams(noise_counts=noise_counts, adc_bits=_adc_bits(self.calibration)), seed=seed
+        )
         ratio = 1.0 / (control_rate_hz * sim.timestep)
         self.steps_per_tick = max(1, int(round(ratio)))
         if abs(ratio - self.steps_per_tick) > 1e-6:
-            raise ValueError(f"control period 1/{control_rate_hz} s is not a whole number of "
-                             f"physics steps of {sim.timestep} s")
+            raise ValueError(
+                f"control period 1/{control_rate_hz} s is not a whole number of physics steps of {sim.timestep} s"
+            )
         self.control_period = self.steps_per_tick * sim.timestep
         self.wearer_targets = np.full(NUM_JOINTS, np.nan)
         self.ticks = 0
         self._q_true = np.empty(NUM_JOINTS)
         # hand_tick's output rows (true angles, reading, duties) and its fixed operands.
         self._tick_block = np.zeros((3, NUM_JOINTS))
-        self._sensor = SensorBuffers(self.pots.mount_block, self.calibration.block,
-                                     self.pots.noise_counts, self.pots.adc_max)
+        self._sensor = SensorBuffers(
+            self.pots.mount_block, self.calibration.block, self.pots.noise_counts, self.pots.adc_max
+        )
         self._measured = self._read()
         self._obs = np.zeros((BATCH_MAX_TICKS + 1, OBS_COLUMNS))
         self.interrupt = np.zeros(1, dtype=np.int64)
@@ -103,10 +112,28 @@ class HandSimRunner:
         the first tick does not wait for numba."""
         b, c, s = self._sim_buffers(), self.controller.batch_buffers(), self._sensor
         motor_out, _ = self.sim.motor_command_buffer()
-        hand_tick(b.qpos.copy(), b.joint_qpos.copy(), s.mount, np.zeros(NUM_JOINTS), 0, 1.0,
-                  s.adc_max, s.calibration, 1, np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS), 0.002,
-                  1.0, c.gains, c.pid_state.copy(), c.max_duty, b.motor_block,
-                  self._tick_block.copy(), np.zeros(NUM_JOINTS), motor_out.copy())
+        hand_tick(
+            b.qpos.copy(),
+            b.joint_qpos.copy(),
+            s.mount,
+            np.zeros(NUM_JOINTS),
+            0,
+            1.0,
+            s.adc_max,
+            s.calibration,
+            1,
+            np.zeros(NUM_JOINTS),
+            np.zeros(NUM_JOINTS),
+            0.002,
+            1.0,
+            c.gains,
+            c.pid_state.copy(),
+            c.max_duty,
+            b.motor_block,
+            self._tick_block.copy(),
+            np.zeros(NUM_JOINTS),
+            motor_out.copy(),
+        )
         # run_ticks with n_max = 0: compiles it with the real types, touches nothing.
         self.run_ticks(0)
 
@@ -169,18 +196,37 @@ class HandSimRunner:
         noise, k = pots.take_noise(NUM_JOINTS) if pots.noise_counts > 0 else (self._q_true, 0)
         motor_out, direct = sim.motor_command_buffer()
         b, c = self._sim_buffers(), ctrl.batch_buffers()
-        hand_tick(b.qpos, b.joint_qpos, s.mount, noise, k, s.noise_counts, s.adc_max,
-                  s.calibration, action, c.targets, c.pwm, dt, c.pid_max_duty, c.gains,
-                  c.pid_state, c.max_duty, b.motor_block, self._tick_block, c.last_measured,
-                  motor_out)
+        hand_tick(
+            b.qpos,
+            b.joint_qpos,
+            s.mount,
+            noise,
+            k,
+            s.noise_counts,
+            s.adc_max,
+            s.calibration,
+            action,
+            c.targets,
+            c.pwm,
+            dt,
+            c.pid_max_duty,
+            c.gains,
+            c.pid_state,
+            c.max_duty,
+            b.motor_block,
+            self._tick_block,
+            c.last_measured,
+            motor_out,
+        )
         if not direct:
             sim.apply_motor_buffer()
         self._measured = self._tick_block[TICK_MEASURED]
         sim.advance(self.steps_per_tick)
         self.ticks += 1
 
-    def run_ticks(self, n_max: int, stop_a: float = math.inf, eps_a: float = 0.0,
-                  stop_b: float = math.inf, eps_b: float = 0.0) -> int:
+    def run_ticks(
+        self, n_max: int, stop_a: float = math.inf, eps_a: float = 0.0, stop_b: float = math.inf, eps_b: float = 0.0
+    ) -> int:
         """Up to ``n_max`` ticks in one compiled call (``hiro_sim.kernels.sim_ticks``): the same
         numbers as ``n`` calls of ``tick()``.  Stops early after the tick at which
         ``sim.time + eps_a >= stop_a`` or ``sim.time + eps_b >= stop_b`` (what a caller's
@@ -195,10 +241,10 @@ class HandSimRunner:
             while done < min(n_max, BATCH_MAX_TICKS):
                 self.tick()
                 done += 1
-                self.n_snapshots = log_snapshot(sim.time, self._sim_buffers(), self._logs(),
-                                                self.n_snapshots, self._measured)
-                if (sim.time + eps_a >= stop_a or sim.time + eps_b >= stop_b
-                        or self.interrupt[0] != 0):
+                self.n_snapshots = log_snapshot(
+                    sim.time, self._sim_buffers(), self._logs(), self.n_snapshots, self._measured
+                )
+                if sim.time + eps_a >= stop_a or sim.time + eps_b >= stop_b or self.interrupt[0] != 0:
                     break
             return done
         n_max = min(n_max, BATCH_MAX_TICKS)
@@ -215,11 +261,32 @@ class HandSimRunner:
         else:
             noise, k, stride = self._q_true, 0, 0
         rail_max_move = sim.rail_max_speed * sim.timestep * self.steps_per_tick
-        plan = BatchPlan(n_max, self.steps_per_tick, t0, first_action, first_dt, action, watch,
-                         stop_a, eps_a, stop_b, eps_b, k, stride, rail_max_move, DETECTOR_PERIOD_S)
+        plan = BatchPlan(
+            n_max,
+            self.steps_per_tick,
+            t0,
+            first_action,
+            first_dt,
+            action,
+            watch,
+            stop_a,
+            eps_a,
+            stop_b,
+            eps_b,
+            k,
+            stride,
+            rail_max_move,
+            DETECTOR_PERIOD_S,
+        )
         done, n_obs, n_snap, t_last, t_end = sim_ticks(
-            MJ_STEP_ADDRESS, tuple(sim.batch_buffers()), tuple(ctrl.batch_buffers()),
-            tuple(self._sensor), tuple(plan), noise, tuple(self._logs()))
+            MJ_STEP_ADDRESS,
+            tuple(sim.batch_buffers()),
+            tuple(ctrl.batch_buffers()),
+            tuple(self._sensor),
+            tuple(plan),
+            noise,
+            tuple(self._logs()),
+        )
         self.n_snapshots = n_snap
         if warm:
             return 0
@@ -230,9 +297,11 @@ class HandSimRunner:
         self._measured = self._tick_block[TICK_MEASURED]
         if sim.time != t_end:
             # MuJoCo reset the data inside mj_step (bad accelerations): say so, loudly.
-            raise SimError(f"MuJoCo's time is {sim.time} s after a compiled batch of "
-                           f"{done} ticks, expected {t_end} s: it reset the simulation "
-                           f"(warnings: {sim.warnings()})")
+            raise SimError(
+                f"MuJoCo's time is {sim.time} s after a compiled batch of "
+                f"{done} ticks, expected {t_end} s: it reset the simulation "
+                f"(warnings: {sim.warnings()})"
+            )
         sim.feed_detector(self._obs[:n_obs])
         return int(done)
 

@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import math
 import os
-import threading
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,13 +24,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import numpy.typing as npt  # noqa: E402
+
 from hiro_driver.plant import PlantParams  # noqa: E402
 from hiro_msgs_py.joint_order import require_shape  # noqa: E402
 from hiro_msgs_py.joints import DIP_JOINT_NAMES, FINGER_NAMES, JOINT_NAMES  # noqa: E402
 from hiro_msgs_py.tasks import CAMERA_HEIGHT_PX, CAMERA_WIDTH_PX  # noqa: E402
 from hiro_msgs_py.topics import PALM_FRAME, RAIL_JOINT_NAME  # noqa: E402
-
 from hiro_sim.actuation import MOTOR_NAMES, MotorCommands  # noqa: E402
+from hiro_sim.camera import make_renderer  # noqa: E402
 from hiro_sim.errors import ModelLoadError, SimConfigError  # noqa: E402
 from hiro_sim.hand_mjcf import CAMERA_NAME, FINGERTIP_SITE, GLOVE_GROUP  # noqa: E402
 from hiro_sim.kernels import OBS_TIME, SimBuffers  # noqa: E402
@@ -67,8 +66,7 @@ def load_model(file_name: str, directory: Path | None = None) -> mujoco.MjModel:
     """Compile one generated model file (ModelLoadError with MuJoCo's message on failure)."""
     path = (directory or model_dir()) / file_name
     if not path.is_file():
-        raise ModelLoadError(f"model file {path} does not exist (run `ros2 run hiro_sim "
-                             f"generate_model`)")
+        raise ModelLoadError(f"model file {path} does not exist (run `ros2 run hiro_sim generate_model`)")
     try:
         return mujoco.MjModel.from_xml_path(str(path))
     except ValueError as err:
@@ -91,9 +89,15 @@ class RailState:
 class Simulation:
     """One scene (task) of the paper's set-up.  Not thread-safe: one owner drives it."""
 
-    def __init__(self, task: str = "cup", seed: int = 0, *, directory: Path | None = None,
-                 camera_size: tuple[int, int] = (CAMERA_HEIGHT_PX, CAMERA_WIDTH_PX),
-                 rail_max_speed: float = RAIL_MAX_SPEED_MPS) -> None:
+    def __init__(
+        self,
+        task: str = "cup",
+        seed: int = 0,
+        *,
+        directory: Path | None = None,
+        camera_size: tuple[int, int] = (CAMERA_HEIGHT_PX, CAMERA_WIDTH_PX),
+        rail_max_speed: float = RAIL_MAX_SPEED_MPS,
+    ) -> None:
         if not rail_max_speed > 0:
             raise SimConfigError(f"rail_max_speed must be > 0 m/s, got {rail_max_speed}")
         if camera_size[0] <= 0 or camera_size[1] <= 0:
@@ -119,7 +123,7 @@ class Simulation:
         self._motor_ids = np.array([self._id("actuator", n) for n in MOTOR_NAMES])
         first = int(self._motor_ids[0])
         contiguous = np.array_equal(self._motor_ids, np.arange(first, first + len(MOTOR_NAMES)))
-        self._motor_ctrl = self.data.ctrl[first:first + len(MOTOR_NAMES)] if contiguous else None  # a view
+        self._motor_ctrl = self.data.ctrl[first : first + len(MOTOR_NAMES)] if contiguous else None  # a view
         self._motor_buf = np.zeros(len(MOTOR_NAMES))
         self._ctrl = self.data.ctrl  # a view of MjData's buffer (valid while self.data lives)
         self._glove_ids = np.array([self._id("actuator", f"{n}_glove") for n in JOINT_NAMES])
@@ -127,9 +131,9 @@ class Simulation:
         rail_joint = self._id("joint", RAIL_JOINT_NAME)
         self._rail_qpos, self._rail_qvel = m.jnt_qposadr[rail_joint], m.jnt_dofadr[rail_joint]
         self._palm_body = self._id("body", PALM_FRAME)
-        self._tip_sites = np.array([self._id("site", FINGERTIP_SITE.format(finger=f))
-                                    for f in FINGER_NAMES])
-        self._camera = self._id("camera", CAMERA_NAME)
+        self._tip_sites = np.array([self._id("site", FINGERTIP_SITE.format(finger=f)) for f in FINGER_NAMES])
+        self.camera_id: int = self._id("camera", CAMERA_NAME)
+        """MuJoCo id of the hand camera (what a renderer's ``update_scene`` takes)."""
         obj = spec.obj
         self._object_body = self._id("body", obj.name)
         if obj.geometry.hinged:
@@ -146,9 +150,13 @@ class Simulation:
             self._renderer = None
 
     def _id(self, kind: str, name: str) -> int:
-        obj = {"joint": mujoco.mjtObj.mjOBJ_JOINT, "actuator": mujoco.mjtObj.mjOBJ_ACTUATOR,
-               "body": mujoco.mjtObj.mjOBJ_BODY, "site": mujoco.mjtObj.mjOBJ_SITE,
-               "camera": mujoco.mjtObj.mjOBJ_CAMERA}[kind]
+        obj = {
+            "joint": mujoco.mjtObj.mjOBJ_JOINT,
+            "actuator": mujoco.mjtObj.mjOBJ_ACTUATOR,
+            "body": mujoco.mjtObj.mjOBJ_BODY,
+            "site": mujoco.mjtObj.mjOBJ_SITE,
+            "camera": mujoco.mjtObj.mjOBJ_CAMERA,
+        }[kind]
         i = mujoco.mj_name2id(self.model, obj, name)
         if i < 0:
             raise ModelLoadError(f"the model has no {kind} named {name!r}")
@@ -179,7 +187,7 @@ class Simulation:
             d.qpos[a] += pose.dx
             d.qpos[a + 1] += pose.dy
             yaw = spec.obj.yaw + pose.yaw
-            d.qpos[a + 3: a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+            d.qpos[a + 3 : a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
         else:
             assert self._hinge_qpos is not None
             m.body_pos[self._faucet_base] = self._faucet_base_pos + (pose.dx, pose.dy, 0.0)
@@ -248,10 +256,28 @@ class Simulation:
         (valid until a task switch), rail goal, next detector time; it needs ``motor_command_buffer`` direct."""
         m, d, hinge = self.model, self.data, self._hinge_qpos
         motors = self.motor_command_buffer()[0]
-        return SimBuffers(m._address, d._address, self.timestep, d.qpos, d.qvel, d.qfrc_actuator, d.ctrl, d.xpos,
-                          d.xquat, self._joint_qpos, self._joint_qvel, motors, self._motor_commands.block,
-                          self._rail_act, int(self._rail_qpos), int(self._rail_qvel), self._object_body,
-                          -1 if hinge is None else hinge, self._rail_goal, self._next_detect)
+        return SimBuffers(
+            m._address,
+            d._address,
+            self.timestep,
+            d.qpos,
+            d.qvel,
+            d.qfrc_actuator,
+            d.ctrl,
+            d.xpos,
+            d.xquat,
+            self._joint_qpos,
+            self._joint_qvel,
+            motors,
+            self._motor_commands.block,
+            self._rail_act,
+            int(self._rail_qpos),
+            int(self._rail_qvel),
+            self._object_body,
+            -1 if hinge is None else hinge,
+            self._rail_goal,
+            self._next_detect,
+        )
 
     def feed_detector(self, observations: np.ndarray) -> None:
         """Feed the success detector logged observations, oldest first (``OBS_*`` rows of ``hiro_sim.kernels``),
@@ -359,133 +385,10 @@ class Simulation:
         """The hand camera's image: ``(H, W, 3)`` uint8 RGB (default 160 x 320)."""
         if self._renderer is None:
             self._renderer = make_renderer(self.model, self.camera_size)
-        self._renderer.update_scene(self.data, camera=self._camera)
+        self._renderer.update_scene(self.data, camera=self.camera_id)
         return self._renderer.render()
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-
-def make_renderer(model: mujoco.MjModel, size: tuple[int, int]) -> mujoco.Renderer:
-    """An off-screen renderer of ``size`` (rows, cols); ModelLoadError if GL is unusable."""
-    try:
-        return mujoco.Renderer(model, height=size[0], width=size[1])
-    except Exception as err:  # noqa: BLE001 - GL back-ends raise assorted errors
-        raise ModelLoadError(
-            f"cannot create an off-screen renderer with MUJOCO_GL="
-            f"{os.environ.get('MUJOCO_GL')!r}: {err} (try MUJOCO_GL=osmesa)") from err
-
-
-class CameraThread:
-    """The hand camera rendered on a worker thread, overlapped with the physics.
-
-    ``submit(tag)`` snapshots the scene in the caller's thread (``mjv_updateScene``, ~0.05 ms),
-    so the image shows the simulation exactly as it was at that call; the worker renders it
-    and reads the pixels (MuJoCo releases the GIL there, so stepping goes on meanwhile).
-    ``poll()`` returns the finished frames in submission order as ``(image, tag, render_s)``.
-    At most one frame is in flight: ``submit`` first waits for the previous one.  The images
-    are the ones ``Simulation.render`` gives (same renderer, same scene).  The renderer (its GL
-    context) lives on the worker thread and is rebuilt there when the simulation loads
-    another model.
-    """
-
-    def __init__(self, sim: Simulation) -> None:
-        self._sim = sim
-        self._cv = threading.Condition()
-        self._job: tuple[str, object] | None = None
-        self._busy = False
-        self._closing = False
-        self._error: BaseException | None = None
-        self._done: list[tuple[np.ndarray, object, float]] = []
-        self._renderer: mujoco.Renderer | None = None
-        self._model: mujoco.MjModel | None = None
-        self._thread = threading.Thread(target=self._run, name="hiro_sim-camera", daemon=True)
-        self._thread.start()
-
-    # --------------------------------------------------------------- caller's side
-    def _post(self, job: tuple[str, object]) -> None:
-        """Hand ``job`` to the worker (caller holds the lock and the worker is idle)."""
-        self._job, self._busy = job, True
-        self._cv.notify_all()
-
-    def _wait_idle(self) -> None:
-        """Wait (lock held) until no job is in flight; re-raise the worker's error."""
-        while self._busy:
-            self._cv.wait()
-        if self._error is not None:
-            err, self._error = self._error, None
-            raise err
-
-    def submit(self, tag: object = None) -> None:
-        """Capture the scene now and render it in the background."""
-        sim = self._sim
-        with self._cv:
-            if self._closing:
-                raise RuntimeError("CameraThread is closed")
-            self._wait_idle()
-            if self._model is not sim.model:
-                self._post(("build", sim.model))
-                self._wait_idle()
-            assert self._renderer is not None
-            self._renderer.update_scene(sim.data, camera=sim._camera)
-            self._post(("render", tag))
-
-    def poll(self, wait: bool = False) -> list[tuple[np.ndarray, object, float]]:
-        """Finished frames, oldest first (``wait``: also the one in flight)."""
-        with self._cv:
-            if wait:
-                self._wait_idle()
-            elif self._error is not None:
-                err, self._error = self._error, None
-                raise err
-            frames, self._done = self._done, []
-            return frames
-
-    def close(self) -> None:
-        """Stop the worker (it frees the renderer on its own thread); idempotent."""
-        with self._cv:
-            self._closing = True
-            self._cv.notify_all()
-        self._thread.join(timeout=10.0)
-
-    # ----------------------------------------------------------------- worker side
-    def _run(self) -> None:
-        try:
-            while True:
-                with self._cv:
-                    while self._job is None and not self._closing:
-                        self._cv.wait()
-                    if self._job is None:  # closing and nothing left to do
-                        return
-                    kind, arg = self._job
-                    self._job = None
-                frame = None
-                error: BaseException | None = None
-                try:
-                    if kind == "build":
-                        if self._renderer is not None:
-                            self._renderer.close()
-                            self._renderer = None
-                        self._renderer = make_renderer(arg, self._sim.camera_size)  # type: ignore[arg-type]
-                        self._model = arg  # type: ignore[assignment]
-                    else:
-                        assert self._renderer is not None
-                        t0 = time.perf_counter()
-                        image = self._renderer.render()
-                        frame = (image, arg, time.perf_counter() - t0)
-                except BaseException as err:  # noqa: BLE001 - handed to the caller's thread
-                    error = err
-                with self._cv:
-                    if frame is not None:
-                        self._done.append(frame)
-                    if error is not None:
-                        self._error = error
-                        self._model = None
-                    self._busy = False
-                    self._cv.notify_all()
-        finally:
-            if self._renderer is not None:
-                self._renderer.close()
-                self._renderer = None

@@ -40,8 +40,7 @@ class Inbox:
     def __init__(self, flag: np.ndarray | None = None) -> None:
         self.flag = flag if flag is not None else np.zeros(1, dtype=np.int64)
         if self.flag.shape != (1,) or self.flag.dtype != np.int64:
-            raise ValueError(f"flag must be a (1,) int64 array, got {self.flag.shape} "
-                             f"{self.flag.dtype}")
+            raise ValueError(f"flag must be a (1,) int64 array, got {self.flag.shape} {self.flag.dtype}")
         self._cv = threading.Condition()
         self._jobs: deque[Callable[[], None]] = deque()
         self._closed: BaseException | None = None
@@ -77,8 +76,7 @@ class Inbox:
             # Closed: a job already running finishes (the thread stops after it); one still
             # queued never runs.
             if self._closed is not None and not done.wait(CALL_POLL_S):
-                raise InboxClosed("the simulation's stepping thread stopped before answering"
-                                  ) from self._closed
+                raise InboxClosed("the simulation's stepping thread stopped before answering") from self._closed
         if "error" in box:
             raise box["error"]
         return box["value"]  # type: ignore[no-any-return]
@@ -129,8 +127,9 @@ class PublishQueue:
     stepping thread makes no wake-up call at all (see ``hiro_sim.sim_node.FAST_PUBLISH_POLL_S``).
     """
 
-    def __init__(self, on_error: Callable[[BaseException], None],
-                 name: str = "hiro_sim-publish", poll_s: float | None = None) -> None:
+    def __init__(
+        self, on_error: Callable[[BaseException], None], name: str = "hiro_sim-publish", poll_s: float | None = None
+    ) -> None:
         self._on_error = on_error
         self._poll_s = poll_s
         self._cv = threading.Condition()

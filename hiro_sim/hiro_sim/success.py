@@ -56,8 +56,8 @@ def observation_rows(*observations: ObjectObservation) -> np.ndarray:
     rows = np.zeros((len(observations), OBS_COLUMNS))
     for row, obs in zip(rows, observations, strict=True):
         row[OBS_TIME] = obs.time
-        row[OBS_POS:OBS_POS + 3] = obs.position
-        row[OBS_QUAT:OBS_QUAT + 4] = obs.quat
+        row[OBS_POS : OBS_POS + 3] = obs.position
+        row[OBS_QUAT : OBS_QUAT + 4] = obs.quat
         row[OBS_HINGE] = obs.hinge_angle
     return rows
 
@@ -96,8 +96,7 @@ class _RowDetector:
         return self.status()
 
 
-def _held_since(since: float | None, holding: bool, t: float, hold_s: float
-                ) -> tuple[float | None, bool]:
+def _held_since(since: float | None, holding: bool, t: float, hold_s: float) -> tuple[float | None, bool]:
     """A condition's hold timer at time ``t``: (the time it has held since, or None when it
     does not hold; whether it has now held for ``hold_s``)."""
     if not holding:
@@ -135,8 +134,7 @@ class LiftDetector(_RowDetector):
         for t, lift in zip(rows[:, OBS_TIME].tolist(), lifts, strict=True):
             self._lift = lift
             self._max_lift = max(self._max_lift, lift)
-            self._above_since, reached = _held_since(self._above_since, lift > self.lift_m, t,
-                                                     self.hold_s)
+            self._above_since, reached = _held_since(self._above_since, lift > self.lift_m, t, self.hold_s)
             self._done = self._done or reached
             self._held = held = 0.0 if self._above_since is None else t - self._above_since
             self._longest_hold = max(self._longest_hold, held)
@@ -172,8 +170,7 @@ class RotationDetector(_RowDetector):
 
     def __post_init__(self) -> None:
         if not 0 < self.angle_rad < math.pi or not self.hold_s >= 0:
-            raise ValueError(f"angle_rad must be in (0, pi) and hold_s >= 0, got "
-                             f"{self.angle_rad}, {self.hold_s}")
+            raise ValueError(f"angle_rad must be in (0, pi) and hold_s >= 0, got {self.angle_rad}, {self.hold_s}")
 
     def reset(self, start: ObjectObservation) -> None:
         self._start_quat = np.asarray(start.quat, dtype=float).copy()
@@ -184,21 +181,20 @@ class RotationDetector(_RowDetector):
     def advance_rows(self, rows: np.ndarray) -> None:
         # Element-wise IEEE operations only (no reductions, whose summation order could depend
         # on the number of rows): every row gives the same numbers alone or in a block.
-        q, s = rows[:, OBS_QUAT:OBS_QUAT + 4], self._start_quat
+        q, s = rows[:, OBS_QUAT : OBS_QUAT + 4], self._start_quat
         dot = q[:, 0] * s[0] + q[:, 1] * s[1] + q[:, 2] * s[2] + q[:, 3] * s[3]
-        norm = np.sqrt(q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2]
-                       + q[:, 3] * q[:, 3])
+        norm = np.sqrt(q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2] + q[:, 3] * q[:, 3])
         s_norm = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + s[3] * s[3])
         cosines = np.abs(dot / (norm * s_norm)).tolist()
-        d = rows[:, OBS_POS:OBS_POS + 3] - self._start_pos
+        d = rows[:, OBS_POS : OBS_POS + 3] - self._start_pos
         shifts = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]).tolist()
         for t, cosine, shift in zip(rows[:, OBS_TIME].tolist(), cosines, shifts, strict=True):
             angle = 2.0 * math.acos(min(1.0, cosine))
             self._angle, self._shift = angle, shift
             self._max_angle = max(self._max_angle, angle)
             self._turned_since, reached = _held_since(
-                self._turned_since, angle > self.angle_rad and shift < self.max_shift_m, t,
-                self.hold_s)
+                self._turned_since, angle > self.angle_rad and shift < self.max_shift_m, t, self.hold_s
+            )
             self._done = self._done or reached
             self._held = 0.0 if self._turned_since is None else t - self._turned_since
 
@@ -232,8 +228,9 @@ class JointAngleDetector(_RowDetector):
 
     def __post_init__(self) -> None:
         if not self.angle_rad > 0 or not self.baseline_after_s >= 0:
-            raise ValueError(f"angle_rad must be > 0 and baseline_after_s >= 0, got "
-                             f"{self.angle_rad}, {self.baseline_after_s}")
+            raise ValueError(
+                f"angle_rad must be > 0 and baseline_after_s >= 0, got {self.angle_rad}, {self.baseline_after_s}"
+            )
 
     def reset(self, start: ObjectObservation) -> None:
         self._t0, self._start = float(start.time), float(start.hinge_angle)
@@ -253,8 +250,9 @@ class JointAngleDetector(_RowDetector):
 
     def status(self) -> DetectorStatus:
         if self._baseline is None:
-            return DetectorStatus(False, f"hand arriving (handle moved "
-                                         f"{math.degrees(self._moved):.1f} deg, not counted)")
+            return DetectorStatus(
+                False, f"hand arriving (handle moved {math.degrees(self._moved):.1f} deg, not counted)"
+            )
         return DetectorStatus(
             self._done,
             f"handle turned {math.degrees(self._turned):.1f} deg by the hand "

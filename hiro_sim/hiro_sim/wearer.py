@@ -38,9 +38,9 @@ from typing import Any, Final, Protocol
 
 import numpy as np
 import numpy.typing as npt
+
 from hiro_kinematics.hand_model import HandModel, load_hand_model
 from hiro_msgs_py.joints import JOINT_INDEX, NUM_FINGERS, NUM_JOINTS
-
 from hiro_sim.errors import SimConfigError
 from hiro_sim.rail_profile import RailProfile, make_rail_profile
 from hiro_sim.tasks import task_spec
@@ -56,6 +56,7 @@ planned speed (it has stopped against the object)."""
 MAX_READING_AGE_S: Final[float] = 0.1
 """A joint reading older than this (s of episode time; a starved node on a loaded machine, a
 sim far faster than real time) is not used to feel contact: the wearer keeps to the plan."""
+
 
 @dataclass(frozen=True)
 class WearerConfig:
@@ -129,8 +130,14 @@ class VirtualWearer:
     (which :meth:`planned_targets` returns).
     """
 
-    def __init__(self, task: str, seed: int | None = 0, offset: ObjectOffset | None = None,
-                 config: WearerConfig | None = None, hand: HandModel | None = None) -> None:
+    def __init__(
+        self,
+        task: str,
+        seed: int | None = 0,
+        offset: ObjectOffset | None = None,
+        config: WearerConfig | None = None,
+        hand: HandModel | None = None,
+    ) -> None:
         self.spec = task_spec(task)
         self.task = task
         self.seed = seed
@@ -204,11 +211,11 @@ class VirtualWearer:
         s = float(_smooth(pos - math.floor(pos)))
         for finger in sweep.fingers:
             j = JOINT_INDEX[f"{finger}_mcp_roll"]
-            poses = [grasp[j: j + 3]] + [np.radians(k) * (1.0, self.amplitude_scale,
-                                                          self.amplitude_scale)
-                                         for k in sweep.keyframes]
+            poses = [grasp[j : j + 3]] + [
+                np.radians(k) * (1.0, self.amplitude_scale, self.amplitude_scale) for k in sweep.keyframes
+            ]
             a, b = poses[seg], poses[(seg + 1) % n_seg]
-            out[j: j + 3] = a + s * (b - a)
+            out[j : j + 3] = a + s * (b - a)
         return out
 
     def script(self, rate_hz: float = 50.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -219,8 +226,9 @@ class VirtualWearer:
         return times, joints, rail
 
     # ---------------------------------------------------------------- closed loop
-    def command(self, t: float, measured: npt.ArrayLike | None = None,
-                measured_t: float | None = None) -> WearerCommand:
+    def command(
+        self, t: float, measured: npt.ArrayLike | None = None, measured_t: float | None = None
+    ) -> WearerCommand:
         """Targets at ``t`` s since the episode start, closing on contact when ``measured``
         (``(15,)`` rad, the hand's joint states) is given.  ``measured_t``: when ``measured``
         was sampled, s since the episode start (default ``t``); the felt lag is taken against
@@ -250,8 +258,7 @@ class VirtualWearer:
                 moving = v > STOPPED_FRACTION * speed
             if self._last_reading is None or tm > self._last_reading[0]:
                 self._last_reading = (tm, q.copy())
-            felt = (closing & np.isnan(self._frozen) & (lag > self.config.contact_lag_rad)
-                    & ~moving)
+            felt = closing & np.isnan(self._frozen) & (lag > self.config.contact_lag_rad) & ~moving
             felt &= np.arange(NUM_JOINTS) % 3 != 0
             self._frozen[felt] = q[felt] + self.config.squeeze_rad
         frozen = np.isfinite(self._frozen)
@@ -279,8 +286,13 @@ class VirtualWearer:
         return "lifting" if rail_phase == "lift" else "holding"
 
 
-def offset_from_world(task: str, observed_xyz: npt.ArrayLike, observed_yaw: float,
-                      nominal_xyz: npt.ArrayLike, palm_rotation: npt.ArrayLike) -> ObjectOffset:
+def offset_from_world(
+    task: str,
+    observed_xyz: npt.ArrayLike,
+    observed_yaw: float,
+    nominal_xyz: npt.ArrayLike,
+    palm_rotation: npt.ArrayLike,
+) -> ObjectOffset:
     """The wearer's view of the object: world offset from its nominal place, expressed in the
     hand's terms.  ``palm_rotation``: ``(3, 3)`` palm frame in world (columns = palm axes);
     palm +y is the thumb side, +x the fingers' direction."""
@@ -288,8 +300,7 @@ def offset_from_world(task: str, observed_xyz: npt.ArrayLike, observed_yaw: floa
     delta = np.asarray(observed_xyz, dtype=np.float64) - np.asarray(nominal_xyz, dtype=np.float64)
     rot = np.asarray(palm_rotation, dtype=np.float64).reshape(3, 3)
     in_palm = rot.T @ delta
-    return ObjectOffset(lateral=float(in_palm[1]), reach=float(in_palm[0]),
-                        yaw=float(observed_yaw))
+    return ObjectOffset(lateral=float(in_palm[1]), reach=float(in_palm[0]), yaw=float(observed_yaw))
 
 
 def yaw_of(quat_wxyz: npt.ArrayLike) -> float:
@@ -298,8 +309,18 @@ def yaw_of(quat_wxyz: npt.ArrayLike) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-__all__ = ["EpisodeResult", "ObjectOffset", "PlannedEpisode", "VirtualWearer", "WearerCommand",
-           "WearerConfig", "episode_plan", "offset_from_world", "run_episode", "yaw_of"]
+__all__ = [
+    "EpisodeResult",
+    "ObjectOffset",
+    "PlannedEpisode",
+    "VirtualWearer",
+    "WearerCommand",
+    "WearerConfig",
+    "episode_plan",
+    "offset_from_world",
+    "run_episode",
+    "yaw_of",
+]
 
 
 @dataclass(frozen=True)
@@ -315,9 +336,12 @@ class EpisodeResult:
     commands: int
 
 
-def run_episode(runner: HandSimRunnerLike, wearer: VirtualWearer,
-                command_rate_hz: float = 100.0,
-                trace: list[tuple[float, np.ndarray, float]] | None = None) -> EpisodeResult:
+def run_episode(
+    runner: HandSimRunnerLike,
+    wearer: VirtualWearer,
+    command_rate_hz: float = 100.0,
+    trace: list[tuple[float, np.ndarray, float]] | None = None,
+) -> EpisodeResult:
     """Drive ``runner`` (a ``hiro_sim.sim_runner.HandSimRunner`` reset to the wearer's task)
     in TEACH mode with ``wearer`` in-process until the episode ends, like the ``wearer`` node
     does over ROS: the wearer reads the potentiometer joints (``runner.measured``), sends
@@ -343,8 +367,7 @@ def run_episode(runner: HandSimRunnerLike, wearer: VirtualWearer,
         if trace is not None:
             trace.append((t, np.asarray(measured).copy(), sim.rail_state().position))
     status = sim.task_status()
-    return EpisodeResult(wearer.task, wearer.seed, bool(status.success), status.detail,
-                         sim.time - t0, commands)
+    return EpisodeResult(wearer.task, wearer.seed, bool(status.success), status.detail, sim.time - t0, commands)
 
 
 class HandSimRunnerLike(Protocol):  # pragma: no cover - typing aid only
@@ -371,8 +394,7 @@ class PlannedEpisode:
     seed: int
 
 
-def episode_plan(tasks: list[str] | tuple[str, ...], episodes_per_task: int,
-                 seed: int) -> list[PlannedEpisode]:
+def episode_plan(tasks: list[str] | tuple[str, ...], episodes_per_task: int, seed: int) -> list[PlannedEpisode]:
     """Every (task, episode) in order with its seed: ``seed * 1000 + 100 * task_number + k``
     (never 0, which ``select_task`` reads as 'draw one')."""
     for task in tasks:

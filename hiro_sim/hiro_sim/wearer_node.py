@@ -31,20 +31,20 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from hiro_kinematics.hand_model import load_hand_model
-from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
-from hiro_msgs_py.errors import HiroError
-from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
-from hiro_msgs_py.qos import COMMAND_QOS, STATE_QOS
-from hiro_msgs_py.tasks import BC_TASKS
-from hiro_msgs_py.validation import require_positive_fields
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode, StartEpisode, StopEpisode
+from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py import node_utils, topics
+from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
+from hiro_msgs_py.errors import HiroError
+from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
+from hiro_msgs_py.qos import COMMAND_QOS, STATE_QOS
+from hiro_msgs_py.tasks import BC_TASKS
+from hiro_msgs_py.validation import require_positive_fields
 from hiro_sim.errors import SimConfigError
 from hiro_sim.scene_layout import PALM_MOUNT_ROT, SceneLayout
 from hiro_sim.tasks import TASKS, task_spec
@@ -74,13 +74,14 @@ class WearerNodeConfig:
     def __post_init__(self) -> None:
         unknown = [t for t in self.tasks if t not in TASKS]
         if not self.tasks or unknown:
-            raise SimConfigError(f"tasks must be a non-empty list of {sorted(TASKS)}, got "
-                                 f"{list(self.tasks)}")
+            raise SimConfigError(f"tasks must be a non-empty list of {sorted(TASKS)}, got {list(self.tasks)}")
         if self.episodes_per_task < 1 or self.seed < 0:
-            raise SimConfigError(f"episodes_per_task must be >= 1 and seed >= 0, got "
-                                 f"{self.episodes_per_task}, {self.seed}")
-        require_positive_fields(self, ("command_rate_hz", "service_timeout_s", "episode_timeout_s",
-                                       "loop_rate_hz"), SimConfigError)
+            raise SimConfigError(
+                f"episodes_per_task must be >= 1 and seed >= 0, got {self.episodes_per_task}, {self.seed}"
+            )
+        require_positive_fields(
+            self, ("command_rate_hz", "service_timeout_s", "episode_timeout_s", "loop_rate_hz"), SimConfigError
+        )
         if not self.settle_s >= 0:
             raise SimConfigError(f"settle_s must be >= 0, got {self.settle_s}")
 
@@ -124,8 +125,10 @@ class WearerNode(Node):
         self._last_phase = ""
         # Steady clock: the state machine must run even while /clock has not started.
         self.create_timer(1.0 / cfg.loop_rate_hz, self._loop, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        print(f"[wearer] {len(self.plan)} episodes: tasks {cfg.tasks} x {cfg.episodes_per_task}, "
-              f"record={cfg.record}", flush=True)
+        print(
+            f"[wearer] {len(self.plan)} episodes: tasks {cfg.tasks} x {cfg.episodes_per_task}, record={cfg.record}",
+            flush=True,
+        )
 
     # ------------------------------------------------------------------ inputs
     def _on_joints(self, msg: JointState) -> None:
@@ -166,8 +169,9 @@ class WearerNode(Node):
         self.done = True
 
     def _call(self, name: str, request: Any) -> None:
-        self._pending = ServiceCall(self.clients_[name], request, idempotent=name in IDEMPOTENT,
-                                    timeout_s=self.config.service_timeout_s)
+        self._pending = ServiceCall(
+            self.clients_[name], request, idempotent=name in IDEMPOTENT, timeout_s=self.config.service_timeout_s
+        )
 
     def _response(self, what: str) -> Any | None:
         """The pending call's response (None while pending); fails on timeout/error.
@@ -262,8 +266,10 @@ class WearerNode(Node):
             if res is not None:
                 if not res.success:
                     return self._fail(f"recorder/stop_episode refused: {res.message}")
-                print(f"{self._tag()} saved {res.bag_path} ({res.message_count} messages, "
-                      f"{res.dropped_count} dropped)", flush=True)
+                print(
+                    f"{self._tag()} saved {res.bag_path} ({res.message_count} messages, {res.dropped_count} dropped)",
+                    flush=True,
+                )
                 self._next_episode()
 
     def _begin_episode(self) -> None:
@@ -277,10 +283,12 @@ class WearerNode(Node):
         self._t0_ns = self._now_ns()
         self._next_cmd_ns = self._t0_ns
         self._last_phase = ""
-        print(f"{self._tag()} seed {e.seed}: object seen at offset "
-              f"({offset.reach * 1e3:.1f} reach, {offset.lateral * 1e3:.1f} lateral) mm, yaw "
-              f"{math.degrees(offset.yaw):.1f} deg; episode {self._wearer.duration:.1f} s",
-              flush=True)
+        print(
+            f"{self._tag()} seed {e.seed}: object seen at offset "
+            f"({offset.reach * 1e3:.1f} reach, {offset.lateral * 1e3:.1f} lateral) mm, yaw "
+            f"{math.degrees(offset.yaw):.1f} deg; episode {self._wearer.duration:.1f} s",
+            flush=True,
+        )
         self._goto("running")
 
     def _run_episode(self) -> None:
@@ -292,8 +300,10 @@ class WearerNode(Node):
             self._goto("status")
             return
         if self._timed_out(self.config.episode_timeout_s):
-            self._fail(f"episode did not finish within {self.config.episode_timeout_s} s "
-                       f"(simulated time {t:.1f} of {wearer.duration:.1f} s): is the sim running?")
+            self._fail(
+                f"episode did not finish within {self.config.episode_timeout_s} s "
+                f"(simulated time {t:.1f} of {wearer.duration:.1f} s): is the sim running?"
+            )
             return
         if now < self._next_cmd_ns:
             return

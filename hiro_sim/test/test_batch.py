@@ -9,13 +9,14 @@ import types
 
 import numpy as np
 import pytest
+from test_fast_paths import PID_CONFIGS, _script
+
 from hiro_driver.controller import ControllerConfig, Mode
 from hiro_msgs_py.joints import NUM_JOINTS
 from hiro_sim.errors import SimError
 from hiro_sim.scripted_grasp import scripted_cup_grasp
 from hiro_sim.sim_runner import BATCH_MAX_TICKS, KEEP_ALIVE_PERIOD_S, HandSimRunner
 from hiro_sim.simulation import Simulation
-from test_fast_paths import PID_CONFIGS, _script
 
 TICKS = 1500
 EVENTS = sorted({0, 600, 800, 1000, 1200, *range(0, 500, 5), *range(800, 1000, 10)})
@@ -29,12 +30,16 @@ def _same_state(a: HandSimRunner, b: HandSimRunner, where: str) -> None:
         assert np.array_equal(getattr(da, field), getattr(db, field)), f"{where}: {field}"
     assert np.array_equal(a.measured, b.measured), f"{where}: reading"
     assert np.array_equal(a.last_duties, b.last_duties), f"{where}: duties"
-    assert np.array_equal(a.controller.pid.state_block, b.controller.pid.state_block,
-                          equal_nan=True), f"{where}: PID state"
+    assert np.array_equal(a.controller.pid.state_block, b.controller.pid.state_block, equal_nan=True), (
+        f"{where}: PID state"
+    )
     assert np.array_equal(a.controller._last_measured, b.controller._last_measured), where
     ca, cb = a.controller, b.controller
-    assert (ca._last_update, ca.watchdog_trips, ca.watchdog_active) == \
-        (cb._last_update, cb.watchdog_trips, cb.watchdog_active), f"{where}: controller"
+    assert (ca._last_update, ca.watchdog_trips, ca.watchdog_active) == (
+        cb._last_update,
+        cb.watchdog_trips,
+        cb.watchdog_active,
+    ), f"{where}: controller"
     assert a.ticks == b.ticks, where
     assert a.sim._next_detect == b.sim._next_detect, where
     assert a.sim._detector == b.sim._detector, f"{where}: detector state"
@@ -45,13 +50,17 @@ def _same_noise_stream(a: HandSimRunner, b: HandSimRunner) -> None:
     """Both generators are at the same place of the normal stream."""
     count = 3 * NUM_JOINTS
     (ba, ka), (bb, kb) = a.pots.take_noise(count), b.pots.take_noise(count)
-    assert np.array_equal(ba[ka:ka + count], bb[kb:kb + count])
+    assert np.array_equal(ba[ka : ka + count], bb[kb : kb + count])
 
 
-@pytest.mark.parametrize("config", [ControllerConfig(),
-                                    ControllerConfig(pid=PID_CONFIGS[1], max_duty=1.0),
-                                    ControllerConfig(pid=PID_CONFIGS[2], max_duty=0.3,
-                                                     position_watchdog_action="zero")])
+@pytest.mark.parametrize(
+    "config",
+    [
+        ControllerConfig(),
+        ControllerConfig(pid=PID_CONFIGS[1], max_duty=1.0),
+        ControllerConfig(pid=PID_CONFIGS[2], max_duty=0.3, position_watchdog_action="zero"),
+    ],
+)
 def test_batched_ticks_equal_single_ticks_through_every_mode(config) -> None:
     """1500 ticks of the trajectory script (POSITION with targets, a step then silence so the
     watchdog trips, PWM, TEACH with the glove, POSITION again), with the rail moving: one
@@ -170,8 +179,15 @@ def _reference_snapshot(runner: HandSimRunner, due: list[float]) -> list[float] 
             mask |= 1 << s
     if not mask:
         return None
-    return [sim.time, float(mask), *runner.measured, *sim.joint_velocities(),
-            *sim.joint_efforts(), *sim.rail_position_velocity(), *sim.object_pose_list()]
+    return [
+        sim.time,
+        float(mask),
+        *runner.measured,
+        *sim.joint_velocities(),
+        *sim.joint_efforts(),
+        *sim.rail_position_velocity(),
+        *sim.object_pose_list(),
+    ]
 
 
 @pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "uncompiled-fallback"])
@@ -204,7 +220,7 @@ def test_batches_log_each_due_stream_like_a_loop_checking_after_every_tick(compi
                 expected.append(row)
         while batched.ticks < stop:
             sizes.append(batched.run_ticks(stop - batched.ticks))
-            logged.append(batched.snapshots[:batched.n_snapshots].copy())
+            logged.append(batched.snapshots[: batched.n_snapshots].copy())
         k = stop
         _same_state(single, batched, f"tick {k}")
     rows = np.concatenate(logged)

@@ -9,18 +9,19 @@ from pathlib import Path
 
 import pytest
 import torch
+
 from hiro_bc.checkpoint import make_meta, save_checkpoint
 from hiro_bc.labels import LabelRule
 from hiro_bc.model import ModelConfig, build_model
-from hiro_msgs_py.joints import FINGERS_WITH_DIP, JOINT_INDEX
-
 from hiro_msgs_py import launch
+from hiro_msgs_py.joints import FINGERS_WITH_DIP, JOINT_INDEX
 
 
 def closed_loop(args: list[str], timeout: float) -> subprocess.CompletedProcess[str]:
     path = launch.executable_path("hiro_sim", "closed_loop")
-    return subprocess.run([str(path), "--ros-args", *args], capture_output=True, text=True,
-                          timeout=timeout, stdin=subprocess.DEVNULL)
+    return subprocess.run(
+        [str(path), "--ros-args", *args], capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL
+    )
 
 
 def test_refuses_a_missing_checkpoint(tmp_path: Path) -> None:
@@ -31,8 +32,19 @@ def test_refuses_a_missing_checkpoint(tmp_path: Path) -> None:
 
 def test_exits_non_zero_when_no_simulator_runs(tmp_path: Path) -> None:
     ckpt = pip_stepping_checkpoint(tmp_path / "any.pt")  # a usable one: refused files stop earlier
-    res = closed_loop(["-p", f"checkpoint:={ckpt}", "-p", "tasks:=[cup]", "-p", "service_timeout_s:=2.0",
-                       "-p", f"output_dir:={tmp_path / 'out'}"], timeout=60)
+    res = closed_loop(
+        [
+            "-p",
+            f"checkpoint:={ckpt}",
+            "-p",
+            "tasks:=[cup]",
+            "-p",
+            "service_timeout_s:=2.0",
+            "-p",
+            f"output_dir:={tmp_path / 'out'}",
+        ],
+        timeout=60,
+    )
     assert res.returncode == 1, res.stdout + res.stderr
     assert "no simulator" in res.stderr and "select_task" in res.stderr
     assert not (tmp_path / "out" / "success.md").exists()
@@ -55,12 +67,31 @@ def pip_stepping_checkpoint(path: Path) -> Path:
 @pytest.mark.slow
 def test_one_cup_episode_per_policy_against_the_sim(start_exe, tmp_path: Path) -> None:
     ckpt = pip_stepping_checkpoint(tmp_path / "pips.pt")
-    start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=realtime", "-p", "task:=cup"],
-              ready=r"sim ready", timeout=120.0)
+    start_exe(
+        "hiro_sim",
+        "sim",
+        ["--ros-args", "-p", "time_mode:=realtime", "-p", "task:=cup"],
+        ready=r"sim ready",
+        timeout=120.0,
+    )
     out_dir = tmp_path / "eval"
-    res = closed_loop(["-p", f"checkpoint:={ckpt}", "-p", "tasks:=[cup]", "-p", "episodes_per_task:=1",
-                       "-p", "seed:=7", "-p", f"output_dir:={out_dir}", "-p", "baseline:=true"],
-                      timeout=240)
+    res = closed_loop(
+        [
+            "-p",
+            f"checkpoint:={ckpt}",
+            "-p",
+            "tasks:=[cup]",
+            "-p",
+            "episodes_per_task:=1",
+            "-p",
+            "seed:=7",
+            "-p",
+            f"output_dir:={out_dir}",
+            "-p",
+            "baseline:=true",
+        ],
+        timeout=240,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     assert "[cup 1/1] policy: " in res.stdout and "[cup 1/1] baseline: " in res.stdout
     assert "stopped the policy (exit code 0)" in res.stdout

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from hiro_sim.experiments import fingertip_force, grasp_taxonomy, repeatability
 from hiro_sim.experiments.rig import PALM_UP_QUAT, HandRig, rig_xml
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.controller import ControllerConfig, HandController, Mode
 from hiro_driver.kernels import ACTION_PID, ACTION_PWM
@@ -78,8 +79,9 @@ def reference_read(model: PotentiometerModel, rng: np.random.Generator, q: np.nd
 PID_CONFIGS = [
     PidConfig(),  # the paper's gains: never saturates here
     PidConfig(kp=6.0, ki=6.0, kd=0.05, integral_limit=1.0),  # saturates, derivative on
-    PidConfig(kp=list(np.linspace(0.2, 9.0, N)), ki=[0.0] * 7 + [2.0] * 8, kd=0.0,
-              max_duty=0.3, integral_limit=0.2),  # per-joint gains, some ki = 0
+    PidConfig(
+        kp=list(np.linspace(0.2, 9.0, N)), ki=[0.0] * 7 + [2.0] * 8, kd=0.0, max_duty=0.3, integral_limit=0.2
+    ),  # per-joint gains, some ki = 0
 ]
 
 
@@ -137,8 +139,11 @@ def test_controller_update_matches_the_reference(config: PidConfig) -> None:
         if k % 50 == 7:
             meas[3] = np.nan
         got = ctrl.update(now, meas)
-        want = np.clip(np.nan_to_num(ref.update(meas, ctrl.targets, now - last), nan=0.0,
-                                     posinf=0.0, neginf=0.0), -ctrl_cfg.max_duty, ctrl_cfg.max_duty)
+        want = np.clip(
+            np.nan_to_num(ref.update(meas, ctrl.targets, now - last), nan=0.0, posinf=0.0, neginf=0.0),
+            -ctrl_cfg.max_duty,
+            ctrl_cfg.max_duty,
+        )
         assert np.array_equal(got, want), f"step {k}"
         assert previous is None or not np.shares_memory(got, previous)
         previous = got
@@ -202,7 +207,7 @@ def test_simulation_step_writes_the_reference_motor_commands() -> None:
 
 
 def test_camera_thread_renders_what_render_gives_in_order_and_across_a_task_switch() -> None:
-    from hiro_sim.simulation import CameraThread
+    from hiro_sim.camera import CameraThread
 
     sim = Simulation("cup", 1)
     camera = CameraThread(sim)
@@ -218,7 +223,7 @@ def test_camera_thread_renders_what_render_gives_in_order_and_across_a_task_swit
             assert np.array_equal(image, expected[tag]) and render_s > 0
         sim.reset("foam_grasp", 2)  # another model: the worker rebuilds its renderer
         camera.submit("foam")
-        (image, tag, _), = camera.poll(wait=True)
+        ((image, tag, _),) = camera.poll(wait=True)
         assert tag == "foam" and np.array_equal(image, sim.render())
     finally:
         camera.close()
@@ -289,10 +294,14 @@ def _script(k: int, rng: np.random.Generator, runners: list) -> None:
             ctrl.set_mode(Mode.POSITION, sim.time, r.measured)
 
 
-@pytest.mark.parametrize("config", [ControllerConfig(),
-                                    ControllerConfig(pid=PID_CONFIGS[1], max_duty=1.0),
-                                    ControllerConfig(pid=PID_CONFIGS[2], max_duty=0.3,
-                                                     position_watchdog_action="zero")])
+@pytest.mark.parametrize(
+    "config",
+    [
+        ControllerConfig(),
+        ControllerConfig(pid=PID_CONFIGS[1], max_duty=1.0),
+        ControllerConfig(pid=PID_CONFIGS[2], max_duty=0.3, position_watchdog_action="zero"),
+    ],
+)
 def test_fused_tick_trajectory_is_bit_identical_to_the_numpy_reference(config) -> None:
     """1500 closed-loop ticks: HandSimRunner.tick (one fused kernel call) against the numpy
     reference step by step: readings, duties and the whole MuJoCo state, exactly."""
@@ -322,7 +331,7 @@ def test_noise_blocks_hand_out_the_per_reading_stream() -> None:
     for k in range(3 * NOISE_BLOCK_READINGS + 7):
         count = N * (3 if k % 17 == 0 else 1)
         buf, start = model.take_noise(count)
-        assert np.array_equal(buf[start:start + count], rng.standard_normal(count)), k
+        assert np.array_equal(buf[start : start + count], rng.standard_normal(count)), k
 
 
 def test_warm_up_compiles_the_signatures_the_tick_uses() -> None:

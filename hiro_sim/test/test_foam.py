@@ -9,6 +9,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES
 from hiro_sim.errors import TaskError
@@ -43,8 +44,10 @@ def test_egg_crate_profile_counts_and_cut_edges() -> None:
         assert cut_z == (1 if z == zs[0] else -1 if z == zs[-1] else 0)
 
 
-@pytest.mark.parametrize("bad", [dict(pitch=0.0), dict(height=0.070), dict(lip=0.020),
-                                 dict(lip=-0.001), dict(base=math.nan), dict(lip=0.035)])
+@pytest.mark.parametrize(
+    "bad",
+    [dict(pitch=0.0), dict(height=0.070), dict(lip=0.020), dict(lip=-0.001), dict(base=math.nan), dict(lip=0.035)],
+)
 def test_egg_crate_rejects_bad_sizes(bad: dict) -> None:
     with pytest.raises(TaskError, match="egg-crate"):
         dataclasses.replace(FOAM_CRATE, **bad)
@@ -55,7 +58,7 @@ def _body_frame_extent(model: mujoco.MjModel, data: mujoco.MjData, geom: int, bo
     if model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_MESH:
         mesh = model.geom_dataid[geom]
         a, n = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
-        local = model.mesh_vert[a: a + n]
+        local = model.mesh_vert[a : a + n]
     else:
         half = model.geom_size[geom]
         local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
@@ -86,8 +89,7 @@ def test_model_foam_geoms_match_the_spec() -> None:
     ext = np.array([_body_frame_extent(model, data, g, body) for g in geoms])
     lo, hi = ext[:, 0].min(axis=0), ext[:, 1].max(axis=0)
     assert np.allclose(lo, (-crate.length / 2, -crate.base / 2, -crate.height / 2), atol=1e-6)
-    assert np.allclose(hi, (crate.length / 2, crate.base / 2 + crate.bump_height,
-                            crate.height / 2), atol=1e-6)
+    assert np.allclose(hi, (crate.length / 2, crate.base / 2 + crate.bump_height, crate.height / 2), atol=1e-6)
     for g, (x, z, _, _) in zip(bumps, crate.bump_centres(), strict=True):
         (bx0, _, bz0), (bx1, by1, bz1) = _body_frame_extent(model, data, g, body)
         assert bx0 >= x - crate.pitch / 2 - 1e-6 and bx1 <= x + crate.pitch / 2 + 1e-6
@@ -95,7 +97,8 @@ def test_model_foam_geoms_match_the_spec() -> None:
         assert by1 == pytest.approx(crate.base / 2 + crate.bump_height, abs=1e-6)
     # the lip: no bump reaches into the last `lip` metres of the hooked (+x) end
     assert max(_body_frame_extent(model, data, g, body)[1, 0] for g in bumps) == pytest.approx(
-        crate.length / 2 - crate.lip, abs=1e-6)
+        crate.length / 2 - crate.lip, abs=1e-6
+    )
     assert model.body_mass[body] == pytest.approx(FOAM.mass, rel=1e-6)
     # resting on the table, the hooked end where offset_xy puts it
     layout = SceneLayout.for_task(load_hand_model(), TASKS["foam_grasp"])
@@ -110,8 +113,7 @@ def test_foam_friction_pairs_cover_every_foam_and_finger_geom() -> None:
     model = load_model("scene_foam_grasp.xml")
     foam = {g for g in range(model.ngeom) if model.geom_bodyid[g] == model.body("foam").id}
     fingers = {g for g in range(model.ngeom) if model.geom(g).name.split("_")[0] in FINGER_NAMES}
-    pairs = {frozenset((int(a), int(b)))
-             for a, b in zip(model.pair_geom1, model.pair_geom2, strict=True)}
+    pairs = {frozenset((int(a), int(b))) for a, b in zip(model.pair_geom1, model.pair_geom2, strict=True)}
     assert len(pairs) == model.npair
     assert pairs == {frozenset((f, h)) for f in foam for h in fingers}
     assert np.allclose(model.pair_solref, FOAM.solref)
@@ -123,10 +125,18 @@ def test_foam_friction_pairs_cover_every_foam_and_finger_geom() -> None:
 
 def test_foam_rotate_keeps_its_own_block() -> None:
     """foam_rotate's object is still the 80 x 50 x 50 mm, 30 g block it succeeded with."""
-    assert FOAM_ROTATE == ObjectSpec("foam", Box(0.040, 0.025, 0.025), 0.030,
-                                     (0.93, 0.85, 0.55, 1.0), friction=1.2, solref=(0.02, 1.0),
-                                     material="foam", offset_xy=(0.055, -0.005), jitter_xy=0.005,
-                                     jitter_yaw=math.radians(15.0))
+    assert FOAM_ROTATE == ObjectSpec(
+        "foam",
+        Box(0.040, 0.025, 0.025),
+        0.030,
+        (0.93, 0.85, 0.55, 1.0),
+        friction=1.2,
+        solref=(0.02, 1.0),
+        material="foam",
+        offset_xy=(0.055, -0.005),
+        jitter_xy=0.005,
+        jitter_yaw=math.radians(15.0),
+    )
     model = load_model("scene_foam_rotate.xml")
     assert np.allclose(model.geom_size[model.geom("foam_geom").id], (0.040, 0.025, 0.025))
 
@@ -160,8 +170,9 @@ def test_wearer_hooks_and_lifts_the_foam(seed: int) -> None:
     body = m.body("foam").id
     touching = {(m.geom(c.geom1).name, m.geom(c.geom2).name) for c in d.contact[: d.ncon]}
     assert not any("table" in a + b and "foam" in a + b for a, b in touching), touching
-    hooked = {n.split("_")[0] for a, b in touching if "foam" in a + b for n in (a, b)
-              if n.split("_")[0] in FINGER_NAMES}
+    hooked = {
+        n.split("_")[0] for a, b in touching if "foam" in a + b for n in (a, b) if n.split("_")[0] in FINGER_NAMES
+    }
     assert len(hooked) >= 3, touching
     tilt = math.degrees(math.acos(min(1.0, d.xmat[body].reshape(3, 3)[2, 2])))
     assert tilt < 10.0

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+
 from hiro_driver.driver_config import CONTROLLER_PARAMETERS, DriverConfig
 from hiro_sim.errors import SimConfigError
 from hiro_sim.sim_config import SimConfig
@@ -37,13 +38,16 @@ def test_controller_defaults_are_the_drivers() -> None:
     assert sim.controller_config() == driver.controller_config()
 
 
-@pytest.mark.parametrize("bad, match", [
-    (dict(task="juggling"), "juggling"),
-    (dict(time_mode="slow"), "slow"),
-    (dict(camera_rate_hz=100.0), "100"),
-    (dict(control_rate_hz=-1.0), "-1.0"),
-    (dict(kp=[0.5, 0.5]), "kp"),
-])
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (dict(task="juggling"), "juggling"),
+        (dict(time_mode="slow"), "slow"),
+        (dict(camera_rate_hz=100.0), "100"),
+        (dict(control_rate_hz=-1.0), "-1.0"),
+        (dict(kp=[0.5, 0.5]), "kp"),
+    ],
+)
 def test_bad_values_are_named_in_the_error(bad: dict, match: str) -> None:
     with pytest.raises((SimConfigError, ValueError), match=match):
         SimConfig(**bad)

@@ -7,10 +7,12 @@ import math
 import mujoco
 import numpy as np
 import pytest
+
 from hiro_kinematics.coupling import coupling_angle
 from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, FINGERS_WITH_DIP, JOINT_INDEX, JOINT_NAMES
+from hiro_sim import model_builder as mb
 from hiro_sim.actuation import MOTOR_NAMES, RATED_TORQUE_NM, joint_torques, mix_duties
 from hiro_sim.coupling_fit import coupling_fit
 from hiro_sim.hand_mjcf import (
@@ -25,14 +27,13 @@ from hiro_sim.scene_mjcf import build_scene_xml
 from hiro_sim.simulation import load_model, warning_counts
 from hiro_sim.tasks import TASKS
 
-from hiro_sim import model_builder as mb
-
 HAND = load_hand_model()
 
 
 def test_committed_model_files_match_a_fresh_generation() -> None:
-    assert mb.stale_files(mb.source_model_dir()) == [], \
+    assert mb.stale_files(mb.source_model_dir()) == [], (
         "run `python -m hiro_sim.model_builder` after changing the hand description"
+    )
 
 
 def test_check_mode_reports_stale_files(tmp_path) -> None:
@@ -44,8 +45,11 @@ def test_check_mode_reports_stale_files(tmp_path) -> None:
 
 
 def _arrays(model: mujoco.MjModel) -> dict[str, np.ndarray]:
-    return {name: value for name in dir(model) if not name.startswith("_")
-            and isinstance(value := getattr(model, name), np.ndarray)}
+    return {
+        name: value
+        for name in dir(model)
+        if not name.startswith("_") and isinstance(value := getattr(model, name), np.ndarray)
+    }
 
 
 @pytest.mark.parametrize("task", [None, *TASKS])

@@ -12,22 +12,25 @@ pytestmark = pytest.mark.e2e
 def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
-    from hiro_msgs_py.conversions import image_to_array, joint_positions
-    from hiro_msgs_py.joints import JOINT_INDEX
-    from hiro_msgs_py.qos import COMMAND_QOS, IMAGE_QOS, STATE_QOS, to_rclpy
-    from hiro_msgs_py.tasks import CAMERA_HEIGHT_PX, CAMERA_WIDTH_PX
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import CameraInfo, Image, JointState
     from std_msgs.msg import Float64, UInt32
 
     from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
     from hiro_msgs_py import topics
+    from hiro_msgs_py.conversions import image_to_array, joint_positions
+    from hiro_msgs_py.joints import JOINT_INDEX
+    from hiro_msgs_py.qos import COMMAND_QOS, IMAGE_QOS, STATE_QOS, to_rclpy
+    from hiro_msgs_py.tasks import CAMERA_HEIGHT_PX, CAMERA_WIDTH_PX
 
-    start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=stepped", "-p", "task:=cup",
-                                  "-p", "camera_rate_hz:=30.0"], ready=r"sim ready")
+    start_exe(
+        "hiro_sim",
+        "sim",
+        ["--ros-args", "-p", "time_mode:=stepped", "-p", "task:=cup", "-p", "camera_rate_hz:=30.0"],
+        ready=r"sim ready",
+    )
     node = ros_node.node
-    got: dict[str, list] = {k: [] for k in ("clock", "state", "image", "info", "rail", "pose",
-                                            "diag")}
+    got: dict[str, list] = {k: [] for k in ("clock", "state", "image", "info", "rail", "pose", "diag")}
     sub = node.create_subscription
     sub(Clock, topics.CLOCK, got["clock"].append, 10)
     sub(JointState, topics.JOINT_STATES, got["state"].append, to_rclpy(STATE_QOS))
@@ -60,8 +63,9 @@ def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
         target = clock_s() + ticks * 0.002
         step_pub.publish(UInt32(data=ticks))
         assert ros_node.spin_until(lambda: clock_s() >= target - 1e-6, 20.0)
-        assert ros_node.spin_until(lambda: stamp_s(got["state"]) >= target - 0.01
-                                   and stamp_s(got["rail"]) >= target - 0.03, 10.0)
+        assert ros_node.spin_until(
+            lambda: stamp_s(got["state"]) >= target - 0.01 and stamp_s(got["rail"]) >= target - 0.03, 10.0
+        )
 
     def advance_until(taken: Callable[[], bool], what: str) -> None:
         """Step 20 ms at a time until the node shows it has taken ``what`` (a command on another
@@ -93,8 +97,7 @@ def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
     assert ros_node.spin_until(lambda: stamp_s(got["state"]) >= 0.5 - 1e-6, 10.0)
     assert ros_node.spin_until(lambda: stamp_s(got["pose"]) >= 0.5 - 0.02 - 1e-6, 10.0)
     for key, rate in (("state", 200), ("rail", 50), ("pose", 50)):
-        stamps = [round((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) * 1e6)
-                  for m in got[key]]
+        stamps = [round((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) * 1e6) for m in got[key]]
         expected = [max(2000, -(-(10**6 * n // rate) // 2000) * 2000) for n in range(rate)]
         assert stamps == [t for t in expected if t <= 500_000], key
 
@@ -110,8 +113,9 @@ def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
     assert ros_node.call(set_mode, SetMode.Request(mode=SetMode.Request.MODE_TEACH)).success
     pip0 = joint_positions(got["state"][-1])[JOINT_INDEX["index_pip"]]
     wearer_pub.publish(JointState(name=["index_pip"], position=[0.8]))
-    advance_until(lambda: joint_positions(got["state"][-1])[JOINT_INDEX["index_pip"]] - pip0 > 0.01,
-                  "wearer/joint_targets")
+    advance_until(
+        lambda: joint_positions(got["state"][-1])[JOINT_INDEX["index_pip"]] - pip0 > 0.01, "wearer/joint_targets"
+    )
     advance(300)
     q = joint_positions(got["state"][-1])
     assert abs(q[JOINT_INDEX["index_pip"]] - 0.8) < 0.05, q
@@ -132,12 +136,13 @@ def test_sim_node_interface_in_stepped_mode(start_exe, ros_node) -> None:
 def test_a_failing_stepping_thread_stops_the_node_with_its_error(ros_context, monkeypatch) -> None:
     """In-process: the stepping thread's exception is raised out of the executor's spin (the
     process would exit with it), and a service call made afterwards fails at once."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
     from hiro_sim.errors import SimError
     from hiro_sim.sim_node import SimNode
     from hiro_sim.sim_runner import HandSimRunner
     from hiro_sim.stepping import InboxClosed
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
 
     real_run_ticks = HandSimRunner.run_ticks
     calls = []
@@ -149,8 +154,10 @@ def test_a_failing_stepping_thread_stops_the_node_with_its_error(ros_context, mo
         return real_run_ticks(self, n_max, *args)
 
     monkeypatch.setattr(HandSimRunner, "run_ticks", failing)
-    node = SimNode(context=ros_context, parameter_overrides=[
-        Parameter("time_mode", value="fast"), Parameter("camera_rate_hz", value=0.0)])
+    node = SimNode(
+        context=ros_context,
+        parameter_overrides=[Parameter("time_mode", value="fast"), Parameter("camera_rate_hz", value=0.0)],
+    )
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(node)
     try:

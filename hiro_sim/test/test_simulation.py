@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from hiro_driver.controller import Mode
 from hiro_driver.errors import CommandRejected
 from hiro_msgs_py.joints import JOINT_INDEX

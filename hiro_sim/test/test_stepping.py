@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation
 from hiro_sim.stepping import Inbox, InboxClosed, PublishQueue
@@ -15,10 +16,12 @@ from hiro_sim.stepping import Inbox, InboxClosed, PublishQueue
 
 def _stepper(inbox: Inbox, stop: threading.Event) -> threading.Thread:
     """A stand-in stepping thread: runs the jobs until ``stop``."""
+
     def run() -> None:
         while not stop.is_set() and not inbox.closed:
             inbox.run_pending()
             inbox.wait(0.01)
+
     thread = threading.Thread(target=run, daemon=True)
     thread.start()
     return thread

@@ -6,20 +6,14 @@ import math
 
 import numpy as np
 import pytest
+
 from hiro_sim.rail_profile import make_rail_profile
-from hiro_sim.success import (
-    JointAngleDetector,
-    LiftDetector,
-    ObjectObservation,
-    RotationDetector,
-    observation_rows,
-)
+from hiro_sim.success import JointAngleDetector, LiftDetector, ObjectObservation, RotationDetector, observation_rows
 from hiro_sim.tasks import task_spec
 
 
 def obs(t: float, z: float = 0.0, yaw: float = 0.0, hinge: float = 0.0, x: float = 0.0):
-    return ObjectObservation(t, np.array([x, 0.0, z]),
-                             np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]), hinge)
+    return ObjectObservation(t, np.array([x, 0.0, z]), np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]), hinge)
 
 
 def test_lift_needs_height_and_uninterrupted_hold() -> None:
@@ -92,8 +86,7 @@ def test_rotation_angle_is_the_angle_between_orientations() -> None:
     d = RotationDetector()
     d.reset(obs(0.0))
     flipped = obs(0.5)
-    assert "rotated 0.0 deg" in d.update(ObjectObservation(0.5, flipped.position,
-                                                           -flipped.quat)).detail
+    assert "rotated 0.0 deg" in d.update(ObjectObservation(0.5, flipped.position, -flipped.quat)).detail
     assert "rotated 57.3 deg" in d.update(obs(1.0, yaw=1.0)).detail
 
 
@@ -103,19 +96,27 @@ def test_invalid_thresholds_are_rejected(bad) -> None:
         LiftDetector(**bad)
 
 
-@pytest.mark.parametrize("make", [lambda: RotationDetector(hold_s=-1.0),
-                                  lambda: JointAngleDetector(baseline_after_s=-0.5),
-                                  lambda: JointAngleDetector(angle_rad=0.0)])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: RotationDetector(hold_s=-1.0),
+        lambda: JointAngleDetector(baseline_after_s=-0.5),
+        lambda: JointAngleDetector(angle_rad=0.0),
+    ],
+)
 def test_invalid_rotation_and_hinge_thresholds_are_rejected(make) -> None:
     with pytest.raises(ValueError, match="must be"):
         make()
 
 
-@pytest.mark.parametrize("make", [
-    lambda: LiftDetector(lift_m=0.02, hold_s=0.3),
-    lambda: RotationDetector(hold_s=0.3),
-    lambda: JointAngleDetector(angle_rad=math.radians(20), baseline_after_s=0.2),
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: LiftDetector(lift_m=0.02, hold_s=0.3),
+        lambda: RotationDetector(hold_s=0.3),
+        lambda: JointAngleDetector(angle_rad=math.radians(20), baseline_after_s=0.2),
+    ],
+)
 def test_advance_then_status_equals_update_at_every_point(make) -> None:
     """The batched path (advance per observation, one status at the end) says exactly what
     update() said after the same observations, wherever the batch ends."""
@@ -137,11 +138,14 @@ def test_advance_then_status_equals_update_at_every_point(make) -> None:
             assert by_advance.status() == expected
 
 
-@pytest.mark.parametrize("make", [
-    lambda: LiftDetector(lift_m=0.02, hold_s=0.3),
-    lambda: RotationDetector(hold_s=0.3),
-    lambda: JointAngleDetector(angle_rad=math.radians(20), baseline_after_s=0.2),
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: LiftDetector(lift_m=0.02, hold_s=0.3),
+        lambda: RotationDetector(hold_s=0.3),
+        lambda: JointAngleDetector(angle_rad=math.radians(20), baseline_after_s=0.2),
+    ],
+)
 def test_a_block_of_rows_gives_exactly_what_one_observation_at_a_time_gives(make) -> None:
     """``advance_rows`` on blocks of varying length (how the simulator's batches feed it) ends
     in the same state, field by field with ``==``, as ``advance`` one observation at a time."""
@@ -159,12 +163,13 @@ def test_a_block_of_rows_gives_exactly_what_one_observation_at_a_time_gives(make
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
         quat = np.array([math.cos(angle / 2), *(math.sin(angle / 2) * axis)])
-        observations.append(ObjectObservation(
-            i * 0.01, np.array([0.01 * math.sin(i), rng.normal(0, 0.01), z]), quat, hinge))
+        observations.append(
+            ObjectObservation(i * 0.01, np.array([0.01 * math.sin(i), rng.normal(0, 0.01), z]), quat, hinge)
+        )
     k = 0
     while k < len(observations):
         n = int(rng.integers(1, 40))
-        block = observations[k:k + n]
+        block = observations[k : k + n]
         for o in block:
             single.advance(o)
         blocked.advance_rows(observation_rows(*block))

@@ -8,14 +8,14 @@ import pkgutil
 import mujoco
 import numpy as np
 import pytest
+
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.tasks import BC_TASKS, PAPER_BC_SUCCESS
+from hiro_sim import tasks as registry
 from hiro_sim.errors import TaskError
 from hiro_sim.scene_layout import SceneLayout
 from hiro_sim.simulation import load_model
 from hiro_sim.tasks import TASKS, TaskSpec, task_spec
-
-from hiro_sim import tasks as registry
 
 HAND = load_hand_model()
 
@@ -53,6 +53,6 @@ def test_the_layout_tracks_the_body_the_scene_names_after_the_object(task: str) 
     mujoco.mj_forward(model, data)
     body = model.body(spec.obj.name).id
     np.testing.assert_allclose(data.xpos[body], layout.tracked_pos, atol=1e-7)
-    assert spec.obj.geometry.hinged == (model.body_jntnum[body] == 1
-                                        and model.jnt_type[model.body_jntadr[body]]
-                                        == mujoco.mjtJoint.mjJNT_HINGE)
+    assert spec.obj.geometry.hinged == (
+        model.body_jntnum[body] == 1 and model.jnt_type[model.body_jntadr[body]] == mujoco.mjtJoint.mjJNT_HINGE
+    )

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import JOINT_INDEX
 from hiro_msgs_py.tasks import APPROACH_HEIGHT_M, BC_TASKS
@@ -13,13 +14,7 @@ from hiro_sim.errors import SimConfigError, TaskError
 from hiro_sim.rail_profile import PHASES, RailTiming, make_rail_profile
 from hiro_sim.rig_setup import RAIL_MAX_SPEED_MPS, RAIL_TRAVEL_M
 from hiro_sim.tasks import TASKS, Sweep, task_spec
-from hiro_sim.wearer import (
-    ObjectOffset,
-    VirtualWearer,
-    episode_plan,
-    offset_from_world,
-    yaw_of,
-)
+from hiro_sim.wearer import ObjectOffset, VirtualWearer, episode_plan, offset_from_world, yaw_of
 
 ALL_TASKS = tuple(TASKS)
 
@@ -108,20 +103,28 @@ def test_the_faucet_stroke_goes_through_its_keyframes_and_only_moves_its_finger(
     window = q[(t > start) & (t < w.rail.phase_end("dwell"))]
     j = JOINT_INDEX["little_mcp_roll"]
     for roll, pitch, pip in sweep.keyframes:  # every keyframe is reached (within 1 deg)
-        err = np.abs(np.degrees(window[:, j: j + 3]) - (roll, pitch, pip)).max(axis=1)
+        err = np.abs(np.degrees(window[:, j : j + 3]) - (roll, pitch, pip)).max(axis=1)
         assert err.min() < 1.0
     others = np.delete(window, [j, j + 1, j + 2], axis=1)
     assert np.ptp(others, axis=0).max() == 0.0
     # The stroke ends where it began (the open little finger): a ratchet, not a drift.
-    assert np.degrees(np.abs(q[t > w.rail.phase_end("dwell")][:, j: j + 3])).max() < 1e-6
+    assert np.degrees(np.abs(q[t > w.rail.phase_end("dwell")][:, j : j + 3])).max() < 1e-6
 
 
-@pytest.mark.parametrize("bad", [dict(fingers=()), dict(keyframes=()), dict(cycles=0),
-                                 dict(fingers=("pinky",)), dict(keyframes=((0.0, 1.0),)),
-                                 dict(keyframes=((0.0, math.nan, 0.0),)), dict(phase="")])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(fingers=()),
+        dict(keyframes=()),
+        dict(cycles=0),
+        dict(fingers=("pinky",)),
+        dict(keyframes=((0.0, 1.0),)),
+        dict(keyframes=((0.0, math.nan, 0.0),)),
+        dict(phase=""),
+    ],
+)
 def test_bad_sweeps_are_rejected(bad) -> None:
-    args = dict(fingers=("little",), keyframes=((0.0, 90.0, 0.0),), phase="rotating",
-                cycles=2) | bad
+    args = dict(fingers=("little",), keyframes=((0.0, 90.0, 0.0),), phase="rotating", cycles=2) | bad
     with pytest.raises(SimConfigError):
         Sweep(**args)
 
@@ -136,8 +139,7 @@ def test_contact_freezes_a_blocked_joint_at_a_bounded_squeeze() -> None:
     lagging = flexion & (plan - blocked > w.config.contact_lag_rad)
     assert lagging.any()
     assert np.all(cmd.contact[lagging])
-    np.testing.assert_allclose(cmd.joint_targets[lagging],
-                               blocked[lagging] + w.config.squeeze_rad)
+    np.testing.assert_allclose(cmd.joint_targets[lagging], blocked[lagging] + w.config.squeeze_rad)
     # the freeze is remembered (no re-closing later) until reset
     later = w.command(t + 1.0, blocked)
     np.testing.assert_allclose(later.joint_targets[lagging], cmd.joint_targets[lagging])
@@ -198,7 +200,11 @@ def test_offset_from_world_and_yaw() -> None:
 def test_episode_plan() -> None:
     plan = episode_plan(["cup", "faucet"], 2, 3)
     assert [(e.task, e.index, e.count) for e in plan] == [
-        ("cup", 1, 2), ("cup", 2, 2), ("faucet", 1, 2), ("faucet", 2, 2)]
+        ("cup", 1, 2),
+        ("cup", 2, 2),
+        ("faucet", 1, 2),
+        ("faucet", 2, 2),
+    ]
     assert len({e.seed for e in plan}) == 4 and all(e.seed > 0 for e in plan)
     assert plan == episode_plan(["cup", "faucet"], 2, 3)
     with pytest.raises(TaskError):

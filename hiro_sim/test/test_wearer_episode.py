@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from hiro_sim import wearer as wearer_module
 from hiro_sim.experiments.wearer_success import count_successes
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation
 from hiro_sim.wearer import VirtualWearer, run_episode
-
-from hiro_sim import wearer as wearer_module
 
 
 def test_in_process_wearer_episode_moves_hand_and_rail_in_teach() -> None:
@@ -51,8 +51,7 @@ def test_in_process_wearer_success_rate_is_the_readmes(task: str) -> None:
     successes over seeds 1-10, which must be the rate the README states."""
     results = count_successes(task, range(1, 11))
     ok = sum(r.success for r in results)
-    assert abs(ok - README_SUCCESSES_SEEDS_1_10[task]) <= RATE_MARGIN, \
-        [(r.seed, r.success, r.detail) for r in results]
+    assert abs(ok - README_SUCCESSES_SEEDS_1_10[task]) <= RATE_MARGIN, [(r.seed, r.success, r.detail) for r in results]
 
 
 def test_faucet_fails_when_the_fingers_do_not_move(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -74,11 +73,18 @@ def test_faucet_fails_when_the_fingers_do_not_move(monkeypatch: pytest.MonkeyPat
 @pytest.mark.e2e
 @pytest.mark.slow
 def test_wearer_node_drives_the_sim_node(start_exe) -> None:
-    start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=fast", "-p", "task:=cup",
-                                  "-p", "camera_rate_hz:=0.0"], ready=r"sim ready")
-    wearer = start_exe("hiro_sim", "wearer",
-                       ["--ros-args", "-p", "tasks:=[cup]", "-p", "episodes_per_task:=1",
-                        "-p", "record:=false", "-p", "seed:=4"], ready=None)
+    start_exe(
+        "hiro_sim",
+        "sim",
+        ["--ros-args", "-p", "time_mode:=fast", "-p", "task:=cup", "-p", "camera_rate_hz:=0.0"],
+        ready=r"sim ready",
+    )
+    wearer = start_exe(
+        "hiro_sim",
+        "wearer",
+        ["--ros-args", "-p", "tasks:=[cup]", "-p", "episodes_per_task:=1", "-p", "record:=false", "-p", "seed:=4"],
+        ready=None,
+    )
     # seed 4 plans episode seed 4001, a success in-process (lift 55.5 mm, held 4.6 s); fast
     # mode keeps the in-process outcome
     wearer.wait_for_output(r"\[wearer\] done: cup [01]/1", timeout=90.0)
@@ -93,13 +99,34 @@ def test_wearer_node_drives_the_sim_node(start_exe) -> None:
 @pytest.mark.e2e
 @pytest.mark.slow
 def test_wearer_records_through_the_recorder(start_exe, tmp_path: Path) -> None:
-    start_exe("hiro_sim", "sim", ["--ros-args", "-p", "time_mode:=fast", "-p", "task:=cup",
-                                  "-p", "camera_rate_hz:=15.0"], ready=r"sim ready")
-    start_exe("hiro_teach", "recorder", ["--ros-args", "-p", f"output_dir:={tmp_path}",
-                                         "-p", "session_name:=wearer_test"], ready=None)
-    wearer = start_exe("hiro_sim", "wearer",
-                       ["--ros-args", "-p", "tasks:=[foam_grasp]", "-p", "episodes_per_task:=1",
-                        "-p", "seed:=2", "-p", "service_timeout_s:=30.0"], ready=None)
+    start_exe(
+        "hiro_sim",
+        "sim",
+        ["--ros-args", "-p", "time_mode:=fast", "-p", "task:=cup", "-p", "camera_rate_hz:=15.0"],
+        ready=r"sim ready",
+    )
+    start_exe(
+        "hiro_teach",
+        "recorder",
+        ["--ros-args", "-p", f"output_dir:={tmp_path}", "-p", "session_name:=wearer_test"],
+        ready=None,
+    )
+    wearer = start_exe(
+        "hiro_sim",
+        "wearer",
+        [
+            "--ros-args",
+            "-p",
+            "tasks:=[foam_grasp]",
+            "-p",
+            "episodes_per_task:=1",
+            "-p",
+            "seed:=2",
+            "-p",
+            "service_timeout_s:=30.0",
+        ],
+        ready=None,
+    )
     wearer.wait_for_output(r"\[wearer\] done: foam_grasp [01]/1", timeout=150.0)
     saved = re.search(r"saved (\S+) \((\d+) messages, (\d+) dropped\)", wearer.output())
     assert saved, wearer.output()

@@ -38,11 +38,11 @@ from typing import Any
 
 import numpy as np
 import yaml
+
+from hiro_msgs_py import topics as hiro_topics
 from hiro_msgs_py.errors import HiroError
 from hiro_msgs_py.joint_order import to_canonical
 from hiro_msgs_py.joints import NUM_JOINTS
-
-from hiro_msgs_py import topics as hiro_topics
 from hiro_teach.errors import BagError, NeedsRecoveryError
 
 EPISODE_DIR_RE = re.compile(r"^episode_(\d{4,})$")
@@ -131,14 +131,12 @@ class EpisodeMetadata:
         if self.episode_index < 0:
             raise ValueError(f"episode_index must be >= 0, got {self.episode_index}")
 
-    _KEYS = ("task", "operator", "episode_index", "success", "notes", "calibration",
-             "software_version")
+    _KEYS = ("task", "operator", "episode_index", "success", "notes", "calibration", "software_version")
 
     def to_custom_data(self) -> dict[str, str]:
         """The ``hiro.*`` string -> string mapping written into the bag."""
         data = {f"{META_PREFIX}{key}": str(getattr(self, key)) for key in self._KEYS}
-        data.update({k if k.startswith(META_PREFIX) else f"{META_PREFIX}{k}": v
-                     for k, v in self.extra.items()})
+        data.update({k if k.startswith(META_PREFIX) else f"{META_PREFIX}{k}": v for k, v in self.extra.items()})
         return data
 
     @classmethod
@@ -206,15 +204,14 @@ def storage_files(bag_dir: Path) -> list[Path]:
 def needs_recovery(bag_dir: Path | str) -> bool:
     """True for a bag directory left unfinalised by a killed recorder."""
     bag_dir = Path(bag_dir)
-    return (bag_dir.is_dir() and not (bag_dir / "metadata.yaml").is_file()
-            and bool(storage_files(bag_dir)))
+    return bag_dir.is_dir() and not (bag_dir / "metadata.yaml").is_file() and bool(storage_files(bag_dir))
 
 
 def _raise_missing_metadata(bag_dir: Path) -> None:
     if needs_recovery(bag_dir):
         raise NeedsRecoveryError(
-            bag_dir, "not finalised (recorder killed?), no metadata.yaml: run "
-            f"`ros2 run hiro_teach recover {bag_dir}`")
+            bag_dir, f"not finalised (recorder killed?), no metadata.yaml: run `ros2 run hiro_teach recover {bag_dir}`"
+        )
     raise BagError(bag_dir / "metadata.yaml", "missing: not a rosbag2 bag directory")
 
 
@@ -226,8 +223,7 @@ def list_episodes(session_dir: Path | str) -> list[Path]:
     session_dir = Path(session_dir)
     if not session_dir.is_dir():
         raise BagError(session_dir, "not a session folder (not a directory)")
-    found = [(int(m.group(1)), p) for p in session_dir.iterdir()
-             if p.is_dir() and (m := EPISODE_DIR_RE.match(p.name))]
+    found = [(int(m.group(1)), p) for p in session_dir.iterdir() if p.is_dir() and (m := EPISODE_DIR_RE.match(p.name))]
     return [p for _, p in sorted(found)]
 
 
@@ -301,15 +297,17 @@ class Episode:
             raise BagError(path, f"cannot open bag: {_one_line(err)}") from None
         conns = self._reader.connections
         self._connections = conns
-        self.storage = next((STORAGE_SUFFIXES.get(p.suffix, "?") for p in storage_files(path)),
-                            "?")
+        self.storage = next((STORAGE_SUFFIXES.get(p.suffix, "?") for p in storage_files(path)), "?")
         self.topics: dict[str, TopicInfo] = {}
         for conn in conns:
             prev = self.topics.get(conn.topic)
             qos = tuple(getattr(conn.ext, "offered_qos_profiles", ()) or ())
             self.topics[conn.topic] = TopicInfo(
-                conn.topic, conn.msgtype, conn.msgcount + (prev.count if prev else 0),
-                qos or (prev.offered_qos if prev else ()))
+                conn.topic,
+                conn.msgtype,
+                conn.msgcount + (prev.count if prev else 0),
+                qos or (prev.offered_qos if prev else ()),
+            )
 
     # -- summary ----------------------------------------------------------------------------
     @property
@@ -353,8 +351,7 @@ class Episode:
         resolved = self.resolve_topic(name)
         return self.topics[resolved] if resolved else None
 
-    def messages(self, topics: Iterable[str] | None = None, *, raw: bool = False
-                 ) -> Iterator[BagMessage]:
+    def messages(self, topics: Iterable[str] | None = None, *, raw: bool = False) -> Iterator[BagMessage]:
         """Messages of ``topics`` (all when None) in receive-time order.
 
         Unknown topics are simply absent.  ``raw=True`` skips deserialisation.
@@ -366,8 +363,7 @@ class Episode:
             return
         for conn in conns:
             if not raw and conn.msgtype not in self._store.fielddefs:
-                raise BagError(self.path, f"unknown message type {conn.msgtype!r} on topic "
-                               f"{conn.topic!r}")
+                raise BagError(self.path, f"unknown message type {conn.msgtype!r} on topic {conn.topic!r}")
         try:
             for conn, timestamp, data in self._reader.messages(connections=conns):
                 msg = None if raw else self._store.deserialize_cdr(data, conn.msgtype)
@@ -379,8 +375,7 @@ class Episode:
 
     def log_times(self, topic: str) -> np.ndarray:
         """``(N,)`` int64 receive times (ns) of ``topic``'s messages."""
-        return np.fromiter((m.log_time_ns for m in self.messages([topic], raw=True)),
-                           dtype=np.int64)
+        return np.fromiter((m.log_time_ns for m in self.messages([topic], raw=True)), dtype=np.int64)
 
     def header_stamps(self, topic: str) -> np.ndarray:
         """``(N,)`` int64 header stamps (ns) of a topic whose messages have a header."""
@@ -405,10 +400,12 @@ class Episode:
             names = list(msg.name)
             try:
                 p, _ = to_canonical(names, msg.position, allow_subset=True)
-                v = (to_canonical(names, msg.velocity, allow_subset=True, field="velocity")[0]
-                     if len(msg.velocity) else nan)
-                e = (to_canonical(names, msg.effort, allow_subset=True, field="effort")[0]
-                     if len(msg.effort) else nan)
+                v = (
+                    to_canonical(names, msg.velocity, allow_subset=True, field="velocity")[0]
+                    if len(msg.velocity)
+                    else nan
+                )
+                e = to_canonical(names, msg.effort, allow_subset=True, field="effort")[0] if len(msg.effort) else nan
             except HiroError as err:
                 raise BagError(self.path, f"{topic} at {m.log_time_ns} ns: {err}") from None
             any_vel |= bool(len(msg.velocity))
@@ -420,9 +417,12 @@ class Episode:
             eff.append(e)
         empty = np.zeros((0, NUM_JOINTS))
         return JointTrajectory(
-            np.asarray(log_t, dtype=np.int64), np.asarray(stamps, dtype=np.int64),
+            np.asarray(log_t, dtype=np.int64),
+            np.asarray(stamps, dtype=np.int64),
             np.asarray(pos).reshape(-1, NUM_JOINTS) if pos else empty,
-            np.asarray(vel) if any_vel else None, np.asarray(eff) if any_eff else None)
+            np.asarray(vel) if any_vel else None,
+            np.asarray(eff) if any_eff else None,
+        )
 
     # -- lifetime ---------------------------------------------------------------------------
     def close(self) -> None:
@@ -461,8 +461,12 @@ def episode_paths(session_or_bags: Sequence[Path | str]) -> list[Path]:
     out: list[Path] = []
     for item in session_or_bags:
         path = Path(item)
-        if path.is_dir() and not EPISODE_DIR_RE.match(path.name) and not (
-                path / "metadata.yaml").exists() and not storage_files(path):
+        if (
+            path.is_dir()
+            and not EPISODE_DIR_RE.match(path.name)
+            and not (path / "metadata.yaml").exists()
+            and not storage_files(path)
+        ):
             out.extend(list_episodes(path))
         else:
             out.append(path)

@@ -8,9 +8,9 @@ from pathlib import Path
 from typing import TextIO
 
 import numpy as np
-from hiro_msgs_py.joints import JOINT_NAMES
 
 from hiro_msgs_py import topics as T
+from hiro_msgs_py.joints import JOINT_NAMES
 from hiro_teach.bag_io import Episode
 
 GAP_FACTOR = 3.0
@@ -44,13 +44,14 @@ def nearest_skew_s(a_ns: np.ndarray, b_ns: np.ndarray) -> np.ndarray:
     if a_ns.size == 0 or b_ns.size == 0:
         return np.zeros(0)
     b = np.sort(b_ns)
-    idx = np.clip(np.searchsorted(b, a_ns), 1, b.size - 1) if b.size > 1 else np.zeros(
-        a_ns.size, dtype=int)
+    idx = np.clip(np.searchsorted(b, a_ns), 1, b.size - 1) if b.size > 1 else np.zeros(a_ns.size, dtype=int)
     if b.size == 1:
-        return (a_ns - b[0]) / 1e9
+        gaps: np.ndarray = (a_ns - b[0]) / 1e9
+        return gaps
     left, right = b[idx - 1], b[idx]
     nearest = np.where(np.abs(a_ns - left) <= np.abs(right - a_ns), left, right)
-    return (a_ns - nearest) / 1e9
+    offsets: np.ndarray = (a_ns - nearest) / 1e9
+    return offsets
 
 
 @dataclass(frozen=True)
@@ -71,31 +72,30 @@ class EpisodeSummary:
     skew_max_ms: float
 
 
-def summarise(ep: Episode, camera: str = T.CAMERA_IMAGE, joints: str = T.JOINT_STATES
-              ) -> EpisodeSummary:
+def summarise(ep: Episode, camera: str = T.CAMERA_IMAGE, joints: str = T.JOINT_STATES) -> EpisodeSummary:
     stats = [topic_stats(name, ep.log_times(name)) for name in sorted(ep.topics)]
     skew_med = skew_max = float("nan")
     cam, js = ep.topic_info(camera), ep.topic_info(joints)
     if cam and js and cam.count and js.count:
         skew = np.abs(nearest_skew_s(ep.header_stamps(camera), ep.header_stamps(joints))) * 1e3
         skew_med, skew_max = float(np.median(skew)), float(skew.max())
-    return EpisodeSummary(ep.path.name, ep.duration_s, ep.metadata.task, ep.metadata.success,
-                          ep.recovered, stats, skew_med, skew_max)
+    return EpisodeSummary(
+        ep.path.name, ep.duration_s, ep.metadata.task, ep.metadata.success, ep.recovered, stats, skew_med, skew_max
+    )
 
 
 def format_table(rows: list[EpisodeSummary]) -> str:
     """A plain-text table: one line per episode, then one indented line per topic."""
-    lines = [f"{'episode':<14}{'duration':>10}  {'task':<14}{'success':<9}"
-             f"{'skew cam-js (median/max ms)':<28}"]
+    lines = [f"{'episode':<14}{'duration':>10}  {'task':<14}{'success':<9}{'skew cam-js (median/max ms)':<28}"]
     for row in rows:
-        skew = ("-" if np.isnan(row.skew_median_ms)
-                else f"{row.skew_median_ms:.1f}/{row.skew_max_ms:.1f}")
+        skew = "-" if np.isnan(row.skew_median_ms) else f"{row.skew_median_ms:.1f}/{row.skew_max_ms:.1f}"
         flag = " (recovered)" if row.recovered else ""
-        lines.append(f"{row.name:<14}{row.duration_s:>9.2f}s  {row.task or '-':<14}"
-                     f"{row.success:<9}{skew:<28}{flag}")
+        lines.append(f"{row.name:<14}{row.duration_s:>9.2f}s  {row.task or '-':<14}{row.success:<9}{skew:<28}{flag}")
         for t in row.topics:
-            lines.append(f"    {t.topic:<26}{t.count:>8} msgs {t.rate_hz:>8.1f} Hz  "
-                         f"max gap {t.max_gap_s * 1e3:>7.1f} ms  gaps {t.gaps}")
+            lines.append(
+                f"    {t.topic:<26}{t.count:>8} msgs {t.rate_hz:>8.1f} Hz  "
+                f"max gap {t.max_gap_s * 1e3:>7.1f} ms  gaps {t.gaps}"
+            )
     return "\n".join(lines)
 
 
@@ -118,8 +118,7 @@ def export_joint_csv(ep: Episode, out: TextIO, topic: str = T.JOINT_STATES) -> i
     writer.writerow(header)
     values = np.hstack(blocks) if blocks else np.zeros((len(traj), 0))
     for i in range(len(traj)):
-        writer.writerow([int(traj.log_time_ns[i]), int(traj.stamp_ns[i]),
-                         *(repr(float(v)) for v in values[i])])
+        writer.writerow([int(traj.log_time_ns[i]), int(traj.stamp_ns[i]), *(repr(float(v)) for v in values[i])])
     return len(traj)
 
 

@@ -141,11 +141,7 @@ class EpisodeWriter:
         self._mark_safe()
 
     def _write_sidecar(self) -> None:
-        sidecar = {
-            "storage": self.storage,
-            "flush_period_s": self.flush_period_s,
-            "custom_data": self.custom_data,
-        }
+        sidecar = {"storage": self.storage, "flush_period_s": self.flush_period_s, "custom_data": self.custom_data}
         tmp = self.path / f"{SIDECAR_NAME}.tmp"
         with tmp.open("w") as f:
             f.write(yaml.safe_dump(sidecar, sort_keys=True))
@@ -167,7 +163,8 @@ class EpisodeWriter:
         self._require_open()
         try:
             self._connections[spec.name] = self._writer.add_connection(
-                spec.name, spec.msgtype, typestore=store, offered_qos_profiles=list(spec.offered_qos))
+                spec.name, spec.msgtype, typestore=store, offered_qos_profiles=list(spec.offered_qos)
+            )
         except OSError as err:
             self._fail(err)
         self.counts[spec.name] = 0
@@ -265,8 +262,7 @@ class EpisodeWriter:
         if not self.failed or self._safe is None:
             raise RecorderError(f"{self.path}: only a failed bag can be salvaged")
         safe = self._safe
-        self.lost = {t: n - safe.counts.get(t, 0) for t, n in self.counts.items()
-                     if n > safe.counts.get(t, 0)}
+        self.lost = {t: n - safe.counts.get(t, 0) for t, n in self.counts.items() if n > safe.counts.get(t, 0)}
         self.counts = {t: safe.counts.get(t, 0) for t in self.counts}
         self.message_count, self.bytes_written = safe.message_count, safe.bytes_written
         try:
@@ -274,8 +270,7 @@ class EpisodeWriter:
         except (OSError, sqlite3.Error) as err:
             self._abort_quietly()
             self._closed = True
-            raise _write_error(err, self.path, "cannot cut the bag back to its last flush") \
-                from err
+            raise _write_error(err, self.path, "cannot cut the bag back to its last flush") from err
         self._failed = None
         lost = {f"{META_PREFIX}lost_unflushed_count": str(sum(self.lost.values()))}
         self.close({**(custom_data or {}), **lost})
@@ -288,10 +283,13 @@ class EpisodeWriter:
             offset=storage.bio.tell() if mcap else 0,
             n_chunks=len(storage.chunks) if mcap else 0,
             channel_stats=dict(storage.channel_stats) if mcap else {},
-            time_span=((storage.message_start_time, storage.message_end_time) if mcap
-                       else (0, 0)) + (writer.min_timestamp, writer.max_timestamp),
-            writer_counts=dict(writer.counts), counts=dict(self.counts),
-            message_count=self.message_count, bytes_written=self.bytes_written)
+            time_span=((storage.message_start_time, storage.message_end_time) if mcap else (0, 0))
+            + (writer.min_timestamp, writer.max_timestamp),
+            writer_counts=dict(writer.counts),
+            counts=dict(self.counts),
+            message_count=self.message_count,
+            bytes_written=self.bytes_written,
+        )
 
     def _rewind(self, safe: _SafePoint) -> None:
         """Put the storage back to ``safe``: truncate the file, forget later chunks/messages."""
@@ -312,9 +310,8 @@ class EpisodeWriter:
         bio.truncate(safe.offset)
         bio.seek(safe.offset)
         storage.bio = bio
-        del storage.chunks[safe.n_chunks:]
-        storage.channel_stats = {cid: safe.channel_stats.get(cid, 0)
-                                 for cid in storage.channel_stats}
+        del storage.chunks[safe.n_chunks :]
+        storage.channel_stats = {cid: safe.channel_stats.get(cid, 0) for cid in storage.channel_stats}
         storage.message_start_time, storage.message_end_time = safe.time_span[:2]
         storage.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
 
@@ -337,8 +334,9 @@ class EpisodeWriter:
         """Mark the bag failed (keep its state for :meth:`salvage`) and raise the precise error."""
         self._failed = err if isinstance(err, OSError) else OSError(errno.EIO, str(err))
         safe = self._safe.message_count if self._safe is not None else 0
-        raise _write_error(err, self.path, f"write failed after {self.message_count} messages "
-                           f"({safe} flushed)") from err
+        raise _write_error(
+            err, self.path, f"write failed after {self.message_count} messages ({safe} flushed)"
+        ) from err
 
 
 def _write_error(err: OSError | sqlite3.Error, path: Path, what: str) -> RecorderError:

@@ -32,8 +32,7 @@ MIN_FREE_BYTES = 4 * 1024 * 1024
 class SpaceReserve:
     """The reserve file of one session folder."""
 
-    def __init__(self, folder: Path, reserve_bytes: int = RESERVE_BYTES,
-                 min_free_bytes: int = MIN_FREE_BYTES) -> None:
+    def __init__(self, folder: Path, reserve_bytes: int = RESERVE_BYTES, min_free_bytes: int = MIN_FREE_BYTES) -> None:
         self.path = folder / RESERVE_NAME
         self.reserve_bytes = reserve_bytes
         self.min_free_bytes = min_free_bytes
@@ -60,9 +59,11 @@ class SpaceReserve:
             raise output_error(folder, "cannot start an episode", err) from err
         if free < self.min_free_bytes:
             raise output_error(
-                folder, f"cannot start an episode: {free} bytes free, needs "
+                folder,
+                f"cannot start an episode: {free} bytes free, needs "
                 f"{self.min_free_bytes} beyond the {self.reserve_bytes}-byte reserve",
-                OSError(errno.ENOSPC, os.strerror(errno.ENOSPC)))
+                OSError(errno.ENOSPC, os.strerror(errno.ENOSPC)),
+            )
 
     def release(self) -> int:
         """Delete the reserve (the disk is full: its room closes the bag); bytes freed."""

@@ -24,9 +24,6 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from hiro_teach import __version__
 from hiro_teach.bag_io import EpisodeMetadata, episode_dir_name, list_episodes
 from hiro_teach.episode_writer import EpisodeWriter, TopicSpec, output_error
 from hiro_teach.errors import DiskFullError, OutputReadOnlyError, RecorderError, TeachError
@@ -34,15 +31,26 @@ from hiro_teach.output_space import SpaceReserve
 from hiro_teach.recorder_config import DEFAULT_TOPICS, KNOWN_TYPES, RecorderConfig, parse_topic_entry
 from hiro_teach.recorder_diagnostics import ERROR, OK, WARN, RecorderStats, diagnostic_values
 from hiro_teach.recovery import recover_episode
+from hiro_teach.session_file import SESSION_FILE, record_episode, software_version
 
-__all__ = ["DEFAULT_TOPICS", "ERROR", "KNOWN_TYPES", "OK", "WARN", "EpisodeResult", "Recorder",
-           "RecorderConfig", "RecorderStats", "diagnostic_values", "parse_topic_entry",
-           "software_version"]
+__all__ = [
+    "DEFAULT_TOPICS",
+    "ERROR",
+    "KNOWN_TYPES",
+    "OK",
+    "WARN",
+    "EpisodeResult",
+    "Recorder",
+    "RecorderConfig",
+    "RecorderStats",
+    "diagnostic_values",
+    "parse_topic_entry",
+    "software_version",
+]
 
 IDLE_SLEEP_S = 0.02
 """How long the writer thread sleeps on an empty queue while recording (s)."""
 
-SESSION_FILE = "session.yaml"
 DISCARDED_DIR = ".discarded"
 
 
@@ -82,16 +90,16 @@ class Recorder:
     writer thread (bounded by ``timeout``); ``offer`` never blocks.
     """
 
-    def __init__(self, config: RecorderConfig, *, session_dir: Path | None = None,
-                 logger: logging.Logger | Any | None = None) -> None:
+    def __init__(
+        self, config: RecorderConfig, *, session_dir: Path | None = None, logger: logging.Logger | Any | None = None
+    ) -> None:
         self.config = config
         self.session_dir = session_dir or config.session_dir()
         self.log = logger or logging.getLogger("hiro_teach.recorder")
         try:
             self.session_dir.mkdir(parents=True, exist_ok=True)
         except OSError as err:
-            raise RecorderError(f"{self.session_dir}: cannot create session folder "
-                                f"({err.strerror})") from None
+            raise RecorderError(f"{self.session_dir}: cannot create session folder ({err.strerror})") from None
         self.calibration = ""
         if config.calibration_file:
             self.calibration = Path(config.calibration_file).expanduser().read_text()
@@ -150,19 +158,29 @@ class Recorder:
         flush_age = None
         if active is not None and active.writer.is_open:
             flush_age = max(0.0, now - active.writer.last_flush)
-        dropped = self._dropped_total(active) if active is not None else (
-            dict(self.results[-1].dropped) if self.results else {})
+        dropped = (
+            self._dropped_total(active)
+            if active is not None
+            else (dict(self.results[-1].dropped) if self.results else {})
+        )
         return RecorderStats(
             state="recording" if self._recording else "idle",
-            episode=active.index if active is not None else (
-                self.results[-1].index if self.results else None),
-            queue_depth=len(self._queue), queue_capacity=self.config.queue_size,
-            received=dict(self._received), written=written, dropped=dropped,
-            lost=dict(self._lost), bytes_written=n_bytes,
-            write_rate_msg_s=(n_msgs - m0) / dt, write_rate_bytes_s=(n_bytes - b0) / dt,
-            last_flush_age_s=flush_age, flush_period_s=self.config.flush_period_s,
-            error=self._blocked_now() or self._last_error, disk_full=self._disk_full,
-            max_wakeup_delay_s=self._max_wakeup_delay)
+            episode=active.index if active is not None else (self.results[-1].index if self.results else None),
+            queue_depth=len(self._queue),
+            queue_capacity=self.config.queue_size,
+            received=dict(self._received),
+            written=written,
+            dropped=dropped,
+            lost=dict(self._lost),
+            bytes_written=n_bytes,
+            write_rate_msg_s=(n_msgs - m0) / dt,
+            write_rate_bytes_s=(n_bytes - b0) / dt,
+            last_flush_age_s=flush_age,
+            flush_period_s=self.config.flush_period_s,
+            error=self._blocked_now() or self._last_error,
+            disk_full=self._disk_full,
+            max_wakeup_delay_s=self._max_wakeup_delay,
+        )
 
     @property
     def recording(self) -> bool:
@@ -182,13 +200,13 @@ class Recorder:
         existing = [int(p.name.split("_")[1]) for p in list_episodes(self.session_dir)]
         return max(existing) + 1 if existing else 0
 
-    def start_episode(self, topics: Sequence[TopicSpec], *, task: str = "", operator: str = "",
-                      notes: str = "", timeout: float = 10.0) -> tuple[int, Path]:
+    def start_episode(
+        self, topics: Sequence[TopicSpec], *, task: str = "", operator: str = "", notes: str = "", timeout: float = 10.0
+    ) -> tuple[int, Path]:
         """Open the next episode bag with ``topics``; return (index, bag path)."""
         with self._lock:
             if self._active is not None:
-                raise RecorderError(f"episode {self._active.index} is recording; stop or "
-                                    "discard it first")
+                raise RecorderError(f"episode {self._active.index} is recording; stop or discard it first")
             try:
                 self._space.ensure()
             except RecorderError as err:
@@ -201,13 +219,20 @@ class Recorder:
             meta = EpisodeMetadata(
                 task=task or self.config.default_task,
                 operator=operator or self.config.default_operator,
-                episode_index=index, success="unknown", notes=notes,
-                calibration=self.calibration, software_version=software_version(),
-                extra={"hiro.start_time": datetime.now().astimezone().isoformat()})
-            writer = EpisodeWriter(path, storage=self.config.storage,
-                                   custom_data=meta.to_custom_data(),
-                                   flush_period_s=self.config.flush_period_s,
-                                   fsync=self.config.fsync)
+                episode_index=index,
+                success="unknown",
+                notes=notes,
+                calibration=self.calibration,
+                software_version=software_version(),
+                extra={"hiro.start_time": datetime.now().astimezone().isoformat()},
+            )
+            writer = EpisodeWriter(
+                path,
+                storage=self.config.storage,
+                custom_data=meta.to_custom_data(),
+                flush_period_s=self.config.flush_period_s,
+                fsync=self.config.fsync,
+            )
 
             def open_bag() -> None:
                 writer.open()
@@ -227,8 +252,7 @@ class Recorder:
             self._recording = True
             return index, path
 
-    def stop_episode(self, *, success: bool | None = None, notes: str = "",
-                     timeout: float = 30.0) -> EpisodeResult:
+    def stop_episode(self, *, success: bool | None = None, notes: str = "", timeout: float = 30.0) -> EpisodeResult:
         """Finalise the open episode with its success label (None = "unknown")."""
         with self._lock:
             active = self._require_active()
@@ -299,9 +323,16 @@ class Recorder:
 
     def _finish(self, active: _Active, label: str) -> EpisodeResult:
         dropped = self._dropped_total(active)
-        result = EpisodeResult(active.index, active.path, active.writer.message_count,
-                               sum(dropped.values()), dict(active.writer.counts), dropped,
-                               active.error, dict(self._lost))
+        result = EpisodeResult(
+            active.index,
+            active.path,
+            active.writer.message_count,
+            sum(dropped.values()),
+            dict(active.writer.counts),
+            dropped,
+            active.error,
+            dict(self._lost),
+        )
         self._active = None
         self.results.append(result)
         self._write_session_file(active, label, result)
@@ -370,17 +401,26 @@ class Recorder:
             if self._disk_full:
                 self._space.release()  # its room holds the summary and metadata.yaml
             try:
-                writer.salvage({"hiro.success": "unknown", "hiro.error": str(err),
-                                "hiro.stop_time": datetime.now().astimezone().isoformat(),
-                                "hiro.dropped_count": str(sum(self._dropped_total(active).values())),
-                                "hiro.dds_lost_count": str(sum(self._lost.values()))})
-                outcome = (f"; episode closed readable with {writer.message_count} messages, "
-                           f"{sum(writer.lost.values())} written after the last flush lost")
+                writer.salvage(
+                    {
+                        "hiro.success": "unknown",
+                        "hiro.error": str(err),
+                        "hiro.stop_time": datetime.now().astimezone().isoformat(),
+                        "hiro.dropped_count": str(sum(self._dropped_total(active).values())),
+                        "hiro.dds_lost_count": str(sum(self._lost.values())),
+                    }
+                )
+                outcome = (
+                    f"; episode closed readable with {writer.message_count} messages, "
+                    f"{sum(writer.lost.values())} written after the last flush lost"
+                )
             except TeachError as why:
                 writer.abort()
                 self._unfinalised.append(active.path)
-                outcome = (f"; {writer.message_count} flushed messages left unfinalised ({why}), "
-                           "recovered when the folder is writable again")
+                outcome = (
+                    f"; {writer.message_count} flushed messages left unfinalised ({why}), "
+                    "recovered when the folder is writable again"
+                )
             for topic, n in writer.lost.items():
                 active.dropped[topic] = active.dropped.get(topic, 0) + n
         active.error = self._last_error = f"{err}{outcome}"
@@ -413,41 +453,22 @@ class Recorder:
             self._unfinalised.remove(path)
 
     def _write_session_file(self, active: _Active, label: str, result: EpisodeResult) -> None:
-        path = self.session_dir / SESSION_FILE
-        try:
-            data = yaml.safe_load(path.read_text()) if path.is_file() else None
-        except (OSError, yaml.YAMLError):
-            data = None
-        if not isinstance(data, dict):
-            data = {"session": self.session_dir.name, "software_version": software_version(),
-                    "storage": self.config.storage, "episodes": []}
-        data["episodes"] = [e for e in data.get("episodes") or []
-                            if not (isinstance(e, dict) and e.get("index") == active.index
-                                    and label == "discarded")]
-        data["episodes"].append({
-            "index": active.index, "bag": active.path.name if label != "discarded" else None,
-            "task": active.metadata.task, "operator": active.metadata.operator,
-            "success": label, "message_count": result.message_count,
-            "dropped_count": result.dropped_count, "error": result.error,
+        entry = {
+            "index": active.index,
+            "bag": active.path.name if label != "discarded" else None,
+            "task": active.metadata.task,
+            "operator": active.metadata.operator,
+            "success": label,
+            "message_count": result.message_count,
+            "dropped_count": result.dropped_count,
+            "error": result.error,
             "counts": dict(sorted(result.counts.items())),
             "dropped": dict(sorted(result.dropped.items())),
             "dds_lost": dict(sorted(result.lost.items())),
             "max_wakeup_delay_s": round(self._max_wakeup_delay, 3),
-            "time": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+            "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
         try:
-            tmp = path.with_suffix(".yaml.tmp")
-            tmp.write_text(yaml.safe_dump(data, sort_keys=False))
-            tmp.replace(path)
+            record_episode(self.session_dir, self.config.storage, entry, replaces=label == "discarded")
         except OSError as err:  # a full disk must not hide the episode's own result
-            self.log.error(f"{path}: cannot update ({err.strerror})")
-
-
-def software_version() -> str:
-    """``hiro_teach <version>, rosbags <version>`` for the bags' ``hiro.software_version``."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        rosbags = version("rosbags")
-    except PackageNotFoundError:
-        rosbags = "?"
-    return f"hiro_teach {__version__}, rosbags {rosbags}"
+            self.log.error(f"{self.session_dir / SESSION_FILE}: cannot update ({err.strerror})")

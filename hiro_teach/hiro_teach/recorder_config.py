@@ -25,9 +25,15 @@ KNOWN_TYPES: dict[str, str] = {
 """ROS types of the HIRO topics (the recorder needs no graph lookup for these)."""
 
 DEFAULT_TOPICS: tuple[str, ...] = (
-    T.JOINT_STATES, T.CAMERA_IMAGE, T.CAMERA_INFO, T.JOINT_COMMAND, T.JOINT_STEP,
-    T.RAIL_STATE, T.DIAGNOSTICS,
+    T.JOINT_STATES,
+    T.CAMERA_IMAGE,
+    T.CAMERA_INFO,
+    T.JOINT_COMMAND,
+    T.JOINT_STEP,
+    T.RAIL_STATE,
+    T.DIAGNOSTICS,
 )
+
 
 def parse_topic_entry(entry: str) -> tuple[str, str | None]:
     """``"name"`` or ``"name=pkg/msg/Type"`` -> (name, type or the known type or None)."""
@@ -78,8 +84,7 @@ class RecorderConfig:
         if not 0.05 <= self.flush_period_s <= 1.0:
             raise ValueError(f"flush_period_s must be in [0.05, 1.0] s, got {self.flush_period_s}")
         if not 0.1 <= self.diagnostics_rate_hz <= 10.0:
-            raise ValueError(f"diagnostics_rate_hz must be in [0.1, 10] Hz, got "
-                             f"{self.diagnostics_rate_hz}")
+            raise ValueError(f"diagnostics_rate_hz must be in [0.1, 10] Hz, got {self.diagnostics_rate_hz}")
         if not self.topics:
             raise ValueError("topics must name at least one topic")
         for entry in self.topics:

@@ -38,8 +38,7 @@ OK, WARN, ERROR = 0, 1, 2
 """``diagnostic_msgs/DiagnosticStatus`` levels (bytes 0/1/2), without importing the message."""
 
 
-def diagnostic_values(stats: RecorderStats, cpu_fraction: float | None
-                      ) -> tuple[int, str, dict[str, str]]:
+def diagnostic_values(stats: RecorderStats, cpu_fraction: float | None) -> tuple[int, str, dict[str, str]]:
     """The recorder's health as ``(level, message, key/values)`` for ``/diagnostics``.
 
     ERROR: a write error or a full disk (the episode was aborted).  WARN: any message dropped
@@ -50,28 +49,32 @@ def diagnostic_values(stats: RecorderStats, cpu_fraction: float | None
     dropped, lost = sum(stats.dropped.values()), sum(stats.lost.values())
     episode = "-" if stats.episode is None else str(stats.episode)
     values: dict[str, str] = {
-        "state": stats.state, "episode": episode,
-        "queue_depth": str(stats.queue_depth), "queue_capacity": str(stats.queue_capacity),
+        "state": stats.state,
+        "episode": episode,
+        "queue_depth": str(stats.queue_depth),
+        "queue_capacity": str(stats.queue_capacity),
         "messages_received": str(sum(stats.received.values())),
         "messages_written": str(sum(stats.written.values())),
-        "messages_dropped": str(dropped), "messages_lost_dds": str(lost),
+        "messages_dropped": str(dropped),
+        "messages_lost_dds": str(lost),
         "bytes_written": str(stats.bytes_written),
         "write_rate_msg_s": f"{stats.write_rate_msg_s:.1f}",
         "write_rate_mb_s": f"{stats.write_rate_bytes_s / 1e6:.3f}",
-        "last_flush_age_s": "-" if stats.last_flush_age_s is None
-        else f"{stats.last_flush_age_s:.3f}",
+        "last_flush_age_s": "-" if stats.last_flush_age_s is None else f"{stats.last_flush_age_s:.3f}",
         "flush_period_s": f"{stats.flush_period_s:g}",
         "cpu_percent": "-" if cpu_fraction is None else f"{cpu_fraction * 100:.1f}",
         "max_wakeup_delay_s": f"{stats.max_wakeup_delay_s:.3f}",
         "error": stats.error or "none",
     }
-    for topic in sorted(set(stats.received) | set(stats.written) | set(stats.dropped)
-                        | set(stats.lost)):
+    for topic in sorted(set(stats.received) | set(stats.written) | set(stats.dropped) | set(stats.lost)):
         values[f"written {topic}"] = str(stats.written.get(topic, 0))
         values[f"dropped {topic}"] = str(stats.dropped.get(topic, 0))
         values[f"lost_dds {topic}"] = str(stats.lost.get(topic, 0))
-    stale = (stats.state == "recording" and stats.last_flush_age_s is not None
-             and stats.last_flush_age_s > 2 * stats.flush_period_s)
+    stale = (
+        stats.state == "recording"
+        and stats.last_flush_age_s is not None
+        and stats.last_flush_age_s > 2 * stats.flush_period_s
+    )
     if stats.error:
         level = ERROR
         message = ("disk full: " if stats.disk_full else "write error: ") + stats.error
@@ -83,11 +86,9 @@ def diagnostic_values(stats: RecorderStats, cpu_fraction: float | None
         if lost:
             parts.append(f"{lost} lost in DDS")
         if stale:
-            parts.append(f"last flush {stats.last_flush_age_s:.2f} s ago "
-                         f"(> 2 x {stats.flush_period_s:g} s)")
+            parts.append(f"last flush {stats.last_flush_age_s:.2f} s ago (> 2 x {stats.flush_period_s:g} s)")
         message = f"{stats.state} episode {episode}: " + ", ".join(parts)
     else:
         level = OK
-        message = (f"recording episode {episode}" if stats.state == "recording"
-                   else "idle")
+        message = f"recording episode {episode}" if stats.state == "recording" else "idle"
     return level, message, values

@@ -27,8 +27,6 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from hiro_msgs_py.conversions import diagnostic_array
-from hiro_msgs_py.node_utils import create_publisher, declare_config, run_node
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
@@ -39,6 +37,8 @@ from std_srvs.srv import Trigger
 from hiro_interfaces.srv import StartEpisode, StopEpisode
 from hiro_msgs_py import qos as Q
 from hiro_msgs_py import topics as T
+from hiro_msgs_py.conversions import diagnostic_array
+from hiro_msgs_py.node_utils import create_publisher, declare_config, run_node
 from hiro_teach.episode_writer import TopicSpec
 from hiro_teach.errors import TeachError
 from hiro_teach.recorder import Recorder, RecorderConfig, diagnostic_values, parse_topic_entry
@@ -73,19 +73,21 @@ def to_bag_qos(profile: QoSProfile) -> Any:
             return cls.UNKNOWN
 
     return Qos(
-        history=enum(QosHistory, profile.history), depth=int(profile.depth),
+        history=enum(QosHistory, profile.history),
+        depth=int(profile.depth),
         reliability=enum(QosReliability, profile.reliability),
         durability=enum(QosDurability, profile.durability),
-        deadline=qtime(profile.deadline), lifespan=qtime(profile.lifespan),
+        deadline=qtime(profile.deadline),
+        lifespan=qtime(profile.lifespan),
         liveliness=enum(QosLiveliness, profile.liveliness),
         liveliness_lease_duration=qtime(profile.liveliness_lease_duration),
-        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
+    )
 
 
 def default_best_effort(name: str) -> bool:
     """Camera topics use sensor-data (best-effort) QoS in HIRO, everything else is reliable."""
-    return name.strip("/") in (T.CAMERA_IMAGE, T.CAMERA_INFO) and Q.IMAGE_QOS.reliability == \
-        "best_effort"
+    return name.strip("/") in (T.CAMERA_IMAGE, T.CAMERA_INFO) and Q.IMAGE_QOS.reliability == "best_effort"
 
 
 class RecorderNode(Node):
@@ -104,17 +106,16 @@ class RecorderNode(Node):
         self.create_timer(1.0, self._refresh_subscriptions, callback_group=self._srv_group)
         self._diag_pub = create_publisher(self, DiagnosticArray, T.DIAGNOSTICS, Q.DIAGNOSTICS_QOS)
         self._cpu_mark = (time.monotonic(), time.process_time())
-        self.create_timer(1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics,
-                          callback_group=self._srv_group)
-        self.create_service(StartEpisode, T.START_EPISODE, self._on_start,
-                            callback_group=self._srv_group)
-        self.create_service(StopEpisode, T.STOP_EPISODE, self._on_stop,
-                            callback_group=self._srv_group)
-        self.create_service(Trigger, T.DISCARD_EPISODE, self._on_discard,
-                            callback_group=self._srv_group)
+        self.create_timer(
+            1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics, callback_group=self._srv_group
+        )
+        self.create_service(StartEpisode, T.START_EPISODE, self._on_start, callback_group=self._srv_group)
+        self.create_service(StopEpisode, T.STOP_EPISODE, self._on_stop, callback_group=self._srv_group)
+        self.create_service(Trigger, T.DISCARD_EPISODE, self._on_discard, callback_group=self._srv_group)
         self.get_logger().info(
             f"recorder ready: session {self.recorder.session_dir}, storage {self.config.storage}, "
-            f"topics {sorted(self._names.values()) or '(none yet)'}")
+            f"topics {sorted(self._names.values()) or '(none yet)'}"
+        )
 
     # -- subscriptions -----------------------------------------------------------------------
     def _resolve(self, name: str) -> str:
@@ -134,8 +135,7 @@ class RecorderNode(Node):
                 msgtype = found[0]
                 self._wanted[name] = msgtype
             publishers = self.get_publishers_info_by_topic(resolved)
-            best_effort = any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
-                              for p in publishers)
+            best_effort = any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in publishers)
             if not publishers:  # until one appears, expect the HIRO default of that topic
                 best_effort = default_best_effort(name)
             if resolved in self._subs:
@@ -146,7 +146,8 @@ class RecorderNode(Node):
                     continue  # upgrading to reliable mid-episode could lose messages; wait
                 self.get_logger().info(
                     f"topic {resolved}: publishers offer "
-                    f"{'best effort' if best_effort else 'reliable'}; subscription follows")
+                    f"{'best effort' if best_effort else 'reliable'}; subscription follows"
+                )
                 self.destroy_subscription(self._subs.pop(resolved))
             self._subscribe(name, resolved, msgtype, best_effort)
 
@@ -158,9 +159,11 @@ class RecorderNode(Node):
             self._wanted[name] = None
             return
         qos = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=SUBSCRIPTION_DEPTH,
+            history=HistoryPolicy.KEEP_LAST,
+            depth=SUBSCRIPTION_DEPTH,
             reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.VOLATILE)
+            durability=DurabilityPolicy.VOLATILE,
+        )
         offer = self.recorder.offer
         clock = self.get_clock()
 
@@ -175,8 +178,14 @@ class RecorderNode(Node):
         # No QoS overrides here: the recorder matches each publisher's offered reliability and
         # re-creates the subscription when it changes; a read-only override would pin it.
         self._subs[resolved] = self.create_subscription(
-            cls, resolved, callback, qos, raw=True, callback_group=self._sub_group,
-            event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
+            cls,
+            resolved,
+            callback,
+            qos,
+            raw=True,
+            callback_group=self._sub_group,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost),
+        )
         self._names[name] = resolved
         self._types[resolved] = msgtype
         self._best_effort[resolved] = best_effort
@@ -185,8 +194,7 @@ class RecorderNode(Node):
         """Every subscribed topic with its publishers' offered QoS, for a new episode."""
         specs = []
         for resolved, msgtype in sorted(self._types.items()):
-            qos = tuple(to_bag_qos(p.qos_profile)
-                        for p in self.get_publishers_info_by_topic(resolved))
+            qos = tuple(to_bag_qos(p.qos_profile) for p in self.get_publishers_info_by_topic(resolved))
             specs.append(TopicSpec(resolved, msgtype, qos))
         return specs
 
@@ -202,17 +210,23 @@ class RecorderNode(Node):
         level, message, values = diagnostic_values(self.recorder.stats(), self._cpu_fraction())
         values["session"] = str(self.recorder.session_dir)
         values["storage"] = self.config.storage
-        self._diag_pub.publish(diagnostic_array(
-            f"{self.get_name()}: recording", level, message, values,
-            self.get_clock().now().to_msg(), hardware_id=str(self.recorder.session_dir)))
+        self._diag_pub.publish(
+            diagnostic_array(
+                f"{self.get_name()}: recording",
+                level,
+                message,
+                values,
+                self.get_clock().now().to_msg(),
+                hardware_id=str(self.recorder.session_dir),
+            )
+        )
 
     # -- services ----------------------------------------------------------------------------
-    def _on_start(self, request: StartEpisode.Request, response: StartEpisode.Response
-                  ) -> StartEpisode.Response:
+    def _on_start(self, request: StartEpisode.Request, response: StartEpisode.Response) -> StartEpisode.Response:
         try:
             index, path = self.recorder.start_episode(
-                self.topic_specs(), task=request.task, operator=request.operator_name,
-                notes=request.notes)
+                self.topic_specs(), task=request.task, operator=request.operator_name, notes=request.notes
+            )
         except TeachError as err:
             response.success, response.message = False, str(err)
             self.get_logger().error(f"start_episode: {err}")
@@ -222,11 +236,9 @@ class RecorderNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def _on_stop(self, request: StopEpisode.Request, response: StopEpisode.Response
-                 ) -> StopEpisode.Response:
+    def _on_stop(self, request: StopEpisode.Request, response: StopEpisode.Response) -> StopEpisode.Response:
         try:
-            result = self.recorder.stop_episode(success=bool(request.success_label),
-                                                notes=request.notes)
+            result = self.recorder.stop_episode(success=bool(request.success_label), notes=request.notes)
         except TeachError as err:
             response.success, response.message = False, str(err)
             return response
@@ -237,8 +249,8 @@ class RecorderNode(Node):
         lost = sum(result.lost.values())
         response.message = result.error or (
             f"episode {result.index}: {result.message_count} messages ({counts}), "
-            f"{result.dropped_count} dropped" + (f", {lost} lost in DDS {result.lost}" if lost
-                                                 else ""))
+            f"{result.dropped_count} dropped" + (f", {lost} lost in DDS {result.lost}" if lost else "")
+        )
         if result.error:
             self.get_logger().error(f"stop_episode: {result.error}")
         elif result.dropped_count or result.lost:
@@ -247,8 +259,7 @@ class RecorderNode(Node):
             self.get_logger().info(response.message)
         return response
 
-    def _on_discard(self, _request: Trigger.Request, response: Trigger.Response
-                    ) -> Trigger.Response:
+    def _on_discard(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         try:
             result = self.recorder.discard_episode()
         except TeachError as err:
@@ -263,8 +274,11 @@ class RecorderNode(Node):
         """Close the open episode (success "unknown"), if any."""
         result = self.recorder.close()
         if result is not None:
-            print(f"[recorder] finalised episode {result.index} on shutdown: "
-                  f"{result.message_count} messages, {result.dropped_count} dropped", flush=True)
+            print(
+                f"[recorder] finalised episode {result.index} on shutdown: "
+                f"{result.message_count} messages, {result.dropped_count} dropped",
+                flush=True,
+            )
 
     def destroy_node(self) -> None:
         self.finalise()  # SIGINT/SIGTERM/shutdown: the open episode is closed readable first

@@ -48,14 +48,17 @@ class RecoveryReport:
     def summary(self) -> str:
         span = (self.last_ns - self.first_ns) / 1e9 if self.message_count else 0.0
         tail = f"; stopped at: {self.unreadable_tail}" if self.unreadable_tail else ""
-        return (f"{self.path}: recovered {self.message_count} messages over {span:.2f} s "
-                f"({', '.join(f'{t}={n}' for t, n in sorted(self.counts.items()))}){tail}")
+        return (
+            f"{self.path}: recovered {self.message_count} messages over {span:.2f} s "
+            f"({', '.join(f'{t}={n}' for t, n in sorted(self.counts.items()))}){tail}"
+        )
 
 
 def _killed_source(bag_dir: Path) -> Path:
     """The storage file to recover from (a ``.killed`` copy left by an interrupted recover)."""
-    killed = sorted(p for p in bag_dir.glob(f"*{KILLED_SUFFIX}")
-                    if Path(p.name[: -len(KILLED_SUFFIX)]).suffix in STORAGE_SUFFIXES)
+    killed = sorted(
+        p for p in bag_dir.glob(f"*{KILLED_SUFFIX}") if Path(p.name[: -len(KILLED_SUFFIX)]).suffix in STORAGE_SUFFIXES
+    )
     if killed:
         return killed[0]
     files = storage_files(bag_dir)
@@ -93,8 +96,11 @@ def recover_episode(bag_dir: Path | str) -> RecoveryReport:
         shutil.rmtree(tmp_bag)
     tmp_root.mkdir(exist_ok=True)
     report = RecoveryReport(bag_dir, storage)
-    writer = Writer(tmp_bag, version=Writer.VERSION_LATEST,
-                    storage_plugin=StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3)
+    writer = Writer(
+        tmp_bag,
+        version=Writer.VERSION_LATEST,
+        storage_plugin=StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3,
+    )
     writer.open()
     try:
         if storage == "mcap":
@@ -127,8 +133,7 @@ def recover_episode(bag_dir: Path | str) -> RecoveryReport:
     return report
 
 
-def _add(writer: Any, conns: dict[Any, Any], key: Any, topic: str, msgtype: str,
-         qos: list[Any], source: Path) -> None:
+def _add(writer: Any, conns: dict[Any, Any], key: Any, topic: str, msgtype: str, qos: list[Any], source: Path) -> None:
     store = make_typestore()
     if msgtype not in store.fielddefs:
         raise BagError(source, f"unknown message type {msgtype!r} on topic {topic!r}")
@@ -203,8 +208,7 @@ def _copy_sqlite(source: Path, writer: Any, report: RecoveryReport) -> None:
             for topic_id, name, msgtype, qos in rows:
                 _add(writer, conns, topic_id, name, msgtype, parse_qos(qos or []), source)
                 names[topic_id] = name
-            for topic_id, timestamp, data in db.execute(
-                    "SELECT topic_id, timestamp, data FROM messages ORDER BY id"):
+            for topic_id, timestamp, data in db.execute("SELECT topic_id, timestamp, data FROM messages ORDER BY id"):
                 writer.write(conns[topic_id], timestamp, data)
                 _note(report, names[topic_id], timestamp)
         finally:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
 
@@ -34,19 +35,28 @@ class TrackingError:
     def table(self) -> str:
         lines = [f"{'joint':<20}{'rms deg':>9}{'max deg':>9}{'rms@lag':>9}"]
         for i, name in enumerate(JOINT_NAMES):
-            lines.append(f"{name:<20}{self.rms_deg[i]:>9.2f}{self.max_deg[i]:>9.2f}"
-                         f"{self.rms_lag_deg[i]:>9.2f}")
-        lines.append(f"{'all':<20}{float(np.sqrt(np.nanmean(self.rms_deg**2))):>9.2f}"
-                     f"{float(np.nanmax(self.max_deg)):>9.2f}"
-                     f"{float(np.sqrt(np.nanmean(self.rms_lag_deg**2))):>9.2f}"
-                     f"   (lag {self.lag_s * 1e3:.0f} ms, {self.samples} samples)")
+            lines.append(f"{name:<20}{self.rms_deg[i]:>9.2f}{self.max_deg[i]:>9.2f}{self.rms_lag_deg[i]:>9.2f}")
+        lines.append(
+            f"{'all':<20}{float(np.sqrt(np.nanmean(self.rms_deg**2))):>9.2f}"
+            f"{float(np.nanmax(self.max_deg)):>9.2f}"
+            f"{float(np.sqrt(np.nanmean(self.rms_lag_deg**2))):>9.2f}"
+            f"   (lag {self.lag_s * 1e3:.0f} ms, {self.samples} samples)"
+        )
         return "\n".join(lines)
 
     def as_dict(self) -> dict[str, object]:
-        return {"samples": self.samples, "lag_s": self.lag_s, "joints": {
-            name: {"rms_deg": float(self.rms_deg[i]), "max_deg": float(self.max_deg[i]),
-                   "rms_at_lag_deg": float(self.rms_lag_deg[i])}
-            for i, name in enumerate(JOINT_NAMES)}}
+        return {
+            "samples": self.samples,
+            "lag_s": self.lag_s,
+            "joints": {
+                name: {
+                    "rms_deg": float(self.rms_deg[i]),
+                    "max_deg": float(self.max_deg[i]),
+                    "rms_at_lag_deg": float(self.rms_lag_deg[i]),
+                }
+                for i, name in enumerate(JOINT_NAMES)
+            },
+        }
 
 
 def _interp(t_src: np.ndarray, q_src: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -56,8 +66,9 @@ def _interp(t_src: np.ndarray, q_src: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out
 
 
-def tracking_error(rec_t_s: np.ndarray, rec_q: np.ndarray, rep_t_s: np.ndarray,
-                   rep_q: np.ndarray, *, max_lag_s: float = 0.5) -> TrackingError:
+def tracking_error(
+    rec_t_s: np.ndarray, rec_q: np.ndarray, rep_t_s: np.ndarray, rep_q: np.ndarray, *, max_lag_s: float = 0.5
+) -> TrackingError:
     """Compare recorded ``(N, 15)`` radians at ``rec_t_s`` with replayed ``(M, 15)`` at
     ``rep_t_s`` (both s on the replay's time axis: sample i was commanded at ``rec_t_s[i]``).
 

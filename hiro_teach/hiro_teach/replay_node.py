@@ -20,8 +20,6 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
-from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -29,6 +27,8 @@ from hiro_interfaces.srv import SetMode
 from hiro_msgs_py import node_utils
 from hiro_msgs_py import qos as Q
 from hiro_msgs_py import topics as T
+from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
+from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
 from hiro_teach import bag_io
 from hiro_teach.errors import TeachError
 from hiro_teach.replay import schedule_s, tracking_error
@@ -51,8 +51,9 @@ class ReplayConfig:
         if not self.rate > 0:
             raise ValueError(f"rate must be > 0, got {self.rate}")
         if self.lead_in_s < 0 or self.settle_s < 0 or self.wait_s <= 0:
-            raise ValueError(f"lead_in_s/settle_s must be >= 0 and wait_s > 0, got "
-                             f"{self.lead_in_s}/{self.settle_s}/{self.wait_s}")
+            raise ValueError(
+                f"lead_in_s/settle_s must be >= 0 and wait_s > 0, got {self.lead_in_s}/{self.settle_s}/{self.wait_s}"
+            )
         if self.output and Path(self.output).exists():
             raise ValueError(f"output {self.output!r} exists already, not overwriting")
 
@@ -76,8 +77,9 @@ class ReplayNode(Node):
         self.rep_q: list[np.ndarray] = []
         self.finished = threading.Event()
         self.error_text = ""
-        self.get_logger().info(f"replaying {len(self.rec_t)} samples "
-                               f"({self.rec_t[-1]:.2f} s at rate {self.config.rate})")
+        self.get_logger().info(
+            f"replaying {len(self.rec_t)} samples ({self.rec_t[-1]:.2f} s at rate {self.config.rate})"
+        )
 
     def _on_state(self, msg: JointState) -> None:
         if self.t0 is None:
@@ -109,11 +111,13 @@ class ReplayNode(Node):
         self.finished.set()
 
     def report(self) -> str:
-        err = tracking_error(self.rec_t, self.rec_q, np.asarray(self.rep_t),
-                             np.asarray(self.rep_q).reshape(-1, self.rec_q.shape[1]))
+        err = tracking_error(
+            self.rec_t, self.rec_q, np.asarray(self.rep_t), np.asarray(self.rep_q).reshape(-1, self.rec_q.shape[1])
+        )
         if self.config.output:
-            Path(self.config.output).write_text(yaml.safe_dump(
-                {"bag": self.config.bag, "rate": self.config.rate, **err.as_dict()}))
+            Path(self.config.output).write_text(
+                yaml.safe_dump({"bag": self.config.bag, "rate": self.config.rate, **err.as_dict()})
+            )
         return err.table()
 
 
@@ -131,16 +135,20 @@ def replay(node: ReplayNode) -> int:
     """The job of ``main``: wait for the hand, switch to POSITION, replay, report; exit code."""
     cfg, log = node.config, node.get_logger()
     if not _wait(lambda: node.count_publishers(T.JOINT_STATES) > 0, cfg.wait_s):
-        log.fatal(f"no {T.JOINT_STATES} publisher within {cfg.wait_s} s "
-                  "(start the driver or the simulator)")
+        log.fatal(f"no {T.JOINT_STATES} publisher within {cfg.wait_s} s (start the driver or the simulator)")
         return 1
     if cfg.set_mode:
         if not _wait(node.mode_cli.service_is_ready, cfg.wait_s):
             log.fatal(f"service {T.SET_MODE} not available")
             return 1
         try:  # sent once: a late duplicate would re-hold the hand mid-replay
-            res = ServiceCall(node.mode_cli, SetMode.Request(mode=SetMode.Request.MODE_POSITION),
-                              timeout_s=cfg.wait_s, what=T.SET_MODE, idempotent=False).wait()
+            res = ServiceCall(
+                node.mode_cli,
+                SetMode.Request(mode=SetMode.Request.MODE_POSITION),
+                timeout_s=cfg.wait_s,
+                what=T.SET_MODE,
+                idempotent=False,
+            ).wait()
         except ServiceCallError as err:
             log.fatal(f"set_mode POSITION failed: {err}")
             return 1

@@ -71,8 +71,9 @@ class TeachSession:
         deadline = time.monotonic() + timeout
         while not client.service_is_ready():
             if time.monotonic() > deadline:
-                raise TimeoutError(f"service {client.srv_name} not available (is the recorder "
-                                   "running? `ros2 run hiro_teach recorder`)")
+                raise TimeoutError(
+                    f"service {client.srv_name} not available (is the recorder running? `ros2 run hiro_teach recorder`)"
+                )
             self.executor.spin_once(timeout_sec=0.05)
         future = client.call_async(request)
         while not future.done():
@@ -82,17 +83,18 @@ class TeachSession:
         return future.result()
 
     def start(self) -> bool:
-        req = self.StartEpisode.Request(task=self.args.task, operator_name=self.args.operator,
-                                        notes=self.args.notes)
+        req = self.StartEpisode.Request(task=self.args.task, operator_name=self.args.operator, notes=self.args.notes)
         res = self.call(self.start_cli, req)
         if not res.success:
             self.say(f"teach: cannot start an episode: {res.message}")
             return False
         self.success = True
         self.episode_start = time.monotonic()
-        self.say(f"recording episode {res.episode_index:04d} ({self.args.task or 'no task'}) -> "
-                 f"{res.bag_path}\n  [n/space/->] next  [f] mark failed  [r/<-] discard & redo  "
-                 "[q/Esc] stop & quit")
+        self.say(
+            f"recording episode {res.episode_index:04d} ({self.args.task or 'no task'}) -> "
+            f"{res.bag_path}\n  [n/space/->] next  [f] mark failed  [r/<-] discard & redo  "
+            "[q/Esc] stop & quit"
+        )
         return True
 
     def stop(self) -> None:
@@ -100,15 +102,16 @@ class TeachSession:
         label = "success" if self.success else "failure"
         if res.success:
             self.recorded += 1
-            self.say(f"saved episode {res.episode_index:04d} ({label}): {res.message_count} "
-                     f"messages, {res.dropped_count} dropped")
+            self.say(
+                f"saved episode {res.episode_index:04d} ({label}): {res.message_count} "
+                f"messages, {res.dropped_count} dropped"
+            )
         else:
             self.say(f"teach: stop failed: {res.message}")
 
     def discard(self) -> None:
         res = self.call(self.discard_cli, self.Trigger.Request())
-        self.say(f"discarded: {res.message}" if res.success else f"teach: discard failed: "
-                 f"{res.message}")
+        self.say(f"discarded: {res.message}" if res.success else f"teach: discard failed: {res.message}")
 
     def done(self) -> bool:
         return bool(self.args.num_episodes) and self.recorded >= self.args.num_episodes
@@ -122,8 +125,9 @@ class TeachSession:
                 key = read_key(fd, 0.05)
             except EOFError:
                 key = "q"
-            timed_out = (self.args.episode_time_s > 0
-                         and time.monotonic() - self.episode_start > self.args.episode_time_s)
+            timed_out = (
+                self.args.episode_time_s > 0 and time.monotonic() - self.episode_start > self.args.episode_time_s
+            )
             if key in KEY_NEXT or (key is None and timed_out):
                 self.stop()
                 if self.done():
@@ -155,8 +159,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--operator", default="", help="who teaches")
     parser.add_argument("--notes", default="")
     parser.add_argument("--num-episodes", type=int, default=0, help="quit after N (0 = never)")
-    parser.add_argument("--episode-time-s", type=float, default=0.0,
-                        help="next episode automatically after this long (0 = never)")
+    parser.add_argument(
+        "--episode-time-s", type=float, default=0.0, help="next episode automatically after this long (0 = never)"
+    )
     args = parser.parse_args(own)
     fd = sys.stdin.fileno()
     old = termios.tcgetattr(fd) if os.isatty(fd) else None

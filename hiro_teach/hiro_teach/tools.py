@@ -27,8 +27,10 @@ def _strip_ros_args(argv: Sequence[str] | None) -> list[str]:
 
 def episodes_main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="episodes", description="List the episodes of session folders or bags: duration, "
-        "messages and rate per topic, gaps, camera-to-joint-state skew, task, success.")
+        prog="episodes",
+        description="List the episodes of session folders or bags: duration, "
+        "messages and rate per topic, gaps, camera-to-joint-state skew, task, success.",
+    )
     parser.add_argument("paths", nargs="+", type=Path, help="session folders or episode bags")
     args = parser.parse_args(_strip_ros_args(argv))
     rows, failures = [], 0
@@ -51,16 +53,20 @@ def episodes_main(argv: Sequence[str] | None = None) -> int:
 
 def recover_main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="recover", description="Make bags left by a killed recorder readable again (the "
-        "killed file is kept as <name>.killed). A session folder recovers each unfinalised bag.")
+        prog="recover",
+        description="Make bags left by a killed recorder readable again (the "
+        "killed file is kept as <name>.killed). A session folder recovers each unfinalised bag.",
+    )
     parser.add_argument("paths", nargs="+", type=Path, help="episode bags or session folders")
     args = parser.parse_args(_strip_ros_args(argv))
     failures = done = 0
     for item in args.paths:
         try:
-            targets = ([p for p in bag_io.list_episodes(item) if bag_io.needs_recovery(p)]
-                       if item.is_dir() and not bag_io.EPISODE_DIR_RE.match(item.name)
-                       and not bag_io.storage_files(item) else [item])
+            targets = (
+                [p for p in bag_io.list_episodes(item) if bag_io.needs_recovery(p)]
+                if item.is_dir() and not bag_io.EPISODE_DIR_RE.match(item.name) and not bag_io.storage_files(item)
+                else [item]
+            )
         except BagError as err:
             print(f"recover: {err}", file=sys.stderr)
             failures += 1
@@ -81,11 +87,18 @@ def recover_main(argv: Sequence[str] | None = None) -> int:
 
 def export_csv_main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="export_csv", description="Export an episode's joint states to CSV (one row per "
-        "message: log_time_ns, stamp_ns, pos_<joint>... radians, canonical joint order).")
+        prog="export_csv",
+        description="Export an episode's joint states to CSV (one row per "
+        "message: log_time_ns, stamp_ns, pos_<joint>... radians, canonical joint order).",
+    )
     parser.add_argument("bag", type=Path, help="episode bag directory")
-    parser.add_argument("-o", "--output", type=Path, default=None,
-                        help="CSV file (default: <session>/<episode>_<topic>.csv; never overwritten)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help="CSV file (default: <session>/<episode>_<topic>.csv; never overwritten)",
+    )
     parser.add_argument("--topic", default=T.JOINT_STATES, help="a sensor_msgs/JointState topic")
     args = parser.parse_args(_strip_ros_args(argv))
     out_path = args.output or default_csv_path(args.bag, args.topic)

@@ -12,24 +12,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+
 from hiro_msgs_py.joints import JOINT_NAMES
+from hiro_teach import bag_io
 from hiro_teach.episode_stats import nearest_skew_s, topic_stats
 from hiro_teach.episode_writer import EpisodeWriter, TopicSpec
 from hiro_teach.errors import BagError, DiskFullError, NeedsRecoveryError, RecorderError
-from hiro_teach.recorder import (
-    ERROR,
-    OK,
-    WARN,
-    Recorder,
-    RecorderConfig,
-    RecorderStats,
-    diagnostic_values,
-)
+from hiro_teach.recorder import ERROR, OK, WARN, Recorder, RecorderConfig, RecorderStats, diagnostic_values
 from hiro_teach.recovery import recover_episode
 from hiro_teach.replay import schedule_s, tracking_error
 from hiro_teach.tools import episodes_main, export_csv_main, recover_main
-
-from hiro_teach import bag_io
 
 JS = "sensor_msgs/msg/JointState"
 IMG = "sensor_msgs/msg/Image"
@@ -40,10 +32,13 @@ def js_bytes(i: int, stamp_ns: int) -> bytes:
     t = store.types
     msg = t[JS](
         header=t["std_msgs/msg/Header"](
-            stamp=t["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9),
-            frame_id=""),
-        name=list(JOINT_NAMES), position=np.full(15, float(i)), velocity=np.zeros(15),
-        effort=np.zeros(0))
+            stamp=t["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id=""
+        ),
+        name=list(JOINT_NAMES),
+        position=np.full(15, float(i)),
+        velocity=np.zeros(15),
+        effort=np.zeros(0),
+    )
     return bytes(store.serialize_cdr(msg, JS))
 
 
@@ -52,15 +47,21 @@ def img_bytes(i: int, stamp_ns: int) -> bytes:
     t = store.types
     msg = t[IMG](
         header=t["std_msgs/msg/Header"](
-            stamp=t["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9),
-            frame_id="cam"),
-        height=160, width=320, encoding="rgb8", is_bigendian=0, step=960,
-        data=np.full(160 * 960, i % 256, dtype=np.uint8))
+            stamp=t["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id="cam"
+        ),
+        height=160,
+        width=320,
+        encoding="rgb8",
+        is_bigendian=0,
+        step=960,
+        data=np.full(160 * 960, i % 256, dtype=np.uint8),
+    )
     return bytes(store.serialize_cdr(msg, IMG))
 
 
-def write_bag(path: Path, n: int = 50, storage: str = "mcap", close: bool = True,
-              custom: dict[str, str] | None = None) -> list[bytes]:
+def write_bag(
+    path: Path, n: int = 50, storage: str = "mcap", close: bool = True, custom: dict[str, str] | None = None
+) -> list[bytes]:
     w = EpisodeWriter(path, storage=storage, custom_data=custom or {"hiro.task": "cup"})
     w.open()
     w.add_topic(TopicSpec("/joint_states", JS))
@@ -118,8 +119,7 @@ def test_flush_then_abandon_then_recover(tmp_path, storage):
 
 
 def test_recorder_core_drops_are_counted_and_indices_continue(tmp_path):
-    cfg = RecorderConfig(output_dir=str(tmp_path), session_name="s", queue_size=10,
-                         flush_period_s=0.1)
+    cfg = RecorderConfig(output_dir=str(tmp_path), session_name="s", queue_size=10, flush_period_s=0.1)
     rec = Recorder(cfg)
     specs = [TopicSpec("/joint_states", JS)]
     index, path = rec.start_episode(specs, task="cup")
@@ -156,16 +156,27 @@ def test_recorder_core_drops_are_counted_and_indices_continue(tmp_path):
     with pytest.raises(RecorderError, match="recording"):
         rec2.start_episode(specs)
     rec2.close()
-    assert [p.name for p in bag_io.list_episodes(tmp_path / "s")] == ["episode_0000",
-                                                                      "episode_0001"]
+    assert [p.name for p in bag_io.list_episodes(tmp_path / "s")] == ["episode_0000", "episode_0001"]
 
 
 def test_diagnostic_levels():
     base = RecorderStats(
-        state="recording", episode=4, queue_depth=3, queue_capacity=2000,
-        received={"/a": 10}, written={"/a": 7}, dropped={}, lost={}, bytes_written=700,
-        write_rate_msg_s=7.0, write_rate_bytes_s=700.0, last_flush_age_s=0.2,
-        flush_period_s=0.5, error="", disk_full=False)
+        state="recording",
+        episode=4,
+        queue_depth=3,
+        queue_capacity=2000,
+        received={"/a": 10},
+        written={"/a": 7},
+        dropped={},
+        lost={},
+        bytes_written=700,
+        write_rate_msg_s=7.0,
+        write_rate_bytes_s=700.0,
+        last_flush_age_s=0.2,
+        flush_period_s=0.5,
+        error="",
+        disk_full=False,
+    )
     level, message, values = diagnostic_values(base, 0.1)
     assert (level, message) == (OK, "recording episode 4")
     assert values["queue_depth"] == "3" and values["written /a"] == "7"
@@ -197,8 +208,7 @@ def small_disk(tmp_path):
     (``.ci/run``), a failed mount fails the test; only a non-root run outside CI skips it."""
     mnt = tmp_path / "disk"
     mnt.mkdir()
-    mount = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(mnt)],
-                           capture_output=True, text=True)
+    mount = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(mnt)], capture_output=True, text=True)
     if mount.returncode != 0:
         if os.geteuid() == 0 or os.environ.get("HIRO_CI"):
             pytest.fail(f"cannot mount an 8 MiB tmpfs for the disk-full test: {mount.stderr.strip()}")
@@ -249,14 +259,13 @@ def test_bad_bags_give_one_line_errors_and_nothing_is_overwritten(tmp_path, caps
     corrupt = tmp_path / "episode_0000"
     write_bag(corrupt)
     mcap_file = corrupt / "episode_0000.mcap"
-    mcap_file.write_bytes(mcap_file.read_bytes()[: 3000])  # truncated, but has metadata.yaml
+    mcap_file.write_bytes(mcap_file.read_bytes()[:3000])  # truncated, but has metadata.yaml
     killed_foreign = tmp_path / "episode_0001"
     killed_foreign.mkdir()
     (killed_foreign / "episode_0001.mcap").write_bytes(b"not an mcap file at all")
     before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
 
-    for path, text in [(foreign, "invalid YAML"), (tmp_path / "nope", "does not exist"),
-                       (tmp_path, "missing")]:
+    for path, text in [(foreign, "invalid YAML"), (tmp_path / "nope", "does not exist"), (tmp_path, "missing")]:
         with pytest.raises(BagError, match=text) as info, bag_io.open_episode(path) as ep:
             list(ep.messages())
         assert str(path) in str(info.value)

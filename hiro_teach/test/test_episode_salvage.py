@@ -9,24 +9,22 @@ import sqlite3
 from pathlib import Path
 
 import pytest
-from hiro_teach.episode_writer import EpisodeWriter, TopicSpec
-from hiro_teach.errors import DiskFullError, RecorderError
-from hiro_teach.output_space import SpaceReserve
 from test_bag_io import IMG, JS, img_bytes, js_bytes, small_disk
 
 from hiro_teach import bag_io
+from hiro_teach.episode_writer import EpisodeWriter, TopicSpec
+from hiro_teach.errors import DiskFullError, RecorderError
+from hiro_teach.output_space import SpaceReserve
 
 __all__ = ["small_disk"]  # the fixture, imported
 
 
 @pytest.mark.parametrize("flush_every", [3, 0])  # 0: the disk fills before the first flush
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
-def test_a_full_disk_is_salvaged_at_the_last_flush(small_disk: Path, storage: str,
-                                                   flush_every: int) -> None:
+def test_a_full_disk_is_salvaged_at_the_last_flush(small_disk: Path, storage: str, flush_every: int) -> None:
     reserve = SpaceReserve(small_disk, reserve_bytes=512 * 1024, min_free_bytes=1024 * 1024)
     reserve.ensure()
-    writer = EpisodeWriter(small_disk / "episode_0000", storage=storage, fsync=True,
-                           custom_data={"hiro.task": "cup"})
+    writer = EpisodeWriter(small_disk / "episode_0000", storage=storage, fsync=True, custom_data={"hiro.task": "cup"})
     writer.open()
     writer.add_topic(TopicSpec("/joint_states", JS))
     writer.add_topic(TopicSpec("/camera/image_raw", IMG))

@@ -72,8 +72,9 @@ class Ext4Disk:
         _run("mkfs.ext4", "-q", "-F", str(self.image))
 
     def mount(self) -> None:
-        _mount_or_fail(["mount", "-o", "loop,errors=remount-ro", str(self.image), str(self.mnt)],
-                       "a loop-mounted ext4 image")
+        _mount_or_fail(
+            ["mount", "-o", "loop,errors=remount-ro", str(self.image), str(self.mnt)], "a loop-mounted ext4 image"
+        )
 
     def remount(self, mode: str) -> None:
         _run("mount", "-o", f"remount,{mode}", str(self.mnt))
@@ -81,8 +82,9 @@ class Ext4Disk:
     def force_read_only(self) -> None:
         """What a failing disk does: the kernel turns the mounted file system read-only, open
         files included (a plain ``remount,ro`` is refused while a file is open for writing)."""
-        source = subprocess.run(["findmnt", "-n", "-o", "SOURCE", str(self.mnt)],
-                                capture_output=True, text=True, check=True).stdout.strip()
+        source = subprocess.run(
+            ["findmnt", "-n", "-o", "SOURCE", str(self.mnt)], capture_output=True, text=True, check=True
+        ).stdout.strip()
         Path(f"/sys/fs/ext4/{Path(source).name}/trigger_fs_error").write_text("hiro test\n")
 
     def repair(self) -> None:
@@ -110,8 +112,7 @@ class Status:
         from diagnostic_msgs.msg import DiagnosticArray
 
         self.level, self.message, self.values = -1, "", {}
-        node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self._on_diag,
-                                 Q.to_rclpy(Q.DIAGNOSTICS_QOS))
+        node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self._on_diag, Q.to_rclpy(Q.DIAGNOSTICS_QOS))
 
     def _on_diag(self, msg: Any) -> None:
         for s in msg.status:
@@ -126,14 +127,19 @@ class Status:
     def accounted(self, pubs: Publishers) -> bool:
         """Every message of the reliable topics written, dropped or reported lost in DDS."""
         v = self.values
-        return all(sum(int(v.get(f"{k} /{t}", "0")) for k in ("written", "dropped", "lost_dds"))
-                   == len(pubs.sent[t]) for t in RELIABLE)
+        return all(
+            sum(int(v.get(f"{k} /{t}", "0")) for k in ("written", "dropped", "lost_dds")) == len(pubs.sent[t])
+            for t in RELIABLE
+        )
 
 
 def start_recorder(start_exe: Any, out: Path) -> Any:
-    return start_exe("hiro_teach", "recorder", [
-        "--ros-args", "-p", f"output_dir:={out}", "-p", "session_name:=s1",
-        "-p", "diagnostics_rate_hz:=5.0"], ready="recorder ready")
+    return start_exe(
+        "hiro_teach",
+        "recorder",
+        ["--ros-args", "-p", f"output_dir:={out}", "-p", "session_name:=s1", "-p", "diagnostics_rate_hz:=5.0"],
+        ready="recorder ready",
+    )
 
 
 def start(ros_node: Any, start_cli: Any) -> Any:
@@ -222,8 +228,9 @@ def test_disk_full_mid_episode(ros_node, start_exe, tmpfs_disk):  # noqa: ANN001
     assert sum(entry["counts"].values()) == n > 0 and res.dropped_count == entry["dropped_count"]
     for topic in RELIABLE:  # nothing lost without a count
         key = "/" + topic
-        assert entry["counts"][key] + entry["dropped"].get(key, 0) + entry["dds_lost"].get(key, 0) \
-            == len(pubs.sent[topic]), topic
+        assert entry["counts"][key] + entry["dropped"].get(key, 0) + entry["dds_lost"].get(key, 0) == len(
+            pubs.sent[topic]
+        ), topic
     print(f"disk full: episode closed with {n} messages, {res.dropped_count} dropped")
     assert digest(first) == first_digest
     pubs.sent = first_sent

@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hiro_msgs_py.conversions import array_to_image, array_to_joint_step, arrays_to_joint_state
 
 from hiro_msgs_py import qos as Q
 from hiro_msgs_py import topics as T
+from hiro_msgs_py.conversions import array_to_image, array_to_joint_step, arrays_to_joint_state
 from hiro_teach import bag_io
 
 pytestmark = pytest.mark.e2e
@@ -39,8 +39,7 @@ class Publishers:
         self.js = node.create_publisher(JointState, T.JOINT_STATES, Q.to_rclpy(Q.STATE_QOS))
         self.img = node.create_publisher(Image, T.CAMERA_IMAGE, Q.to_rclpy(Q.IMAGE_QOS))
         self.step = node.create_publisher(JointStep, T.JOINT_STEP, Q.to_rclpy(Q.COMMAND_QOS))
-        self.sent: dict[str, list[tuple[int, Any]]] = {T.JOINT_STATES: [], T.CAMERA_IMAGE: [],
-                                                         T.JOINT_STEP: []}
+        self.sent: dict[str, list[tuple[int, Any]]] = {T.JOINT_STATES: [], T.CAMERA_IMAGE: [], T.JOINT_STEP: []}
         self.seq = 0
 
     def publish_one(self, with_image: bool) -> None:
@@ -68,9 +67,10 @@ def exe(name: str) -> Path:
 
 def decoded(topic: str, raws: list[bytes]) -> list[Any]:
     """CDR bytes -> rclpy messages of ``topic``'s type (to compare with what was published)."""
+    from rclpy.serialization import deserialize_message
+
     from hiro_teach.recorder import KNOWN_TYPES
     from hiro_teach.recorder_node import message_class
-    from rclpy.serialization import deserialize_message
 
     cls = message_class(KNOWN_TYPES[topic])
     return [deserialize_message(raw, cls) for raw in raws]
@@ -81,9 +81,21 @@ def same(topic: str, raws: list[bytes], sent: list[tuple[int, Any]]) -> bool:
 
 
 def start_recorder(start_exe, out: Path, *extra: str):  # noqa: ANN001
-    return start_exe("hiro_teach", "recorder", [
-        "--ros-args", "-p", f"output_dir:={out}", "-p", "session_name:=s1",
-        "-p", "calibration_file:=" + str(write_calibration(out)), *extra], ready="recorder ready")
+    return start_exe(
+        "hiro_teach",
+        "recorder",
+        [
+            "--ros-args",
+            "-p",
+            f"output_dir:={out}",
+            "-p",
+            "session_name:=s1",
+            "-p",
+            "calibration_file:=" + str(write_calibration(out)),
+            *extra,
+        ],
+        ready="recorder ready",
+    )
 
 
 def write_calibration(out: Path) -> Path:
@@ -99,15 +111,22 @@ def clients(ros_node):  # noqa: ANN001
     from hiro_interfaces.srv import StartEpisode, StopEpisode
 
     n = ros_node.node
-    return (n.create_client(StartEpisode, T.START_EPISODE),
-            n.create_client(StopEpisode, T.STOP_EPISODE),
-            n.create_client(Trigger, T.DISCARD_EPISODE))
+    return (
+        n.create_client(StartEpisode, T.START_EPISODE),
+        n.create_client(StopEpisode, T.STOP_EPISODE),
+        n.create_client(Trigger, T.DISCARD_EPISODE),
+    )
 
 
 def wait_matched(ros_node, pubs: Publishers) -> None:  # noqa: ANN001
-    ok = ros_node.spin_until(lambda: pubs.js.get_subscription_count() > 0
-                             and pubs.img.get_subscription_count() > 0
-                             and pubs.step.get_subscription_count() > 0, 20)
+    ok = ros_node.spin_until(
+        lambda: (
+            pubs.js.get_subscription_count() > 0
+            and pubs.img.get_subscription_count() > 0
+            and pubs.step.get_subscription_count() > 0
+        ),
+        20,
+    )
     assert ok, "recorder did not subscribe"
 
 
@@ -124,8 +143,7 @@ class RecorderStatus:
         from diagnostic_msgs.msg import DiagnosticArray
 
         self.values: dict[str, str] = {}
-        node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self._on_diag,
-                                 Q.to_rclpy(Q.DIAGNOSTICS_QOS))
+        node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self._on_diag, Q.to_rclpy(Q.DIAGNOSTICS_QOS))
 
     def _on_diag(self, msg) -> None:  # noqa: ANN001
         for s in msg.status:
@@ -142,8 +160,7 @@ class RecorderStatus:
 def start_episode(ros_node, start_cli, task: str = "cup"):  # noqa: ANN001
     from hiro_interfaces.srv import StartEpisode
 
-    res = ros_node.call(start_cli, StartEpisode.Request(task=task, operator_name="alice",
-                                                        notes="n1"))
+    res = ros_node.call(start_cli, StartEpisode.Request(task=task, operator_name="alice", notes="n1"))
     assert res.success, res.message
     return res
 
@@ -168,8 +185,7 @@ def test_read_back_equals_published_and_mcap_reader(ros_node, start_exe, tmp_pat
 
     with bag_io.open_episode(bag) as ep:
         meta = ep.metadata
-        assert (meta.task, meta.operator, meta.episode_index, meta.success) == (
-            "cup", "alice", 0, "true")
+        assert (meta.task, meta.operator, meta.episode_index, meta.success) == ("cup", "alice", 0, "true")
         assert meta.notes == "n1\ngood"
         assert meta.calibration == "offsets: [0.1, 0.2]\n"
         assert meta.software_version.startswith("hiro_teach ")
@@ -230,8 +246,7 @@ def test_sigkill_then_recover_and_earlier_episodes_intact(ros_node, start_exe, t
     killed = s1 / "episode_0001"
     with pytest.raises(bag_io.NeedsRecoveryError):
         bag_io.open_episode(killed)
-    out = subprocess.run([str(exe("recover")), str(s1)], capture_output=True, text=True,
-                         timeout=60)
+    out = subprocess.run([str(exe("recover")), str(s1)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert "recovered" in out.stdout
 
@@ -245,12 +260,15 @@ def test_sigkill_then_recover_and_earlier_episodes_intact(ros_node, start_exe, t
         for topic, sent in pubs.sent.items():
             got = [m.raw for m in ep.messages([topic], raw=True)]
             assert same(topic, got, sent[: len(got)]), topic  # a prefix, in order
-            lost = [s for s, _ in sent[len(got):]]
+            lost = [s for s, _ in sent[len(got) :]]
             assert not lost or min(lost) >= kill_time - 1_000_000_000, (
-                f"{topic}: lost {len(lost)} messages older than 1 s before the kill")
+                f"{topic}: lost {len(lost)} messages older than 1 s before the kill"
+            )
             if lost:
-                print(f"{topic}: lost the last {len(lost)} of {len(sent)} messages, "
-                      f"{(kill_time - min(lost)) / 1e6:.0f} ms before the kill")
+                print(
+                    f"{topic}: lost the last {len(lost)} of {len(sent)} messages, "
+                    f"{(kill_time - min(lost)) / 1e6:.0f} ms before the kill"
+                )
     from mcap.reader import make_reader
 
     with open(killed / "episode_0001.mcap", "rb") as f:
@@ -280,8 +298,7 @@ def test_sigterm_finalises_and_discard(ros_node, start_exe, tmp_path):
     with bag_io.open_episode(bag) as ep:
         assert ep.storage == "sqlite3"
         assert ep.metadata.success == "unknown"
-        assert same(T.JOINT_STATES, [m.raw for m in ep.messages([T.JOINT_STATES], raw=True)],
-                    pubs.sent[T.JOINT_STATES])
+        assert same(T.JOINT_STATES, [m.raw for m in ep.messages([T.JOINT_STATES], raw=True)], pubs.sent[T.JOINT_STATES])
     assert len(list((tmp_path / "s1" / ".discarded").iterdir())) == 1
     assert bag_io.list_episodes(tmp_path / "s1") == [bag]
 
@@ -305,8 +322,7 @@ def test_diagnostics_state_counts_and_dds_loss(ros_node, start_exe, tmp_path):
             if s.name == RECORDER_STATUS:
                 seen.append((s.level[0], s.message, {kv.key: kv.value for kv in s.values}))
 
-    ros_node.node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, on_diag,
-                                      Q.to_rclpy(Q.DIAGNOSTICS_QOS))
+    ros_node.node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, on_diag, Q.to_rclpy(Q.DIAGNOSTICS_QOS))
 
     def wait_status(pred, what: str, timeout: float = 15.0):  # noqa: ANN001, ANN202
         start = len(seen)
@@ -325,8 +341,9 @@ def test_diagnostics_state_counts_and_dds_loss(ros_node, start_exe, tmp_path):
     start_episode(ros_node, start_cli)
     record(ros_node, pubs, 50)  # 50 joint states, 10 images, 10 joint steps
     level, message, v = wait_status(
-        lambda lv, m, v: v.get("written /joint_states") == "50"
-        and v.get("written /camera/image_raw") == "10", "all 60 messages written")
+        lambda lv, m, v: v.get("written /joint_states") == "50" and v.get("written /camera/image_raw") == "10",
+        "all 60 messages written",
+    )
     assert v["state"] == "recording" and v["episode"] == "0"
     assert v["dropped /joint_states"] == "0" and v["messages_lost_dds"] == "0"
     assert int(v["bytes_written"]) > 10 * H * W * 3
@@ -347,9 +364,12 @@ def test_diagnostics_state_counts_and_dds_loss(ros_node, start_exe, tmp_path):
     record(ros_node, pubs, 25)  # later frames reveal a gap at the end of the stall
     sent = len(pubs.sent[T.CAMERA_IMAGE])
     level, message, v = wait_status(
-        lambda lv, m, v: int(v.get("lost_dds /camera/image_raw", "0")) > 0
-        and int(v["written /camera/image_raw"]) + int(v["lost_dds /camera/image_raw"]) == sent,
-        "every frame written or counted lost")
+        lambda lv, m, v: (
+            int(v.get("lost_dds /camera/image_raw", "0")) > 0
+            and int(v["written /camera/image_raw"]) + int(v["lost_dds /camera/image_raw"]) == sent
+        ),
+        "every frame written or counted lost",
+    )
     assert level == DiagnosticStatus.WARN[0] and "lost in DDS" in message, message
     lost = int(v["lost_dds /camera/image_raw"])
     assert 0 < lost <= sent - sent_before

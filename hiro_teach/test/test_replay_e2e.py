@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hiro_msgs_py.conversions import arrays_to_joint_state
-from hiro_msgs_py.joints import JOINT_NAMES
 
 from hiro_msgs_py import qos as Q
 from hiro_msgs_py import topics as T
+from hiro_msgs_py.conversions import arrays_to_joint_state
+from hiro_msgs_py.joints import JOINT_NAMES
 from hiro_teach import bag_io
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
@@ -27,10 +27,13 @@ pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
 def test_record_driver_then_replay_reports_tracking_error(ros_node, start_exe, tmp_path):
     link, control = str(tmp_path / "mcu"), str(tmp_path / "mcu.sock")
-    start_exe("hiro_driver", "mcu_emulator", ["--link", link, "--control", control,
-                                              "--seed", "7"], ready=r"mcu_emulator: ready")
-    start_exe("hiro_driver", "driver", ["--ros-args", "-p", f"port:={link}"],
-              ready=r"board connected")
+    start_exe(
+        "hiro_driver",
+        "mcu_emulator",
+        ["--link", link, "--control", control, "--seed", "7"],
+        ready=r"mcu_emulator: ready",
+    )
+    start_exe("hiro_driver", "driver", ["--ros-args", "-p", f"port:={link}"], ready=r"board connected")
     record_and_replay(ros_node, start_exe, tmp_path, max_rms_deg=5.0)
 
 
@@ -38,10 +41,15 @@ def test_record_sim_then_replay_reports_tracking_error(ros_node, start_exe, tmp_
     from sensor_msgs.msg import JointState
 
     got: list[int] = []
-    ros_node.node.create_subscription(JointState, T.JOINT_STATES, lambda m: got.append(1),
-                                      Q.to_rclpy(Q.STATE_QOS))
-    start_exe("hiro_sim", "sim", [], env={"MUJOCO_GL": "egl"},
-              ready=lambda: ros_node.spin_until(lambda: len(got) > 10, 0.1), timeout=60)
+    ros_node.node.create_subscription(JointState, T.JOINT_STATES, lambda m: got.append(1), Q.to_rclpy(Q.STATE_QOS))
+    start_exe(
+        "hiro_sim",
+        "sim",
+        [],
+        env={"MUJOCO_GL": "egl"},
+        ready=lambda: ros_node.spin_until(lambda: len(got) > 10, 0.1),
+        timeout=60,
+    )
     record_and_replay(ros_node, start_exe, tmp_path, max_rms_deg=5.0)
 
 
@@ -51,8 +59,12 @@ def record_and_replay(ros_node, start_exe, tmp_path: Path, max_rms_deg: float) -
 
     from hiro_interfaces.srv import SetMode, StartEpisode, StopEpisode
 
-    start_exe("hiro_teach", "recorder", ["--ros-args", "-p", f"output_dir:={tmp_path}",
-                                         "-p", "session_name:=drv"], ready="recorder ready")
+    start_exe(
+        "hiro_teach",
+        "recorder",
+        ["--ros-args", "-p", f"output_dir:={tmp_path}", "-p", "session_name:=drv"],
+        ready="recorder ready",
+    )
     node = ros_node.node
     cmd = node.create_publisher(JointState, T.JOINT_COMMAND, Q.to_rclpy(Q.COMMAND_QOS))
     mode = node.create_client(SetMode, T.SET_MODE)
@@ -89,8 +101,9 @@ def record_and_replay(ros_node, start_exe, tmp_path: Path, max_rms_deg: float) -
         assert np.ptp(traj.position[:, 1]) > 0.2  # the hand really moved
 
     out = tmp_path / "tracking.yaml"
-    replay = start_exe("hiro_teach", "replay", ["--ros-args", "-p", f"bag:={bag}",
-                                                "-p", f"output:={out}", "-p", "lead_in_s:=0.5"])
+    replay = start_exe(
+        "hiro_teach", "replay", ["--ros-args", "-p", f"bag:={bag}", "-p", f"output:={out}", "-p", "lead_in_s:=0.5"]
+    )
     replay.wait_for_output(r"\(lag \d+ ms", timeout=40)
     assert replay.popen.wait(20) == 0, replay.output()
     report = yaml.safe_load(out.read_text())
@@ -98,13 +111,11 @@ def record_and_replay(ros_node, start_exe, tmp_path: Path, max_rms_deg: float) -
     assert report["samples"] > 300
     for name in JOINT_NAMES:
         # The recording was itself the PID following the same targets: replay reproduces it.
-        assert report["joints"][name]["rms_at_lag_deg"] < max_rms_deg, (
-            name, report["joints"][name])
+        assert report["joints"][name]["rms_at_lag_deg"] < max_rms_deg, (name, report["joints"][name])
     assert "thumb_mcp_pitch" in replay.output()
 
     exe = Path(get_package_prefix("hiro_teach")) / "lib" / "hiro_teach" / "episodes"
-    table = subprocess.run([str(exe), str(tmp_path / "drv")], capture_output=True, text=True,
-                           timeout=60)
+    table = subprocess.run([str(exe), str(tmp_path / "drv")], capture_output=True, text=True, timeout=60)
     assert table.returncode == 0, table.stderr
     assert "episode_0000" in table.stdout and "/joint_states" in table.stdout
     print(replay.output()[-1500:])

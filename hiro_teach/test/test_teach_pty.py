@@ -12,10 +12,10 @@ import time
 
 import numpy as np
 import pytest
-from hiro_msgs_py.conversions import arrays_to_joint_state
 
 from hiro_msgs_py import qos as Q
 from hiro_msgs_py import topics as T
+from hiro_msgs_py.conversions import arrays_to_joint_state
 from hiro_teach import bag_io
 
 pytestmark = pytest.mark.e2e
@@ -24,9 +24,14 @@ pytestmark = pytest.mark.e2e
 class Pty:
     def __init__(self, argv: list[str]) -> None:
         self.master, slave = pty.openpty()
-        self.proc = subprocess.Popen(argv, stdin=slave, stdout=slave, stderr=slave,
-                                     start_new_session=True, env={**os.environ,
-                                                                  "PYTHONUNBUFFERED": "1"})
+        self.proc = subprocess.Popen(
+            argv,
+            stdin=slave,
+            stdout=slave,
+            stderr=slave,
+            start_new_session=True,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
         os.close(slave)
         self.text = ""
 
@@ -62,8 +67,12 @@ def test_teach_keys_next_fail_redo_quit(ros_node, start_exe, tmp_path):
     from ament_index_python.packages import get_package_prefix
     from sensor_msgs.msg import JointState
 
-    start_exe("hiro_teach", "recorder", ["--ros-args", "-p", f"output_dir:={tmp_path}",
-                                         "-p", "session_name:=t"], ready="recorder ready")
+    start_exe(
+        "hiro_teach",
+        "recorder",
+        ["--ros-args", "-p", f"output_dir:={tmp_path}", "-p", "session_name:=t"],
+        ready="recorder ready",
+    )
     pub = ros_node.node.create_publisher(JointState, T.JOINT_STATES, Q.to_rclpy(Q.STATE_QOS))
     # Discovery first: an episode recorded before the recorder matched this publisher has no
     # joint_states (seen once in a loaded full run: an episode with 0 messages).

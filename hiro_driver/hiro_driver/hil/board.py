@@ -23,7 +23,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from hiro_msgs_py.joints import NUM_JOINTS
 
 from hiro_driver import protocol as proto
 from hiro_driver.board import ReceivedFrame
@@ -32,6 +31,7 @@ from hiro_driver.hil.mcu import AVCC_MV, F_CPU, SimulatedMcu, symbol_address
 from hiro_driver.plant import HandPlant, PlantParams
 from hiro_driver.protocol import BoardMode, Fault
 from hiro_driver.sensor_model import PotentiometerModel, SensorParams
+from hiro_msgs_py.joints import NUM_JOINTS
 
 MAX_BACKLOG_S = 0.02
 """UART output older than this when the emulator collects it is dropped (a stalled link)."""
@@ -74,9 +74,17 @@ def unmix(motor: np.ndarray) -> np.ndarray:
 
 
 class SimulatedBoard:
-    def __init__(self, mounting: Calibration, now: float, plant: PlantParams | None = None,
-                 sensor: SensorParams | None = None, seed: int | None = None,
-                 history: int = 8192, elf: Path | None = None, speed: float = 1.0) -> None:
+    def __init__(
+        self,
+        mounting: Calibration,
+        now: float,
+        plant: PlantParams | None = None,
+        sensor: SensorParams | None = None,
+        seed: int | None = None,
+        history: int = 8192,
+        elf: Path | None = None,
+        speed: float = 1.0,
+    ) -> None:
         self.plant = HandPlant(plant)
         self.pots = PotentiometerModel(mounting, sensor, seed)
         self.mcu = SimulatedMcu(elf, speed)

@@ -16,12 +16,13 @@ def ensure_built() -> tuple[Path, Path]:
     when the toolchain is missing or the build fails."""
     missing = [t for t in ("avr-gcc", "avr-nm", "cc") if shutil.which(t) is None]
     if missing:
-        raise McuError(f"{', '.join(missing)} not found: run `make firmware` (it installs the "
-                       "AVR toolchain and simavr with tools/setup_firmware.sh)")
+        raise McuError(
+            f"{', '.join(missing)} not found: run `make firmware` (it installs the "
+            "AVR toolchain and simavr with tools/setup_firmware.sh)"
+        )
     root = repo_root()
     for sub in ("hiro_driver/firmware", "hiro_driver/hil"):
-        done = subprocess.run(["make", "-s", "-C", str(root / sub)], capture_output=True,
-                              text=True, check=False)
+        done = subprocess.run(["make", "-s", "-C", str(root / sub)], capture_output=True, text=True, check=False)
         if done.returncode != 0:
             raise McuError(f"building {sub} failed:\n{done.stdout}{done.stderr}")
     return firmware_elf(), simulator_binary()

@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-from hiro_msgs_py.joints import NUM_JOINTS
 
 from hiro_driver.errors import DriverError
+from hiro_msgs_py.joints import NUM_JOINTS
 
 F_CPU = 16_000_000
 AVCC_MV = 5000
@@ -76,20 +76,22 @@ class PinOutputs:
 
 
 class SimulatedMcu:
-    def __init__(self, elf: Path | None = None, speed: float = 1.0,
-                 binary: Path | None = None) -> None:
+    def __init__(self, elf: Path | None = None, speed: float = 1.0, binary: Path | None = None) -> None:
         self.elf = elf or firmware_elf()
         binary = binary or simulator_binary()
         for path in (self.elf, binary):
             if not path.exists():
                 raise McuError(f"{path} is missing: run `make firmware`")
-        self.proc = subprocess.Popen([str(binary), "--speed", str(speed), str(self.elf)],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
+        self.proc = subprocess.Popen(
+            [str(binary), "--speed", str(speed), str(self.elf)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            bufsize=0,
+        )
         self._lock = threading.Lock()
         self._uart: collections.deque[tuple[float, bytes]] = collections.deque()
         self.outputs = PinOutputs()
-        self.output_log: collections.deque[tuple[float, PinOutputs]] = collections.deque(
-            maxlen=65536)
+        self.output_log: collections.deque[tuple[float, PinOutputs]] = collections.deque(maxlen=65536)
         self.cycle = 0
         self.sleep_cycles = 0
         self.uart_bytes = 0
@@ -111,7 +113,7 @@ class SimulatedMcu:
     def uart_write(self, data: bytes) -> None:
         """Bytes onto the MCU's RX line (delivered at the wire rate, none lost)."""
         for i in range(0, len(data), 255):
-            chunk = data[i:i + 255]
+            chunk = data[i : i + 255]
             self._write(b"u" + bytes((len(chunk),)) + chunk)
 
     def limit_rx(self, bytes_per_ms: int) -> None:
@@ -178,15 +180,14 @@ class SimulatedMcu:
                     if n - pos < 2 or n - pos < 2 + buf[pos + 1]:
                         break
                     size = buf[pos + 1]
-                    self._uart.append((now, bytes(buf[pos + 2:pos + 2 + size])))
+                    self._uart.append((now, bytes(buf[pos + 2 : pos + 2 + size])))
                     self.uart_bytes += size
                     pos += 2 + size
                 elif tag == 0x6F:  # 'o'
                     if n - pos < 1 + _OUT_LEN:
                         break
                     v = struct.unpack_from(_OUT_FMT, buf, pos + 1)
-                    self.outputs = PinOutputs(v[0], np.array(v[1:1 + NUM_JOINTS], dtype=np.int64),
-                                              bool(v[-1]))
+                    self.outputs = PinOutputs(v[0], np.array(v[1 : 1 + NUM_JOINTS], dtype=np.int64), bool(v[-1]))
                     self.output_log.append((now, self.outputs))
                     pos += 1 + _OUT_LEN
                 elif tag == 0x74:  # 't'
@@ -198,7 +199,7 @@ class SimulatedMcu:
                     if n - pos < 2 or n - pos < 2 + buf[pos + 1]:
                         break
                     size = buf[pos + 1]
-                    self._mem_replies.append(bytes(buf[pos + 2:pos + 2 + size]))
+                    self._mem_replies.append(bytes(buf[pos + 2 : pos + 2 + size]))
                     self._mem_event.notify_all()
                     pos += 2 + size
                 else:

@@ -28,6 +28,7 @@ from typing import Final
 
 import mujoco
 import numpy as np
+
 from hiro_driver.calibration import nominal_calibration
 from hiro_driver.controller import ControllerConfig, HandController, Mode
 from hiro_driver.limits import default_limits
@@ -35,7 +36,6 @@ from hiro_driver.sensor_model import PotentiometerModel
 from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, JOINT_INDEX, NUM_JOINTS
-
 from hiro_sim.experiments.report import new_figure, save_figure, write_table
 from hiro_sim.experiments.rig import HandRig, rig_xml
 
@@ -70,9 +70,19 @@ def plate_fixture(finger: str, pose_deg: tuple[float, float]):
     def add(root: ET.Element, palm: ET.Element) -> None:
         world = root.find("worldbody")
         assert world is not None
-        ET.SubElement(world, "geom", name="force_plate", type="box", size="0.035 0.015 0.005",
-                      pos=f"{tip[0]:.6g} {tip[1]:.6g} {top_z - 0.005:.6g}",
-                      rgba="0.2 0.6 0.2 1", contype="1", conaffinity="3", condim="3")
+        ET.SubElement(
+            world,
+            "geom",
+            name="force_plate",
+            type="box",
+            size="0.035 0.015 0.005",
+            pos=f"{tip[0]:.6g} {tip[1]:.6g} {top_z - 0.005:.6g}",
+            rgba="0.2 0.6 0.2 1",
+            contype="1",
+            conaffinity="3",
+            condim="3",
+        )
+
     return add
 
 
@@ -89,8 +99,9 @@ def plate_force(rig: HandRig, plate_id: int) -> float:
     return total
 
 
-def static_force(finger: str, driven: Sequence[str], pose_deg: tuple[float, float],
-                 seconds: float = 1.5) -> ForceResult:
+def static_force(
+    finger: str, driven: Sequence[str], pose_deg: tuple[float, float], seconds: float = 1.5
+) -> ForceResult:
     rig = HandRig(rig_xml(plate_fixture(finger, pose_deg), palm_pos=(0.0, 0.0, PALM_Z)))
     plate = rig.model.geom("force_plate").id
     duties = np.zeros(NUM_JOINTS)
@@ -154,8 +165,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--fingers", nargs="+", default=["index", "middle"], choices=FINGER_NAMES)
     parser.add_argument("--quick", action="store_true", help="middle finger, both joints only")
     parser.add_argument("--no-bottle", action="store_true", help="skip the 3 kg bottle lift")
-    parser.add_argument("--squeeze-deg", type=float, default=25.0,
-                        help="bottle: how far past the grasp shape the PID targets go, deg")
+    parser.add_argument(
+        "--squeeze-deg", type=float, default=25.0, help="bottle: how far past the grasp shape the PID targets go, deg"
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     fingers = ["middle"] if args.quick else args.fingers
@@ -164,25 +176,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     for finger in fingers:
         for joints, pose in variants.values():
             r = static_force(finger, joints, pose)
-            print(f"[fingertip_force] {finger} full duty on {r.driven}: {r.force_n:.2f} N "
-                  f"(paper: {PAPER_FORCE_N:.0f} N)", flush=True)
+            print(
+                f"[fingertip_force] {finger} full duty on {r.driven}: {r.force_n:.2f} N (paper: {PAPER_FORCE_N:.0f} N)",
+                flush=True,
+            )
             results.append(r)
-    rows: list[list[object]] = [[f"static force, {r.finger}, full duty on {r.driven}",
-                                 round(r.force_n, 2), "N", PAPER_FORCE_N] for r in results]
+    rows: list[list[object]] = [
+        [f"static force, {r.finger}, full duty on {r.driven}", round(r.force_n, 2), "N", PAPER_FORCE_N] for r in results
+    ]
     bottle = None
     if not args.no_bottle:
         bottle = bottle_lift(args.seed, args.squeeze_deg)
-        print(f"[fingertip_force] 3 kg bottle, three fingers: {'held' if bottle.held else 'NOT held'}"
-              f" ({bottle.detail})", flush=True)
+        print(
+            f"[fingertip_force] 3 kg bottle, three fingers: {'held' if bottle.held else 'NOT held'} ({bottle.detail})",
+            flush=True,
+        )
         rows.append(["3 kg bottle, thumb+index+middle, PID", bottle.held, "held", "held (Fig. 6b)"])
         rows.append(["3 kg bottle, max lift", round(bottle.max_lift_mm, 1), "mm", ""])
-    notes = ("Static force: palm down, fixed plate under the fingertip, PWM duty 1.0 (rated "
-             "0.784 N*m per motor), normal force averaged over the last 0.3 s of 1.5 s.  Bottle: "
-             "`bottle_lift` scene, driver's PID (kp 0.5, ki 0.1), rail on its profile; held = "
-             "the scene's lift detector (> 20 mm for 2 s).  Command: `ros2 run hiro_sim "
-             f"fingertip_force {' '.join(sys.argv[1:] if argv is None else argv)}`.")
-    write_table(args.out, "fingertip_force", ["measurement", "value", "unit", "paper"], rows,
-                "Fingertip force and the three-finger 3 kg lift", notes)
+    notes = (
+        "Static force: palm down, fixed plate under the fingertip, PWM duty 1.0 (rated "
+        "0.784 N*m per motor), normal force averaged over the last 0.3 s of 1.5 s.  Bottle: "
+        "`bottle_lift` scene, driver's PID (kp 0.5, ki 0.1), rail on its profile; held = "
+        "the scene's lift detector (> 20 mm for 2 s).  Command: `ros2 run hiro_sim "
+        f"fingertip_force {' '.join(sys.argv[1:] if argv is None else argv)}`."
+    )
+    write_table(
+        args.out,
+        "fingertip_force",
+        ["measurement", "value", "unit", "paper"],
+        rows,
+        "Fingertip force and the three-finger 3 kg lift",
+        notes,
+    )
     n_axes = 2 if bottle is not None else 1
     fig, axes = new_figure(n_axes, width=6.0)
     ax1 = axes[0] if n_axes > 1 else axes
@@ -195,8 +220,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ax2 = axes[1]
         ax2.plot(bottle.trace[:, 0], bottle.trace[:, 1] * 1e3, label="rail (mm)")
         ax2.plot(bottle.trace[:, 0], bottle.trace[:, 2] * 1e3, label="bottle lift (mm)")
-        ax2.set(xlabel="time (s)", ylabel="mm",
-                title=f"3 kg bottle: {'held' if bottle.held else 'not held'}")
+        ax2.set(xlabel="time (s)", ylabel="mm", title=f"3 kg bottle: {'held' if bottle.held else 'not held'}")
         ax2.legend()
     save_figure(fig, args.out, "fingertip_force")
     print(f"[fingertip_force] wrote {args.out}/fingertip_force.csv, .md, .png")

@@ -45,12 +45,12 @@ from pathlib import Path
 from typing import Final, Literal
 
 import numpy as np
+
 from hiro_driver.controller import ControllerConfig
 from hiro_driver.pid import PidConfig
 from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, JOINT_INDEX, NUM_JOINTS
-
 from hiro_sim.experiments.report import new_figure, save_figure, write_table
 from hiro_sim.experiments.rig import HandRig, rig_xml
 
@@ -86,7 +86,7 @@ class GraspType:
         q = np.zeros(NUM_JOINTS)
         for finger, angles in self.shape.items():
             base = JOINT_INDEX[f"{finger}_mcp_roll"]
-            q[base: base + 3] = np.radians(angles)
+            q[base : base + 3] = np.radians(angles)
         return q
 
 
@@ -102,53 +102,103 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
     GraspType(3, "medium_wrap", "power", "cylinder", _all((0, 60, 60), (0, 50, 40))),
     GraspType(4, "adducted_thumb", "power", "cylinder", _all((0, 60, 70), (0, 10, 10))),
     GraspType(5, "light_tool", "power", "cylinder", _all((0, 65, 75), (-10, 40, 30))),
-    GraspType(6, "index_finger_extension", "power", "cylinder",
-              {"thumb": (0, 50, 40), "index": (0, 20, 10), "middle": (0, 65, 75),
-               "ring": (0, 65, 75), "little": (0, 65, 75)}),
+    GraspType(
+        6,
+        "index_finger_extension",
+        "power",
+        "cylinder",
+        {"thumb": (0, 50, 40), "index": (0, 20, 10), "middle": (0, 65, 75), "ring": (0, 65, 75), "little": (0, 65, 75)},
+    ),
     GraspType(7, "extension_type", "power", "box", _all((0, 40, 10), (0, 45, 20))),
     GraspType(8, "distal_type", "power", "sphere", _all((0, 30, 70), (0, 50, 50))),
-    GraspType(9, "power_disk", "power", "disk",
-              {"thumb": (0, 50, 40), "index": (15, 45, 40), "middle": (5, 45, 40),
-               "ring": (-5, 45, 40), "little": (-15, 45, 40)}),
-    GraspType(10, "power_sphere", "power", "sphere",
-              {"thumb": (0, 50, 40), "index": (10, 50, 50), "middle": (0, 50, 50),
-               "ring": (-5, 50, 50), "little": (-10, 50, 50)}),
-    GraspType(11, "sphere_4_finger", "power", "sphere",
-              _all((0, 50, 50), (0, 50, 40), ("index", "middle", "ring"))),
-    GraspType(12, "sphere_3_finger", "power", "sphere",
-              _all((0, 50, 50), (0, 50, 40), ("index", "middle"))),
-    GraspType(13, "fixed_hook", "power", "cylinder",
-              {f: (0, 30, 90) for f in _FOUR}),
+    GraspType(
+        9,
+        "power_disk",
+        "power",
+        "disk",
+        {
+            "thumb": (0, 50, 40),
+            "index": (15, 45, 40),
+            "middle": (5, 45, 40),
+            "ring": (-5, 45, 40),
+            "little": (-15, 45, 40),
+        },
+    ),
+    GraspType(
+        10,
+        "power_sphere",
+        "power",
+        "sphere",
+        {
+            "thumb": (0, 50, 40),
+            "index": (10, 50, 50),
+            "middle": (0, 50, 50),
+            "ring": (-5, 50, 50),
+            "little": (-10, 50, 50),
+        },
+    ),
+    GraspType(11, "sphere_4_finger", "power", "sphere", _all((0, 50, 50), (0, 50, 40), ("index", "middle", "ring"))),
+    GraspType(12, "sphere_3_finger", "power", "sphere", _all((0, 50, 50), (0, 50, 40), ("index", "middle"))),
+    GraspType(13, "fixed_hook", "power", "cylinder", {f: (0, 30, 90) for f in _FOUR}),
     # ---- intermediate (side opposition)
     GraspType(14, "lateral", "intermediate", "box", {"thumb": (0, 60, 40), "index": (15, 50, 60)}),
-    GraspType(15, "stick", "intermediate", "cylinder",
-              {"thumb": (0, 55, 35), "index": (10, 40, 50), "middle": (0, 40, 50)}),
-    GraspType(16, "adduction_grip", "intermediate", "disk",
-              {"index": (-20, 20, 10), "middle": (20, 20, 10)}),
-    GraspType(17, "ventral", "intermediate", "cylinder",
-              {"thumb": (0, 60, 60), "index": (0, 55, 60), "middle": (0, 40, 40)}),
-    GraspType(18, "lateral_tripod", "intermediate", "cylinder",
-              {"thumb": (0, 55, 45), "index": (10, 45, 50), "middle": (0, 55, 60)}),
+    GraspType(
+        15, "stick", "intermediate", "cylinder", {"thumb": (0, 55, 35), "index": (10, 40, 50), "middle": (0, 40, 50)}
+    ),
+    GraspType(16, "adduction_grip", "intermediate", "disk", {"index": (-20, 20, 10), "middle": (20, 20, 10)}),
+    GraspType(
+        17, "ventral", "intermediate", "cylinder", {"thumb": (0, 60, 60), "index": (0, 55, 60), "middle": (0, 40, 40)}
+    ),
+    GraspType(
+        18,
+        "lateral_tripod",
+        "intermediate",
+        "cylinder",
+        {"thumb": (0, 55, 45), "index": (10, 45, 50), "middle": (0, 55, 60)},
+    ),
     # ---- precision (pad opposition)
     GraspType(19, "prismatic_4_finger", "precision", "cylinder", _all((0, 40, 30), (0, 60, 40))),
-    GraspType(20, "prismatic_3_finger", "precision", "cylinder",
-              _all((0, 40, 30), (0, 60, 40), ("index", "middle", "ring"))),
-    GraspType(21, "prismatic_2_finger", "precision", "cylinder",
-              _all((0, 40, 30), (0, 60, 40), ("index", "middle"))),
+    GraspType(
+        20, "prismatic_3_finger", "precision", "cylinder", _all((0, 40, 30), (0, 60, 40), ("index", "middle", "ring"))
+    ),
+    GraspType(21, "prismatic_2_finger", "precision", "cylinder", _all((0, 40, 30), (0, 60, 40), ("index", "middle"))),
     GraspType(22, "palmar_pinch", "precision", "box", {"thumb": (0, 45, 35), "index": (0, 45, 35)}),
     GraspType(23, "tip_pinch", "precision", "sphere", {"thumb": (0, 60, 60), "index": (0, 50, 80)}),
-    GraspType(24, "tripod", "precision", "sphere",
-              {"thumb": (0, 55, 50), "index": (0, 50, 50), "middle": (0, 50, 50)}),
-    GraspType(25, "writing_tripod", "precision", "cylinder",
-              {"thumb": (0, 50, 50), "index": (0, 40, 60), "middle": (0, 50, 70)}),
-    GraspType(26, "quadpod", "precision", "sphere",
-              _all((0, 50, 50), (0, 55, 50), ("index", "middle", "ring"))),
-    GraspType(27, "precision_disk", "precision", "disk",
-              {"thumb": (0, 45, 35), "index": (15, 40, 30), "middle": (5, 40, 30),
-               "ring": (-5, 40, 30), "little": (-15, 40, 30)}),
-    GraspType(28, "precision_sphere", "precision", "sphere",
-              {"thumb": (0, 50, 40), "index": (10, 45, 35), "middle": (0, 45, 35),
-               "ring": (-5, 45, 35), "little": (-10, 45, 35)}),
+    GraspType(24, "tripod", "precision", "sphere", {"thumb": (0, 55, 50), "index": (0, 50, 50), "middle": (0, 50, 50)}),
+    GraspType(
+        25,
+        "writing_tripod",
+        "precision",
+        "cylinder",
+        {"thumb": (0, 50, 50), "index": (0, 40, 60), "middle": (0, 50, 70)},
+    ),
+    GraspType(26, "quadpod", "precision", "sphere", _all((0, 50, 50), (0, 55, 50), ("index", "middle", "ring"))),
+    GraspType(
+        27,
+        "precision_disk",
+        "precision",
+        "disk",
+        {
+            "thumb": (0, 45, 35),
+            "index": (15, 40, 30),
+            "middle": (5, 40, 30),
+            "ring": (-5, 40, 30),
+            "little": (-15, 40, 30),
+        },
+    ),
+    GraspType(
+        28,
+        "precision_sphere",
+        "precision",
+        "sphere",
+        {
+            "thumb": (0, 50, 40),
+            "index": (10, 45, 35),
+            "middle": (0, 45, 35),
+            "ring": (-5, 45, 35),
+            "little": (-10, 45, 35),
+        },
+    ),
 )
 """The 28 grasp types (our reconstruction of Cini et al. 2019; see the module docstring)."""
 
@@ -171,8 +221,9 @@ def _distances(delta: np.ndarray, primitive: Primitive) -> np.ndarray:
     return np.linalg.norm(delta, axis=1)
 
 
-def fit_object(points: np.ndarray, radii: np.ndarray, primitive: Primitive,
-               palm_z: float | None = None, iterations: int = 400) -> tuple[np.ndarray, float]:
+def fit_object(
+    points: np.ndarray, radii: np.ndarray, primitive: Primitive, palm_z: float | None = None, iterations: int = 400
+) -> tuple[np.ndarray, float]:
     """Centre ``(3,)`` and radius of the primitive that touches every contact point (``(K, 3)``
     palm frame, with link ``radii`` (K,)) as equally as possible, by gradient descent on the
     variance of the gaps, pulled weakly toward the points' centroid.  ``palm_z``: the palm's
@@ -225,20 +276,25 @@ def place_object(grasp: GraspType) -> ObjectPlacement:
 
 def object_fixture(grasp: GraspType, placement: ObjectPlacement):
     hand = load_hand_model()
-    ys = [p[1] for p in fingertip_positions(hand, grasp.closed())[
-        [FINGER_NAMES.index(f) for f in grasp.fingers]]]
+    ys = [p[1] for p in fingertip_positions(hand, grasp.closed())[[FINGER_NAMES.index(f) for f in grasp.fingers]]]
     half_len = max(0.01, (max(ys) - min(ys)) / 2.0 + 0.008)
 
     def add(root: ET.Element, palm: ET.Element) -> None:
         world = root.find("worldbody")
         assert world is not None
         c = placement.centre + np.array([0.0, 0.0, PALM_Z])
-        body = ET.SubElement(world, "body", name="grasp_object",
-                             pos=" ".join(f"{v:.6g}" for v in c))
+        body = ET.SubElement(world, "body", name="grasp_object", pos=" ".join(f"{v:.6g}" for v in c))
         ET.SubElement(body, "freejoint", name="grasp_object_free")
         r = placement.radius
-        attrs = {"name": "grasp_object_geom", "mass": f"{OBJECT_MASS_KG}", "friction": "1.0 0.01 0.001",
-                 "condim": "4", "contype": "1", "conaffinity": "3", "rgba": "0.9 0.5 0.2 1"}
+        attrs = {
+            "name": "grasp_object_geom",
+            "mass": f"{OBJECT_MASS_KG}",
+            "friction": "1.0 0.01 0.001",
+            "condim": "4",
+            "contype": "1",
+            "conaffinity": "3",
+            "rgba": "0.9 0.5 0.2 1",
+        }
         if placement.primitive == "sphere":
             attrs.update(type="sphere", size=f"{r:.6g}")
         elif placement.primitive == "cylinder":
@@ -253,6 +309,7 @@ def object_fixture(grasp: GraspType, placement: ObjectPlacement):
         if equality is None:
             equality = ET.SubElement(root, "equality")
         ET.SubElement(equality, "weld", name="support", body1="grasp_object")
+
     return add
 
 
@@ -265,14 +322,18 @@ class GraspResult:
     reason: str
 
 
-def attempt(grasp: GraspType, close_s: float = 3.0, hold_s: float = 2.0,
-            pid: PidConfig | None = None, settle_s: float = 1.0) -> GraspResult:
+def attempt(
+    grasp: GraspType, close_s: float = 3.0, hold_s: float = 2.0, pid: PidConfig | None = None, settle_s: float = 1.0
+) -> GraspResult:
     placement = place_object(grasp)
     if not placement.feasible:
-        return GraspResult(grasp, placement.radius * 1e3, False, math.nan,
-                           f"no object fits (radius {placement.radius * 1e3:.1f} mm)")
-    rig = HandRig(rig_xml(object_fixture(grasp, placement), palm_pos=(0.0, 0.0, PALM_Z)),
-                  controller=ControllerConfig(pid=pid or PidConfig()))
+        return GraspResult(
+            grasp, placement.radius * 1e3, False, math.nan, f"no object fits (radius {placement.radius * 1e3:.1f} mm)"
+        )
+    rig = HandRig(
+        rig_xml(object_fixture(grasp, placement), palm_pos=(0.0, 0.0, PALM_Z)),
+        controller=ControllerConfig(pid=pid or PidConfig()),
+    )
     m, d = rig.model, rig.data
     obj = m.body("grasp_object").id
     obj_geom = m.geom("grasp_object_geom").id
@@ -311,42 +372,64 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f"unknown grasp types {unknown}; known: {sorted(known)}")
     grasps = [known[n] for n in args.types] if args.types else list(GRASP_TYPES)
     base = PidConfig()
-    pid = PidConfig(kp=base.kp if args.kp is None else args.kp,
-                    ki=base.ki if args.ki is None else args.ki,
-                    integral_limit=base.integral_limit if args.integral_limit is None
-                    else args.integral_limit)
+    pid = PidConfig(
+        kp=base.kp if args.kp is None else args.kp,
+        ki=base.ki if args.ki is None else args.ki,
+        integral_limit=base.integral_limit if args.integral_limit is None else args.integral_limit,
+    )
     close_s, hold_s = (1.5, 1.0) if args.quick else (3.0, 2.0)
     results = []
     for g in grasps:
         r = attempt(g, close_s, hold_s, pid)
-        print(f"[grasp_taxonomy] {g.number:2d} {g.name:24s} {g.primitive:8s} r={r.radius_mm:5.1f} mm "
-              f"-> {'held' if r.success else 'FAILED'} ({r.reason})", flush=True)
+        print(
+            f"[grasp_taxonomy] {g.number:2d} {g.name:24s} {g.primitive:8s} r={r.radius_mm:5.1f} mm "
+            f"-> {'held' if r.success else 'FAILED'} ({r.reason})",
+            flush=True,
+        )
         results.append(r)
     count = sum(r.success for r in results)
-    print(f"[grasp_taxonomy] {count} of {len(results)} grasp types held "
-          f"(paper: {PAPER_COUNT} of 28)")
+    print(f"[grasp_taxonomy] {count} of {len(results)} grasp types held (paper: {PAPER_COUNT} of 28)")
     name = "grasp_taxonomy" + (f"_{args.tag}" if args.tag else "")
-    rows = [[r.grasp.number, r.grasp.name, r.grasp.category, r.grasp.primitive,
-             "+".join(r.grasp.fingers), round(r.radius_mm, 1), r.success,
-             "" if math.isnan(r.slip_mm) else round(r.slip_mm, 1), r.reason] for r in results]
+    rows = [
+        [
+            r.grasp.number,
+            r.grasp.name,
+            r.grasp.category,
+            r.grasp.primitive,
+            "+".join(r.grasp.fingers),
+            round(r.radius_mm, 1),
+            r.success,
+            "" if math.isnan(r.slip_mm) else round(r.slip_mm, 1),
+            r.reason,
+        ]
+        for r in results
+    ]
     rows.append(["", "total", "", "", "", "", f"{count}/{len(results)}", "", f"paper: {PAPER_COUNT}/28"])
-    notes = (f"Palm down; object sized from FK at {CONTACT_FRACTION:.0%} closure and held by "
-             f"a weld (the table) while the driver's PID (kp {pid.kp}, ki {pid.ki}) closes in {close_s} s (+1 s), then "
-             f"the weld is removed for {hold_s} s; held = moved < {MAX_SLIP_M * 1e3:.0f} mm and still "
-             f"touching.  Command: `ros2 run hiro_sim grasp_taxonomy "
-             f"{' '.join(sys.argv[1:] if argv is None else argv)}`.")
-    write_table(args.out, name, ["#", "grasp", "group", "object", "fingers", "radius_mm", "held",
-                                 "slip_mm", "result"], rows,
-                f"Grasp taxonomy harness: {count} of {len(results)} held (paper: {PAPER_COUNT} of 28)",
-                notes)
+    notes = (
+        f"Palm down; object sized from FK at {CONTACT_FRACTION:.0%} closure and held by "
+        f"a weld (the table) while the driver's PID (kp {pid.kp}, ki {pid.ki}) closes in {close_s} s (+1 s), then "
+        f"the weld is removed for {hold_s} s; held = moved < {MAX_SLIP_M * 1e3:.0f} mm and still "
+        f"touching.  Command: `ros2 run hiro_sim grasp_taxonomy "
+        f"{' '.join(sys.argv[1:] if argv is None else argv)}`."
+    )
+    write_table(
+        args.out,
+        name,
+        ["#", "grasp", "group", "object", "fingers", "radius_mm", "held", "slip_mm", "result"],
+        rows,
+        f"Grasp taxonomy harness: {count} of {len(results)} held (paper: {PAPER_COUNT} of 28)",
+        notes,
+    )
     fig, ax = new_figure(1, width=10.0)
     colours = ["tab:green" if r.success else "tab:red" for r in results]
     slips = [0.0 if math.isnan(r.slip_mm) else min(r.slip_mm, 60.0) for r in results]
     ax.bar(range(len(results)), slips, color=colours)
     ax.axhline(MAX_SLIP_M * 1e3, color="k", ls="--", label="slip limit")
     ax.set_xticks(range(len(results)), [r.grasp.name for r in results], rotation=80, fontsize=7)
-    ax.set(ylabel="object slip after gravity on (mm, capped at 60)",
-           title=f"{count}/{len(results)} held (green) - paper {PAPER_COUNT}/28")
+    ax.set(
+        ylabel="object slip after gravity on (mm, capped at 60)",
+        title=f"{count}/{len(results)} held (green) - paper {PAPER_COUNT}/28",
+    )
     ax.legend()
     save_figure(fig, args.out, name)
     print(f"[grasp_taxonomy] wrote {args.out}/{name}.csv, .md, .png")

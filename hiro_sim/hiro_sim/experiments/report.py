@@ -28,8 +28,9 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_table(out_dir: Path, name: str, header: Sequence[str], rows: Sequence[Sequence[Any]],
-                title: str, notes: str = "") -> tuple[Path, Path]:
+def write_table(
+    out_dir: Path, name: str, header: Sequence[str], rows: Sequence[Sequence[Any]], title: str, notes: str = ""
+) -> tuple[Path, Path]:
     """Write ``<name>.csv`` and ``<name>.md`` (title, table, notes); returns both paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path, md_path = out_dir / f"{name}.csv", out_dir / f"{name}.md"

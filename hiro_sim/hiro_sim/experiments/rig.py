@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 import numpy.typing as npt
+
 from hiro_driver.calibration import nominal_calibration
 from hiro_driver.controller import ControllerConfig, HandController, Mode
 from hiro_driver.limits import default_limits
@@ -29,7 +30,6 @@ from hiro_driver.plant import PlantParams, apply_deadband
 from hiro_driver.sensor_model import PotentiometerModel
 from hiro_msgs_py.joints import FINGER_NAMES, JOINT_NAMES, NUM_JOINTS
 from hiro_msgs_py.topics import PALM_FRAME
-
 from hiro_sim.actuation import MOTOR_NAMES, mix_duties
 from hiro_sim.errors import ModelLoadError
 from hiro_sim.hand_mjcf import FINGERTIP_SITE, build_hand_xml
@@ -44,8 +44,11 @@ Fixture = Callable[[ET.Element, ET.Element], None]
 """Adds bodies to the model: called with (mujoco root element, palm body element)."""
 
 
-def rig_xml(fixture: Fixture | None = None, palm_quat: tuple[float, float, float, float] | None = None,
-            palm_pos: tuple[float, float, float] = (0.0, 0.0, 0.3)) -> str:
+def rig_xml(
+    fixture: Fixture | None = None,
+    palm_quat: tuple[float, float, float, float] | None = None,
+    palm_pos: tuple[float, float, float] = (0.0, 0.0, 0.3),
+) -> str:
     """The generated hand, palm at ``palm_pos`` (world, m) with ``palm_quat`` (w, x, y, z),
     plus ``fixture``."""
     root = ET.fromstring(build_hand_xml())
@@ -80,8 +83,14 @@ class RigReading:
 class HandRig:
     """A compiled rig plus the driver's controller.  One owner; not thread-safe."""
 
-    def __init__(self, xml: str, *, seed: int = 0, controller: ControllerConfig | None = None,
-                 control_rate_hz: float = CONTROL_RATE_HZ) -> None:
+    def __init__(
+        self,
+        xml: str,
+        *,
+        seed: int = 0,
+        controller: ControllerConfig | None = None,
+        control_rate_hz: float = CONTROL_RATE_HZ,
+    ) -> None:
         try:
             self.model = mujoco.MjModel.from_xml_string(xml)
         except ValueError as err:
@@ -127,8 +136,9 @@ class HandRig:
         self.controller.set_mode(Mode.PWM, self.time)
         self.controller.set_pwm(np.asarray(duties, dtype=np.float64), self.time)
 
-    def run(self, seconds: float, on_tick: Callable[[RigReading], None] | None = None,
-            keep_commanding: bool = True) -> None:
+    def run(
+        self, seconds: float, on_tick: Callable[[RigReading], None] | None = None, keep_commanding: bool = True
+    ) -> None:
         """Run the control loop for ``seconds`` of simulated time.  With ``keep_commanding``
         the targets are re-sent each tick (a host streaming commands; no watchdog trip)."""
         ticks = max(1, round(seconds / self.dt))
@@ -152,8 +162,7 @@ class HandRig:
         return self.data.site_xpos[self._tips[finger]].copy()
 
     def warnings(self) -> dict[str, int]:
-        return {mujoco.mjtWarning(i).name: int(w.number)
-                for i, w in enumerate(self.data.warning) if w.number}
+        return {mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(self.data.warning) if w.number}
 
 
 def joint_vector(**values: float) -> np.ndarray:

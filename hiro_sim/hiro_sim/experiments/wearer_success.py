@@ -14,7 +14,6 @@ import sys
 from collections.abc import Sequence
 
 from hiro_msgs_py.tasks import BC_TASKS
-
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation
 from hiro_sim.tasks import TASKS
@@ -55,8 +54,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for task in args.tasks:
         results = count_successes(task, seeds)
         for r in results:
-            print(f"{task} seed {r.seed}: {'success' if r.success else 'failure'} ({r.detail})",
-                  flush=True)
+            print(f"{task} seed {r.seed}: {'success' if r.success else 'failure'} ({r.detail})", flush=True)
         rows.append((task, sum(r.success for r in results), len(results)))
     print("\n| task | wearer successes |\n| --- | --- |")
     for task, ok, n in rows:

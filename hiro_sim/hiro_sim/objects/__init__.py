@@ -16,6 +16,23 @@ from hiro_sim.objects.faucet import FAUCET_HANDLE_HEIGHT, Faucet
 from hiro_sim.objects.mug import MUG_ARM_Z, Mug
 from hiro_sim.objects.primitives import Box, Cylinder, Sphere
 
-__all__ = ["CAGE_SEGMENTS", "FAUCET_HANDLE_HEIGHT", "MUG_ARM_Z", "Box", "Cage", "Cylinder",
-           "EggCrate", "Faucet", "FreeObject", "Mug", "ObjectGeometry", "ObjectPose", "ObjectSpec", "Sphere",
-           "egg_crate_bump_vertices", "free_body", "geom_common", "sample_pose"]
+__all__ = [
+    "CAGE_SEGMENTS",
+    "FAUCET_HANDLE_HEIGHT",
+    "MUG_ARM_Z",
+    "Box",
+    "Cage",
+    "Cylinder",
+    "EggCrate",
+    "Faucet",
+    "FreeObject",
+    "Mug",
+    "ObjectGeometry",
+    "ObjectPose",
+    "ObjectSpec",
+    "Sphere",
+    "egg_crate_bump_vertices",
+    "free_body",
+    "geom_common",
+    "sample_pose",
+]

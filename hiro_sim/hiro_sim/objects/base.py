@@ -47,8 +47,14 @@ class ObjectGeometry(Protocol):
     def tracked_offset(self) -> tuple[float, float, float]:
         """Offset of the tracked body (the one named after the object) from the placement."""
 
-    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec,
-                 pos: tuple[float, float, float], geom_common: dict[str, AttrValue]) -> None:
+    def add_mjcf(
+        self,
+        world: ET.Element,
+        asset: ET.Element,
+        obj: ObjectSpec,
+        pos: tuple[float, float, float],
+        geom_common: dict[str, AttrValue],
+    ) -> None:
         """Add the object's bodies to ``world`` (meshes to ``asset``) at ``pos``."""
 
     def home_qpos(self, pos: tuple[float, float, float], yaw: float) -> list[float]:

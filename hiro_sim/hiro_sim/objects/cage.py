@@ -42,8 +42,14 @@ class Cage(FreeObject):
         # The bottom wires (chords of the circles, see add_mjcf) rest on the table.
         return self.radius * math.cos(math.pi / CAGE_SEGMENTS) + self.wire_radius
 
-    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec,
-                 pos: tuple[float, float, float], geom_common: dict[str, AttrValue]) -> None:
+    def add_mjcf(
+        self,
+        world: ET.Element,
+        asset: ET.Element,
+        obj: ObjectSpec,
+        pos: tuple[float, float, float],
+        geom_common: dict[str, AttrValue],
+    ) -> None:
         body = free_body(world, obj, pos)
         radius, wire_r, n = self.radius, self.wire_radius, self.wires
         # Vertices half a segment off the poles and the equator: a straight, vertical wire
@@ -58,6 +64,14 @@ class Cage(FreeObject):
                 a0, a1 = (2 * math.pi * (j + 0.5) / CAGE_SEGMENTS for j in (i, i + 1))
                 p0 = centre + radius * (math.cos(a0) * u + math.sin(a0) * np.array([0, 0, 1.0]))
                 p1 = centre + radius * (math.cos(a1) * u + math.sin(a1) * np.array([0, 0, 1.0]))
-                sub(body, "geom", name=f"{obj.name}_wire{k}_{i}", type="capsule",
-                    size=(wire_r,), fromto=(*p0, *p1), mass=mass, material="wire",
-                    **geom_common)
+                sub(
+                    body,
+                    "geom",
+                    name=f"{obj.name}_wire{k}_{i}",
+                    type="capsule",
+                    size=(wire_r,),
+                    fromto=(*p0, *p1),
+                    mass=mass,
+                    material="wire",
+                    **geom_common,
+                )

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
-from hiro_msgs_py.validation import require_positive
 
+from hiro_msgs_py.validation import require_positive
 from hiro_sim.errors import TaskError
 from hiro_sim.mjcf import AttrValue, sub
 from hiro_sim.objects.base import FreeObject, ObjectSpec, free_body
@@ -47,8 +47,9 @@ class EggCrate(FreeObject):
         for name, size in (("length - lip", self.length - self.lip), ("height", self.height)):
             n = size / self.pitch
             if abs(n - round(n)) > 1e-6 or round(n) < 1:
-                raise TaskError(f"egg-crate {name} must be a whole number (>= 1) of pitches "
-                                f"(cut along lines of peaks), got {self}")
+                raise TaskError(
+                    f"egg-crate {name} must be a whole number (>= 1) of pitches (cut along lines of peaks), got {self}"
+                )
 
     @property
     def columns(self) -> int:
@@ -94,8 +95,14 @@ class EggCrate(FreeObject):
                 out.append((x, -self.height / 2.0 + r * self.pitch, cut_x, cut_z))
         return out
 
-    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec,
-                 pos: tuple[float, float, float], geom_common: dict[str, AttrValue]) -> None:
+    def add_mjcf(
+        self,
+        world: ET.Element,
+        asset: ET.Element,
+        obj: ObjectSpec,
+        pos: tuple[float, float, float],
+        geom_common: dict[str, AttrValue],
+    ) -> None:
         add_egg_crate(self, world, asset, obj, pos, geom_common)
 
 
@@ -142,8 +149,14 @@ def _bump_volume(crate: EggCrate) -> float:
     return math.pi * (crate.pitch / 2.0) ** 2 * crate.bump_height * (0.5 - 2.0 / math.pi**2)
 
 
-def add_egg_crate(crate: EggCrate, world: ET.Element, asset: ET.Element, obj: ObjectSpec,
-                  pos: tuple[float, float, float], geom_common: dict[str, AttrValue]) -> None:
+def add_egg_crate(
+    crate: EggCrate,
+    world: ET.Element,
+    asset: ET.Element,
+    obj: ObjectSpec,
+    pos: tuple[float, float, float],
+    geom_common: dict[str, AttrValue],
+) -> None:
     """An egg-crate foam piece (``EggCrate``): the base slab and its bumps, geoms
     of one body, the mass shared by volume.  Body origin: the centre of the base slab; the
     hooked end is at +x, the bumps on the +y face (away from the palm)."""
@@ -153,18 +166,32 @@ def add_egg_crate(crate: EggCrate, world: ET.Element, asset: ET.Element, obj: Ob
     for _, _, cut_x, cut_z in centres:
         if (cut_x, cut_z) not in meshes:
             name = f"{obj.name}_bump" + "".join(
-                f"_{axis}{'+' if c > 0 else '-'}" for axis, c in (("x", cut_x), ("z", cut_z)) if c)
+                f"_{axis}{'+' if c > 0 else '-'}" for axis, c in (("x", cut_x), ("z", cut_z)) if c
+            )
             meshes[(cut_x, cut_z)] = name
-            sub(asset, "mesh", name=name,
-                 vertex=egg_crate_bump_vertices(crate, cut_x, cut_z).ravel().tolist())
+            sub(asset, "mesh", name=name, vertex=egg_crate_bump_vertices(crate, cut_x, cut_z).ravel().tolist())
     base_volume = crate.length * crate.height * crate.base
-    bump_volumes = [_bump_volume(crate) * (0.5 if cx else 1.0) * (0.5 if cz else 1.0)
-                    for _, _, cx, cz in centres]
+    bump_volumes = [_bump_volume(crate) * (0.5 if cx else 1.0) * (0.5 if cz else 1.0) for _, _, cx, cz in centres]
     density = obj.mass / (base_volume + sum(bump_volumes))
-    sub(body, "geom", name=f"{obj.name}_geom", type="box",
-         size=(crate.length / 2.0, crate.base / 2.0, crate.height / 2.0),
-         mass=density * base_volume, material="foam", **geom_common)
+    sub(
+        body,
+        "geom",
+        name=f"{obj.name}_geom",
+        type="box",
+        size=(crate.length / 2.0, crate.base / 2.0, crate.height / 2.0),
+        mass=density * base_volume,
+        material="foam",
+        **geom_common,
+    )
     for k, ((x, z, cut_x, cut_z), volume) in enumerate(zip(centres, bump_volumes, strict=True)):
-        sub(body, "geom", name=f"{obj.name}_bump{k}", type="mesh", mesh=meshes[(cut_x, cut_z)],
-             pos=(x, crate.base / 2.0, z), mass=density * volume, material="foam",
-             **geom_common)
+        sub(
+            body,
+            "geom",
+            name=f"{obj.name}_bump{k}",
+            type="mesh",
+            mesh=meshes[(cut_x, cut_z)],
+            pos=(x, crate.base / 2.0, z),
+            mass=density * volume,
+            material="foam",
+            **geom_common,
+        )

@@ -47,24 +47,63 @@ class Faucet:
         """The handle body sits on top of the base."""
         return (0.0, 0.0, 2.0 * self.base_half_height)
 
-    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec,
-                 pos: tuple[float, float, float], geom_common: dict[str, AttrValue]) -> None:
+    def add_mjcf(
+        self,
+        world: ET.Element,
+        asset: ET.Element,
+        obj: ObjectSpec,
+        pos: tuple[float, float, float],
+        geom_common: dict[str, AttrValue],
+    ) -> None:
         lever_half, lever_w = self.lever_half, self.lever_half_width
         base_r, base_half_h, hub_r = self.base_radius, self.base_half_height, self.hub_radius
         base = sub(world, "body", name=f"{obj.name}_base", pos=pos)
-        sub(base, "geom", name=f"{obj.name}_base_geom", type="cylinder",
-            size=(base_r, base_half_h), pos=(0, 0, base_half_h), rgba=obj.rgba, **geom_common)
+        sub(
+            base,
+            "geom",
+            name=f"{obj.name}_base_geom",
+            type="cylinder",
+            size=(base_r, base_half_h),
+            pos=(0, 0, base_half_h),
+            rgba=obj.rgba,
+            **geom_common,
+        )
         handle = sub(base, "body", name=obj.name, pos=(0, 0, 2 * base_half_h))
-        sub(handle, "joint", name=f"{obj.name}_handle", type="hinge", axis=(0, 0, 1),
-            damping=FAUCET_DAMPING, frictionloss=FAUCET_FRICTIONLOSS)
+        sub(
+            handle,
+            "joint",
+            name=f"{obj.name}_handle",
+            type="hinge",
+            axis=(0, 0, 1),
+            damping=FAUCET_DAMPING,
+            frictionloss=FAUCET_FRICTIONLOSS,
+        )
         # The spindle ends below the levers: a finger at the levers' height meets only them.
         hub_h = FAUCET_HANDLE_HEIGHT / 2.0 - lever_w
-        sub(handle, "geom", name=f"{obj.name}_hub", type="cylinder", size=(hub_r, hub_h),
-            pos=(0, 0, hub_h), rgba=obj.rgba, mass=obj.mass / 3, **geom_common)
+        sub(
+            handle,
+            "geom",
+            name=f"{obj.name}_hub",
+            type="cylinder",
+            size=(hub_r, hub_h),
+            pos=(0, 0, hub_h),
+            rgba=obj.rgba,
+            mass=obj.mass / 3,
+            **geom_common,
+        )
         for k, yaw in enumerate((0.0, math.pi / 2)):
-            sub(handle, "geom", name=f"{obj.name}_lever{k}", type="box",
-                size=(lever_half, lever_w, lever_w), pos=(0, 0, FAUCET_HANDLE_HEIGHT - lever_w),
-                euler=(0, 0, yaw), rgba=(0.85, 0.2, 0.2, 1), mass=obj.mass / 3, **geom_common)
+            sub(
+                handle,
+                "geom",
+                name=f"{obj.name}_lever{k}",
+                type="box",
+                size=(lever_half, lever_w, lever_w),
+                pos=(0, 0, FAUCET_HANDLE_HEIGHT - lever_w),
+                euler=(0, 0, yaw),
+                rgba=(0.85, 0.2, 0.2, 1),
+                mass=obj.mass / 3,
+                **geom_common,
+            )
 
     def home_qpos(self, pos: tuple[float, float, float], yaw: float) -> list[float]:
         return [yaw]

@@ -40,17 +40,48 @@ class Mug(FreeObject):
     def rest_z(self) -> float:
         return self.half_height
 
-    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec,
-                 pos: tuple[float, float, float], geom_common: dict[str, AttrValue]) -> None:
+    def add_mjcf(
+        self,
+        world: ET.Element,
+        asset: ET.Element,
+        obj: ObjectSpec,
+        pos: tuple[float, float, float],
+        geom_common: dict[str, AttrValue],
+    ) -> None:
         body = free_body(world, obj, pos)
         radius, half_h, bar_r, gap = self.radius, self.half_height, self.bar_radius, self.gap
         cy = bar_r + gap + radius
-        sub(body, "geom", name=f"{obj.name}_geom", type="cylinder", size=(radius, half_h),
-            pos=(0, cy, 0), mass=0.8 * obj.mass, rgba=obj.rgba, **geom_common)
-        sub(body, "geom", name=f"{obj.name}_handle", type="capsule", size=(bar_r,),
-            fromto=(0, 0, -MUG_ARM_Z * half_h, 0, 0, MUG_ARM_Z * half_h), mass=0.1 * obj.mass,
-            rgba=obj.rgba, **geom_common)
+        sub(
+            body,
+            "geom",
+            name=f"{obj.name}_geom",
+            type="cylinder",
+            size=(radius, half_h),
+            pos=(0, cy, 0),
+            mass=0.8 * obj.mass,
+            rgba=obj.rgba,
+            **geom_common,
+        )
+        sub(
+            body,
+            "geom",
+            name=f"{obj.name}_handle",
+            type="capsule",
+            size=(bar_r,),
+            fromto=(0, 0, -MUG_ARM_Z * half_h, 0, 0, MUG_ARM_Z * half_h),
+            mass=0.1 * obj.mass,
+            rgba=obj.rgba,
+            **geom_common,
+        )
         for k, z in enumerate((-MUG_ARM_Z * half_h, MUG_ARM_Z * half_h)):
-            sub(body, "geom", name=f"{obj.name}_handle_arm{k}", type="box",
-                size=(bar_r, (gap + bar_r) / 2 + 0.002, bar_r), pos=(0, (gap + bar_r) / 2, z),
-                mass=0.05 * obj.mass, rgba=obj.rgba, **geom_common)
+            sub(
+                body,
+                "geom",
+                name=f"{obj.name}_handle_arm{k}",
+                type="box",
+                size=(bar_r, (gap + bar_r) / 2 + 0.002, bar_r),
+                pos=(0, (gap + bar_r) / 2, z),
+                mass=0.05 * obj.mass,
+                rgba=obj.rgba,
+                **geom_common,
+            )

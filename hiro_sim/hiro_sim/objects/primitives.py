@@ -35,11 +35,22 @@ class _Primitive(FreeObject):
     def rest_z(self) -> float:
         return self.size[self.up_axis]
 
-    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec,
-                 pos: tuple[float, float, float], geom_common: dict[str, AttrValue]) -> None:
+    def add_mjcf(
+        self,
+        world: ET.Element,
+        asset: ET.Element,
+        obj: ObjectSpec,
+        pos: tuple[float, float, float],
+        geom_common: dict[str, AttrValue],
+    ) -> None:
         body = free_body(world, obj, pos)
-        attrs: dict[str, AttrValue] = {"name": f"{obj.name}_geom", "type": self.type,
-                                       "size": self.size, "mass": obj.mass, **geom_common}
+        attrs: dict[str, AttrValue] = {
+            "name": f"{obj.name}_geom",
+            "type": self.type,
+            "size": self.size,
+            "mass": obj.mass,
+            **geom_common,
+        }
         if obj.material is not None:
             attrs["material"] = obj.material
         else:

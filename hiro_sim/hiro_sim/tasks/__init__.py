@@ -18,7 +18,6 @@ import pkgutil
 from typing import Final
 
 from hiro_msgs_py.tasks import BC_TASKS
-
 from hiro_sim.errors import TaskError
 from hiro_sim.tasks.spec import RailTiming, Sweep, Synergy, TaskSpec
 
@@ -33,8 +32,7 @@ def _discover() -> dict[str, TaskSpec]:
         module = importlib.import_module(f"{__name__}.{info.name}")
         spec = getattr(module, "TASK", None)
         if not isinstance(spec, TaskSpec) or spec.name != info.name:
-            raise TaskError(f"task module {module.__name__} must define TASK, a TaskSpec named "
-                            f"{info.name!r}")
+            raise TaskError(f"task module {module.__name__} must define TASK, a TaskSpec named {info.name!r}")
         found[spec.name] = spec
     missing = [t for t in BC_TASKS if t not in found]
     if missing:

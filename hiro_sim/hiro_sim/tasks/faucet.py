@@ -6,18 +6,23 @@ import math
 from typing import Final
 
 import numpy as np
+
 from hiro_msgs_py.joints import NUM_JOINTS
 from hiro_msgs_py.tasks import APPROACH_HEIGHT_M
-
 from hiro_sim.objects import Faucet, ObjectSpec
 from hiro_sim.success import JointAngleDetector
 from hiro_sim.tasks.spec import RailTiming, Sweep, Synergy, TaskSpec
 
 FAUCET: Final[ObjectSpec] = ObjectSpec(
-    "faucet", Faucet(lever_half=0.040, lever_half_width=0.008, base_radius=0.025,
-                     base_half_height=0.040, hub_radius=0.005),
-    0.10, (0.75, 0.75, 0.78, 1.0), friction=1.2, offset_xy=(-0.016, 0.0165), jitter_xy=0.006,
-    jitter_yaw=math.radians(20.0))
+    "faucet",
+    Faucet(lever_half=0.040, lever_half_width=0.008, base_radius=0.025, base_half_height=0.040, hub_radius=0.005),
+    0.10,
+    (0.75, 0.75, 0.78, 1.0),
+    friction=1.2,
+    offset_xy=(-0.016, 0.0165),
+    jitter_xy=0.006,
+    jitter_yaw=math.radians(20.0),
+)
 """A cross handle (80 mm across, 16 mm bars) on a 5 mm spindle above an 80 mm body.  Placed
 (offset from the grasp point) beside the little finger, ~68 mm from its MCP, clear of the open
 hand: the descent does not touch it, and the little finger, at the levers' height, strokes a
@@ -33,8 +38,7 @@ def faucet_detector() -> JointAngleDetector:
     angle when the hand has come down to it (the descent's own nudge does not count)."""
     from hiro_sim.rail_profile import latest_dwell_start  # lazy: rail_profile imports the registry
 
-    return JointAngleDetector(baseline_after_s=latest_dwell_start(TASK)
-                              + FAUCET_BASELINE_MARGIN_S)
+    return JointAngleDetector(baseline_after_s=latest_dwell_start(TASK) + FAUCET_BASELINE_MARGIN_S)
 
 
 # Down until the little finger is at the cross handle's levers (89 mm: the lever centre 102 mm
@@ -45,9 +49,12 @@ def faucet_detector() -> JointAngleDetector:
 # lever toward the wrist, which turns the handle the unscrewing way (+z).  Curled, the finger
 # passes inside the levers.
 TASK: Final[TaskSpec] = TaskSpec(
-    "faucet", "approach the faucet, grasp its handle and unscrew (rotate) it", FAUCET,
-    APPROACH_HEIGHT_M, faucet_detector,
+    "faucet",
+    "approach the faucet, grasp its handle and unscrew (rotate) it",
+    FAUCET,
+    APPROACH_HEIGHT_M,
+    faucet_detector,
     RailTiming(grasp_gap_m=0.089, dwell_s=8.0, lift_m=0.0, hold_s=1.0),
     Synergy(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)),
-    sweep=Sweep(("little",), ((0.0, 0.0, 90.0), (0.0, 90.0, 90.0), (0.0, 90.0, 0.0)),
-                phase="unscrewing", cycles=4))
+    sweep=Sweep(("little",), ((0.0, 0.0, 90.0), (0.0, 90.0, 90.0), (0.0, 90.0, 0.0)), phase="unscrewing", cycles=4),
+)

@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 from typing import Final
 
 import numpy as np
+
 from hiro_msgs_py.joints import JOINT_INDEX, JOINT_STEP_RAD, NUM_JOINTS
 from hiro_msgs_py.tasks import CAMERA_RATE_HZ
 from hiro_msgs_py.validation import require_positive
-
 from hiro_sim.errors import SimConfigError, TaskError
 from hiro_sim.objects import ObjectSpec
 from hiro_sim.rig_setup import RAIL_MAX_SPEED_MPS
@@ -63,12 +63,13 @@ def hand_shape(**fingers: tuple[float, float, float]) -> np.ndarray:
     q = np.zeros(NUM_JOINTS)
     for finger, (roll, pitch, pip) in fingers.items():
         base = JOINT_INDEX[f"{finger}_mcp_roll"]
-        q[base: base + 3] = np.radians((roll, pitch, pip))
+        q[base : base + 3] = np.radians((roll, pitch, pip))
     return q
 
 
 OPEN_PRESHAPE: Final[dict[str, tuple[float, float, float]]] = dict(
-    thumb=(0, 10, 5), index=(0, 5, 5), middle=(0, 5, 5), ring=(0, 5, 5), little=(0, 5, 5))
+    thumb=(0, 10, 5), index=(0, 5, 5), middle=(0, 5, 5), ring=(0, 5, 5), little=(0, 5, 5)
+)
 """The slightly flexed approach pre-shape of the wrapping grasps, ``(roll, pitch, pip)`` deg."""
 
 
@@ -106,8 +107,7 @@ class Sweep:
 
     def __post_init__(self) -> None:
         if not self.fingers or not self.keyframes or self.cycles < 1 or not self.phase:
-            raise SimConfigError(f"a sweep needs fingers, keyframes, a phase name and "
-                                 f"cycles >= 1, got {self}")
+            raise SimConfigError(f"a sweep needs fingers, keyframes, a phase name and cycles >= 1, got {self}")
         for f in self.fingers:
             if f"{f}_mcp_roll" not in JOINT_INDEX:
                 raise SimConfigError(f"unknown finger {f!r} in {self}")
@@ -141,11 +141,9 @@ class TaskSpec:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.start_height) and self.start_height >= 0):
-            raise TaskError(f"task {self.name}: start_height must be finite and >= 0, got "
-                            f"{self.start_height}")
+            raise TaskError(f"task {self.name}: start_height must be finite and >= 0, got {self.start_height}")
         if self.close_s is not None:
             require_positive(f"task {self.name}: close_s", self.close_s, TaskError)
 
 
-__all__ = ["OPEN_PRESHAPE", "POLICY_FULL_CURL_S", "RailTiming", "Sweep", "Synergy", "TaskSpec",
-           "hand_shape"]
+__all__ = ["OPEN_PRESHAPE", "POLICY_FULL_CURL_S", "RailTiming", "Sweep", "Synergy", "TaskSpec", "hand_shape"]
