@@ -7,7 +7,7 @@ The plant is the emulator's: 15 ``HandPlant`` joints (springs, deadband, limits,
 TEACH, injected jams) and the same ``PotentiometerModel``, whose readings are put on A0..A14 as
 voltages.  The plant is driven by the motor duties read back from the PWM, direction and
 standby pins, turned back into joint space by the tendon model of the MCP wires
-(``pitch = (left + right) / 2``, ``roll = (left - right) / 2``, ``hiro_sim.actuation``).
+(``pitch = (left + right) / 2``, ``roll = (left - right) / 2``, as `doc/protocol.md` states).
 
 The fields the emulator's control socket reports are observed, not modelled: ``mode``,
 ``faults`` and ``hello_done`` from the STATE frames the firmware sends, ``history`` (and so

@@ -16,7 +16,7 @@ from typing import Protocol
 
 import numpy as np
 
-from hiro_sim.mjcf import AttrValue, sub
+from hiro_sim.mjcf import Attrs, AttrValue, Vec3, sub
 
 
 class ObjectGeometry(Protocol):
@@ -47,14 +47,7 @@ class ObjectGeometry(Protocol):
     def tracked_offset(self) -> tuple[float, float, float]:
         """Offset of the tracked body (the one named after the object) from the placement."""
 
-    def add_mjcf(
-        self,
-        world: ET.Element,
-        asset: ET.Element,
-        obj: ObjectSpec,
-        pos: tuple[float, float, float],
-        geom_common: dict[str, AttrValue],
-    ) -> None:
+    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec, pos: Vec3, geom_common: Attrs) -> None:
         """Add the object's bodies to ``world`` (meshes to ``asset``) at ``pos``."""
 
     def home_qpos(self, pos: tuple[float, float, float], yaw: float) -> list[float]:

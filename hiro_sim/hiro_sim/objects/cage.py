@@ -9,7 +9,7 @@ from typing import Final
 
 import numpy as np
 
-from hiro_sim.mjcf import AttrValue, sub
+from hiro_sim.mjcf import Attrs, Vec3, sub
 from hiro_sim.objects.base import FreeObject, ObjectSpec, free_body
 
 CAGE_SEGMENTS: Final[int] = 24
@@ -42,14 +42,7 @@ class Cage(FreeObject):
         # The bottom wires (chords of the circles, see add_mjcf) rest on the table.
         return self.radius * math.cos(math.pi / CAGE_SEGMENTS) + self.wire_radius
 
-    def add_mjcf(
-        self,
-        world: ET.Element,
-        asset: ET.Element,
-        obj: ObjectSpec,
-        pos: tuple[float, float, float],
-        geom_common: dict[str, AttrValue],
-    ) -> None:
+    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec, pos: Vec3, geom_common: Attrs) -> None:
         body = free_body(world, obj, pos)
         radius, wire_r, n = self.radius, self.wire_radius, self.wires
         # Vertices half a segment off the poles and the equator: a straight, vertical wire

@@ -13,7 +13,7 @@ import numpy as np
 
 from hiro_msgs_py.validation import require_positive
 from hiro_sim.errors import TaskError
-from hiro_sim.mjcf import AttrValue, sub
+from hiro_sim.mjcf import Attrs, AttrValue, Vec3, sub
 from hiro_sim.objects.base import FreeObject, ObjectSpec, free_body
 
 
@@ -95,14 +95,7 @@ class EggCrate(FreeObject):
                 out.append((x, -self.height / 2.0 + r * self.pitch, cut_x, cut_z))
         return out
 
-    def add_mjcf(
-        self,
-        world: ET.Element,
-        asset: ET.Element,
-        obj: ObjectSpec,
-        pos: tuple[float, float, float],
-        geom_common: dict[str, AttrValue],
-    ) -> None:
+    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec, pos: Vec3, geom_common: Attrs) -> None:
         add_egg_crate(self, world, asset, obj, pos, geom_common)
 
 

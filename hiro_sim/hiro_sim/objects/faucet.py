@@ -7,7 +7,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import Final
 
-from hiro_sim.mjcf import AttrValue, sub
+from hiro_sim.mjcf import Attrs, Vec3, sub
 from hiro_sim.objects.base import ObjectSpec
 
 FAUCET_HANDLE_HEIGHT: Final[float] = 0.03
@@ -47,14 +47,7 @@ class Faucet:
         """The handle body sits on top of the base."""
         return (0.0, 0.0, 2.0 * self.base_half_height)
 
-    def add_mjcf(
-        self,
-        world: ET.Element,
-        asset: ET.Element,
-        obj: ObjectSpec,
-        pos: tuple[float, float, float],
-        geom_common: dict[str, AttrValue],
-    ) -> None:
+    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec, pos: Vec3, geom_common: Attrs) -> None:
         lever_half, lever_w = self.lever_half, self.lever_half_width
         base_r, base_half_h, hub_r = self.base_radius, self.base_half_height, self.hub_radius
         base = sub(world, "body", name=f"{obj.name}_base", pos=pos)

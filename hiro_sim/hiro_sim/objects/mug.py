@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import Final
 
-from hiro_sim.mjcf import AttrValue, sub
+from hiro_sim.mjcf import Attrs, Vec3, sub
 from hiro_sim.objects.base import FreeObject, ObjectSpec, free_body
 
 MUG_ARM_Z: Final[float] = 0.9
@@ -40,14 +40,7 @@ class Mug(FreeObject):
     def rest_z(self) -> float:
         return self.half_height
 
-    def add_mjcf(
-        self,
-        world: ET.Element,
-        asset: ET.Element,
-        obj: ObjectSpec,
-        pos: tuple[float, float, float],
-        geom_common: dict[str, AttrValue],
-    ) -> None:
+    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec, pos: Vec3, geom_common: Attrs) -> None:
         body = free_body(world, obj, pos)
         radius, half_h, bar_r, gap = self.radius, self.half_height, self.bar_radius, self.gap
         cy = bar_r + gap + radius

@@ -5,7 +5,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import astuple, dataclass
 
-from hiro_sim.mjcf import AttrValue, sub
+from hiro_sim.mjcf import Attrs, AttrValue, Vec3, sub
 from hiro_sim.objects.base import FreeObject, ObjectSpec, free_body
 
 
@@ -35,14 +35,7 @@ class _Primitive(FreeObject):
     def rest_z(self) -> float:
         return self.size[self.up_axis]
 
-    def add_mjcf(
-        self,
-        world: ET.Element,
-        asset: ET.Element,
-        obj: ObjectSpec,
-        pos: tuple[float, float, float],
-        geom_common: dict[str, AttrValue],
-    ) -> None:
+    def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec, pos: Vec3, geom_common: Attrs) -> None:
         body = free_body(world, obj, pos)
         attrs: dict[str, AttrValue] = {
             "name": f"{obj.name}_geom",
