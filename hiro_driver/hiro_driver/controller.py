@@ -162,11 +162,14 @@ class HandController:
 
     def set_joint_targets(self, positions: npt.ArrayLike, now: float, present: npt.ArrayLike | None = None) -> None:
         """New position targets, ``(15,)`` rad.  Joints not ``present`` (or NaN with
-        ``present=None``) keep their target.  Non-finite or out-of-limit values reject the
-        whole command (nothing changes)."""
+        ``present=None``) keep their target.  Non-finite or out-of-limit values, or no joint
+        given at all, reject the whole command (nothing changes, the watchdog is not fed)."""
         self._require(Mode.POSITION, "joint_command")
         q = _as_joint_vector(positions, "joint targets")
         given = ~np.isnan(q) if present is None else np.asarray(present, dtype=bool)
+        if not given.any():  # would feed the watchdog while commanding nothing
+            self.rejected["empty"] += 1
+            raise CommandRejected("empty", "joint command names no joint")
         if not np.all(np.isfinite(q[given])):
             self.rejected["non_finite"] += 1
             bad = [JOINT_NAMES[i] for i in np.flatnonzero(given & ~np.isfinite(q))]
