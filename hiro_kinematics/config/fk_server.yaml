@@ -7,3 +7,4 @@ fk_server:
     ik_damping: 0.001           # m: damped-least-squares damping
     marker_radius: 0.006        # m: fingertip sphere radius in fingertip_markers
     measured_limit_margin_deg: 1.0  # joint_states up to this far beyond a limit are taken as at the limit
+    diagnostics_rate_hz: 1.0    # /diagnostics: joint states used/dropped, FK/IK answered/refused by reason

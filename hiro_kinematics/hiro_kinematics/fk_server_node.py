@@ -10,18 +10,24 @@ Publications, one message per joint state, stamped as the input, frame ``hiro_pa
   ``fingertip_poses`` (geometry_msgs/PoseArray, thumb..little)
   ``fingertip_markers`` (visualization_msgs/MarkerArray: a sphere per fingertip, a line strip
   through each finger's joints).
-Bad requests answer ``success=false`` with the reason; bad joint states are dropped with a
-throttled warning.  The node keeps serving either way.
+  ``/diagnostics`` (``diagnostics_rate_hz``): joint states used / dropped, FK and IK requests
+  answered / refused, each refusal also counted by its reason.
+Bad requests answer ``success=false`` with the reason; bad joint states are dropped.  Either
+way a warning is logged (throttled, one call site per kind) and counted in ``/diagnostics``;
+the node keeps serving.  Stamps are copied, never judged (a zero or future stamp is not an
+error of the joint angles).
 """
 
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point, Pose, PoseArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -34,11 +40,11 @@ from hiro_kinematics.hand_model import HandModel, load_hand_model
 from hiro_kinematics.ik import IKOptions, solve_hand_ik
 from hiro_kinematics.transforms import quaternion_from_rotation_rows
 from hiro_msgs_py import topics
-from hiro_msgs_py.conversions import arrays_to_joint_state, joint_positions
+from hiro_msgs_py.conversions import arrays_to_joint_state, diagnostic_array, joint_positions
 from hiro_msgs_py.errors import HiroError
 from hiro_msgs_py.joints import FINGER_NAMES
 from hiro_msgs_py.node_utils import create_publisher, create_subscription, declare_config, run_node
-from hiro_msgs_py.qos import STATE_QOS
+from hiro_msgs_py.qos import DIAGNOSTICS_QOS, STATE_QOS
 from hiro_msgs_py.validation import require_positive
 
 PACKAGE = "hiro_kinematics"
@@ -57,9 +63,11 @@ class FkServerConfig:
     ik_damping: float = 1e-3
     marker_radius: float = 0.006
     measured_limit_margin_deg: float = 1.0
+    diagnostics_rate_hz: float = 1.0
 
     def __post_init__(self) -> None:
         require_positive("marker_radius", self.marker_radius)
+        require_positive("diagnostics_rate_hz", self.diagnostics_rate_hz)
         if not (math.isfinite(self.measured_limit_margin_deg) and self.measured_limit_margin_deg >= 0.0):
             raise ValueError(
                 f"measured_limit_margin_deg must be a finite angle >= 0, got {self.measured_limit_margin_deg}"
@@ -96,6 +104,10 @@ class FkServer(Node):
         self.create_service(ForwardKinematics, topics.FORWARD_KINEMATICS, self._on_fk)
         self.create_service(InverseKinematics, topics.INVERSE_KINEMATICS, self._on_ik)
         self.bad_joint_states = 0
+        self.served: Counter[str] = Counter()  # joint_states / fk / ik answered with success
+        self.rejected: Counter[str] = Counter()  # "<what>_<error class>" -> count
+        self._diag_pub = create_publisher(self, DiagnosticArray, topics.DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.create_timer(1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics)
         self.get_logger().info(
             f"fk_server ready: hand {self.hand.source}, services "
             f"{topics.FORWARD_KINEMATICS}, {topics.INVERSE_KINEMATICS}; "
@@ -112,9 +124,12 @@ class FkServer(Node):
             q = joint_positions(request.joint_state)
             poses = forward_kinematics(self.hand, q, check_limits=self.config.check_limits)
         except (HiroError, ValueError) as err:
+            self._count_rejected("fk", err)
+            self.get_logger().warning(f"forward_kinematics refused: {err}", throttle_duration_sec=5.0)
             response.success = False
             response.message = str(err)
             return response
+        self.served["fk"] += 1
         response.success = True
         response.message = ""
         response.finger_names = list(FINGER_NAMES)
@@ -129,6 +144,8 @@ class FkServer(Node):
             seed = joint_positions(request.seed) if len(request.seed.name) else None
             result = solve_hand_ik(self.hand, targets, seed, self._ik_options)
         except (HiroError, ValueError) as err:
+            self._count_rejected("ik", err)
+            self.get_logger().warning(f"inverse_kinematics refused: {err}", throttle_duration_sec=5.0)
             response.success = False
             response.message = str(err)
             return response
@@ -139,6 +156,7 @@ class FkServer(Node):
         response.residuals = [result.residuals[n] for n in names]
         response.reached = [result.reached[n] for n in names]
         response.success = result.success
+        self.served["ik" if result.success else "ik_unreached"] += 1
         failed = [n for n in names if not result.reached[n]]
         response.message = (
             ""
@@ -160,6 +178,7 @@ class FkServer(Node):
             frames = link_frames(self.hand, q, check_limits=False)
         except (HiroError, ValueError) as err:
             self.bad_joint_states += 1
+            self._count_rejected("joint_states", err)
             self.get_logger().warning(
                 f"dropping joint state ({self.bad_joint_states} so far): {err}", throttle_duration_sec=5.0
             )
@@ -170,6 +189,42 @@ class FkServer(Node):
         array.poses = poses_to_msgs(poses.positions, poses.rotations)
         self._poses_pub.publish(array)
         self._markers_pub.publish(self._markers(msg, poses.positions, frames))
+        self.served["joint_states"] += 1
+
+    # ----------------------------------------------------------------------- diagnostics
+
+    def _count_rejected(self, what: str, err: Exception) -> None:
+        self.rejected[f"{what}_{type(err).__name__}"] += 1
+
+    def diagnostic_values(self) -> dict[str, object]:
+        """The counters ``/diagnostics`` reports (totals first, then refusals by reason)."""
+        total = {w: sum(n for k, n in self.rejected.items() if k.startswith(f"{w}_")) for w in ("fk", "ik")}
+        values: dict[str, object] = {
+            "joint_states_used": self.served["joint_states"],
+            "joint_states_dropped": self.bad_joint_states,
+            "fk_answered": self.served["fk"],
+            "fk_rejected": total["fk"],
+            "ik_answered": self.served["ik"],
+            "ik_unreached": self.served["ik_unreached"],
+            "ik_rejected": total["ik"],
+        }
+        for key, n in sorted(self.rejected.items()):
+            values[f"rejected_{key}"] = n
+        return values
+
+    def _publish_diagnostics(self) -> None:
+        refused = sum(self.rejected.values())
+        level = DiagnosticStatus.WARN if refused else DiagnosticStatus.OK
+        message = f"{refused} inputs refused" if refused else "serving"
+        self._diag_pub.publish(
+            diagnostic_array(
+                f"{self.get_name()}: kinematics",
+                level,
+                message,
+                self.diagnostic_values(),
+                self.get_clock().now().to_msg(),
+            )
+        )
 
     def _markers(self, msg: JointState, positions: np.ndarray, frames: dict[str, np.ndarray]) -> MarkerArray:
         out = MarkerArray()
