@@ -256,6 +256,8 @@ def ik_targets(
     if frame_id not in ("", topics.PALM_FRAME):
         raise TargetError(f"targets must be in the palm frame {topics.PALM_FRAME!r} (or ''), got {frame_id!r}")
     names = list(finger_names)
+    if not names and not targets:  # the seed (or home) back as "success" would answer nothing asked
+        raise TargetError("no finger targets given")
     if len(names) != len(targets):
         raise TargetError(f"{len(names)} finger names for {len(targets)} targets")
     duplicated = sorted({n for n in names if names.count(n) > 1})
