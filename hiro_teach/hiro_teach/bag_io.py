@@ -264,6 +264,9 @@ class JointTrajectory:
     ``log_time_ns``: ``(N,)`` int64, receive times.  ``stamp_ns``: ``(N,)`` int64, header stamps.
     ``position``: ``(N, 15)`` float64, radians (NaN for joints a message did not name).
     ``velocity``/``effort``: ``(N, 15)`` float64 or None when no message carried them.
+    ``malformed``: messages whose names or field lengths were unusable (unknown, duplicated,
+    a length that does not match the names); each is an all-NaN row, so every reader that
+    keeps complete rows (replay, training) drops it, and the rest of the episode stays usable.
     """
 
     log_time_ns: np.ndarray
@@ -271,6 +274,7 @@ class JointTrajectory:
     position: np.ndarray
     velocity: np.ndarray | None
     effort: np.ndarray | None
+    malformed: int = 0
 
     def __len__(self) -> int:
         return int(self.log_time_ns.shape[0])
@@ -388,13 +392,15 @@ class Episode:
     def joint_trajectory(self, topic: str = hiro_topics.JOINT_STATES) -> JointTrajectory:
         """The ``sensor_msgs/JointState`` messages of ``topic`` as canonical-order arrays.
 
-        Raises BagError when the topic is absent or a message names unknown joints.
+        Raises BagError when the topic is absent; a malformed message is an all-NaN row
+        (counted in ``malformed``), not an error of the whole episode.
         """
         if self.resolve_topic(topic) is None:
             raise BagError(self.path, f"no topic {topic!r} (has {sorted(self.topics)})")
         log_t, stamps, pos, vel, eff = [], [], [], [], []
         any_vel = any_eff = False
         nan = np.full(NUM_JOINTS, np.nan)
+        malformed = 0
         for m in self.messages([topic]):
             msg = m.msg
             names = list(msg.name)
@@ -406,8 +412,9 @@ class Episode:
                     else nan
                 )
                 e = to_canonical(names, msg.effort, allow_subset=True, field="effort")[0] if len(msg.effort) else nan
-            except HiroError as err:
-                raise BagError(self.path, f"{topic} at {m.log_time_ns} ns: {err}") from None
+            except HiroError:
+                malformed += 1
+                p = v = e = nan
             any_vel |= bool(len(msg.velocity))
             any_eff |= bool(len(msg.effort))
             log_t.append(m.log_time_ns)
@@ -422,6 +429,7 @@ class Episode:
             np.asarray(pos).reshape(-1, NUM_JOINTS) if pos else empty,
             np.asarray(vel) if any_vel else None,
             np.asarray(eff) if any_eff else None,
+            malformed,
         )
 
     # -- lifetime ---------------------------------------------------------------------------

@@ -28,7 +28,13 @@ from hiro_teach.bag_io import EpisodeMetadata, episode_dir_name, list_episodes
 from hiro_teach.episode_writer import EpisodeWriter, TopicSpec, output_error
 from hiro_teach.errors import DiskFullError, OutputReadOnlyError, RecorderError, TeachError
 from hiro_teach.output_space import SpaceReserve
-from hiro_teach.recorder_config import DEFAULT_TOPICS, KNOWN_TYPES, RecorderConfig, parse_topic_entry
+from hiro_teach.recorder_config import (
+    DEFAULT_TOPICS,
+    KNOWN_TYPES,
+    RecorderConfig,
+    check_episode_text,
+    parse_topic_entry,
+)
 from hiro_teach.recorder_diagnostics import ERROR, OK, WARN, RecorderStats, diagnostic_values
 from hiro_teach.recovery import recover_episode
 from hiro_teach.session_file import SESSION_FILE, record_episode, software_version
@@ -204,6 +210,7 @@ class Recorder:
         self, topics: Sequence[TopicSpec], *, task: str = "", operator: str = "", notes: str = "", timeout: float = 10.0
     ) -> tuple[int, Path]:
         """Open the next episode bag with ``topics``; return (index, bag path)."""
+        check_episode_text(task=task, operator=operator, notes=notes)
         with self._lock:
             if self._active is not None:
                 raise RecorderError(f"episode {self._active.index} is recording; stop or discard it first")
@@ -254,6 +261,7 @@ class Recorder:
 
     def stop_episode(self, *, success: bool | None = None, notes: str = "", timeout: float = 30.0) -> EpisodeResult:
         """Finalise the open episode with its success label (None = "unknown")."""
+        check_episode_text(notes=notes)
         with self._lock:
             active = self._require_active()
             self._recording = False
@@ -472,3 +480,4 @@ class Recorder:
             record_episode(self.session_dir, self.config.storage, entry, replaces=label == "discarded")
         except OSError as err:  # a full disk must not hide the episode's own result
             self.log.error(f"{self.session_dir / SESSION_FILE}: cannot update ({err.strerror})")
+

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from hiro_msgs_py import topics as T
 from hiro_teach.episode_writer import STORAGES
+from hiro_teach.errors import RecorderError
 
 KNOWN_TYPES: dict[str, str] = {
     T.JOINT_STATES: "sensor_msgs/msg/JointState",
@@ -95,3 +96,25 @@ class RecorderConfig:
     def session_dir(self) -> Path:
         name = self.session_name or datetime.now().strftime("%Y%m%d_%H%M%S")
         return Path(self.output_dir).expanduser() / name
+
+
+MAX_NAME_CHARS = 200
+"""Longest ``task`` / ``operator`` a start_episode request may carry."""
+MAX_NOTES_CHARS = 65536
+"""Longest ``notes`` a start/stop request may carry."""
+
+
+def check_episode_text(*, task: str = "", operator: str = "", notes: str = "") -> None:
+    """RecorderError naming the field when an episode's text cannot be metadata: ``task`` and
+    ``operator`` one line of printable text up to MAX_NAME_CHARS, ``notes`` up to
+    MAX_NOTES_CHARS with no control character but newline and tab."""
+    for field_name, text, limit, allowed in (
+        ("task", task, MAX_NAME_CHARS, ""),
+        ("operator", operator, MAX_NAME_CHARS, ""),
+        ("notes", notes, MAX_NOTES_CHARS, "\n\t"),
+    ):
+        if len(text) > limit:
+            raise RecorderError(f"{field_name} has {len(text)} characters (at most {limit})")
+        bad = sorted({c for c in text if (ord(c) < 32 or 0x7F <= ord(c) < 0xA0) and c not in allowed})
+        if bad:
+            raise RecorderError(f"{field_name} contains control characters {[hex(ord(c)) for c in bad]}")

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import importlib
 import time
+from collections import Counter
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -104,6 +105,7 @@ class RecorderNode(Node):
         self._best_effort: dict[str, bool] = {}
         self._refresh_subscriptions()
         self.create_timer(1.0, self._refresh_subscriptions, callback_group=self._srv_group)
+        self.refused: Counter[str] = Counter()  # service name -> requests refused
         self._diag_pub = create_publisher(self, DiagnosticArray, T.DIAGNOSTICS, Q.DIAGNOSTICS_QOS)
         self._cpu_mark = (time.monotonic(), time.process_time())
         self.create_timer(
@@ -208,6 +210,9 @@ class RecorderNode(Node):
 
     def _publish_diagnostics(self) -> None:
         level, message, values = diagnostic_values(self.recorder.stats(), self._cpu_fraction())
+        values["requests_refused"] = str(sum(self.refused.values()))
+        for what, n in sorted(self.refused.items()):
+            values[f"refused {what}"] = str(n)
         values["session"] = str(self.recorder.session_dir)
         values["storage"] = self.config.storage
         self._diag_pub.publish(
@@ -229,7 +234,7 @@ class RecorderNode(Node):
             )
         except TeachError as err:
             response.success, response.message = False, str(err)
-            self.get_logger().error(f"start_episode: {err}")
+            self._refuse("start_episode", err)
             return response
         response.success, response.episode_index, response.bag_path = True, index, str(path)
         response.message = f"recording episode {index} to {path}"
@@ -241,6 +246,7 @@ class RecorderNode(Node):
             result = self.recorder.stop_episode(success=bool(request.success_label), notes=request.notes)
         except TeachError as err:
             response.success, response.message = False, str(err)
+            self._refuse("stop_episode", err)
             return response
         response.episode_index, response.bag_path = result.index, str(result.path)
         response.message_count, response.dropped_count = result.message_count, result.dropped_count
@@ -264,11 +270,23 @@ class RecorderNode(Node):
             result = self.recorder.discard_episode()
         except TeachError as err:
             response.success, response.message = False, str(err)
+            self._refuse("discard_episode", err)
             return response
         response.success = True
         response.message = f"episode {result.index} discarded"
         self.get_logger().info(response.message)
         return response
+
+    def _refuse(self, what: str, err: TeachError) -> None:
+        """Count a refused request (``/diagnostics``) and log it, throttled per service."""
+        self.refused[what] += 1
+        text = f"{what} refused ({self.refused[what]} so far): {err}"
+        if what == "start_episode":  # one call site per service: rclpy throttles per site
+            self.get_logger().error(text, throttle_duration_sec=5.0)
+        elif what == "stop_episode":
+            self.get_logger().warning(text, throttle_duration_sec=5.0)
+        else:
+            self.get_logger().warning(text, throttle_duration_sec=5.0)
 
     def finalise(self) -> None:
         """Close the open episode (success "unknown"), if any."""
