@@ -9,3 +9,4 @@ replay:
     set_mode: true       # switch the hand to POSITION through set_mode first
     wait_s: 20.0         # wait this long for the driver/simulator
     output: ""           # YAML file for the per-joint tracking error ("" = none)
+    diagnostics_rate_hz: 1.0  # /diagnostics: samples sent, replayed joint_states used / rejected by reason

@@ -7,19 +7,27 @@ timing (``rate`` x speed; a sender thread keeps the executor free), listens to t
 
 Parameters: bag (str, required), topic (recorded JointState topic, "joint_states"),
 rate (float, 1.0), lead_in_s (float, 1.0), settle_s (float, 0.5), set_mode (bool, true),
-wait_s (float, 20: for the driver/simulator to appear), output (str, "" = no file).
+wait_s (float, 20: for the driver/simulator to appear), output (str, "" = no file),
+diagnostics_rate_hz (float, 1.0).
+
+A replayed ``joint_states`` message that is not a complete, finite pose with every angle in
+[-pi, pi] is left out of the tracking error; each is counted by reason in ``/diagnostics``
+(``states_rejected``, ``rejected_<reason>``), logged (throttled) and in the final report line.
 """
 
 from __future__ import annotations
 
+import math
 import threading
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -27,7 +35,8 @@ from hiro_interfaces.srv import SetMode
 from hiro_msgs_py import node_utils
 from hiro_msgs_py import qos as Q
 from hiro_msgs_py import topics as T
-from hiro_msgs_py.conversions import arrays_to_joint_state, joint_state_to_arrays
+from hiro_msgs_py.conversions import arrays_to_joint_state, diagnostic_array, joint_state_to_arrays
+from hiro_msgs_py.errors import JointNameError, JointValueError
 from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
 from hiro_teach import bag_io
 from hiro_teach.errors import TeachError
@@ -44,8 +53,11 @@ class ReplayConfig:
     set_mode: bool = True
     wait_s: float = 20.0
     output: str = ""
+    diagnostics_rate_hz: float = 1.0
 
     def __post_init__(self) -> None:
+        if not self.diagnostics_rate_hz > 0:
+            raise ValueError(f"diagnostics_rate_hz must be > 0, got {self.diagnostics_rate_hz}")
         if not self.bag:
             raise ValueError("parameter 'bag' (an episode bag directory) is required")
         if not self.rate > 0:
@@ -77,19 +89,61 @@ class ReplayNode(Node):
         self.rep_q: list[np.ndarray] = []
         self.finished = threading.Event()
         self.error_text = ""
+        self.sent = 0
+        self.rejected: Counter[str] = Counter()  # replayed joint_states left out, by reason
+        self._diag_pub = node_utils.create_publisher(self, DiagnosticArray, T.DIAGNOSTICS, Q.DIAGNOSTICS_QOS)
+        self.create_timer(1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics)
         self.get_logger().info(
             f"replaying {len(self.rec_t)} samples ({self.rec_t[-1]:.2f} s at rate {self.config.rate})"
         )
 
     def _on_state(self, msg: JointState) -> None:
-        if self.t0 is None:
-            return
-        try:
-            q = joint_state_to_arrays(msg).position
-        except ValueError:
+        q = self._replayed_pose(msg)
+        if q is None or self.t0 is None:
             return
         self.rep_t.append(time.monotonic() - self.t0)
         self.rep_q.append(q)
+
+    def _replayed_pose(self, msg: JointState) -> np.ndarray | None:
+        """The ``(15,)`` pose of a replayed joint state, or None (counted, logged) if unusable."""
+        try:
+            q = joint_state_to_arrays(msg).position
+        except JointNameError as err:
+            reason, text = "bad_names", str(err)
+        except JointValueError as err:
+            reason, text = "wrong_shape", str(err)
+        else:
+            if not np.isfinite(q).all():
+                reason, text = "non_finite", f"non-finite positions {q.tolist()}"
+            elif np.any(np.abs(q) > math.pi):
+                reason, text = "out_of_range", f"positions beyond +-pi rad {q.tolist()}"
+            else:
+                return q
+        self.rejected[reason] += 1
+        self.get_logger().warning(
+            f"{T.JOINT_STATES} left out of the tracking error ({reason}, "
+            f"{sum(self.rejected.values())} so far): {text[:300]}",
+            throttle_duration_sec=5.0,
+        )
+        return None
+
+    def _publish_diagnostics(self) -> None:
+        refused = sum(self.rejected.values())
+        values: dict[str, object] = {
+            "samples": len(self.rec_t),
+            "samples_sent": self.sent,
+            "states_used": len(self.rep_q),
+            "states_rejected": refused,
+        }
+        values.update({f"rejected_{r}": n for r, n in sorted(self.rejected.items())})
+        level = DiagnosticStatus.WARN if refused else DiagnosticStatus.OK
+        message = f"{refused} joint states rejected" if refused else "replaying"
+        stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(diagnostic_array(f"{self.get_name()}: replay", level, message, values, stamp))
+
+    def rejected_line(self) -> str:
+        reasons = ", ".join(f"{r} {n}" for r, n in sorted(self.rejected.items())) or "none"
+        return f"joint_states rejected: {sum(self.rejected.values())} ({reasons}); used {len(self.rep_q)}"
 
     def send_all(self) -> None:
         """Sender thread: lead-in hold, then the recorded targets on schedule."""
@@ -107,6 +161,7 @@ class ReplayNode(Node):
             msg = arrays_to_joint_state(q)
             msg.header.stamp = self.get_clock().now().to_msg()
             self.pub.publish(msg)
+            self.sent += 1
         time.sleep(self.config.settle_s)
         self.finished.set()
 
@@ -163,6 +218,7 @@ def replay(node: ReplayNode) -> int:
         return 1
     try:
         print(node.report(), flush=True)
+        print(node.rejected_line(), flush=True)
     except ValueError as err:
         log.fatal(f"no tracking error: {err}")
         return 1
