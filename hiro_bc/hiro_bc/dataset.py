@@ -3,7 +3,9 @@
 Pairing: every camera frame is paired with the joint positions linearly interpolated at the
 frame's header stamp (joint_states come at ~200 Hz, so the two nearest samples are <= 5 ms
 apart).  Frames stamped before the first or after the last joint state of the episode are
-dropped (no extrapolation).  Labels follow a ``labels.LabelRule``.
+dropped (no extrapolation), and so are frames whose position or label would be interpolated
+across a joint_states gap longer than ``MAX_JOINT_GAP_S`` (a yanked serial port, a stalled
+driver: the hand's state is unknown there).  Labels follow a ``labels.LabelRule``.
 
 Cache: decoding bags is the slow part, so ``build_dataset`` writes, once per fingerprint,
 ``<cache_dir>/<fingerprint>/`` with ``frames.npy`` ``(N, 160, 320, 3)`` uint8 (the camera
@@ -34,7 +36,12 @@ from hiro_bc.errors import DatasetError, EpisodeError
 from hiro_bc.labels import LabelRule, interpolate_positions, step_labels
 from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
+"""Part of the fingerprint: 2 = frames in a joint_states gap dropped."""
+
+MAX_JOINT_GAP_S = 0.1
+"""Longest interval between two joint states a frame's position or label may be interpolated
+across (20 periods of the 200 Hz stream)."""
 
 
 @dataclass(frozen=True)
@@ -113,12 +120,24 @@ def align_frames(frame_ns: np.ndarray, joint_ns: np.ndarray, joint_q: np.ndarray
     dropped, the rest sorted by stamp, positions interpolated and labels derived at their stamps.
     """
     frame_ns = np.asarray(frame_ns, dtype=np.int64)
-    inside = np.flatnonzero((frame_ns >= joint_ns[0]) & (frame_ns <= joint_ns[-1]))
+    horizon_ns = int(round(rule.horizon_s * 1e9))
+    usable = (frame_ns >= joint_ns[0]) & (frame_ns <= joint_ns[-1])
+    usable &= ~in_joint_gap(frame_ns, joint_ns) & ~in_joint_gap(frame_ns + horizon_ns, joint_ns)
+    inside = np.flatnonzero(usable)
     order = inside[np.argsort(frame_ns[inside], kind="stable")]
     fns = frame_ns[order]
     return AlignedFrames(
         order, fns, interpolate_positions(joint_ns, joint_q, fns), step_labels(fns, joint_ns, joint_q, rule)
     )
+
+
+def in_joint_gap(t_ns: np.ndarray, joint_ns: np.ndarray, max_gap_s: float = MAX_JOINT_GAP_S) -> np.ndarray:
+    """``(K,)`` bool: ``t_ns`` falls between two joint states more than ``max_gap_s`` apart."""
+    k = np.searchsorted(joint_ns, t_ns, side="right")
+    inner = (k > 0) & (k < len(joint_ns))
+    kk = np.clip(k, 1, max(len(joint_ns) - 1, 1))
+    wide = (joint_ns[kk] - joint_ns[kk - 1]) > int(max_gap_s * 1e9) if len(joint_ns) > 1 else np.zeros(len(k), bool)
+    return np.asarray(inner & wide, dtype=bool)
 
 
 def _pair_episode(
