@@ -480,4 +480,3 @@ class Recorder:
             record_episode(self.session_dir, self.config.storage, entry, replaces=label == "discarded")
         except OSError as err:  # a full disk must not hide the episode's own result
             self.log.error(f"{self.session_dir / SESSION_FILE}: cannot update ({err.strerror})")
-

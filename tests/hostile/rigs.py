@@ -112,14 +112,14 @@ def start_driver_rig(start_exe: Any, ros: Any, tmp_path: Path, driver_params: li
 
     link, control = str(tmp_path / "mcu"), str(tmp_path / "mcu.sock")
     start_exe(
-        "hiro_driver", "mcu_emulator", ["--link", link, "--control", control, "--seed", "3"], ready="mcu_emulator: ready"
+        "hiro_driver",
+        "mcu_emulator",
+        ["--link", link, "--control", control, "--seed", "3"],
+        ready="mcu_emulator: ready",
     )
     params = ["port:=" + link, f"diagnostics_rate_hz:={DIAG_RATE_HZ}", "link_timeout_s:=1.0", *driver_params]
     driver = start_exe(
-        "hiro_driver",
-        "driver",
-        ["--ros-args", *[a for p in params for a in ("-p", p)]],
-        ready="board connected",
+        "hiro_driver", "driver", ["--ros-args", *[a for p in params for a in ("-p", p)]], ready="board connected"
     )
     rig = DriverRig(ros, driver, control, DiagWatch(ros, "board link").attach())
     ros.node.create_subscription(

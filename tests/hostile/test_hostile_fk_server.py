@@ -94,12 +94,7 @@ def test_joint_states(server: tuple[Any, DiagWatch], ros_node: Any, hand: Any) -
 
     proc, diag = server
     poses: list[float] = []
-    ros_node.node.create_subscription(
-        PoseArray,
-        topics.FINGERTIP_POSES,
-        lambda m: poses.append(time.monotonic()),
-        50,
-    )
+    ros_node.node.create_subscription(PoseArray, topics.FINGERTIP_POSES, lambda m: poses.append(time.monotonic()), 50)
     pub = matched_publisher(ros_node, JointState, topics.JOINT_STATES, STATE_QOS)
     cases = joint_cases(hand)
     before = rejected(diag, "joint_states")

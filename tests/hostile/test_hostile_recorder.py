@@ -193,7 +193,9 @@ def test_hostile_joint_states_never_reach_training_data(rec: Rec, ros_node: Any)
     # a subset of the joints (missing names, none at all) or a non-finite value is a readable
     # row with NaN in it; unusable names or lengths are the malformed rows
     readable = {"missing_name", "14_of_15", "empty"}
-    assert traj.malformed == sum(c.reason in ("wrong_shape", "unknown_names") and c.label not in readable for c in cases)
+    assert traj.malformed == sum(
+        c.reason in ("wrong_shape", "unknown_names") and c.label not in readable for c in cases
+    )
     _, positions = read_joint_states(bag)  # what training sees
     np.testing.assert_array_equal(positions, np.asarray(valid))
     TALLY.add("joint_states", len(cases))

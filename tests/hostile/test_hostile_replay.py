@@ -102,10 +102,7 @@ def test_replayed_joint_states(start_exe: Any, ros_node: Any, tmp_path: Path) ->
     node = ros_node.node
     last: list[np.ndarray] = []
     node.create_subscription(
-        JointState,
-        T.JOINT_COMMAND,
-        lambda m: last.append(joint_state_to_arrays(m).position),
-        Q.to_rclpy(Q.COMMAND_QOS),
+        JointState, T.JOINT_COMMAND, lambda m: last.append(joint_state_to_arrays(m).position), Q.to_rclpy(Q.COMMAND_QOS)
     )
 
     def on_set_mode(req: Any, res: Any) -> Any:

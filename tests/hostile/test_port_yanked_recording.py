@@ -93,7 +93,9 @@ def test_port_yanked_during_recording(start_exe: Any, ros_node: Any, tmp_path: P
     frame_ns = np.array([ns for ns, _ in iter_images(bag)], dtype=np.int64)
     horizon = int(rule.horizon_s * 1e9)
     in_range = (frame_ns >= joint_ns[0]) & (frame_ns <= joint_ns[-1])
-    touches = ((frame_ns > gap[0]) & (frame_ns < gap[1])) | ((frame_ns + horizon > gap[0]) & (frame_ns + horizon < gap[1]))
+    touches = ((frame_ns > gap[0]) & (frame_ns < gap[1])) | (
+        (frame_ns + horizon > gap[0]) & (frame_ns + horizon < gap[1])
+    )
     want = int(np.count_nonzero(in_range & ~touches))
     assert np.count_nonzero(in_range & touches) >= DOWN_S * CAMERA_RATE_HZ * 0.5  # frames were filmed in the gap
     ds = build_dataset([read_episode_info(bag)], rule, tmp_path / "cache")
