@@ -94,6 +94,18 @@ class DriverRig:
 
         return self.ros.call(self.mode_client, SetMode.Request(mode=mode))
 
+    def enter(self, mode: int, timeout: float = 10.0) -> Any:
+        """``set_mode`` that must succeed; a refusal for a link that a loaded machine let time
+        out for a moment (``no_link``/``no_state``) is retried until ``timeout``."""
+        deadline = time.monotonic() + timeout
+        while True:
+            res = self.set_mode(mode)
+            if res.success:
+                return res
+            if time.monotonic() > deadline or not any(r in res.message for r in ("not connected", "no complete")):
+                pytest.fail(f"set_mode({mode}) refused: {res.message}; driver:\n{self.driver.tail(2000)}")
+            self.ros.spin_for(0.2)
+
     def position(self) -> np.ndarray:
         assert self.states, "no joint_states yet"
         return self.states[-1][1]

@@ -98,7 +98,7 @@ def wait_reaches(rig: DriverRig, joint: str, goal: float, publish: Any, timeout:
 def test_joint_command(rig: DriverRig) -> None:
     from sensor_msgs.msg import JointState
 
-    assert rig.set_mode(2).success
+    rig.enter(2)
     pub = matched_publisher(rig.ros, JointState, topics.JOINT_COMMAND, COMMAND_QOS)
     lim = default_limits()
     cases = fixed_joint_state_cases(lim.lower, lim.upper, subset_ok=True)
@@ -147,7 +147,7 @@ def joint_step_cases(draw: Any) -> Case:
 def test_joint_step(rig: DriverRig) -> None:
     from hiro_interfaces.msg import JointStep
 
-    assert rig.set_mode(2).success
+    rig.enter(2)
     pub = matched_publisher(rig.ros, JointStep, topics.JOINT_STEP, COMMAND_QOS)
     names = list(JOINT_NAMES)
     fixed = [
@@ -196,7 +196,7 @@ def pwm_cases(draw: Any) -> Case:
 def test_pwm_command(rig: DriverRig) -> None:
     from std_msgs.msg import Float64MultiArray
 
-    assert rig.set_mode(3).success
+    rig.enter(3)
     pub = matched_publisher(rig.ros, Float64MultiArray, topics.PWM_COMMAND, COMMAND_QOS)
 
     def pwm(data: list[float]) -> Any:
@@ -232,7 +232,7 @@ def test_pwm_command(rig: DriverRig) -> None:
 def test_set_mode(rig: DriverRig) -> None:
     from hiro_interfaces.srv import SetMode
 
-    assert rig.set_mode(SetMode.Request.MODE_POSITION).success
+    rig.enter(SetMode.Request.MODE_POSITION)
     modes: list[int] = [4, 5, 9, 127, 128, 254, 255]
 
     @HYPOTHESIS

@@ -59,7 +59,7 @@ def test_policy_killed_in_position(action: str, start_exe: Any, ros_node: Any, t
     # before the kill; the trip after the kill is what is tested
     params = [f"position_watchdog_action:={action}", f"command_timeout_s:={TIMEOUT_S}"]
     rig: DriverRig = start_driver_rig(start_exe, ros_node, tmp_path, params)
-    assert rig.set_mode(2).success
+    rig.enter(2)
     i = JOINT_INDEX["index_pip"]
     proc, log = start_publisher(tmp_path, index_pip=GOAL)
     try:
