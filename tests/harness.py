@@ -8,6 +8,7 @@ Fixtures
                  exactly as ``ros2 run`` does) as a separate process; waits until it is ready
                  and always stops it (SIGINT, then SIGTERM, then SIGKILL of its process group)
                  at teardown, also when the test fails.
+``module_ros_node``, ``module_start_exe``  the same, living for a whole test module.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import re
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -45,9 +47,9 @@ def executable_path(package: str, exe: str) -> Path:
     return launch.executable_path(package, exe)
 
 
-@pytest.fixture
-def start_exe(tmp_path: Path) -> Iterator[Callable[..., RunningProcess]]:
-    """Factory: ``start_exe(pkg, exe, args=(), ready=regex|callable|None, timeout=30, env=None)``."""
+@contextmanager
+def process_starter(log_dir: Path) -> Iterator[Callable[..., RunningProcess]]:
+    """The ``start_exe`` factory writing its logs to ``log_dir``; stops every process at exit."""
     started: list[RunningProcess] = []
 
     def start(
@@ -59,7 +61,7 @@ def start_exe(tmp_path: Path) -> Iterator[Callable[..., RunningProcess]]:
         timeout: float = 30.0,
         env: dict[str, str] | None = None,
     ) -> RunningProcess:
-        log_path = tmp_path / f"{package}.{exe}.{len(started)}.log"
+        log_path = log_dir / f"{package}.{exe}.{len(started)}.log"
         try:
             proc = launch.start(package, exe, args, log_path=log_path, env=env)
         except launch.LaunchError as err:
@@ -78,6 +80,20 @@ def start_exe(tmp_path: Path) -> Iterator[Callable[..., RunningProcess]]:
     finally:
         for proc in reversed(started):
             proc.stop()
+
+
+@pytest.fixture
+def start_exe(tmp_path: Path) -> Iterator[Callable[..., RunningProcess]]:
+    """Factory: ``start_exe(pkg, exe, args=(), ready=regex|callable|None, timeout=30, env=None)``."""
+    with process_starter(tmp_path) as start:
+        yield start
+
+
+@pytest.fixture(scope="module")
+def module_start_exe(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Callable[..., RunningProcess]]:
+    """``start_exe`` whose processes live for the whole test module (one start for many tests)."""
+    with process_starter(tmp_path_factory.mktemp("exe")) as start:
+        yield start
 
 
 @pytest.fixture
@@ -131,19 +147,40 @@ class TestNode:
         pytest.fail(f"service {client.srv_name} did not answer within {timeout} s, {attempts} times")
 
 
-@pytest.fixture
-def ros_node(ros_context: Any) -> Iterator[TestNode]:
+@contextmanager
+def node_on(context: Any) -> Iterator[TestNode]:
+    """A ``TestNode`` on ``context``, destroyed at exit."""
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
 
-    node = Node(f"test_node_{os.getpid()}", context=ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
+    node = Node(f"test_node_{os.getpid()}", context=context)
+    executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:
         yield TestNode(node, executor)
     finally:
         executor.shutdown()
         node.destroy_node()
+
+
+@pytest.fixture
+def ros_node(ros_context: Any) -> Iterator[TestNode]:
+    with node_on(ros_context) as node:
+        yield node
+
+
+@pytest.fixture(scope="module")
+def module_ros_node() -> Iterator[TestNode]:
+    """A ``TestNode`` on its own context for the whole test module (with ``module_start_exe``)."""
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        with node_on(context) as node:
+            yield node
+    finally:
+        rclpy.try_shutdown(context=context)
 
 
 def pytest_report_header(config: pytest.Config) -> list[str]:

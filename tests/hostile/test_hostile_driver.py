@@ -14,7 +14,6 @@ import math
 import time
 from collections import Counter
 from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -54,9 +53,10 @@ def _report() -> Iterator[None]:
     print("\n" + TALLY.line())
 
 
-@pytest.fixture
-def rig(start_exe: Any, ros_node: Any, tmp_path: Path) -> DriverRig:
-    return start_driver_rig(start_exe, ros_node, tmp_path)
+@pytest.fixture(scope="module")
+def rig(module_start_exe: Any, module_ros_node: Any, tmp_path_factory: pytest.TempPathFactory) -> DriverRig:
+    """One driver for the module (its counters are compared as deltas, its log per process)."""
+    return start_driver_rig(module_start_exe, module_ros_node, tmp_path_factory.mktemp("driver"))
 
 
 def send_and_check_counted(rig: DriverRig, pub: Any, cases: list[Case]) -> float:
