@@ -79,7 +79,8 @@ def test_port_yanked_during_recording(start_exe: Any, ros_node: Any, tmp_path: P
     k = int(np.argmax(gaps))
     gap = (int(joint_ns[k]), int(joint_ns[k + 1]))
     assert gaps[k] / 1e9 > 0.8 * DOWN_S, f"longest joint_states gap {gaps[k] / 1e9:.3f} s"
-    assert np.sort(gaps)[-2] / 1e9 < MAX_JOINT_GAP_S, "a second gap: the stream was not steady elsewhere"
+    # a loaded machine may stall the driver > MAX_JOINT_GAP_S elsewhere too: training skips all
+    holes = [(int(joint_ns[i]), int(joint_ns[i + 1])) for i in np.flatnonzero(gaps > MAX_JOINT_GAP_S * 1e9)]
     errors = []
     with bag_io.open_episode(bag) as ep:
         for m in ep.messages(["/" + T.DIAGNOSTICS]):
@@ -93,11 +94,17 @@ def test_port_yanked_during_recording(start_exe: Any, ros_node: Any, tmp_path: P
     frame_ns = np.array([ns for ns, _ in iter_images(bag)], dtype=np.int64)
     horizon = int(rule.horizon_s * 1e9)
     in_range = (frame_ns >= joint_ns[0]) & (frame_ns <= joint_ns[-1])
-    touches = ((frame_ns > gap[0]) & (frame_ns < gap[1])) | (
-        (frame_ns + horizon > gap[0]) & (frame_ns + horizon < gap[1])
-    )
+
+    def inside(t: np.ndarray, spans: list[tuple[int, int]]) -> np.ndarray:
+        return np.any([(t > a) & (t < b) for a, b in spans], axis=0)
+
+    touches = inside(frame_ns, holes) | inside(frame_ns + horizon, holes)
     want = int(np.count_nonzero(in_range & ~touches))
-    assert np.count_nonzero(in_range & touches) >= DOWN_S * CAMERA_RATE_HZ * 0.5  # frames were filmed in the gap
+    in_yank = inside(frame_ns, [gap])
+    assert np.count_nonzero(in_range & in_yank) >= DOWN_S * CAMERA_RATE_HZ * 0.5  # frames were filmed in the gap
     ds = build_dataset([read_episode_info(bag)], rule, tmp_path / "cache")
     assert len(ds) == want, (len(ds), want, len(frame_ns))
-    print(f"\njoint_states gap {gaps[k] / 1e9:.3f} s; {len(frame_ns)} frames, {len(ds)} in the training set")
+    print(
+        f"\njoint_states gap {gaps[k] / 1e9:.3f} s ({len(holes)} > {MAX_JOINT_GAP_S} s); "
+        f"{len(frame_ns)} frames, {len(ds)} in the training set"
+    )
