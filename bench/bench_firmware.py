@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 from bench_driver import exe, link_run, start_emulator, stop  # noqa: E402  (isolates ROS)
 from bench_report import BenchReport, Figure, fail  # noqa: E402
 
+STATE_PERIOD_S = 0.002
 SIZE_RE = re.compile(r"(Program|Data):\s+(\d+) bytes \(([\d.]+)% Full\)")
 
 
@@ -41,15 +42,17 @@ def memory_use(elf: Path) -> dict[str, tuple[int, float]]:
     return found
 
 
-def firmware_load(seconds: float, pwm_hz: float) -> float:
-    """Fraction of the simulated MCU's cycles spent awake, with PWM frames at pwm_hz (0: none)."""
+def firmware_load(seconds: float, pwm_hz: float, profile: Path | None = None) -> float:
+    """Fraction of the simulated MCU's cycles spent awake, with PWM frames at pwm_hz (0: none);
+    with ``profile``, the simulator writes its cycle profile of the measured window there."""
     from hiro_driver import protocol as proto
     from hiro_driver.hil.mcu import F_CPU, SimulatedMcu
 
-    with SimulatedMcu(speed=1.0) as mcu:
+    with SimulatedMcu(speed=1.0, profile=profile) as mcu:
         mcu.set_adc_mv(np.full(15, 2500.0))
         time.sleep(0.3)
         mcu.uart_write(proto.encode_frame(proto.MsgType.HELLO, 1, proto.Hello().pack()))
+        mcu.zero_profile()
         c0, s0, t0 = mcu.cycle, mcu.sleep_cycles, time.monotonic()
         seq, nxt = 2, c0
         while time.monotonic() - t0 < seconds:
@@ -63,6 +66,22 @@ def firmware_load(seconds: float, pwm_hz: float) -> float:
     if cycles < F_CPU * seconds * 0.2:
         fail(f"bench_firmware: the simulated MCU ran only {cycles} cycles in {seconds} s")
     return 1.0 - asleep / cycles
+
+
+def print_profile(seconds: float, pwm_hz: float) -> None:
+    """Where the awake cycles go, per function/ISR of the firmware, in cycles per STATE period."""
+    from hiro_driver.hil.mcu import F_CPU, firmware_elf, profile_by_function, read_profile
+
+    with tempfile.TemporaryDirectory() as tmpdir:
+        path = Path(tmpdir) / "profile.txt"
+        load = firmware_load(seconds, pwm_hz, path)
+        by_pc = read_profile(path)
+    by_fn = profile_by_function(firmware_elf(), by_pc)
+    total = sum(by_fn.values())
+    periods = total / (load * F_CPU * STATE_PERIOD_S)  # the windows' length in STATE periods
+    print(f"load {load * 100:.1f} % with PWM at {pwm_hz:g} Hz; awake cycles per STATE period ({STATE_PERIOD_S * 1e3:g} ms):")
+    for name, cycles in sorted(by_fn.items(), key=lambda kv: -kv[1]):
+        print(f"  {cycles / periods:9.0f}  {cycles / total * 100:5.1f} %  {name}")
 
 
 def pin_latency(trials: int) -> np.ndarray:
@@ -135,10 +154,16 @@ def joint_states_rate(link_path: str, seconds: float) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="shorter windows")
+    ap.add_argument(
+        "--profile", type=float, metavar="HZ", help="only print where the cycles go, PWM frames at HZ (0: none)"
+    )
     args = ap.parse_args()
     from hiro_driver.hil.build import ensure_built
 
     elf, _ = ensure_built()
+    if args.profile is not None:
+        print_profile(5.0, args.profile)
+        return 0
     window = 5.0 if args.quick else 20.0
     report = BenchReport(
         "bench_firmware", "python bench/bench_firmware.py" + (" --quick" if args.quick else ""), quick=args.quick

@@ -7,9 +7,9 @@ F_CPU := 16000000UL
 BUILD := build
 SRC := src/main.c src/hiro_board.c src/hiro_proto.c
 HDR := $(wildcard src/*.h)
-CFLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -O2 -std=gnu99 -Wall -Wextra -Werror \
+CFLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -O2 -g -std=gnu99 -Wall -Wextra -Werror \
           -ffunction-sections -fdata-sections -flto
-LDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections -flto -O2
+LDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections -flto -O2 -g
 PORT ?= /dev/ttyACM0
 
 HOST_SRC := src/hiro_board.c src/hiro_proto.c host/host_shim.c

@@ -11,6 +11,7 @@
  *   in  'l' n:u16              lockstep: run at most n simulated ms past the last 'a' record
  *                              (the plant's last step), 0: free-running
  *   in  'm' addr:u16 n:u8      read n bytes of data memory -> out 'm' n bytes
+ *   in  'z'                    zero the profile (with --profile)
  *   in  'q'                    quit
  *   out 'u' n:u8 bytes[n]      bytes the MCU sent on UART0's TX line
  *   out 'o' cycle:u64 15 x i16 stby:u8   motor duties read back (+-10000: the compare
@@ -19,6 +20,9 @@
  *   out 't' cycle:u64 sleep:u64          every simulated millisecond: cycles so far, of them asleep
  *
  * The MCU starts when the first 'a' record arrives (its inputs are connected).
+ * With --profile FILE the cycles the MCU spends awake are counted per instruction address and
+ * written to FILE at exit as text lines "byte_address cycles" (an interrupt's entry is counted
+ * at the instruction it interrupted; sleep is not counted).
  * Pacing: with --speed S > 0 simulated time runs at S x the wall clock (1 = real time; when
  * the host cannot keep up it runs as fast as it can); --speed 0 runs unpaced. */
 #include <errno.h>
@@ -59,6 +63,9 @@ static uint8_t tx_n;
 static avr_cycle_count_t sleep_cycles;
 static uint8_t out_buf[1 << 16];
 static size_t out_n;
+static uint64_t *profile;          /* awake cycles per flash word (--profile) */
+static const char *profile_path;
+#define FLASH_WORDS (256u * 1024u / 2u)
 
 static const uint16_t motor_top[NUM_MOTORS] = {
 #define TOP_OF(m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2) HIRO_TIMER_TOP(t),
@@ -358,6 +365,9 @@ static int handle_input(void)
         } else if (tag == 'p') {
             rx_per_ms = (uint16_t)(in_buf[pos + 1] | (in_buf[pos + 2] << 8));
             rx_budget = 0.0;
+        } else if (tag == 'z') {
+            if (profile)
+                memset(profile, 0, FLASH_WORDS * sizeof profile[0]);
         } else if (tag == 'q') {
             running = 0;
         } else {
@@ -385,6 +395,35 @@ static int read_input(int timeout_ms)
     return handle_input();
 }
 
+static void write_profile(void)
+{
+    FILE *f;
+    uint32_t w;
+    if (!profile)
+        return;
+    f = fopen(profile_path, "w");
+    if (!f) {
+        fprintf(stderr, "hiro_hil_sim: cannot write %s: %s\n", profile_path, strerror(errno));
+        return;
+    }
+    for (w = 0; w < FLASH_WORDS; w++)
+        if (profile[w])
+            fprintf(f, "%lu %llu\n", (unsigned long)w * 2, (unsigned long long)profile[w]);
+    fclose(f);
+}
+
+/* One instruction (or one sleep up to the next timer event), its cycles counted with --profile. */
+static int run_one(void)
+{
+    avr_cycle_count_t before = avr->cycle, slept = sleep_cycles;
+    uint32_t pc = avr->pc;
+    int state = avr_run(avr);
+    /* a SLEEP instruction sleeps within the same call: those cycles are not the instruction's */
+    if (profile && pc / 2 < FLASH_WORDS)
+        profile[pc / 2] += (avr->cycle - before) - (sleep_cycles - slept);
+    return state;
+}
+
 static double wall_s(void)
 {
     struct timespec ts;
@@ -403,11 +442,17 @@ int main(int argc, char **argv)
     for (i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--speed") && i + 1 < argc)
             speed = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--profile") && i + 1 < argc)
+            profile_path = argv[++i];
         else
             elf = argv[i];
     }
     if (!elf) {
-        fprintf(stderr, "usage: hiro_hil_sim [--speed S] FIRMWARE.elf\n");
+        fprintf(stderr, "usage: hiro_hil_sim [--speed S] [--profile FILE] FIRMWARE.elf\n");
+        return 2;
+    }
+    if (profile_path && !(profile = calloc(FLASH_WORDS, sizeof profile[0]))) {
+        fprintf(stderr, "hiro_hil_sim: no memory for the profile\n");
         return 2;
     }
     signal(SIGPIPE, SIG_IGN);
@@ -441,7 +486,7 @@ int main(int argc, char **argv)
     for (;;) {
         avr_cycle_count_t slice_end = avr->cycle + SLICE_CYCLES;
         while (avr->cycle < slice_end) {
-            int state = avr_run(avr);
+            int state = run_one();
             if (state == cpu_Done || state == cpu_Crashed) {
                 fprintf(stderr, "hiro_hil_sim: MCU stopped (state %d) at cycle %llu\n", state,
                         (unsigned long long)avr->cycle);
@@ -480,5 +525,6 @@ int main(int argc, char **argv)
             break;
         }
     }
+    write_profile();
     return 0;
 }

@@ -46,7 +46,11 @@ static void raise_fault(struct hiro_board *b, uint16_t flag, const char *before,
     send(b, HIRO_FAULT, payload, n);
 }
 
-static void zero_duties(struct hiro_board *b) { memset(b->duty, 0, sizeof b->duty); }
+static void zero_duties(struct hiro_board *b)
+{
+    memset(b->duty, 0, sizeof b->duty);
+    b->outputs_gen++;
+}
 
 void hiro_board_reset(struct hiro_board *b, uint32_t now_us)
 {
@@ -89,8 +93,10 @@ static void on_pwm(struct hiro_board *b, const uint8_t *p, uint32_t now_us)
         }
     }
     b->last_command_us = now_us;
-    if (b->mode == HIRO_DRIVE)
+    if (b->mode == HIRO_DRIVE && memcmp(b->duty, raw, sizeof raw)) {
         memcpy(b->duty, raw, sizeof raw);
+        b->outputs_gen++;
+    }
 }
 
 static void on_frame(void *ctx, const struct hiro_frame *f)
@@ -133,16 +139,16 @@ uint32_t hiro_board_bad_frames(const struct hiro_board *b)
 
 void hiro_board_rx(struct hiro_board *b, uint8_t byte, uint32_t now_us)
 {
-    uint32_t bad;
     if (!b->parser.n && byte != HIRO_START0) { /* the parser's first step, cheaply */
         b->parser.stats.bytes_skipped++;
         return;
     }
-    bad = hiro_board_bad_frames(b);
     b->rx_now_us = now_us;
     hiro_parser_feed(&b->parser, byte, on_frame, b);
-    if (hiro_board_bad_frames(b) != bad)
+    if (b->parser.rejected) {
+        b->parser.rejected = 0;
         raise_fault(b, HIRO_F_RX_ERROR, "frame with bad CRC or length dropped", -1, "");
+    }
 }
 
 static uint8_t any_duty(const struct hiro_board *b)

@@ -38,6 +38,7 @@ struct hiro_board {
     uint8_t tx_seq;
     uint8_t stall_active[HIRO_NUM_JOINTS];
     uint32_t rx_now_us;        /* the time of the byte being parsed */
+    uint8_t outputs_gen;       /* changes whenever mode or duty may have changed (wraps) */
 };
 
 void hiro_board_reset(struct hiro_board *b, uint32_t now_us);

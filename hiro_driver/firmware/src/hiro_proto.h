@@ -47,6 +47,7 @@ enum hiro_fault {
 #define HIRO_FAULT_TEXT_MAX 48
 
 uint16_t hiro_crc16_update(uint16_t crc, uint8_t byte);
+/* CRC-16/CCITT-FALSE of n bytes (initial value 0xFFFF). */
 uint16_t hiro_crc16(const uint8_t *data, uint16_t n);
 
 /* Whether `len` is a payload length message `type` has (unknown types: never). */
@@ -70,6 +71,8 @@ struct hiro_parser {
     uint8_t start;
     uint8_t n;
     struct hiro_parser_stats stats;
+    uint8_t wait;     /* nothing to decide before n reaches this (0: decide at once) */
+    uint8_t rejected; /* set when a candidate frame is dropped (bad CRC, type or length) */
 };
 
 struct hiro_frame {

@@ -22,12 +22,14 @@ static volatile uint8_t rx_head, rx_tail;
 volatile uint8_t hiro_rx_lost; /* bytes lost to a full RX ring (saturates at 255) */
 static volatile uint8_t tx_buf[TX_RING];
 static volatile uint8_t tx_head, tx_tail;
-static volatile uint32_t clock_overflows;
-static volatile uint16_t state_clock_us;
-static volatile uint8_t state_due;
+static volatile uint16_t clock_overflows; /* Timer 0 overflows (128 us), wraps every 8.4 s */
+static volatile uint8_t state_clock; /* 8 us units left to the next STATE, 0..249 */
+static volatile uint8_t state_due;   /* nonzero: a STATE is due */
+static uint32_t clock_high;          /* the overflows as 32 bits (now_us extends the count) */
+static uint16_t clock_seen;
 static volatile uint16_t adc_sum[HIRO_ADC_CHANNELS];
-static uint16_t adc_hist[ADC_SAMPLES * HIRO_ADC_CHANNELS]; /* slot-major */
-static uint8_t adc_channel, adc_index;
+static volatile uint16_t adc_hist[ADC_SAMPLES * HIRO_ADC_CHANNELS]; /* slot-major */
+static volatile uint8_t adc_channel, adc_index;
 static volatile uint8_t adc_primed; /* every slot of the history sampled once */
 
 /* Counters a test can read from the simulated MCU's RAM (symbol hiro_stats). */
@@ -38,8 +40,8 @@ struct hiro_stats {
 };
 volatile struct hiro_stats hiro_stats;
 struct hiro_board hiro_board;
-static int16_t applied[HIRO_NUM_JOINTS];
-static uint8_t applied_stby;
+static uint8_t applied_gen; /* hiro_board.outputs_gen when the pins were last set */
+static uint8_t applied_once;
 
 /* Keep the watchdog off while the C runtime starts (it stays on after a watchdog reset). */
 uint8_t hiro_reset_cause __attribute__((section(".noinit")));
@@ -52,20 +54,45 @@ void hiro_early_init(void)
 }
 
 /* ------------------------------------------------------------------ clock */
-ISR(TIMER0_OVF_vect)
+#define STATE_UNITS ((uint8_t)(HIRO_STATE_PERIOD_US / 8))  /* 250 */
+#define OVF_UNITS 16                                         /* 128 us */
+/* Every 128 us: the overflow count and, on a 128 us grid, STATE every period on average.
+ * Written out (3 bytes of stack, about 35 cycles instead of 130).  Equivalent C:
+ *     if (++clock_overflows_lo == 0) clock_overflows_hi++;
+ *     if (state_clock < 16) { state_clock += 250 - 16; state_due = nonzero; }
+ *     else state_clock -= 16; */
+ISR(TIMER0_OVF_vect, ISR_NAKED)
 {
-    uint16_t t = (uint16_t)(state_clock_us + 128);
-    clock_overflows++;
-    if (t >= HIRO_STATE_PERIOD_US) { /* STATE every period on average, on a 128 us grid */
-        t = (uint16_t)(t - HIRO_STATE_PERIOD_US);
-        state_due = 1;
-    }
-    state_clock_us = t;
+    __asm__ __volatile__(
+        "push r24\n\t"
+        "in r24, __SREG__\n\t"
+        "push r24\n\t"
+        "lds r24, %[ovf]\n\t"
+        "inc r24\n\t"
+        "sts %[ovf], r24\n\t"
+        "brne 1f\n\t"
+        "lds r24, %[ovf] + 1\n\t"
+        "inc r24\n\t"
+        "sts %[ovf] + 1, r24\n"
+        "1:\n\t"
+        "lds r24, %[clk]\n\t"
+        "subi r24, %[step]\n\t"
+        "brcc 2f\n\t"
+        "subi r24, lo8(-(%[period]))\n\t" /* += 250: 234..249, nonzero */
+        "sts %[due], r24\n"
+        "2:\n\t"
+        "sts %[clk], r24\n\t"
+        "pop r24\n\t"
+        "out __SREG__, r24\n\t"
+        "pop r24\n\t"
+        "reti\n\t" ::[ovf] "i"(&clock_overflows),
+        [clk] "i"(&state_clock), [due] "i"(&state_due), [step] "n"(OVF_UNITS),
+        [period] "n"(STATE_UNITS));
 }
 
 static uint32_t now_us(void)
 {
-    uint32_t ovf;
+    uint16_t ovf;
     uint8_t t;
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
     {
@@ -74,7 +101,10 @@ static uint32_t now_us(void)
         if ((TIFR0 & _BV(TOV0)) && t < 255)
             ovf++; /* the overflow happened but its interrupt has not run yet */
     }
-    return (ovf << 7) + (t >> 1); /* 256 ticks of 0.5 us per overflow */
+    /* called at least every STATE period: the 16-bit count never wraps twice in between */
+    clock_high += (uint16_t)(ovf - clock_seen);
+    clock_seen = ovf;
+    return (clock_high << 7) + (t >> 1); /* 256 ticks of 0.5 us per overflow */
 }
 
 /* ------------------------------------------------------------------- UART */
@@ -120,14 +150,44 @@ ISR(USART0_RX_vect, ISR_NAKED)
         [udr] "n"(_SFR_MEM_ADDR(UDR0)));
 }
 
-ISR(USART0_UDRE_vect)
+/* Every byte sent (about 26 a ms with STATE at 500 Hz): written out like the RX interrupt.
+ * Equivalent C:
+ *     if (tx_tail == tx_head) UCSR0B &= ~_BV(UDRIE0);
+ *     else UDR0 = tx_buf[tx_tail++]; */
+ISR(USART0_UDRE_vect, ISR_NAKED)
 {
-    if (tx_tail == tx_head) {
-        UCSR0B &= (uint8_t)~_BV(UDRIE0);
-        return;
-    }
-    UDR0 = tx_buf[tx_tail];
-    tx_tail++;
+    __asm__ __volatile__(
+        "push r24\n\t"
+        "in r24, __SREG__\n\t"
+        "push r24\n\t"
+        "push r30\n\t"
+        "push r31\n\t"
+        "lds r30, %[tail]\n\t"
+        "lds r24, %[head]\n\t"
+        "cp r30, r24\n\t"
+        "breq 1f\n\t"
+        "mov r24, r30\n\t"
+        "inc r24\n\t"
+        "sts %[tail], r24\n\t"
+        "ldi r31, 0\n\t"
+        "subi r30, lo8(-(%[buf]))\n\t"
+        "sbci r31, hi8(-(%[buf]))\n\t"
+        "ld r24, Z\n\t"
+        "sts %[udr], r24\n\t"
+        "rjmp 2f\n"
+        "1:\n\t"
+        "lds r24, %[ucsrb]\n\t"
+        "andi r24, %[noudrie]\n\t"
+        "sts %[ucsrb], r24\n"
+        "2:\n\t"
+        "pop r31\n\t"
+        "pop r30\n\t"
+        "pop r24\n\t"
+        "out __SREG__, r24\n\t"
+        "pop r24\n\t"
+        "reti\n\t" ::[head] "i"(&tx_head),
+        [tail] "i"(&tx_tail), [buf] "i"(tx_buf), [udr] "n"(_SFR_MEM_ADDR(UDR0)),
+        [ucsrb] "n"(_SFR_MEM_ADDR(UCSR0B)), [noudrie] "n"((uint8_t)~_BV(UDRIE0)));
 }
 
 void hiro_tx(const uint8_t *data, uint8_t n)
@@ -157,30 +217,110 @@ static void uart_init(void)
 }
 
 /* -------------------------------------------------------------------- ADC */
+/* enabled, start, interrupt, ADC clock 16 MHz / 128 */
+#define ADCSRA_START (_BV(ADEN) | _BV(ADSC) | _BV(ADIE) | _BV(ADPS2) | _BV(ADPS1) | _BV(ADPS0))
+
 static void adc_start(uint8_t ch)
 {
     ADMUX = _BV(REFS0) | (ch & 0x07); /* AVCC reference */
     ADCSRB = ch >= 8 ? _BV(MUX5) : 0;
-    ADCSRA = _BV(ADEN) | _BV(ADSC) | _BV(ADIE) | _BV(ADPS2) | _BV(ADPS1) | _BV(ADPS0); /* 16 MHz / 128 */
+    ADCSRA = ADCSRA_START;
 }
 
-ISR(ADC_vect)
+/* Every conversion (104 us): the sum of the last four conversions of each input, then the
+ * next channel.  Written out (8 bytes of stack, about 75 cycles instead of 115).  Equivalent C:
+ *     uint16_t v = ADC; uint8_t ch = adc_channel, k = adc_index;
+ *     adc_sum[ch] += v - adc_hist[k]; adc_hist[k] = v;
+ *     if (++k == 4 * 15) { k = 0; adc_primed = 1; }   adc_index = k;
+ *     if (++ch == 15) ch = 0;   adc_channel = ch;
+ *     ADMUX = REFS0 | (ch & 7); ADCSRB = ch >= 8 ? MUX5 : 0; ADCSRA = (start the conversion);
+ * (the sums are read by the main loop with interrupts off). */
+ISR(ADC_vect, ISR_NAKED)
 {
-    uint16_t v = ADC;
-    uint8_t ch = adc_channel, k = adc_index;
-    adc_sum[ch] = (uint16_t)(adc_sum[ch] - adc_hist[k] + v); /* the last 4 samples of ch */
-    adc_hist[k] = v;
-    if (++k == ADC_SAMPLES * HIRO_ADC_CHANNELS) {
-        k = 0;
-        adc_primed = 1;
-    }
-    if (++ch == HIRO_ADC_CHANNELS)
-        ch = 0;
-    adc_index = k;
-    adc_channel = ch;
-    ADMUX = _BV(REFS0) | (ch & 0x07);
-    ADCSRB = ch >= 8 ? _BV(MUX5) : 0;
-    ADCSRA = _BV(ADEN) | _BV(ADSC) | _BV(ADIE) | _BV(ADPS2) | _BV(ADPS1) | _BV(ADPS0);
+    __asm__ __volatile__(
+        "push r24\n\t"
+        "in r24, __SREG__\n\t"
+        "push r24\n\t"
+        "push r25\n\t"
+        "push r26\n\t"
+        "push r27\n\t"
+        "push r30\n\t"
+        "push r31\n\t"
+        /* X = &adc_hist[k], Z = &adc_sum[ch] */
+        "lds r26, %[index]\n\t"
+        "ldi r27, 0\n\t"
+        "lsl r26\n\t"
+        "subi r26, lo8(-(%[hist]))\n\t"
+        "sbci r27, hi8(-(%[hist]))\n\t"
+        "lds r30, %[channel]\n\t"
+        "ldi r31, 0\n\t"
+        "lsl r30\n\t"
+        "subi r30, lo8(-(%[sum]))\n\t"
+        "sbci r31, hi8(-(%[sum]))\n\t"
+        /* sum -= hist[k] */
+        "ld r24, Z\n\t"
+        "ldd r25, Z+1\n\t"
+        "push r28\n\t"
+        "push r29\n\t"
+        "ld r28, X+\n\t"
+        "ld r29, X\n\t"
+        "sub r24, r28\n\t"
+        "sbc r25, r29\n\t"
+        /* v = ADC; hist[k] = v; sum += v */
+        "lds r28, %[adcl]\n\t"
+        "lds r29, %[adcl] + 1\n\t"
+        "st X, r29\n\t"
+        "st -X, r28\n\t"
+        "add r24, r28\n\t"
+        "adc r25, r29\n\t"
+        "st Z, r24\n\t"
+        "std Z+1, r25\n\t"
+        "pop r29\n\t"
+        "pop r28\n\t"
+        /* the next slot */
+        "lds r24, %[index]\n\t"
+        "inc r24\n\t"
+        "cpi r24, %[slots]\n\t"
+        "brne 1f\n\t"
+        "ldi r24, 1\n\t"
+        "sts %[primed], r24\n\t"
+        "ldi r24, 0\n"
+        "1:\n\t"
+        "sts %[index], r24\n\t"
+        /* the next channel */
+        "lds r24, %[channel]\n\t"
+        "inc r24\n\t"
+        "cpi r24, %[channels]\n\t"
+        "brne 2f\n\t"
+        "ldi r24, 0\n"
+        "2:\n\t"
+        "sts %[channel], r24\n\t"
+        "ldi r25, 0\n\t"
+        "cpi r24, 8\n\t"
+        "brlo 3f\n\t"
+        "ldi r25, %[mux5]\n"
+        "3:\n\t"
+        "andi r24, 7\n\t"
+        "ori r24, %[refs]\n\t"
+        "sts %[admux], r24\n\t"
+        "sts %[adcsrb], r25\n\t"
+        "ldi r24, %[start]\n\t"
+        "sts %[adcsra], r24\n\t"
+        "pop r31\n\t"
+        "pop r30\n\t"
+        "pop r27\n\t"
+        "pop r26\n\t"
+        "pop r25\n\t"
+        "pop r24\n\t"
+        "out __SREG__, r24\n\t"
+        "pop r24\n\t"
+        "reti\n\t" ::[index] "i"(&adc_index),
+        [channel] "i"(&adc_channel), [hist] "i"(adc_hist), [sum] "i"(adc_sum),
+        [primed] "i"(&adc_primed), [slots] "n"(ADC_SAMPLES * HIRO_ADC_CHANNELS),
+        [channels] "n"(HIRO_ADC_CHANNELS), [adcl] "n"(_SFR_MEM_ADDR(ADCL)),
+        [admux] "n"(_SFR_MEM_ADDR(ADMUX)), [adcsrb] "n"(_SFR_MEM_ADDR(ADCSRB)),
+        [adcsra] "n"(_SFR_MEM_ADDR(ADCSRA)), [mux5] "n"(_BV(MUX5)), [refs] "n"(_BV(REFS0)),
+        [start] "n"(ADCSRA_START));
 }
 
 /* ----------------------------------------------------------------- motors */
@@ -226,9 +366,11 @@ static void apply_outputs(void)
 {
     int16_t motor[HIRO_NUM_JOINTS];
     uint8_t stby = hiro_board.mode == HIRO_DRIVE;
+    if (applied_once && hiro_board.outputs_gen == applied_gen)
+        return; /* neither mode nor duties changed since */
+    applied_once = 1;
+    applied_gen = hiro_board.outputs_gen;
     hiro_board_motor_duties(&hiro_board, motor);
-    if (stby == applied_stby && !memcmp(motor, applied, sizeof motor))
-        return;
     if (!stby)
         PIN_LOW(J, HIRO_STBY_BIT); /* drivers off first */
 #define MOTOR_APPLY(m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2) \
@@ -249,8 +391,6 @@ static void apply_outputs(void)
     HIRO_MOTORS(MOTOR_APPLY)
     if (stby)
         PIN_HIGH(J, HIRO_STBY_BIT);
-    memcpy(applied, motor, sizeof motor);
-    applied_stby = stby;
 }
 
 /* ------------------------------------------------------------------- main */
@@ -271,7 +411,6 @@ int main(void)
         if (rx_tail != rx_head) {
             /* a batch at a time, so that STATE and the watchdog are served under any input */
             uint32_t now = now_us();
-            uint32_t frames = hiro_board.parser.stats.frames;
             uint8_t count = 0;
             while (rx_tail != rx_head && count < RX_BATCH) {
                 uint8_t b = rx_buf[rx_tail];
@@ -280,7 +419,7 @@ int main(void)
                 count++;
             }
             hiro_stats.rx_bytes += count;
-            work = frames != hiro_board.parser.stats.frames; /* outputs change only by a frame */
+            work = 1; /* apply_outputs looks at outputs_gen: cheap when nothing changed */
         }
         if (state_due) {
             uint32_t now = now_us();

@@ -66,6 +66,40 @@ def symbol_address(elf: Path, name: str) -> tuple[int, int]:
     raise McuError(f"symbol {name} not in {elf}")
 
 
+def read_profile(path: Path) -> dict[int, int]:
+    """The simulator's ``--profile`` output: awake cycles per instruction byte address."""
+    out: dict[int, int] = {}
+    for line in path.read_text().splitlines():
+        address, cycles = line.split()
+        out[int(address)] = int(cycles)
+    return out
+
+
+def function_table(elf: Path) -> list[tuple[int, int, str]]:
+    """``(start, end, name)`` of the firmware's code symbols, by address (``avr-nm``)."""
+    nm = shutil.which("avr-nm")
+    if nm is None:
+        raise McuError("avr-nm not found: run tools/setup_firmware.sh")
+    out = subprocess.run([nm, "-n", "-S", str(elf)], check=True, capture_output=True, text=True).stdout
+    table = []
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) == 4 and parts[2] in "tTwW":
+            start = int(parts[0], 16)
+            table.append((start, start + int(parts[1], 16), parts[3]))
+    return table
+
+
+def profile_by_function(elf: Path, profile: dict[int, int]) -> dict[str, int]:
+    """Awake cycles per code symbol (``?`` for addresses outside every sized symbol)."""
+    table = function_table(elf)
+    out: collections.Counter[str] = collections.Counter()
+    for address, cycles in profile.items():
+        name = next((n for s, e, n in table if s <= address < e), "?")
+        out[name] += cycles
+    return dict(out)
+
+
 @dataclass
 class PinOutputs:
     """The 15 motor duties (motor order, +-10000) and STBY, as last read back from the pins."""
@@ -76,14 +110,19 @@ class PinOutputs:
 
 
 class SimulatedMcu:
-    def __init__(self, elf: Path | None = None, speed: float = 1.0, binary: Path | None = None) -> None:
+    def __init__(
+        self, elf: Path | None = None, speed: float = 1.0, binary: Path | None = None, profile: Path | None = None
+    ) -> None:
+        """``profile``: a file the simulator writes at exit, awake cycles per instruction
+        address (``read_profile``)."""
         self.elf = elf or firmware_elf()
         binary = binary or simulator_binary()
         for path in (self.elf, binary):
             if not path.exists():
                 raise McuError(f"{path} is missing: run `make firmware`")
+        extra = ["--profile", str(profile)] if profile is not None else []
         self.proc = subprocess.Popen(
-            [str(binary), "--speed", str(speed), str(self.elf)],
+            [str(binary), "--speed", str(speed), *extra, str(self.elf)],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             bufsize=0,
@@ -129,6 +168,10 @@ class SimulatedMcu:
         """Millivolts (15,) on A0..A14 (0..AVCC_MV)."""
         v = np.clip(np.rint(np.asarray(mv, dtype=np.float64)), 0, AVCC_MV).astype(np.uint16)
         self._write(b"a" + v.astype("<u2").tobytes())
+
+    def zero_profile(self) -> None:
+        """Restarts the cycle profile (``profile=``) from here."""
+        self._write(b"z")
 
     def reset(self) -> None:
         """Power-cycle the MCU."""
