@@ -11,13 +11,12 @@ import numpy as np
 import pytest
 
 from hiro_driver import protocol as proto
-from hiro_driver.hil.board import McuParser
+from hiro_driver.hil.board import McuParser, unmix
 from hiro_driver.hil.build import ensure_built
 from hiro_driver.hil.mcu import SimulatedMcu, symbol_address
 from hiro_driver.protocol import BoardMode, FrameParser, MsgType
 
 pytestmark = pytest.mark.e2e
-RX_BYTES_PER_MS = 50
 
 
 def wait_for(pred, timeout: float, what: str) -> None:  # type: ignore[no-untyped-def]
@@ -60,17 +59,22 @@ def test_a_million_random_bytes_change_nothing() -> None:
         before = parser.stats
         outputs_before, n_outputs = mcu.outputs, len(mcu.output_log)
         t0_state = len(states)
-        # a continuous stream at half the wire rate (50 bytes a ms: 20 s of MCU time); at
-        # the full rate the firmware loses a few bytes (bench/bench_firmware.py measures it)
-        mcu.limit_rx(RX_BYTES_PER_MS)
-        sent_until = mcu.cycle + len(noise) // RX_BYTES_PER_MS * 16_000
+        # a continuous stream at the full wire rate (about 10 s of MCU time)
+        rx_bytes = symbol_address(elf, "hiro_stats")[0]  # struct hiro_stats: rx_bytes first
+
+        def taken() -> int:
+            return int.from_bytes(mcu.read_memory(rx_bytes, 4), "little")
+
+        taken_before = taken()
         mcu.uart_write(noise)
-        wait_for(lambda: (drain(), mcu.cycle > sent_until + 1_600_000)[1], 300.0, "the MCU to take 10^6 bytes")
+        wait_for(
+            lambda: (drain(), taken() - taken_before >= len(noise))[1], 300.0, "the MCU to parse 10^6 bytes"
+        )
         after = parser.stats
         lost = mcu.read_memory(*symbol_address(elf, "hiro_rx_lost"))[0]
     drain()
     during = states[t0_state:]
-    assert len(during) > 9000  # 500 Hz STATE all along (20 s)
+    assert len(during) > 4500  # 500 Hz STATE all along (10 s)
     assert after.frames == before.frames, "a frame was accepted from random bytes"
     assert after.crc_errors - before.crc_errors == expected.stats.crc_errors
     assert after.length_errors - before.length_errors == expected.stats.length_errors
@@ -84,3 +88,55 @@ def test_a_million_random_bytes_change_nothing() -> None:
     np.testing.assert_allclose(
         outputs_before.duty[2::3], np.rint(duty[2::3] * 10_000), atol=40
     )  # the pip motors' duties are on the pins
+
+
+BURST_FRAMES = 2000
+
+
+def test_back_to_back_pwm_frames_at_the_full_wire_rate_lose_no_byte() -> None:
+    """2000 PWM frames back to back at 1 Mbaud (a host repeating its command, each frame with
+    its own sequence number), 0.74 s of wire: every one accepted within the wire time, none
+    lost to the RX ring."""
+    elf, _ = ensure_built()
+    rng = np.random.default_rng(99)
+    duties = np.tile(rng.uniform(-0.19, 0.19, 15), (BURST_FRAMES, 1))  # under the stall check's 20 %
+    burst = b"".join(
+        proto.encode_frame(MsgType.PWM, (10 + k) & 0xFF, proto.pack_pwm(d)) for k, d in enumerate(duties)
+    )
+    last_seq = (10 + BURST_FRAMES - 1) & 0xFF
+    states: list[proto.State] = []
+    rx = FrameParser()
+
+    def drain() -> None:
+        for f in rx.feed(mcu.take_uart()):
+            if f.type == MsgType.STATE:
+                states.append(proto.State.unpack(f.payload))
+
+    with SimulatedMcu(elf, speed=1.0) as mcu:
+        mcu.set_adc_mv(np.full(15, 2500.0))
+        wait_for(lambda: (drain(), bool(states))[1], 20.0, "the first STATE (boot)")
+        mcu.uart_write(proto.encode_frame(MsgType.HELLO, 1, proto.Hello(1, 0, 65535).pack()))
+        mcu.uart_write(proto.encode_frame(MsgType.SET_MODE, 2, proto.pack_mode(BoardMode.DRIVE)))
+        wait_for(lambda: (drain(), bool(states) and states[-1].ack_seq == 2)[1], 20.0, "HELLO and DRIVE")
+        parser = McuParser(mcu)
+        before = parser.stats
+        n_before = len(states)
+        mcu.uart_write(burst)
+        wait_for(lambda: (drain(), parser.stats.frames - before.frames >= BURST_FRAMES)[1], 120.0, "the burst")
+        after = parser.stats
+        lost = mcu.read_memory(*symbol_address(elf, "hiro_rx_lost"))[0]
+        wait_for(lambda: (drain(), states[-1].ack_seq == last_seq)[1], 5.0, "the STATE acknowledging the last frame")
+        final = mcu.outputs
+    assert lost == 0, f"{lost} bytes lost to a full RX ring"
+    assert after.frames - before.frames == BURST_FRAMES
+    assert (after.crc_errors, after.length_errors) == (before.crc_errors, before.length_errors)
+    # the burst went through at (at least) the wire rate, in MCU time: from the STATE
+    # acknowledging its first frame to the one acknowledging its last, no more than the wire
+    # time of the frames (simavr 1.6 hands bytes over up to ~1.3x faster than 1 Mbaud)
+    during = states[n_before:]
+    first = next(s for s in during if s.ack_seq != 2)
+    done = next(s for s in during if s.ack_seq == last_seq)
+    wire_us = len(burst) * 10  # 10 bits a byte at 1 Mbaud
+    assert done.mcu_time_us - first.mcu_time_us <= wire_us + 2 * 2000
+    assert len({s.ack_seq for s in during}) > 200  # the STATEs acknowledged ever newer frames (mod 256)
+    np.testing.assert_allclose(unmix(final.duty) / 1e4, duties[-1], atol=0.004)  # the last frame on the pins

@@ -60,11 +60,18 @@ size_t host_parse(struct hiro_parser *p, const uint8_t *data, size_t n, uint8_t 
 size_t host_parser_size(void) { return sizeof(struct hiro_parser); }
 size_t host_board_size(void) { return sizeof(struct hiro_board); }
 
+/* Through a 256-byte ring as the firmware's main loop does (hiro_board_rx_ring), in batches
+ * of up to 32 bytes. */
 void host_board_rx(struct hiro_board *b, const uint8_t *data, size_t n, uint32_t now_us)
 {
-    size_t i;
-    for (i = 0; i < n; i++)
-        hiro_board_rx(b, data[i], now_us);
+    static uint8_t ring[256];
+    uint8_t head = 0, tail = 0;
+    size_t i = 0;
+    while (i < n || tail != head) {
+        while (i < n && (uint8_t)(head - tail) < 255)
+            ring[head++] = data[i++];
+        tail = hiro_board_rx_ring(b, ring, tail, head, 32, now_us);
+    }
 }
 
 void host_board_set_adc(struct hiro_board *b, const uint16_t adc[HIRO_NUM_JOINTS])

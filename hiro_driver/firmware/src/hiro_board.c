@@ -83,20 +83,23 @@ static void on_hello(struct hiro_board *b, const uint8_t *p)
 
 static void on_pwm(struct hiro_board *b, const uint8_t *p, uint32_t now_us)
 {
-    int16_t raw[HIRO_NUM_JOINTS];
-    uint8_t i;
+    uint8_t i, changed = 0;
     for (i = 0; i < HIRO_NUM_JOINTS; i++) {
-        raw[i] = (int16_t)hiro_get_u16(p + 2 * i);
-        if (raw[i] > HIRO_DUTY_SCALE || raw[i] < -HIRO_DUTY_SCALE) {
+        int16_t d = (int16_t)hiro_get_u16(p + 2 * i);
+        if (d > HIRO_DUTY_SCALE || d < -HIRO_DUTY_SCALE) {
             raise_fault(b, HIRO_F_BAD_COMMAND, "duty beyond 100 % refused", -1, "");
             return; /* the whole frame is refused, never clipped */
         }
     }
     b->last_command_us = now_us;
-    if (b->mode == HIRO_DRIVE && memcmp(b->duty, raw, sizeof raw)) {
-        memcpy(b->duty, raw, sizeof raw);
-        b->outputs_gen++;
+    if (b->mode != HIRO_DRIVE)
+        return;
+    for (i = 0; i < HIRO_NUM_JOINTS; i++) {
+        int16_t d = (int16_t)hiro_get_u16(p + 2 * i);
+        changed |= d != b->duty[i];
+        b->duty[i] = d;
     }
+    b->outputs_gen = (uint8_t)(b->outputs_gen + changed);
 }
 
 static void on_frame(void *ctx, const struct hiro_frame *f)
@@ -149,6 +152,31 @@ void hiro_board_rx(struct hiro_board *b, uint8_t byte, uint32_t now_us)
         b->parser.rejected = 0;
         raise_fault(b, HIRO_F_RX_ERROR, "frame with bad CRC or length dropped", -1, "");
     }
+}
+
+uint8_t hiro_board_rx_ring(struct hiro_board *b, const volatile uint8_t *ring, uint8_t tail,
+                           uint8_t head, uint8_t max, uint32_t now_us)
+{
+    while (tail != head && max) {
+        uint8_t room;
+        uint8_t *dst = hiro_parser_span(&b->parser, &room);
+        uint8_t avail = (uint8_t)(head - tail);
+        if (room > avail)
+            room = avail;
+        if (room > max)
+            room = max;
+        if (room) {
+            uint8_t k = room;
+            max = (uint8_t)(max - room);
+            hiro_parser_commit(&b->parser, room);
+            while (k--)
+                *dst++ = ring[tail++];
+            continue;
+        }
+        hiro_board_rx(b, ring[tail++], now_us);
+        max--;
+    }
+    return tail;
 }
 
 static uint8_t any_duty(const struct hiro_board *b)

@@ -44,6 +44,11 @@ struct hiro_board {
 void hiro_board_reset(struct hiro_board *b, uint32_t now_us);
 /* One byte from the host at now_us. */
 void hiro_board_rx(struct hiro_board *b, uint8_t byte, uint32_t now_us);
+/* Up to `max` bytes from a 256-byte ring (ring[tail] .. ring[head - 1], uint8_t indices that
+ * wrap), all at now_us; returns the new tail.  The same as hiro_board_rx per byte, but the
+ * bytes inside a frame are copied in one run. */
+uint8_t hiro_board_rx_ring(struct hiro_board *b, const volatile uint8_t *ring, uint8_t tail,
+                           uint8_t head, uint8_t max, uint32_t now_us);
 /* The host watchdog, the stall and ADC checks; call at least once a millisecond. */
 void hiro_board_tick(struct hiro_board *b, uint32_t now_us);
 /* Sends one STATE frame (mcu_time_us = now_us - boot_us). */

@@ -155,3 +155,14 @@ uint8_t hiro_parser_feed(struct hiro_parser *p, uint8_t byte, hiro_frame_cb on_f
     }
     return frames;
 }
+
+uint8_t *hiro_parser_span(struct hiro_parser *p, uint8_t *room)
+{
+    uint8_t k = p->wait > p->n + 1 ? (uint8_t)(p->wait - p->n - 1) : 0;
+    if (k && p->start + p->n + k > (int)sizeof p->buf) { /* n + k < HIRO_MAX_FRAME */
+        memmove(p->buf, p->buf + p->start, p->n);
+        p->start = 0;
+    }
+    *room = k;
+    return p->buf + p->start + p->n;
+}

@@ -90,6 +90,12 @@ void hiro_parser_init(struct hiro_parser *p);
 uint8_t hiro_parser_feed(struct hiro_parser *p, uint8_t byte, hiro_frame_cb on_frame,
                          void *ctx);
 
+/* The bytes the parser can take now without deciding anything (the rest of a header or a
+ * frame but its last byte): where they go (*room of them), to be committed with
+ * hiro_parser_commit.  The byte that completes what it waits for goes through hiro_parser_feed. */
+uint8_t *hiro_parser_span(struct hiro_parser *p, uint8_t *room);
+static inline void hiro_parser_commit(struct hiro_parser *p, uint8_t k) { p->n = (uint8_t)(p->n + k); }
+
 static inline uint16_t hiro_get_u16(const uint8_t *p) { return (uint16_t)(p[0] | (p[1] << 8)); }
 static inline void hiro_put_u16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
 

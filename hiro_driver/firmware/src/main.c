@@ -13,7 +13,7 @@
 #include "hiro_pins.h"
 
 #define RX_RING 256 /* a power of two; 2.5 ms of wire at 1 Mbaud */
-#define RX_BATCH 32 /* bytes parsed per loop pass (0.32 ms of wire) */
+#define RX_BATCH 64 /* bytes parsed per loop pass (0.64 ms of wire) */
 #define TX_RING 256 /* a power of two: uint8_t indices wrap by themselves */
 #define ADC_SAMPLES 4 /* 4 x 10 bits summed: the 12-bit scale of the protocol */
 
@@ -410,15 +410,11 @@ int main(void)
         wdt_reset();
         if (rx_tail != rx_head) {
             /* a batch at a time, so that STATE and the watchdog are served under any input */
-            uint32_t now = now_us();
-            uint8_t count = 0;
-            while (rx_tail != rx_head && count < RX_BATCH) {
-                uint8_t b = rx_buf[rx_tail];
-                rx_tail++;
-                hiro_board_rx(&hiro_board, b, now);
-                count++;
-            }
-            hiro_stats.rx_bytes += count;
+            uint8_t tail = rx_tail;
+            uint8_t head = rx_head; /* one byte: read atomically */
+            uint8_t done = hiro_board_rx_ring(&hiro_board, rx_buf, tail, head, RX_BATCH, now_us());
+            rx_tail = done;
+            hiro_stats.rx_bytes += (uint8_t)(done - tail);
             work = 1; /* apply_outputs looks at outputs_gen: cheap when nothing changed */
         }
         if (state_due) {
