@@ -191,8 +191,10 @@ def test_teach_watchdog_and_bad_input(rig: Rig) -> None:
     duties[JOINT_INDEX["index_pip"]] = 0.4
     t_end = time.monotonic() + 0.6
     while time.monotonic() < t_end:
-        rig.pwm(duties)
+        # taken before the publish: the driver may have the message before publish() returns
+        # (and this process may be descheduled in between on a loaded host)
         t_stop = time.monotonic()  # the last command leaves now
+        rig.pwm(duties)
         rig.ros.spin_for(0.02)
     rig.ros.spin_for(0.4)
     log = rig.emu("pwm_log", since=t_stop - 0.3)["log"]

@@ -94,12 +94,11 @@ BURST_FRAMES = 2000
 
 
 def test_back_to_back_pwm_frames_at_the_full_wire_rate_lose_no_byte() -> None:
-    """2000 PWM frames back to back at 1 Mbaud (a host repeating its command, each frame with
-    its own sequence number), 0.74 s of wire: every one accepted within the wire time, none
-    lost to the RX ring."""
+    """2000 PWM frames back to back at 1 Mbaud, each with other duties, 0.74 s of wire: every
+    one accepted within the wire time, none lost to the RX ring, the last one on the pins."""
     elf, _ = ensure_built()
     rng = np.random.default_rng(99)
-    duties = np.tile(rng.uniform(-0.19, 0.19, 15), (BURST_FRAMES, 1))  # under the stall check's 20 %
+    duties = rng.uniform(-0.19, 0.19, (BURST_FRAMES, 15))  # under the stall check's 20 %
     burst = b"".join(
         proto.encode_frame(MsgType.PWM, (10 + k) & 0xFF, proto.pack_pwm(d)) for k, d in enumerate(duties)
     )

@@ -415,7 +415,10 @@ int main(void)
             uint8_t done = hiro_board_rx_ring(&hiro_board, rx_buf, tail, head, RX_BATCH, now_us());
             rx_tail = done;
             hiro_stats.rx_bytes += (uint8_t)(done - tail);
-            work = 1; /* apply_outputs looks at outputs_gen: cheap when nothing changed */
+            /* the pins follow once the ring is drained (at once for a host at its control
+             * rate), and at every STATE at the latest (back-to-back frames: only the last
+             * counts): apply_outputs looks at outputs_gen, cheap when nothing changed */
+            work = rx_tail == rx_head;
         }
         if (state_due) {
             uint32_t now = now_us();
