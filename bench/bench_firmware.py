@@ -79,7 +79,8 @@ def print_profile(seconds: float, pwm_hz: float) -> None:
     by_fn = profile_by_function(firmware_elf(), by_pc)
     total = sum(by_fn.values())
     periods = total / (load * F_CPU * STATE_PERIOD_S)  # the windows' length in STATE periods
-    print(f"load {load * 100:.1f} % with PWM at {pwm_hz:g} Hz; awake cycles per STATE period ({STATE_PERIOD_S * 1e3:g} ms):")
+    period_ms = STATE_PERIOD_S * 1e3
+    print(f"load {load * 100:.1f} % with PWM at {pwm_hz:g} Hz; awake cycles per STATE period ({period_ms:g} ms):")
     for name, cycles in sorted(by_fn.items(), key=lambda kv: -kv[1]):
         print(f"  {cycles / periods:9.0f}  {cycles / total * 100:5.1f} %  {name}")
 

@@ -6,9 +6,9 @@ LDLIBS := $(shell pkg-config --libs simavr 2>/dev/null || echo -lsimavr) -lelf -
 .PHONY: all clean
 all: $(BUILD)/hiro_hil_sim
 
-$(BUILD)/hiro_hil_sim: hil_sim.c ../firmware/src/hiro_pins.h Makefile
+$(BUILD)/hiro_hil_sim: hil_sim.c hil_profile.c hil_profile.h ../firmware/src/hiro_pins.h Makefile
 	@mkdir -p $(BUILD)
-	$(CC) $(CFLAGS) $< -o $@ $(LDLIBS)
+	$(CC) $(CFLAGS) hil_sim.c hil_profile.c -o $@ $(LDLIBS)
 
 clean:
 	rm -rf $(BUILD)

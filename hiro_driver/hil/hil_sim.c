@@ -20,9 +20,7 @@
  *   out 't' cycle:u64 sleep:u64          every simulated millisecond: cycles so far, of them asleep
  *
  * The MCU starts when the first 'a' record arrives (its inputs are connected).
- * With --profile FILE the cycles the MCU spends awake are counted per instruction address and
- * written to FILE at exit as text lines "byte_address cycles" (an interrupt's entry is counted
- * at the instruction it interrupted; sleep is not counted).
+ * --profile FILE: the awake cycles per instruction address, written at exit (hil_profile.h).
  * Pacing: with --speed S > 0 simulated time runs at S x the wall clock (1 = real time; when
  * the host cannot keep up it runs as fast as it can); --speed 0 runs unpaced. */
 #include <errno.h>
@@ -43,6 +41,7 @@
 #include <sim_elf.h>
 
 #include "../firmware/src/hiro_pins.h"
+#include "hil_profile.h"
 
 #define NUM_MOTORS 15
 #define SLICE_CYCLES 1600 /* 100 us of simulated time between looks at stdin */
@@ -63,9 +62,7 @@ static uint8_t tx_n;
 static avr_cycle_count_t sleep_cycles;
 static uint8_t out_buf[1 << 16];
 static size_t out_n;
-static uint64_t *profile;          /* awake cycles per flash word (--profile) */
-static const char *profile_path;
-#define FLASH_WORDS (256u * 1024u / 2u)
+static int profiling; /* --profile */
 
 static const uint16_t motor_top[NUM_MOTORS] = {
 #define TOP_OF(m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2) HIRO_TIMER_TOP(t),
@@ -130,21 +127,14 @@ static void feed_uart(void)
     }
 }
 
-static void on_xon(avr_irq_t *irq, uint32_t value, void *param)
+/* param: 1 for the UART's XON, 0 for its XOFF */
+static void on_xon_xoff(avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
     (void)value;
-    (void)param;
-    uart_xon = 1;
-    feed_uart();
-}
-
-static void on_xoff(avr_irq_t *irq, uint32_t value, void *param)
-{
-    (void)irq;
-    (void)value;
-    (void)param;
-    uart_xon = 0;
+    uart_xon = (uint8_t)(uintptr_t)param;
+    if (uart_xon)
+        feed_uart();
 }
 
 /* param: motor * 2 + (0 for IN1, 1 for IN2); 255 for STBY */
@@ -242,7 +232,6 @@ static void no_sleep(avr_t *a, avr_cycle_count_t how_long)
 static void connect(void)
 {
     uint32_t flags = 0;
-    uint8_t m;
     avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
     flags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
@@ -250,9 +239,9 @@ static void connect(void)
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
                             on_uart_out, NULL);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON),
-                            on_xon, NULL);
+                            on_xon_xoff, (void *)1);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF),
-                            on_xoff, NULL);
+                            on_xon_xoff, (void *)0);
 #define CONNECT_MOTOR(m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2)                        \
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(#p1[0]), b1), on_pin, \
                             (void *)(uintptr_t)(2 * m));                                   \
@@ -264,7 +253,6 @@ static void connect(void)
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(STR(HIRO_STBY_PORT)[0]),
                                           HIRO_STBY_BIT),
                             on_pin, (void *)(uintptr_t)255);
-    (void)m;
 }
 
 /* simavr 1.6 (Debian 12) keeps inputs for ADC0..ADC7 only (adc_values[8]); A8..A14 would
@@ -366,8 +354,7 @@ static int handle_input(void)
             rx_per_ms = (uint16_t)(in_buf[pos + 1] | (in_buf[pos + 2] << 8));
             rx_budget = 0.0;
         } else if (tag == 'z') {
-            if (profile)
-                memset(profile, 0, FLASH_WORDS * sizeof profile[0]);
+            hil_profile_zero();
         } else if (tag == 'q') {
             running = 0;
         } else {
@@ -395,23 +382,6 @@ static int read_input(int timeout_ms)
     return handle_input();
 }
 
-static void write_profile(void)
-{
-    FILE *f;
-    uint32_t w;
-    if (!profile)
-        return;
-    f = fopen(profile_path, "w");
-    if (!f) {
-        fprintf(stderr, "hiro_hil_sim: cannot write %s: %s\n", profile_path, strerror(errno));
-        return;
-    }
-    for (w = 0; w < FLASH_WORDS; w++)
-        if (profile[w])
-            fprintf(f, "%lu %llu\n", (unsigned long)w * 2, (unsigned long long)profile[w]);
-    fclose(f);
-}
-
 /* One instruction (or one sleep up to the next timer event), its cycles counted with --profile. */
 static int run_one(void)
 {
@@ -419,8 +389,8 @@ static int run_one(void)
     uint32_t pc = avr->pc;
     int state = avr_run(avr);
     /* a SLEEP instruction sleeps within the same call: those cycles are not the instruction's */
-    if (profile && pc / 2 < FLASH_WORDS)
-        profile[pc / 2] += (avr->cycle - before) - (sleep_cycles - slept);
+    if (profiling)
+        hil_profile_add(pc, (avr->cycle - before) - (sleep_cycles - slept));
     return state;
 }
 
@@ -442,17 +412,18 @@ int main(int argc, char **argv)
     for (i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--speed") && i + 1 < argc)
             speed = atof(argv[++i]);
-        else if (!strcmp(argv[i], "--profile") && i + 1 < argc)
-            profile_path = argv[++i];
+        else if (!strcmp(argv[i], "--profile") && i + 1 < argc) {
+            if (hil_profile_open(argv[++i]) != 0) {
+                fprintf(stderr, "hiro_hil_sim: no memory for the profile\n");
+                return 2;
+            }
+            profiling = 1;
+        }
         else
             elf = argv[i];
     }
     if (!elf) {
         fprintf(stderr, "usage: hiro_hil_sim [--speed S] [--profile FILE] FIRMWARE.elf\n");
-        return 2;
-    }
-    if (profile_path && !(profile = calloc(FLASH_WORDS, sizeof profile[0]))) {
-        fprintf(stderr, "hiro_hil_sim: no memory for the profile\n");
         return 2;
     }
     signal(SIGPIPE, SIG_IGN);
@@ -477,7 +448,6 @@ int main(int argc, char **argv)
     connect();
     hook_adc();
     hook_ocr();
-    t0 = wall_s();
     next_report = report_every;
     while (!powered)
         if (!read_input(100))
@@ -525,6 +495,6 @@ int main(int argc, char **argv)
             break;
         }
     }
-    write_profile();
+    hil_profile_write();
     return 0;
 }

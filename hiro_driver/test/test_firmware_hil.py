@@ -27,26 +27,42 @@ def wait_for(pred, timeout: float, what: str) -> None:  # type: ignore[no-untype
         time.sleep(0.01)
 
 
+class StateLog:
+    """The STATE frames the simulated MCU sent, parsed as they are collected (``drain``)."""
+
+    def __init__(self, mcu: SimulatedMcu) -> None:
+        self.mcu = mcu
+        self.rx = FrameParser()
+        self.states: list[proto.State] = []
+
+    def drain(self) -> list[proto.State]:
+        for f in self.rx.feed(self.mcu.take_uart()):
+            if f.type == MsgType.STATE:
+                self.states.append(proto.State.unpack(f.payload))
+        return self.states
+
+
+def driving(mcu: SimulatedMcu) -> StateLog:
+    """Boots the MCU (pots at mid-scale) and arms it: HELLO with a host watchdog far beyond the
+    tests (65.535 s of MCU time, seq 1), DRIVE (seq 2), acknowledged by a STATE."""
+    log = StateLog(mcu)
+    mcu.set_adc_mv(np.full(15, 2500.0))
+    wait_for(lambda: bool(log.drain()), 20.0, "the first STATE (boot)")
+    mcu.uart_write(proto.encode_frame(MsgType.HELLO, 1, proto.Hello(1, 0, 65535).pack()))
+    mcu.uart_write(proto.encode_frame(MsgType.SET_MODE, 2, proto.pack_mode(BoardMode.DRIVE)))
+    wait_for(lambda: log.drain()[-1].ack_seq == 2, 20.0, "HELLO and DRIVE")
+    return log
+
+
 def test_a_million_random_bytes_change_nothing() -> None:
     elf, _ = ensure_built()
     rng = np.random.default_rng(1234)
     noise = rng.integers(0, 256, 1_000_000, dtype=np.uint8).tobytes()
     expected = FrameParser()
     assert not list(expected.feed(noise))  # the bytes hold no valid frame by chance
-    states: list[proto.State] = []
-    rx = FrameParser()
-
-    def drain() -> None:
-        for f in rx.feed(mcu.take_uart()):
-            if f.type == MsgType.STATE:
-                states.append(proto.State.unpack(f.payload))
-
     with SimulatedMcu(elf, speed=0.0) as mcu:
-        mcu.set_adc_mv(np.full(15, 2500.0))
-        wait_for(lambda: (drain(), bool(states))[1], 20.0, "the first STATE (boot)")
-        # armed and driving, with a host watchdog far beyond the test (65.535 s of MCU time)
-        mcu.uart_write(proto.encode_frame(MsgType.HELLO, 1, proto.Hello(1, 0, 65535).pack()))
-        mcu.uart_write(proto.encode_frame(MsgType.SET_MODE, 2, proto.pack_mode(BoardMode.DRIVE)))
+        log = driving(mcu)
+        states, drain = log.states, log.drain
         duty = np.linspace(-0.19, 0.19, 15)  # under the stall check's 20 % (the pots stay put)
         mcu.uart_write(proto.encode_frame(MsgType.PWM, 3, proto.pack_pwm(duty)))
 
@@ -67,9 +83,7 @@ def test_a_million_random_bytes_change_nothing() -> None:
 
         taken_before = taken()
         mcu.uart_write(noise)
-        wait_for(
-            lambda: (drain(), taken() - taken_before >= len(noise))[1], 300.0, "the MCU to parse 10^6 bytes"
-        )
+        wait_for(lambda: (drain(), taken() - taken_before >= len(noise))[1], 300.0, "the MCU to parse 10^6 bytes")
         after = parser.stats
         lost = mcu.read_memory(*symbol_address(elf, "hiro_rx_lost"))[0]
     drain()
@@ -99,24 +113,11 @@ def test_back_to_back_pwm_frames_at_the_full_wire_rate_lose_no_byte() -> None:
     elf, _ = ensure_built()
     rng = np.random.default_rng(99)
     duties = rng.uniform(-0.19, 0.19, (BURST_FRAMES, 15))  # under the stall check's 20 %
-    burst = b"".join(
-        proto.encode_frame(MsgType.PWM, (10 + k) & 0xFF, proto.pack_pwm(d)) for k, d in enumerate(duties)
-    )
+    burst = b"".join(proto.encode_frame(MsgType.PWM, (10 + k) & 0xFF, proto.pack_pwm(d)) for k, d in enumerate(duties))
     last_seq = (10 + BURST_FRAMES - 1) & 0xFF
-    states: list[proto.State] = []
-    rx = FrameParser()
-
-    def drain() -> None:
-        for f in rx.feed(mcu.take_uart()):
-            if f.type == MsgType.STATE:
-                states.append(proto.State.unpack(f.payload))
-
     with SimulatedMcu(elf, speed=1.0) as mcu:
-        mcu.set_adc_mv(np.full(15, 2500.0))
-        wait_for(lambda: (drain(), bool(states))[1], 20.0, "the first STATE (boot)")
-        mcu.uart_write(proto.encode_frame(MsgType.HELLO, 1, proto.Hello(1, 0, 65535).pack()))
-        mcu.uart_write(proto.encode_frame(MsgType.SET_MODE, 2, proto.pack_mode(BoardMode.DRIVE)))
-        wait_for(lambda: (drain(), bool(states) and states[-1].ack_seq == 2)[1], 20.0, "HELLO and DRIVE")
+        log = driving(mcu)
+        states, drain = log.states, log.drain
         parser = McuParser(mcu)
         before = parser.stats
         n_before = len(states)

@@ -53,6 +53,10 @@ void hiro_early_init(void)
     wdt_disable();
 }
 
+/* The hand-written interrupts' entry and exit: r24 (holding SREG on the stack), Z. */
+#define ISR_SAVE_SREG_Z "push r24\n\tin r24, __SREG__\n\tpush r24\n\tpush r30\n\tpush r31\n\t"
+#define ISR_RESTORE_SREG_Z_RETI "pop r31\n\tpop r30\n\tpop r24\n\tout __SREG__, r24\n\tpop r24\n\treti\n\t"
+
 /* ------------------------------------------------------------------ clock */
 #define STATE_UNITS ((uint8_t)(HIRO_STATE_PERIOD_US / 8))  /* 250 */
 #define OVF_UNITS 16                                         /* 128 us */
@@ -115,11 +119,7 @@ static uint32_t now_us(void)
 ISR(USART0_RX_vect, ISR_NAKED)
 {
     __asm__ __volatile__(
-        "push r24\n\t"
-        "in r24, __SREG__\n\t"
-        "push r24\n\t"
-        "push r30\n\t"
-        "push r31\n\t"
+        ISR_SAVE_SREG_Z
         "lds r30, %[head]\n\t"
         "ldi r31, 0\n\t"
         "subi r30, lo8(-(%[buf]))\n\t"
@@ -140,12 +140,7 @@ ISR(USART0_RX_vect, ISR_NAKED)
         "inc r24\n\t"
         "sts %[lost], r24\n"
         "2:\n\t"
-        "pop r31\n\t"
-        "pop r30\n\t"
-        "pop r24\n\t"
-        "out __SREG__, r24\n\t"
-        "pop r24\n\t"
-        "reti\n\t" ::[head] "i"(&rx_head),
+        ISR_RESTORE_SREG_Z_RETI ::[head] "i"(&rx_head),
         [tail] "i"(&rx_tail), [buf] "i"(rx_buf), [lost] "i"(&hiro_rx_lost),
         [udr] "n"(_SFR_MEM_ADDR(UDR0)));
 }
@@ -157,11 +152,7 @@ ISR(USART0_RX_vect, ISR_NAKED)
 ISR(USART0_UDRE_vect, ISR_NAKED)
 {
     __asm__ __volatile__(
-        "push r24\n\t"
-        "in r24, __SREG__\n\t"
-        "push r24\n\t"
-        "push r30\n\t"
-        "push r31\n\t"
+        ISR_SAVE_SREG_Z
         "lds r30, %[tail]\n\t"
         "lds r24, %[head]\n\t"
         "cp r30, r24\n\t"
@@ -180,12 +171,7 @@ ISR(USART0_UDRE_vect, ISR_NAKED)
         "andi r24, %[noudrie]\n\t"
         "sts %[ucsrb], r24\n"
         "2:\n\t"
-        "pop r31\n\t"
-        "pop r30\n\t"
-        "pop r24\n\t"
-        "out __SREG__, r24\n\t"
-        "pop r24\n\t"
-        "reti\n\t" ::[head] "i"(&tx_head),
+        ISR_RESTORE_SREG_Z_RETI ::[head] "i"(&tx_head),
         [tail] "i"(&tx_tail), [buf] "i"(tx_buf), [udr] "n"(_SFR_MEM_ADDR(UDR0)),
         [ucsrb] "n"(_SFR_MEM_ADDR(UCSR0B)), [noudrie] "n"((uint8_t)~_BV(UDRIE0)));
 }
