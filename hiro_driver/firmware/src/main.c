@@ -391,6 +391,8 @@ int main(void)
     hiro_board.last_command_us = hiro_board.boot_us;
     wdt_enable(WDTO_60MS);
     set_sleep_mode(SLEEP_MODE_IDLE);
+    sleep_enable(); /* once: SLEEP is executed only at the end of the loop */
+    uint32_t rx_now = hiro_board.boot_us;
     for (;;) {
         uint8_t work = 0;
         wdt_reset();
@@ -398,7 +400,14 @@ int main(void)
             /* a batch at a time, so that STATE and the watchdog are served under any input */
             uint8_t tail = rx_tail;
             uint8_t head = rx_head; /* one byte: read atomically */
-            uint8_t done = hiro_board_rx_ring(&hiro_board, rx_buf, tail, head, RX_BATCH, now_us());
+            const struct hiro_parser *p = &hiro_board.parser;
+            uint8_t reach = (uint8_t)(head - tail);
+            if (reach > RX_BATCH)
+                reach = RX_BATCH;
+            /* the time is read only when the batch can complete a frame (the only use of it) */
+            if ((uint16_t)p->n + reach >= HIRO_OVERHEAD && p->n + reach >= p->wait)
+                rx_now = now_us();
+            uint8_t done = hiro_board_rx_ring(&hiro_board, rx_buf, tail, head, RX_BATCH, rx_now);
             rx_tail = done;
             hiro_stats.rx_bytes += (uint8_t)(done - tail);
             /* the pins follow once the ring is drained (at once for a host at its control
@@ -407,7 +416,7 @@ int main(void)
             work = rx_tail == rx_head;
         }
         if (state_due) {
-            uint32_t now = now_us();
+            uint32_t now = rx_now = now_us();
             uint8_t i;
             state_due = 0;
             ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
@@ -425,10 +434,8 @@ int main(void)
             apply_outputs();
         cli();
         if (rx_tail == rx_head && !state_due) {
-            sleep_enable();
-            sei();
+            sei(); /* the instruction after SEI runs before any interrupt: no wake-up is lost */
             sleep_cpu(); /* the next interrupt (clock, ADC, UART) wakes the loop */
-            sleep_disable();
         }
         sei();
     }
