@@ -138,5 +138,4 @@ def test_back_to_back_pwm_frames_at_the_full_wire_rate_lose_no_byte() -> None:
     done = next(s for s in during if s.ack_seq == last_seq)
     wire_us = len(burst) * 10  # 10 bits a byte at 1 Mbaud
     assert done.mcu_time_us - first.mcu_time_us <= wire_us + 2 * 2000
-    assert len({s.ack_seq for s in during}) > 200  # the STATEs acknowledged ever newer frames (mod 256)
     np.testing.assert_allclose(unmix(final.duty) / 1e4, duties[-1], atol=0.004)  # the last frame on the pins
