@@ -4,8 +4,9 @@ Figures (the simulated board beside the Python model, mcu_emulator, where the mo
   1. flash and RAM use (avr-size)                              (goal <= 25 % flash, <= 50 % RAM)
   2. the firmware's load at its STATE rate: cycles awake per STATE period over all cycles, from
      the simulated MCU's cycle counter, idle host and a host sending PWM at 400 Hz (goal <= 50 %)
-  3. command -> PWM pin latency: a PWM frame written to the MCU's UART until the changed duty is
-     on the pins, p50 / p99 over repeated steps (wire time of the 37-byte frame: 0.41 ms)
+  3. command -> PWM pin latency, p50 / p99 over repeated steps: in MCU time from the frame going
+     into the simulated UART (load-independent; it includes the frame's wire time, 37 bytes at
+     11 us in simavr), and in host wall time from writing the frame
   4. STATE frames/s parsed by the host link through the pty, and its command -> state round trip
      p50 / p99 (PWM frame -> STATE carrying its sequence number), both backends
   5. the driver's joint_states rate through each backend, against the configured 200 Hz
@@ -85,12 +86,13 @@ def print_profile(seconds: float, pwm_hz: float) -> None:
         print(f"  {cycles / periods:9.0f}  {cycles / total * 100:5.1f} %  {name}")
 
 
-def pin_latency(trials: int) -> np.ndarray:
-    """Seconds from writing a PWM frame (DRIVE) until the new duty is on the pins."""
+def pin_latency(trials: int) -> tuple[np.ndarray, np.ndarray]:
+    """Seconds from a PWM frame (DRIVE) until its duty is on the pins: (host wall time from
+    writing it, MCU time from the frame going into the simulated UART)."""
     from hiro_driver import protocol as proto
-    from hiro_driver.hil.mcu import SimulatedMcu
+    from hiro_driver.hil.mcu import F_CPU, SimulatedMcu
 
-    out = []
+    wall, mcu_time = [], []
     with SimulatedMcu(speed=1.0) as mcu:
         mcu.set_adc_mv(np.full(15, 2500.0))
         time.sleep(0.3)
@@ -101,15 +103,17 @@ def pin_latency(trials: int) -> np.ndarray:
             duty = np.zeros(15)
             duty[2] = 0.1 if k % 2 else 0.15  # thumb pip: below the stall check's 20 %
             want = round(duty[2] * 10_000)
+            rx_before = mcu.rx_done_cycle
             t0 = time.monotonic()
             mcu.uart_write(proto.encode_frame(proto.MsgType.PWM, (3 + k) & 0xFF, proto.pack_pwm(duty)))
-            while abs(int(mcu.outputs.duty[2]) - want) > 20:
+            while abs(int(mcu.outputs.duty[2]) - want) > 20 or mcu.rx_done_cycle == rx_before:
                 if time.monotonic() - t0 > 2.0:
                     fail(f"bench_firmware: duty {want} never reached the pins")
                 time.sleep(0.0002)
-            out.append(time.monotonic() - t0)
+            wall.append(time.monotonic() - t0)
+            mcu_time.append((mcu.outputs.cycle - mcu.rx_done_cycle) / F_CPU)
             time.sleep(0.01)
-    return np.array(out)
+    return np.array(wall), np.array(mcu_time)
 
 
 def joint_states_rate(link_path: str, seconds: float) -> float:
@@ -204,17 +208,22 @@ def main() -> int:
             )
         )
         print(f"[2] firmware load, {label}: {load:.1f} % of the cycles (goal <= 50 %)")
-    lat = pin_latency(40 if args.quick else 200) * 1e3
-    p50, p99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
-    report.add(
-        Figure(
-            "command -> PWM pin latency p99",
-            p99,
-            "ms",
-            note=f"p50 {p50:.2f} ms, n={lat.size}; UART write of the frame until the pins show the duty",
+    wall, on_mcu = pin_latency(40 if args.quick else 200)
+    for lat, label, note in (
+        (
+            on_mcu * 1e3,
+            "MCU time",
+            "the frame into the simulated UART (its wire time included) until the pins show the duty",
+        ),
+        (wall * 1e3, "host wall time", "UART write of the frame until the pins show the duty, through the pipes"),
+    ):
+        p50, p99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
+        report.add(
+            Figure(
+                f"command -> PWM pin latency p99, {label}", p99, "ms", note=f"p50 {p50:.2f} ms, n={lat.size}; {note}"
+            )
         )
-    )
-    print(f"[3] command -> PWM pin p50 {p50:.2f} ms  p99 {p99:.2f} ms  (n={lat.size})")
+        print(f"[3] command -> PWM pin, {label}: p50 {p50:.2f} ms  p99 {p99:.2f} ms  (n={lat.size})")
     with tempfile.TemporaryDirectory() as tmpdir:
         tmp = Path(tmpdir)
         rates: dict[str, float] = {}

@@ -18,6 +18,7 @@
  *                              value written over TOP, the sign from the IN1/IN2 pins, 0 while
  *                              the STBY pin is low), on change
  *   out 't' cycle:u64 sleep:u64          every simulated millisecond: cycles so far, of them asleep
+ *   out 'r' cycle:u64          every byte received so far is in UART0's input FIFO (wire-paced)
  *
  * The MCU starts when the first 'a' record arrives (its inputs are connected).
  * --profile FILE: the awake cycles per instruction address, written at exit (hil_profile.h).
@@ -107,8 +108,7 @@ static void flush_tx(void)
 
 static void on_uart_out(avr_irq_t *irq, uint32_t value, void *param)
 {
-    (void)irq;
-    (void)param;
+    (void)irq, (void)param;
     tx_pending[tx_n++] = (uint8_t)value;
     if (tx_n == sizeof tx_pending)
         flush_tx();
@@ -119,11 +119,16 @@ static double rx_budget;         /* bytes that may still be delivered under rx_p
 
 static void feed_uart(void)
 {
+    uint32_t tail = rx_tail;
     while (uart_xon && rx_tail != rx_head && (!rx_per_ms || rx_budget >= 1.0)) {
         rx_budget -= 1.0;
         uint8_t b = rx_queue[rx_tail & (sizeof rx_queue - 1)];
         rx_tail++;
         avr_raise_irq(uart_in, b);
+    }
+    if (rx_tail != tail && rx_tail == rx_head) { /* all the host's bytes are in the UART */
+        out_bytes("r", 1);
+        out_bytes(&avr->cycle, 8);
     }
 }
 
@@ -150,23 +155,18 @@ static void on_pin(avr_irq_t *irq, uint32_t value, void *param)
 }
 
 /* The PWM duty is the compare value the firmware writes (simavr 1.6 reports PWM outputs for
- * channels A and B only): each OCRnx write goes through on_ocr_write, then to simavr's timer. */
-#define OCR_0_B 0x48
-#define OCR_1_A 0x88
-#define OCR_1_B 0x8A
-#define OCR_1_C 0x8C
-#define OCR_2_A 0xB3
-#define OCR_2_B 0xB4
-#define OCR_3_A 0x98
-#define OCR_3_B 0x9A
-#define OCR_3_C 0x9C
-#define OCR_4_A 0xA8
-#define OCR_4_B 0xAA
-#define OCR_4_C 0xAC
-#define OCR_5_A 0x128
-#define OCR_5_B 0x12A
-#define OCR_5_C 0x12C
-#define OCR_ADDR(t, ch) OCR_##t##_##ch
+ * channels A and B only): each OCRnx write goes through on_ocr_write, then to simavr's timer.
+ * OCR_<timer>: OCRnA's data address and the step to B and C (2 for the 16-bit timers). */
+#define OCR_0 0x47, 1
+#define OCR_1 0x88, 2
+#define OCR_2 0xB3, 1
+#define OCR_3 0x98, 2
+#define OCR_4 0xA8, 2
+#define OCR_5 0x128, 2
+enum { OCR_CH_A, OCR_CH_B, OCR_CH_C };
+#define OCR_AT(base, step, ch) ((base) + (step) * (ch))
+#define OCR_AT_(args, ch) OCR_AT(args, ch)
+#define OCR_ADDR(t, ch) OCR_AT_(OCR_##t, OCR_CH_##ch)
 static const uint16_t ocr_addr[NUM_MOTORS] = {
 #define ADDR_OF(m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2) OCR_ADDR(t, ch),
     HIRO_MOTORS(ADDR_OF)};

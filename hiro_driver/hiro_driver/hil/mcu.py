@@ -133,6 +133,7 @@ class SimulatedMcu:
         self.output_log: collections.deque[tuple[float, PinOutputs]] = collections.deque(maxlen=65536)
         self.cycle = 0
         self.sleep_cycles = 0
+        self.rx_done_cycle = 0  # the MCU cycle every byte written so far was in its UART
         self.uart_bytes = 0
         self._mem_replies: collections.deque[bytes] = collections.deque()
         self._mem_event = threading.Condition(self._lock)
@@ -238,6 +239,11 @@ class SimulatedMcu:
                         break
                     self.cycle, self.sleep_cycles = struct.unpack_from("<QQ", buf, pos + 1)
                     pos += 17
+                elif tag == 0x72:  # 'r'
+                    if n - pos < 9:
+                        break
+                    (self.rx_done_cycle,) = struct.unpack_from("<Q", buf, pos + 1)
+                    pos += 9
                 elif tag == 0x6D:  # 'm'
                     if n - pos < 2 or n - pos < 2 + buf[pos + 1]:
                         break
