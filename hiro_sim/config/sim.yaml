@@ -3,7 +3,8 @@ sim:
   ros__parameters:
     task: cup                     # one of hiro_sim.tasks.TASKS (select_task changes it)
     seed: 1                       # object pose randomisation and sensor noise
-    time_mode: realtime           # realtime | fast | stepped (sim/step: N control periods)
+    time_mode: realtime           # realtime | fast | stepped (sim/step: N control periods) |
+                                  # lockstep (as stepped; each camera frame waits for its answer)
     real_time_factor: 1.0         # realtime mode: simulated seconds per wall second
     control_rate_hz: 500.0        # controller + potentiometer sampling, simulated time
     publish_rate_hz: 200.0        # joint_states (simulated time; the driver's rate)
@@ -25,3 +26,4 @@ sim:
     # position_watchdog_action, pwm_watchdog_action) are the driver's, with the defaults of
     # hiro_driver's installed config/driver.yaml: override them here or with -p as usual.
     frame_id: ""
+    lockstep_timeout_s: 2.0       # lockstep: wall seconds a frame waits for its answer (then missed)

@@ -1,35 +1,37 @@
-"""``ros2 run hiro_sim closed_loop``: score a checkpoint in the simulator, beside a never-step baseline.
+"""``ros2 run hiro_sim closed_loop``: score checkpoints in the simulator, beside baselines.
 
-Thin ROS glue around :mod:`hiro_bc.closed_loop` (the pure episode specs and tables): this
-module is its ``EpisodeRunner`` against a running ``hiro_sim sim`` node.  It lives with the
-simulator so that ``hiro_bc`` (what the real hand needs to run a policy) does not depend on it.  For every task and
-episode (seeds from ``seed``, the same for the policy and the baseline):
+Thin ROS glue around :mod:`hiro_bc.closed_loop` (the pure episode specs and tables); the
+episodes themselves are ``hiro_sim.closed_loop_runner.SimRunner`` and the baselines
+``hiro_sim.closed_loop_baselines``.  It lives with the simulator so that ``hiro_bc`` (what the
+real hand needs to run a policy) does not depend on it.  For every label (``policy``, then
+each of ``baselines``), task and episode (seeds from ``seed``, the same for every label):
 
 1. ``select_task`` (task, seed) resets the scene: hand open, 100 mm above the object;
-2. ``set_mode`` POSITION (targets start at the measured, open pose);
-3. the ``hiro_bc policy`` node for ``checkpoint`` (started once, as a separate process, on
-   simulated time) drives the fingers from ``camera/image_raw`` through ``joint_step``, while
-   this node streams ``rail/command`` from ``hiro_sim.rail_profile`` (the profile the virtual
-   wearer's demonstrations follow; the policy only moves the fingers, as on the paper's rig);
+2. ``set_mode`` POSITION (TEACH for the wearer baseline);
+3. the ``hiro_bc policy`` node for the task's checkpoint (``task_checkpoints`` entry
+   ``task=path``, else ``checkpoint``; one process per checkpoint, on simulated time) drives
+   the fingers from ``camera/image_raw`` through ``joint_step``, or the baseline commands them;
+   the rail follows ``hiro_sim.rail_profile`` (the profile of the wearer's demonstrations);
 4. at the end of the profile, ``task_status`` gives the simulator's verdict.
 
-With ``baseline`` true the same seeds are played again with the policy process stopped (a
-policy that never steps).  Writes ``output_dir/success.{md,csv,png}`` (task, policy
-successes/N, baseline successes/N, paper rate), ``episodes.csv`` (one row per episode) and
-``policy.log``.  Progress: ``[cup 2/3] policy: success (...)``.
+``mode``: ``lockstep`` (default; the sim must run ``time_mode:=lockstep``: it waits at every
+camera frame for that frame's answer, so the same checkpoint and seeds give the same
+outcomes and step counts whatever the load) or ``realtime`` (the realism check: the sim in
+``time_mode:=realtime``, the policy must keep up).  The sim's ``time_mode`` is checked first.
 
-Episode timing uses simulated time (``/clock``), so the rail follows the profile whatever the
-simulator's speed; but the policy must keep up with the camera, so evaluate with the sim in
-``realtime`` mode.  The executor spins in a background thread; the episode loop runs in the
-main thread and only waits on futures and the clock, so no callback is ever blocked
-(``hiro_msgs_py.node_utils.run_node`` with a job).  ``use_sim_time`` defaults to true in
-``config/closed_loop.yaml``.  Exit code 0 when every episode ran, 1 on bad parameters, no
-simulator, or a simulator that stopped.
+Writes ``output_dir/success.{md,csv,png}`` (per task and label: successes/N, Wilson 95 %
+interval, the paper's rate, the mode), ``episodes.csv`` (``hiro_bc.closed_loop.EPISODE_COLUMNS``:
+task, seed, label, outcome, steps, missed_frames, mode, ...) and ``policy.log``.  Progress:
+``[cup 2/3] policy: success (...)``.  A simulator that stops under an episode (killed) ends
+the run: that episode is recorded as ``aborted`` (not a failure, not in N), the tables of
+the episodes before it are written, exit code 1.  Exit code 0 when every episode ran, 1 on
+bad parameters, no simulator, or a simulator that stopped.  The executor spins in a
+background thread; the episodes run in the main thread and only wait on futures and the
+clock (``hiro_msgs_py.node_utils.run_node`` with a job).
 """
 
 from __future__ import annotations
 
-import csv
 import sys
 import threading
 import time
@@ -39,62 +41,85 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rcl_interfaces.srv import GetParameters
 from rclpy.node import Node
-from std_msgs.msg import Float64
+from sensor_msgs.msg import CameraInfo, JointState
+from std_msgs.msg import Float64, UInt32
 
 from hiro_bc import closed_loop as cl
 from hiro_bc.checkpoint import load_model
-from hiro_bc.errors import BcError
+from hiro_bc.errors import BcError, EpisodeError
 from hiro_interfaces.msg import JointStep
 from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
-from hiro_msgs_py import launch, node_utils, topics
-from hiro_msgs_py.conversions import joint_step_to_array
+from hiro_msgs_py import node_utils, topics
+from hiro_msgs_py.conversions import array_to_joint_step, arrays_to_joint_state, joint_step_to_array, stamp_to_ns
 from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
-from hiro_msgs_py.qos import COMMAND_QOS
+from hiro_msgs_py.qos import CAMERA_PUBLISHER_QOS, COMMAND_QOS
 from hiro_msgs_py.tasks import BC_TASKS, CAMERA_RATE_HZ
 from hiro_msgs_py.validation import require_positive_fields
+from hiro_sim.closed_loop_baselines import Baseline, DemoLibrary
+from hiro_sim.closed_loop_runner import SimRunner
 from hiro_sim.rail_profile import make_rail_profile
-
-POSITION = SetMode.Request.MODE_POSITION
-POLICY_LABEL, BASELINE_LABEL = "policy", "baseline"
+from hiro_sim.sim_streams import SIM_STEP
 
 
 @dataclass(frozen=True)
 class ClosedLoopConfig:
     """Parameters of ``closed_loop`` (defaults in ``config/closed_loop.yaml``).
 
-    ``checkpoint``: the ``train`` checkpoint to evaluate (required).  ``tasks``: paper tasks.
-    ``episodes_per_task``: N.  ``seed``: episode seeds (see ``closed_loop.episode_specs``).
-    ``output_dir``: where the tables go.  ``baseline``: also run the never-step baseline.
+    ``mode``: lockstep | realtime.  ``checkpoint``: the ``train`` checkpoint for every task
+    without a ``task_checkpoints`` entry (``"task=path"``: one model per task).  ``tasks``:
+    paper tasks.  ``episodes_per_task``: N.  ``seed``: episode seeds (see
+    ``closed_loop.episode_specs``).  ``output_dir``: where the tables go.  ``baseline``: run
+    ``baselines`` (a subset of never_step, replay, wearer) on the same seeds.
+    ``demonstrations``: a folder of recorded demonstration bags (the replay baseline).
     ``threshold``, ``num_threads``: passed to the policy node.  ``command_rate_hz``: rail
-    commands per simulated second.  ``settle_s``: simulated seconds after ``select_task``
-    before the episode starts.  ``service_timeout_s``, ``policy_start_timeout_s``,
-    ``episode_timeout_s``: wall-clock limits, s.
+    commands per simulated second (realtime).  ``settle_s``: simulated seconds after
+    ``select_task`` before a realtime episode starts.  ``service_timeout_s``,
+    ``policy_start_timeout_s``, ``episode_timeout_s``: wall-clock limits, s.
     """
 
     checkpoint: str = ""
+    mode: str = "lockstep"
+    task_checkpoints: list[str] = field(default_factory=lambda: [""])  # [""]: none (a typed empty list)
     tasks: list[str] = field(default_factory=lambda: list(BC_TASKS))
     episodes_per_task: int = 3
     seed: int = 1001
     output_dir: str = "closed_loop_results"
     baseline: bool = True
+    baselines: list[str] = field(default_factory=lambda: [cl.NEVER_STEP])
+    demonstrations: str = ""
     threshold: float = 0.5
     num_threads: int = 1
     command_rate_hz: float = 50.0
     settle_s: float = 0.3
     service_timeout_s: float = 10.0
     policy_start_timeout_s: float = 90.0
-    episode_timeout_s: float = 120.0
+    episode_timeout_s: float = 300.0
 
     def __post_init__(self) -> None:
-        if not self.checkpoint:
-            raise BcError("checkpoint is required: -p checkpoint:=RUN/best.pt")
-        if not Path(self.checkpoint).expanduser().is_file():
-            raise BcError(f"checkpoint {self.checkpoint!r} is not a file")
-        load_model(Path(self.checkpoint).expanduser())  # refuse it now, not once the sim is up
+        if self.mode not in cl.MODES:
+            raise BcError(f"mode must be one of {cl.MODES}, got {self.mode!r}")
         unknown = [t for t in self.tasks if t not in BC_TASKS]
         if not self.tasks or unknown:
             raise BcError(f"tasks must be a non-empty list of {list(BC_TASKS)}, got {list(self.tasks)}")
+        try:
+            per_task = cl.parse_task_checkpoints(self.task_checkpoints)
+        except ValueError as err:
+            raise BcError(str(err)) from None
+        bad = [b for b in self.baselines if b not in cl.BASELINES]
+        if bad or len(set(self.baselines)) != len(self.baselines):
+            raise BcError(f"baselines must be distinct names of {list(cl.BASELINES)}, got {list(self.baselines)}")
+        uncovered = [t for t in self.tasks if t not in per_task]
+        if uncovered and not self.checkpoint and not self.active_baselines:
+            raise BcError("checkpoint is required: -p checkpoint:=RUN/best.pt (or task_checkpoints, or baselines)")
+        for path in {*(per_task[t] for t in self.tasks if t in per_task), *([self.checkpoint] * bool(uncovered))}:
+            if path and not Path(path).expanduser().is_file():
+                raise BcError(f"checkpoint {path!r} is not a file")
+            if path:
+                load_model(Path(path).expanduser())  # refuse it now, not once the sim is up
+        if cl.REPLAY in self.active_baselines and not self.demonstrations:
+            raise BcError("the replay baseline needs -p demonstrations:=DIR (recorded demonstration bags)")
         if self.episodes_per_task < 1 or self.seed < 0:
             raise BcError(f"episodes_per_task must be >= 1 and seed >= 0, got {self.episodes_per_task}, {self.seed}")
         if not self.output_dir:
@@ -107,24 +132,49 @@ class ClosedLoopConfig:
         if not self.settle_s >= 0:
             raise BcError(f"settle_s must be >= 0, got {self.settle_s}")
 
+    @property
+    def active_baselines(self) -> list[str]:
+        return list(self.baselines) if self.baseline else []
+
+    def policies(self) -> dict[str, str | dict[str, str]]:
+        """Label -> policy for ``closed_loop.episode_specs``: the checkpoints per task
+        (absolute paths), then the baselines."""
+        per_task = cl.parse_task_checkpoints(self.task_checkpoints)
+        out: dict[str, str | dict[str, str]] = {}
+        if self.checkpoint or per_task:
+            paths = {t: per_task.get(t, self.checkpoint) for t in self.tasks}
+            out[cl.POLICY_LABEL] = {t: str(Path(p).expanduser().resolve()) for t, p in paths.items()}
+        out.update({b: b for b in self.active_baselines})
+        return out
+
 
 class ClosedLoopNode(Node):
-    """The ROS side of one evaluation: clients, the rail publisher and a joint_step counter."""
+    """The ROS side of one evaluation: clients, the command publishers, a joint_step counter
+    and (lockstep) the baseline's answer to every camera frame."""
 
     def __init__(self) -> None:
         super().__init__("closed_loop")
         self.config = declare_config(self, ClosedLoopConfig, "hiro_sim", "closed_loop.yaml")
-        self.rail_pub = node_utils.create_publisher(self, Float64, topics.RAIL_COMMAND, COMMAND_QOS)
+        pub = node_utils.create_publisher
+        self.rail_pub = pub(self, Float64, topics.RAIL_COMMAND, COMMAND_QOS)
+        self.step_pub = pub(self, UInt32, SIM_STEP, COMMAND_QOS)
+        self.command_pubs = {
+            topics.JOINT_STEP: pub(self, JointStep, topics.JOINT_STEP, COMMAND_QOS),
+            topics.JOINT_COMMAND: pub(self, JointState, topics.JOINT_COMMAND, COMMAND_QOS),
+            topics.WEARER_TARGETS: pub(self, JointState, topics.WEARER_TARGETS, COMMAND_QOS),
+        }
         node_utils.create_subscription(self, JointStep, topics.JOINT_STEP, self._on_step, COMMAND_QOS)
+        node_utils.create_subscription(self, CameraInfo, topics.CAMERA_INFO, self._on_frame, CAMERA_PUBLISHER_QOS)
         self.clients_: dict[str, Any] = {
             "select_task": self.create_client(SelectTask, topics.SELECT_TASK),
             "set_mode": self.create_client(SetMode, topics.SET_MODE),
             "task_status": self.create_client(GetTaskStatus, topics.TASK_STATUS),
+            "sim_parameters": self.create_client(GetParameters, "sim/get_parameters"),
         }
         self._lock = threading.Lock()
         self._messages = 0
         self._steps = 0
-        self._first_step_s: float | None = None
+        self._answer: tuple[Baseline, int] | None = None
 
     def _on_step(self, msg: JointStep) -> None:
         try:
@@ -134,16 +184,27 @@ class ClosedLoopNode(Node):
         with self._lock:
             self._messages += 1
             self._steps += steps
-            if steps and self._first_step_s is None:
-                self._first_step_s = self.now_s()
 
-    def first_step_since(self, reset: bool = False) -> float | None:
-        """Simulated time (s) of the first joint step seen since the last reset."""
+    def set_answer(self, baseline: Baseline | None, t0_ns: int = 0) -> None:
+        """Answer every camera frame with ``baseline``'s command at the frame's episode time
+        (``t0_ns``: the episode's start, simulated); None stops answering."""
         with self._lock:
-            value = self._first_step_s
-            if reset:
-                self._first_step_s = None
-            return value
+            self._answer = None if baseline is None else (baseline, t0_ns)
+
+    def _on_frame(self, msg: CameraInfo) -> None:
+        with self._lock:
+            answer = self._answer
+        if answer is not None:
+            stamp = stamp_to_ns(msg.header.stamp)
+            self.send_command(answer[0].command((stamp - answer[1]) * 1e-9), stamp)
+
+    def send_command(self, command: tuple[str, np.ndarray] | None, stamp_ns: int) -> None:
+        """Publish a baseline's ``(topic, joint array)`` stamped ``stamp_ns``."""
+        if command is None:
+            return
+        topic, values = command
+        msg = array_to_joint_step(values, stamp_ns=stamp_ns) if topic == topics.JOINT_STEP else None
+        self.command_pubs[topic].publish(msg or arrays_to_joint_state(values, stamp_ns=stamp_ns))
 
     def step_counts(self) -> tuple[int, int]:
         """``(joint_step messages, joint steps)`` seen so far."""
@@ -155,178 +216,42 @@ class ClosedLoopNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
 
-class SimRunner:
-    """``closed_loop.EpisodeRunner`` against the ``sim`` node (called from the main thread)."""
-
-    def __init__(self, node: ClosedLoopNode, out_dir: Path) -> None:
-        self.node = node
-        self.cfg = node.config
-        self.out_dir = out_dir
-        self.policy: launch.Process | None = None
-        self.policy_checkpoint: str | None = None
-        self._count: dict[str, int] = {}
-
-    # ------------------------------------------------------------------ plumbing
-    def wait_for_sim(self) -> None:
-        """Services and /clock of the sim, or EvaluationAborted with what is missing."""
-        deadline = time.monotonic() + self.cfg.service_timeout_s
-        missing = list(self.node.clients_)
-        while time.monotonic() < deadline:
-            missing = [n for n, c in self.node.clients_.items() if not c.service_is_ready()]
-            if not missing and self.node.now_s() > 0:
-                return
-            time.sleep(0.05)
-        clock = "no /clock" if self.node.now_s() <= 0 else "/clock ok"
+def wait_for_sim(node: ClosedLoopNode) -> float:
+    """The sim's services, its ``time_mode`` checked against ``mode``; returns its control
+    rate, Hz.  EvaluationAborted with what is missing or wrong."""
+    cfg = node.config
+    deadline = time.monotonic() + cfg.service_timeout_s
+    missing = list(node.clients_)
+    while time.monotonic() < deadline:
+        missing = [n for n, c in node.clients_.items() if not c.service_is_ready()]
+        if not missing:
+            break
+        time.sleep(0.05)
+    else:
         raise cl.EvaluationAborted(
-            f"no simulator: services {missing or 'ok'}, {clock} after {self.cfg.service_timeout_s:g} s "
-            "(start `ros2 run hiro_sim sim --ros-args -p time_mode:=realtime` on this ROS_DOMAIN_ID)"
+            f"no simulator: services {missing} not available after {cfg.service_timeout_s:g} s "
+            f"(start `ros2 run hiro_sim sim --ros-args -p time_mode:={cfg.mode}` on this ROS_DOMAIN_ID)"
         )
-
-    def call(self, name: str, request: Any) -> Any:
-        """Call a sim service (re-sent while unanswered); EvaluationAborted on a timeout."""
-        try:
-            return ServiceCall(
-                self.node.clients_[name], request, what=name, timeout_s=self.cfg.service_timeout_s
-            ).wait()
-        except ServiceCallError as err:
-            raise cl.EvaluationAborted(f"{err} (did the simulator stop?)") from None
-
-    def sleep_sim(self, seconds: float, deadline: float) -> None:
-        end = self.node.now_s() + seconds
-        while self.node.now_s() < end:
-            if time.monotonic() > deadline:
-                raise cl.EvaluationAborted("simulated time stopped advancing (did the sim stop?)")
-            time.sleep(0.005)
-
-    # ------------------------------------------------------------------ the policy process
-    def ensure_policy(self, checkpoint: str) -> None:
-        """Start ``hiro_bc policy`` for ``checkpoint`` (once), or stop it for NEVER_STEP."""
-        if checkpoint == cl.NEVER_STEP:
-            self.stop_policy()
-            return
-        if self.policy is not None and self.policy_checkpoint == checkpoint:
-            if not self.policy.running():
-                raise cl.EvaluationAborted(
-                    f"the policy process exited (code {self.policy.popen.returncode}):\n{self.policy.tail(2000)}"
-                )
-            return
-        self.stop_policy()
-        log = self.out_dir / "policy.log"
-        print(f"[closed_loop] starting hiro_bc policy for {checkpoint} (log {log})", flush=True)
-        try:
-            self.policy = launch.start(
-                "hiro_bc",
-                "policy",
-                [
-                    "--ros-args",
-                    "-p",
-                    f"checkpoint:={checkpoint}",
-                    "-p",
-                    f"threshold:={self.cfg.threshold}",
-                    "-p",
-                    f"num_threads:={self.cfg.num_threads}",
-                    "-p",
-                    "use_sim_time:=true",
-                ],
-                log_path=log,
-                ready=r"policy ready",
-                timeout=self.cfg.policy_start_timeout_s,
-            )
-        except launch.LaunchError as err:
-            raise cl.EvaluationAborted(f"the policy did not start: {err}") from None
-        self.policy_checkpoint = checkpoint
-        # Discovery: wait until the policy's joint_step publisher is seen (the sim sees it too).
-        deadline = time.monotonic() + self.cfg.service_timeout_s
-        while self.node.count_publishers(topics.JOINT_STEP) < 1:
-            if time.monotonic() > deadline:
-                raise cl.EvaluationAborted(
-                    f"the policy's {topics.JOINT_STEP} publisher was not "
-                    f"discovered within {self.cfg.service_timeout_s:g} s"
-                )
+    req = GetParameters.Request()
+    req.names = ["time_mode", "control_rate_hz"]
+    try:
+        values = ServiceCall(node.clients_["sim_parameters"], req, timeout_s=cfg.service_timeout_s).wait().values
+    except ServiceCallError as err:
+        raise cl.EvaluationAborted(f"the sim's parameters: {err}") from None
+    time_mode, rate = values[0].string_value, values[1].double_value
+    if time_mode != cfg.mode:
+        raise cl.EvaluationAborted(
+            f"mode {cfg.mode} needs the sim in time_mode {cfg.mode}, it runs {time_mode!r} "
+            f"(start it with -p time_mode:={cfg.mode}, or run closed_loop with -p mode:={time_mode})"
+            if time_mode in cl.MODES
+            else f"mode {cfg.mode} needs the sim in time_mode {cfg.mode}, it runs {time_mode!r}"
+        )
+    if cfg.mode == "realtime":  # episode timing follows /clock
+        while node.now_s() <= 0:
+            if time.monotonic() > deadline + cfg.service_timeout_s:
+                raise cl.EvaluationAborted("no /clock from the sim (is use_sim_time true?)")
             time.sleep(0.05)
-        time.sleep(0.5)
-
-    def stop_policy(self) -> None:
-        if self.policy is not None:
-            code = self.policy.stop()
-            print(f"[closed_loop] stopped the policy (exit code {code})", flush=True)
-            self.policy = None
-            self.policy_checkpoint = None
-
-    # ------------------------------------------------------------------ one episode
-    def __call__(self, spec: cl.EpisodeSpec) -> cl.EpisodeResult:
-        cfg = self.cfg
-        label = BASELINE_LABEL if spec.policy == cl.NEVER_STEP else POLICY_LABEL
-        tag = f"[{spec.task} {spec.episode + 1}/{cfg.episodes_per_task}] {label}"
-        self.ensure_policy(spec.policy)
-        wall_start = time.monotonic()
-        deadline = wall_start + cfg.episode_timeout_s
-        req = SelectTask.Request()
-        req.task, req.seed = spec.task, spec.seed
-        res = self.call("select_task", req)
-        if not res.success:
-            raise BcError(f"select_task refused: {res.message}")
-        mode = SetMode.Request()
-        mode.mode = POSITION
-        res = self.call("set_mode", mode)
-        if not res.success or res.mode != POSITION:
-            raise BcError(f"set_mode POSITION refused: {res.message}")
-        self.node.rail_pub.publish(Float64(data=float(spec.rail.start_height)))
-        self.sleep_sim(cfg.settle_s, deadline)
-        messages0, steps0 = self.node.step_counts()
-        t0 = self.node.now_s()
-        self.node.first_step_since(reset=True)
-        period = 1.0 / cfg.command_rate_hz
-        next_cmd = t0
-        while (t := self.node.now_s() - t0) < spec.duration_s:
-            if time.monotonic() > deadline:
-                raise cl.EvaluationAborted(
-                    f"{tag}: episode not done after {cfg.episode_timeout_s:g} s wall "
-                    f"(simulated {t:.1f} of {spec.duration_s:.1f} s): is the sim running?"
-                )
-            if self.policy is not None and not self.policy.running():
-                raise cl.EvaluationAborted(f"the policy process exited during {tag}:\n{self.policy.tail(2000)}")
-            if t0 + t >= next_cmd:
-                next_cmd += period
-                self.node.rail_pub.publish(Float64(data=float(spec.rail.target(t))))
-            time.sleep(0.002)
-        status = self.call("task_status", GetTaskStatus.Request())
-        messages1, steps1 = self.node.step_counts()
-        messages, steps = messages1 - messages0, steps1 - steps0
-        success = bool(status.task_success)
-        note = f"{status.detail}; {steps} joint steps in {messages} joint_step messages"
-        first = self.node.first_step_since()
-        if first is not None and hasattr(spec.rail, "phase_start"):
-            note += (
-                f", first at t = {first - t0:.1f} s (rail reaches the grasp height at "
-                f"{spec.rail.phase_start('dwell'):.1f} s)"
-            )
-        print(f"{tag}: {'success' if success else 'failure'} ({note})", flush=True)
-        return cl.EpisodeResult(
-            spec, success, duration_s=time.monotonic() - wall_start, steps_published=steps, note=note
-        )
-
-
-def write_episodes(results: Sequence[cl.EpisodeResult], labels: dict[str, str], path: Path) -> Path:
-    """One row per episode: label, task, episode, seed, success, wall seconds, steps, note."""
-    by_policy = {p: label for label, p in labels.items()}
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["label", "task", "episode", "seed", "success", "wall_s", "joint_steps", "note"])
-        for r in results:
-            w.writerow(
-                [
-                    by_policy.get(r.spec.policy, r.spec.policy),
-                    r.spec.task,
-                    r.spec.episode,
-                    r.spec.seed,
-                    int(r.success),
-                    round(r.duration_s, 2),
-                    r.steps_published,
-                    r.note,
-                ]
-            )
-    return path
+    return float(rate)
 
 
 def run(node: ClosedLoopNode) -> int:
@@ -334,38 +259,45 @@ def run(node: ClosedLoopNode) -> int:
     cfg = node.config
     out_dir = Path(cfg.output_dir).expanduser().resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
-    checkpoint = str(Path(cfg.checkpoint).expanduser().resolve())
-    labels = {POLICY_LABEL: checkpoint}
-    if cfg.baseline:
-        labels[BASELINE_LABEL] = cl.NEVER_STEP
+    policies = cfg.policies()
     specs = cl.episode_specs(
-        labels,
+        policies,
         make_rail_profile,
         tasks=cfg.tasks,
         episodes_per_task=cfg.episodes_per_task,
         seed=cfg.seed,
         camera_rate_hz=CAMERA_RATE_HZ,
     )
-    runner = SimRunner(node, out_dir)
     print(
-        f"[closed_loop] {len(specs)} episodes: {cfg.tasks} x {cfg.episodes_per_task} x "
-        f"{list(labels)}; output {out_dir}",
+        f"[closed_loop] {len(specs)} episodes ({cfg.mode}): {cfg.tasks} x {cfg.episodes_per_task} x "
+        f"{list(policies)}; output {out_dir}",
         flush=True,
     )
     try:
-        runner.wait_for_sim()
+        demos = DemoLibrary(Path(cfg.demonstrations).expanduser(), cfg.tasks) if cl.REPLAY in policies else None
+    except EpisodeError as err:
+        print(f"[closed_loop] replay baseline: {err}", file=sys.stderr, flush=True)
+        return 1
+    code = 0
+    runner: SimRunner | None = None
+    try:
+        runner = SimRunner(node, out_dir, wait_for_sim(node), demos)
         results = cl.evaluate(specs, runner)
+    except cl.EvaluationStopped as err:
+        print(f"[closed_loop] aborted: {err}", file=sys.stderr, flush=True)
+        results, code = err.results, 1
     except cl.EvaluationAborted as err:
         print(f"[closed_loop] aborted: {err}", file=sys.stderr, flush=True)
         return 1
     finally:
-        runner.stop_policy()
-    rows = cl.success_table(results, labels)
-    paths = cl.write_report(rows, out_dir, stem="success")
-    paths.append(write_episodes(results, labels, out_dir / "episodes.csv"))
-    print(cl.to_markdown(rows), flush=True)
+        if runner is not None:
+            runner.stop_policy()
+    rows = cl.success_table(results, list(policies))
+    paths = cl.write_report(rows, out_dir, stem="success", mode=cfg.mode)
+    paths.append(cl.write_episodes(results, out_dir / "episodes.csv"))
+    print(cl.to_markdown(rows, cfg.mode), flush=True)
     print(f"[closed_loop] wrote {', '.join(str(p) for p in paths)}", flush=True)
-    return 0
+    return code
 
 
 def main(args: Sequence[str] | None = None) -> int:

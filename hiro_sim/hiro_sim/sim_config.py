@@ -13,9 +13,10 @@ from hiro_msgs_py.validation import require_positive
 from hiro_sim.errors import SimConfigError
 from hiro_sim.tasks import TASKS
 
-TIME_MODES: Final[tuple[str, ...]] = ("realtime", "fast", "stepped")
+TIME_MODES: Final[tuple[str, ...]] = ("realtime", "fast", "stepped", "lockstep")
 """``realtime``: simulated time follows the wall clock (times ``real_time_factor``);
-``fast``: as fast as the CPU allows; ``stepped``: only when ``sim/step`` asks."""
+``fast``: as fast as the CPU allows; ``stepped``: only when ``sim/step`` asks; ``lockstep``:
+as ``stepped``, and every camera frame waits for its answer (``hiro_sim.lockstep``)."""
 
 
 _DRIVER: Final = DriverConfig()
@@ -48,6 +49,7 @@ class SimConfig:
     position_watchdog_action: str = _DRIVER.position_watchdog_action
     pwm_watchdog_action: str = _DRIVER.pwm_watchdog_action
     frame_id: str = ""
+    lockstep_timeout_s: float = 2.0
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
@@ -66,8 +68,11 @@ class SimConfig:
             "diagnostics_rate_hz",
             "rail_max_speed_mps",
             "command_timeout_s",
+            "lockstep_timeout_s",
         ):
             require_positive(name, getattr(self, name), SimConfigError)
+        if self.time_mode == "lockstep" and self.camera_rate_hz == 0:
+            raise SimConfigError("time_mode 'lockstep' waits at every camera frame: camera_rate_hz must not be 0")
         if self.camera_rate_hz != 0 and not 1.0 <= self.camera_rate_hz <= 60.0:
             raise SimConfigError(
                 f"camera_rate_hz must be 0 (off) or in [1, 60] (the paper: 15-30), got {self.camera_rate_hz}"

@@ -6,7 +6,8 @@ publishes ``joint_states`` and ``/diagnostics``; subscribes ``joint_command``, `
 ``camera/camera_info``, ``rail/command`` (std_msgs/Float64, m) and ``rail/state``,
 ``/clock`` (simulated time), ``select_task`` and ``task_status`` services,
 ``task/object_pose`` (world frame), ``wearer/joint_targets`` (TEACH), and ``sim/step``
-(std_msgs/UInt32: advance N control periods, ``time_mode: stepped``).
+(std_msgs/UInt32: advance N control periods, ``time_mode: stepped`` or ``lockstep``: every
+camera frame then waits for its answer, ``hiro_sim.lockstep``).
 
 Every message stamp is simulated time.  One thread, the stepping thread, owns the simulation:
 it steps the physics in compiled batches and decides what is published when (a publish
@@ -22,7 +23,6 @@ from __future__ import annotations
 import array
 import functools
 import math
-import statistics
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -51,6 +51,7 @@ from hiro_msgs_py.conversions import (
     diagnostic_array,
     joint_state_to_arrays,
     ns_to_stamp,
+    stamp_to_ns,
 )
 from hiro_msgs_py.errors import JointNameError, JointValueError
 from hiro_msgs_py.joints import NUM_JOINTS
@@ -70,34 +71,21 @@ from hiro_sim.kernels import (
     SNAP_TIME,
     SNAP_VELOCITY,
 )
+from hiro_sim.lockstep import Lockstep, format_status
 from hiro_sim.sim_config import SimConfig
+from hiro_sim.sim_diagnostics import sim_diagnostics
 from hiro_sim.sim_runner import BATCH_MAX_TICKS, HandSimRunner
+from hiro_sim.sim_streams import (
+    FAST_PUBLISH_POLL_S,
+    SIM_STEP,
+    STOP_POLL_S,
+    STREAM_BIT_AUX,
+    STREAM_BIT_CLOCK,
+    STREAM_BIT_STATE,
+    STREAMS,
+)
 from hiro_sim.simulation import Simulation
 from hiro_sim.stepping import Inbox, PublishQueue
-
-SIM_STEP: str = "sim/step"
-"""std_msgs/UInt32: advance N control periods (time_mode ``stepped``)."""
-
-STOP_POLL_S = 0.1
-"""How often an idle stepping thread (``stepped`` mode, nothing to do) checks for shutdown."""
-
-FAST_PUBLISH_POLL_S = 0.002
-"""In ``fast`` mode the publish thread looks for queued messages every 2 ms (wall) instead of
-being woken by the stepping thread: a wake-up from the busy stepping thread makes Linux run
-the woken thread on the stepping thread's core (wake-affine placement), which preempts or
-migrates the physics; measured here, the node stepped 12-15 % slower that way
-(``bench/bench_sim.py``'s ``node_rate``; ``docs/design.md``, "The simulator's threads").
-``realtime`` and ``stepped`` wake it at once (low latency; the core is idle most of the time
-anyway)."""
-
-STREAMS = ("joint_states", "aux", "clock")
-"""The fixed-rate streams, in the order of the runner's ``schedule`` columns: joint_states
-(``publish_rate_hz``), rail/state + task/object_pose (``aux_rate_hz``), /clock
-(``clock_rate_hz``).  The compiled batches log a snapshot at each due tick
-(``HandSimRunner.snapshots``) instead of stopping there; the camera still stops a batch (it
-renders from the live state)."""
-STREAM_BIT_STATE, STREAM_BIT_AUX, STREAM_BIT_CLOCK = (1 << STREAMS.index(name) for name in STREAMS)
-"""Each stream's bit in a snapshot's due mask (``hiro_sim.kernels.log_snapshot``)."""
 
 
 class SimNode(Node):
@@ -124,10 +112,11 @@ class SimNode(Node):
         self._rng = np.random.default_rng()
         self._logged: set[str] = set()
         self._pending_ticks = 0
+        self._lockstep = Lockstep(cfg.lockstep_timeout_s) if cfg.time_mode == "lockstep" else None
         self._wall_start = time.monotonic()
         self._sim_start = self.sim.time
         self._published = 0
-        self._frames = 0
+        self._frames = self._frames_captured = self._last_frame_stamp = 0
         self._render_s: list[float] = []
         self._camera_info = camera_info(*self.sim.camera_size, CAMERA_FOVY_DEG)
         # Messages published at fixed rates are built once and refilled in place (names,
@@ -163,11 +152,11 @@ class SimNode(Node):
         self.rail_pub = pub(JointState, topics.RAIL_STATE, STATE_QOS)
         self.pose_pub = pub(PoseStamped, topics.TASK_OBJECT_POSE, STATE_QOS)
         self.clock_pub = pub(Clock, topics.CLOCK, QoSProfile(depth=10))
-        sub(JointState, topics.JOINT_COMMAND, posted(self._commands.on_joint_command), COMMAND_QOS)
-        sub(JointStep, topics.JOINT_STEP, posted(self._commands.on_joint_step), COMMAND_QOS)
+        sub(JointState, topics.JOINT_COMMAND, posted(self._commands.on_joint_command, True), COMMAND_QOS)
+        sub(JointStep, topics.JOINT_STEP, posted(self._commands.on_joint_step, True), COMMAND_QOS)
         sub(Float64MultiArray, topics.PWM_COMMAND, posted(self._commands.on_pwm), COMMAND_QOS)
         sub(Float64, topics.RAIL_COMMAND, posted(self._on_rail), COMMAND_QOS)
-        sub(JointState, topics.WEARER_TARGETS, posted(self._on_wearer), COMMAND_QOS)
+        sub(JointState, topics.WEARER_TARGETS, posted(self._on_wearer, True), COMMAND_QOS)
         sub(UInt32, SIM_STEP, posted(self._on_step_request), COMMAND_QOS)
         self.create_service(SetMode, topics.SET_MODE, called(self._on_set_mode))
         self.create_service(SelectTask, topics.SELECT_TASK, called(self._on_select_task))
@@ -188,9 +177,13 @@ class SimNode(Node):
         )
 
     # ------------------------------------------------------------ executor -> stepping thread
-    def _posted(self, handler: Callable[[Any], None]) -> Callable[[Any], None]:
-        """A subscription callback that hands ``handler(msg)`` to the stepping thread."""
-        post = self._inbox.post
+    def _posted(self, handler: Callable[[Any], None], answer: bool = False) -> Callable[[Any], None]:
+        """A callback handing ``handler(msg)`` to the stepping thread (a lockstep ``answer``:
+        through ``Lockstep.answer``)."""
+        post, ls = self._inbox.post, self._lockstep
+        if answer and ls is not None:
+            stamped = functools.partial(ls.answer, handler)
+            return lambda msg: (post(functools.partial(stamped, msg, stamp_to_ns(msg.header.stamp))), None)[1]
         return lambda msg: (post(lambda: handler(msg)), None)[1]
 
     def _called(self, handler: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
@@ -206,9 +199,7 @@ class SimNode(Node):
     # ------------------------------------------------------------------ stepping
     def _run(self) -> None:
         """The stepping thread: jobs from the callbacks, then physics, until shutdown."""
-        step = {"realtime": self._step_realtime, "fast": self._step_fast, "stepped": self._step_stepped}[
-            self.config.time_mode
-        ]
+        step = getattr(self, f"_step_{self.config.time_mode}")  # one per SimConfig TIME_MODES
         inbox = self._inbox
         try:
             while not inbox.closed:
@@ -252,6 +243,24 @@ class SimNode(Node):
         if self._pending_ticks == 0:
             if self._camera_thread is not None:
                 self._publish_frames(wait=True)  # the frames of these steps, before waiting
+            self._inbox.wait(STOP_POLL_S)
+
+    def _step_lockstep(self) -> None:
+        """As ``stepped``, the rail following the episode's profile, and after every camera
+        frame a wait for its answer (``FrameGate``)."""
+        assert self._lockstep is not None
+        flag, gate, rail = self.runner.interrupt, self._lockstep.gate, self._lockstep.rail
+        while self._pending_ticks > 0 and flag[0] == 0:
+            frames = self._frames_captured
+            self._pending_ticks -= self._ticks(self._pending_ticks, rail.next_time if rail else math.inf, 1e-9)
+            if rail is not None and (target := rail.due(self.sim.time)) is not None:
+                self.sim.set_rail_target(target)
+            if self._frames_captured != frames:
+                if self._camera_thread is not None:
+                    self._publish_frames(wait=True)
+                gate.frame(self._last_frame_stamp)
+                gate.wait(self._inbox, self._resend_frame)
+        if self._pending_ticks == 0:
             self._inbox.wait(STOP_POLL_S)
 
     def _ticks(self, n_max: int, stop: float = math.inf, eps: float = 0.0) -> int:
@@ -341,7 +350,8 @@ class SimNode(Node):
     def _publish_camera(self) -> None:
         """Capture the camera now (stamp = now); with the camera thread, publish the previous
         frame (finished meanwhile) and render this one in the background."""
-        stamp = self._stamp()
+        stamp = self._last_frame_stamp = self._stamp()
+        self._frames_captured += 1
         if self._camera_thread is not None:
             self._publish_frames(wait=False)
             self._camera_thread.submit(stamp)
@@ -362,7 +372,12 @@ class SimNode(Node):
         self._render_s.append(render_s)
         del self._render_s[:-200]
         self._frames += 1
+        self._last_frame = (image, stamp)
         self._out.put(functools.partial(self._emit_image, image, stamp))
+
+    def _resend_frame(self) -> None:
+        self._out.put(functools.partial(self._emit_image, *self._last_frame))
+        self._out.wake()
 
     def _emit_image(self, image: np.ndarray, stamp: int) -> None:
         self.image_pub.publish(array_to_image(image, "rgb8", stamp_ns=stamp, frame_id=topics.CAMERA_FRAME))
@@ -379,6 +394,9 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ commands
     def _on_rail(self, msg: Float64) -> None:
+        if self._lockstep is not None:
+            self._commands.count(SimError("lockstep plays the episode's rail profile"), "rail_in_lockstep")
+            return
         try:
             self.sim.set_rail_target(msg.data)
         except SimError as err:
@@ -392,9 +410,10 @@ class SimNode(Node):
             self._commands.count(err, "bad_wearer_targets")
 
     def _on_step_request(self, msg: UInt32) -> None:
-        if self.config.time_mode != "stepped":
+        if self.config.time_mode not in ("stepped", "lockstep"):
             self._commands.reject(
-                SimError(f"sim/step needs time_mode 'stepped', running {self.config.time_mode!r}"), "step_not_stepped"
+                SimError(f"sim/step needs time_mode 'stepped' or 'lockstep', running {self.config.time_mode!r}"),
+                "step_not_stepped",
             )
             return
         self._pending_ticks += int(msg.data)
@@ -414,6 +433,9 @@ class SimNode(Node):
             return response
         self._restart_schedule()
         self._wall_start, self._sim_start = time.monotonic(), self.sim.time
+        if self._lockstep is not None:  # a new lockstep episode: its rail profile, from now
+            self._pending_ticks = 0
+            self._lockstep.start_episode(self.sim, self.sim.task.name, seed, self.sim.time)
         p = self.sim.pose
         response.success = True
         response.message = (
@@ -433,40 +455,21 @@ class SimNode(Node):
         response.task_success = bool(status.success)
         response.elapsed = float(self.sim.elapsed)
         response.detail = status.detail
-        response.message = "ok"
+        ls = self._lockstep
+        response.message = "ok" if ls is None else f"ok; {format_status(ls.gate.episode, self._pending_ticks)}"
         return response
 
     # --------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:
-        ctrl = self.runner.controller
-        wall = max(time.monotonic() - self._wall_start, 1e-9)
-        render_p50_ms = statistics.median(self._render_s) * 1e3 if self._render_s else math.nan
-        warnings = self.sim.warnings()
-        values: dict[str, object] = {
-            "task": self.sim.task.name,
-            "seed": self.sim.seed,
-            "mode": ctrl.mode.name,
-            "mode_reason": ctrl.mode_reason,
-            "time_mode": self.config.time_mode,
-            "sim_time_s": round(self.sim.time, 4),
-            "real_time_factor": round((self.sim.time - self._sim_start) / wall, 3),
-            "control_ticks": self.runner.ticks,
-            "joint_states_published": self._published,
-            "camera_frames": self._frames,
-            "render_p50_ms": round(render_p50_ms, 3),
-            "task_success": self.sim.task_status().success,
-            "task_detail": self.sim.task_status().detail,
-            "watchdog_trips": ctrl.watchdog_trips,
-            "watchdog_active": ctrl.watchdog_active,
-            "commands_rejected": sum(ctrl.rejected.values()),
-            "mujoco_warnings": ",".join(f"{k}={v}" for k, v in warnings.items()) or "none",
-        }
-        for reason, n in sorted(ctrl.rejected.items()):
-            values[f"rejected_{reason}"] = n
-        if warnings:
-            level, message = DiagnosticStatus.WARN, f"MuJoCo warnings: {warnings}"
-        else:
-            level, message = DiagnosticStatus.OK, f"simulating, {ctrl.mode.name}"
+        level, message, values = sim_diagnostics(
+            self.sim,
+            self.runner,
+            self.config.time_mode,
+            real_time_factor=(self.sim.time - self._sim_start) / max(time.monotonic() - self._wall_start, 1e-9),
+            counts={"joint_states_published": self._published, "camera_frames": self._frames},
+            render_s=self._render_s,
+            lockstep=None if self._lockstep is None else self._lockstep.diagnostics(),
+        )
         # The numbers are read here (one consistent snapshot); the message is built and sent
         # on the publish thread (~0.5 ms of message construction).
         self._out.put(functools.partial(self._emit_diagnostics, level, message, values, self._stamp()))

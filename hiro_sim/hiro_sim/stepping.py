@@ -124,7 +124,7 @@ class PublishQueue:
     other core, fills the messages it owns and publishes them.  ``put`` never blocks and does
     no system call; ``wake`` (once per group of jobs) wakes the worker if it sleeps.  With
     ``poll_s`` the worker is never woken: it looks for jobs every ``poll_s`` seconds, so the
-    stepping thread makes no wake-up call at all (see ``hiro_sim.sim_node.FAST_PUBLISH_POLL_S``).
+    stepping thread makes no wake-up call at all (see ``hiro_sim.sim_streams.FAST_PUBLISH_POLL_S``).
     """
 
     def __init__(
