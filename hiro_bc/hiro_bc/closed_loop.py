@@ -220,7 +220,10 @@ def parse_task_checkpoints(entries: Sequence[str]) -> dict[str, str]:
 
 
 def evaluate(
-    specs: Sequence[EpisodeSpec], runner: EpisodeRunner, progress: Callable[[EpisodeResult], None] | None = None
+    specs: Sequence[EpisodeSpec],
+    runner: EpisodeRunner,
+    progress: Callable[[EpisodeResult], None] | None = None,
+    mode: str = "",
 ) -> list[EpisodeResult]:
     """Run every spec; a runner error counts as a failed episode with the error as its note.
     ``EvaluationAborted`` stops the run: that episode is recorded as ABORTED (with the
@@ -231,12 +234,12 @@ def evaluate(
         try:
             result = runner(spec)
         except EvaluationAborted as err:
-            results.append(EpisodeResult(spec, False, 0.0, note=f"aborted: {err}", outcome=ABORTED))
+            results.append(EpisodeResult(spec, False, 0.0, note=f"aborted: {err}", outcome=ABORTED, mode=mode))
             if progress is not None:
                 progress(results[-1])
             raise EvaluationStopped(str(err), results) from err
         except Exception as err:  # one broken episode must not lose the others' results
-            result = EpisodeResult(spec, False, 0.0, note=f"error: {type(err).__name__}: {err}")
+            result = EpisodeResult(spec, False, 0.0, note=f"error: {type(err).__name__}: {err}", mode=mode)
         results.append(result)
         if progress is not None:
             progress(result)
@@ -316,8 +319,9 @@ def to_markdown(rows: Sequence[TaskRow], mode: str = "") -> str:
     for row in rows:
         cells = [_cell(row, label) for label in labels]
         out.append(f"| {row.task} | " + " | ".join(cells) + f" | {row.paper:.2f} |")
-    means = [f"{_mean([r.rate(label) for r in rows]):.3f}" for label in labels]
-    out.append("| **mean** | " + " | ".join(means) + f" | {_mean([r.paper for r in rows]):.3f} |")
+    means = [_mean([r.rate(label) for r in rows]) for label in labels]
+    cells = [f"{m:.3f}" if m == m else "-" for m in means]
+    out.append("| **mean** | " + " | ".join(cells) + f" | {_mean([r.paper for r in rows]):.3f} |")
     return "\n".join(out) + "\n"
 
 

@@ -282,7 +282,7 @@ def run(node: ClosedLoopNode) -> int:
     runner: SimRunner | None = None
     try:
         runner = SimRunner(node, out_dir, wait_for_sim(node), demos)
-        results = cl.evaluate(specs, runner)
+        results = cl.evaluate(specs, runner, mode=cfg.mode)
     except cl.EvaluationStopped as err:
         print(f"[closed_loop] aborted: {err}", file=sys.stderr, flush=True)
         results, code = err.results, 1

@@ -75,32 +75,25 @@ def test_one_cup_episode_per_policy_against_the_sim(start_exe, tmp_path: Path) -
         timeout=120.0,
     )
     out_dir = tmp_path / "eval"
-    res = closed_loop(
-        [
-            "-p",
-            f"checkpoint:={ckpt}",
-            "-p",
-            "tasks:=[cup]",
-            "-p",
-            "episodes_per_task:=1",
-            "-p",
-            "seed:=7",
-            "-p",
-            f"output_dir:={out_dir}",
-            "-p",
-            "baseline:=true",
-        ],
-        timeout=240,
-    )
+    args = ["-p", f"checkpoint:={ckpt}", "-p", "tasks:=[cup]", "-p", "episodes_per_task:=1", "-p", "seed:=7"]
+    args += ["-p", f"output_dir:={out_dir}", "-p", "baseline:=true"]
+    # the default mode, lockstep, needs a lockstep sim: refused with the reason, nothing run
+    res = closed_loop(args, timeout=120)
+    assert res.returncode == 1, res.stdout + res.stderr
+    assert "mode lockstep needs the sim in time_mode lockstep, it runs 'realtime'" in res.stderr
+    assert not (out_dir / "episodes.csv").exists()
+    res = closed_loop([*args, "-p", "mode:=realtime"], timeout=240)
     assert res.returncode == 0, res.stdout + res.stderr
-    assert "[cup 1/1] policy: " in res.stdout and "[cup 1/1] baseline: " in res.stdout
+    assert "[cup 1/1] policy: " in res.stdout and "[cup 1/1] never_step: " in res.stdout
     assert "stopped the policy (exit code 0)" in res.stdout
     md = (out_dir / "success.md").read_text()
-    assert md.startswith("| task | policy successes/N | baseline successes/N | paper rate |")
+    assert md.startswith("Evaluation mode: **realtime**")
+    assert "| task | policy successes/N | never_step successes/N | paper rate |" in md
     assert (out_dir / "success.png").read_bytes()[:4] == b"\x89PNG"
     rows = {r["label"]: r for r in csv.DictReader(io.StringIO((out_dir / "episodes.csv").read_text()))}
-    assert rows["policy"]["seed"] == rows["baseline"]["seed"]
+    assert rows["policy"]["seed"] == rows["never_step"]["seed"]
+    assert rows["policy"]["mode"] == rows["never_step"]["mode"] == "realtime"
     # ~15 images/s over a ~13 s episode, 4 PIP steps each: the policy process drove the sim.
-    assert int(rows["policy"]["joint_steps"]) > 4 * 50, rows
-    assert int(rows["baseline"]["joint_steps"]) == 0, rows
+    assert int(rows["policy"]["steps"]) > 4 * 50, rows
+    assert int(rows["never_step"]["steps"]) == 0, rows
     assert "lift" in rows["policy"]["note"]  # the sim's detector answered
