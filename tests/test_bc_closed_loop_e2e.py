@@ -7,12 +7,15 @@ Every step is an installed executable in its own process, over real DDS:
    2-core machine) + ``hiro_teach recorder``; ``hiro_sim wearer`` demonstrates the cup DEMOS
    times in TEACH mode and the recorder writes one MCAP bag per episode;
 2. ``hiro_bc train`` on the successful demonstrations (a small schedule, 2 threads);
-3. ``hiro_sim sim`` (realtime: the policy must keep up with the camera) and
-   ``hiro_sim closed_loop`` for the cup with the never-step baseline on the same seeds.
+3. ``hiro_sim sim`` (lockstep: every camera frame waits for its answer, so the counts do not
+   depend on the load) and ``hiro_sim closed_loop`` for the cup with the three baselines on
+   the same seeds: never-step, the open-loop replay of the nearest recorded demonstration
+   (these bags), and the scripted wearer.
 
 The counts are printed (``pytest -s`` shows them) and the policy's cup successes must exceed
-the baseline's.  About 7 minutes on a quiet 2-core machine; training slows ~8x on a loaded
-one, hence the long timeouts.  The schedule (12 epochs x 10 steps: a training loss near 0.06),
+the never-step baseline's; the replay and the wearer must have run on the same seeds.  About
+7 minutes on a quiet 2-core machine (before the lockstep baselines); training slows ~8x on a
+loaded one, hence the long timeouts.  The schedule (12 epochs x 10 steps: a training loss near 0.06),
 8 demonstrations and 3 evaluation episodes are what the policy needs to learn the whole curl
 over the seeded object poses; with 4 x 8 steps or 4 demonstrations it stops curling part-way.
 """
@@ -146,11 +149,11 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
         f"{[line for line in out.splitlines() if line.startswith('epoch')][-1]}"
     )
 
-    # 3. evaluate in the simulator (realtime)
+    # 3. evaluate in the simulator (lockstep)
     start_exe(
         "hiro_sim",
         "sim",
-        ["--ros-args", "-p", "time_mode:=realtime", "-p", "task:=cup"],
+        ["--ros-args", "-p", "time_mode:=lockstep", "-p", "task:=cup"],
         ready=r"sim ready",
         timeout=120.0,
     )
@@ -161,7 +164,7 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
         [
             "--ros-args",
             "-p",
-            f"checkpoint:={checkpoint}",
+            f"task_checkpoints:=[cup={checkpoint}]",
             "-p",
             "tasks:=[cup]",
             "-p",
@@ -171,24 +174,30 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
             "-p",
             f"output_dir:={eval_dir}",
             "-p",
-            "baseline:=true",
+            "baselines:=[never_step,replay,wearer]",
+            "-p",
+            f"demonstrations:={bags}",
         ],
-        timeout=600.0,
+        timeout=1500.0,
         log=tmp_path / "closed_loop.log",
     )
+    labels = ("policy", "never_step", "replay", "wearer")
     for k in range(1, EVAL_EPISODES + 1):
-        assert re.search(rf"\[cup {k}/{EVAL_EPISODES}\] policy: (success|failure)", out), out
-        assert re.search(rf"\[cup {k}/{EVAL_EPISODES}\] baseline: (success|failure)", out), out
+        for label in labels:
+            assert re.search(rf"\[cup {k}/{EVAL_EPISODES}\] {label}: (success|failure)", out), out
     for name in ("success.md", "success.csv", "success.png", "episodes.csv"):
         assert (eval_dir / name).is_file(), name
     row = next(r for r in csv.DictReader(io.StringIO((eval_dir / "success.csv").read_text())) if r["task"] == "cup")
-    policy, baseline = int(row["policy_successes"]), int(row["baseline_successes"])
+    policy, baseline = int(row["policy_successes"]), int(row["never_step_successes"])
     episodes = list(csv.DictReader(io.StringIO((eval_dir / "episodes.csv").read_text())))
-    assert all(int(e["joint_steps"]) == 0 for e in episodes if e["label"] == "baseline")
+    assert all(int(e["steps"]) == 0 for e in episodes if e["label"] == "never_step")
+    assert all(e["mode"] == "lockstep" and e["outcome"] in ("success", "failure") for e in episodes), episodes
+    seeds = {label: [e["seed"] for e in episodes if e["label"] == label] for label in labels}
+    assert all(len(v) == EVAL_EPISODES and v == seeds["policy"] for v in seeds.values()), seeds
     print(
-        f"[e2e] cup: policy {policy}/{EVAL_EPISODES}, never-step baseline "
-        f"{baseline}/{EVAL_EPISODES} (demonstrations {demo_ok}/{DEMOS} successful; "
-        f"{time.monotonic() - t0:.0f} s in all)"
+        f"[e2e] cup: policy {policy}/{EVAL_EPISODES}, never-step {baseline}/{EVAL_EPISODES}, replay "
+        f"{row['replay_successes']}/{EVAL_EPISODES}, wearer {row['wearer_successes']}/{EVAL_EPISODES} "
+        f"(demonstrations {demo_ok}/{DEMOS} successful; {time.monotonic() - t0:.0f} s in all)"
     )
     print((eval_dir / "success.md").read_text())
     assert policy > baseline, (eval_dir / "episodes.csv").read_text()

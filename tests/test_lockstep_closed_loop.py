@@ -92,12 +92,14 @@ def episodes(out_dir: Path) -> list[dict[str, str]]:
 
 def fingerprint(rows: list[dict[str, str]]) -> list[tuple[str, ...]]:
     """What must not depend on the load: per episode task, seed, label, outcome, steps,
-    missed frames and the frame count (from the note)."""
+    missed frames, the frame count and the note (the success detector's lift and hold
+    figures, from the simulator)."""
     out = []
     for r in rows:
         frames = re.search(r"(\d+) frames", r["note"])
         assert frames is not None, r
-        out.append((r["task"], r["seed"], r["label"], r["outcome"], r["steps"], r["missed_frames"], frames.group(1)))
+        key = ("task", "seed", "label", "outcome", "steps", "missed_frames")
+        out.append((*(r[k] for k in key), frames.group(1), r["note"]))
     return out
 
 

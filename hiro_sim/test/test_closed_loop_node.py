@@ -30,6 +30,23 @@ def test_refuses_a_missing_checkpoint(tmp_path: Path) -> None:
     assert "nope.pt' is not a file" in res.stderr + res.stdout
 
 
+@pytest.mark.parametrize(
+    ("args", "why"),
+    [
+        (["-p", "mode:=fast"], "mode must be one of ('lockstep', 'realtime')"),
+        (["-p", "baselines:=[never_step,ceiling]"], "baselines must be distinct names of"),
+        (["-p", "task_checkpoints:=[cup]"], "task_checkpoints entries must be 'task=path'"),
+        (["-p", "baselines:=[replay]"], "the replay baseline needs -p demonstrations:=DIR"),
+        (["-p", "tasks:=[cup]", "-p", "task_checkpoints:=[cup=/nope/cup.pt]"], "'/nope/cup.pt' is not a file"),
+    ],
+)
+def test_refuses_bad_parameters(tmp_path: Path, args: list[str], why: str) -> None:
+    ckpt = pip_stepping_checkpoint(tmp_path / "any.pt")
+    res = closed_loop(["-p", f"checkpoint:={ckpt}", "-p", f"output_dir:={tmp_path / 'out'}", *args], timeout=60)
+    assert res.returncode == 1 and why in res.stderr + res.stdout, res.stdout + res.stderr
+    assert not (tmp_path / "out" / "episodes.csv").exists()
+
+
 def test_exits_non_zero_when_no_simulator_runs(tmp_path: Path) -> None:
     ckpt = pip_stepping_checkpoint(tmp_path / "any.pt")  # a usable one: refused files stop earlier
     res = closed_loop(
