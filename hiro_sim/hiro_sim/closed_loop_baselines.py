@@ -13,8 +13,9 @@ episode started only, so a lockstep episode of it is deterministic:
   Its recorded ``joint_states`` are replayed time-warped phase by phase onto this episode's
   rail profile (its own profile is the demonstration seed's), so the fingers close when this
   episode's rail reaches the grasp height.  The demonstration's episode start is found from
-  its recorded ``rail/state``: the first sample below the start height by
-  ``DESCENT_MARK_M`` lies that far into the descent.
+  its recorded ``rail/state``: the first sample that crosses down through
+  ``DESCENT_MARK_M`` below the start height lies that far into the descent (the carriage
+  may rise to the start height first, from the previous episode's position).
 * ``wearer``: TEACH mode, the virtual wearer's open-loop plan
   (``VirtualWearer.planned_targets``; the object offset it would see, from the seed's pose)
   on ``wearer/joint_targets``: the demonstrator itself, the ceiling.  Open-loop (it does not
@@ -119,7 +120,8 @@ def placement_distance(a: tuple[float, float, float], b: tuple[float, float, flo
 def episode_start_s(rail_stamps_s: np.ndarray, rail_positions: np.ndarray, profile: RailProfile) -> float:
     """The recorded episode's start (same clock as ``rail_stamps_s``) from its rail samples
     and the profile it followed (see the module docstring)."""
-    below = np.flatnonzero(rail_positions < profile.start_height - DESCENT_MARK_M)
+    high = rail_positions >= profile.start_height - DESCENT_MARK_M
+    below = np.flatnonzero(~high[1:] & high[:-1]) + 1  # crossings down through the mark
     if below.size == 0:
         raise EpisodeError("the recorded rail never descends: not a demonstration of the profile")
     t_settle, t_grasp = profile.phase_start("descend"), profile.phase_start("dwell")

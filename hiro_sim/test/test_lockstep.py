@@ -124,6 +124,9 @@ def test_the_recorded_episode_start_is_found_from_the_rail() -> None:
     stamps = t + 1000.0 - start
     rail = np.asarray(profile.target(t - start))
     assert bl.episode_start_s(stamps, rail, profile) == pytest.approx(1000.0, abs=0.03)
+    # the carriage first rises to the start height from where the last episode left it
+    rising = np.where(t < 1.0, profile.start_height - 0.03 * (1.0 - t), rail)
+    assert bl.episode_start_s(stamps, rising, profile) == pytest.approx(1000.0, abs=0.03)
     from hiro_bc.errors import EpisodeError
 
     with pytest.raises(EpisodeError, match="never descends"):
