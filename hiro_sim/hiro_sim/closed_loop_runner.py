@@ -145,7 +145,10 @@ class SimRunner:
         finally:
             self.node.set_answer(None)
         success = bool(status.task_success)
-        note = f"{status.detail}; {counters.steps} joint steps, {counters.frames} frames, {counters.missed} missed"
+        if cfg.mode == "lockstep":
+            note = f"{status.detail}; {counters.steps} joint steps, {counters.frames} frames, {counters.missed} missed"
+        else:  # realtime: frames are not counted, the policy's answers are
+            note = f"{status.detail}; {counters.steps} joint steps in {counters.frames} joint_step messages"
         print(f"{tag}: {'success' if success else 'failure'} ({note})", flush=True)
         return cl.EpisodeResult(
             spec,
