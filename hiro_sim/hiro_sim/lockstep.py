@@ -16,10 +16,11 @@ single source of the rail motion), played by the simulator itself from the ``sel
 instant at ``RAIL_RATE_HZ`` simulated: a rail command streamed by another process would land
 at a simulated time that depends on the load.
 
-So a lockstep episode is a function of the task, the seed, the policy's answers and the
-episode order since the simulator started (the sensor noise is one stream): the same
-checkpoint and seeds give the same outcome and step count whatever the load, unless a frame
-is missed (reported).  ``GetTaskStatus.message`` carries the episode's counters
+The sensor noise restarts from the episode's seed at ``select_task``.  So a lockstep episode
+is a function of the task, the seed and the policy's answers (and, through the rounding of
+the simulated clock, which never runs backwards, of when it started): the same checkpoint and
+seeds give the same outcome and step count whatever the load, unless a frame is missed
+(reported).  ``GetTaskStatus.message`` carries the episode's counters
 (``format_status`` / ``parse_status``).
 """
 
@@ -163,6 +164,15 @@ class RailTarget(Protocol):
     def set_rail_target(self, position: float) -> None: ...
 
 
+class Runner(Protocol):
+    """What the lockstep side needs of ``hiro_sim.sim_runner.HandSimRunner``."""
+
+    @property
+    def sim(self) -> RailTarget: ...
+
+    def reseed_noise(self, seed: int) -> None: ...
+
+
 class Lockstep:
     """The ``sim`` node's lockstep state (stepping thread only): the gate and the rail."""
 
@@ -170,12 +180,13 @@ class Lockstep:
         self.gate = FrameGate(timeout_s)
         self.rail: RailPlayer | None = None
 
-    def start_episode(self, sim: RailTarget, task: str, seed: int, now: float) -> None:
-        """``select_task`` reset the scene at ``now`` (simulated s): new counters, and the
-        rail profile of (``task``, ``seed``) from now."""
+    def start_episode(self, runner: Runner, task: str, seed: int, now: float) -> None:
+        """``select_task`` reset the scene at ``now`` (simulated s): new counters, the sensor
+        noise from ``seed``, and the rail profile of (``task``, ``seed``) from now."""
         self.gate.reset(int(round(now * 1e9)))
+        runner.reseed_noise(seed)
         self.rail = RailPlayer(make_rail_profile(task, seed), now)
-        sim.set_rail_target(self.rail.first_target())
+        runner.sim.set_rail_target(self.rail.first_target())
 
     def answer(self, handler: Callable[[Any], None], msg: Any, stamp_ns: int) -> None:
         """Apply the stamped command ``msg`` through ``handler`` if it answers the awaited

@@ -435,7 +435,7 @@ class SimNode(Node):
         self._wall_start, self._sim_start = time.monotonic(), self.sim.time
         if self._lockstep is not None:  # a new lockstep episode: its rail profile, from now
             self._pending_ticks = 0
-            self._lockstep.start_episode(self.sim, self.sim.task.name, seed, self.sim.time)
+            self._lockstep.start_episode(self.runner, self.sim.task.name, seed, self.sim.time)
         p = self.sim.pose
         response.success = True
         response.message = (

@@ -329,6 +329,11 @@ class HandSimRunner:
         elif ctrl.mode is Mode.PWM:
             ctrl.set_pwm(ctrl.pwm, self.sim.time)
 
+    def reseed_noise(self, seed: int) -> None:
+        """Restart the potentiometer noise stream from ``seed`` (a lockstep episode then does
+        not depend on how much noise the episodes before it drew)."""
+        self.pots = PotentiometerModel(self.calibration, self.pots.params, seed=seed)
+
     def reset(self, task: str | None = None, seed: int = 0) -> None:
         """New episode; the controller keeps its mode, targets restart at the home pose."""
         self.sim.reset(task, seed)
