@@ -6,13 +6,16 @@ Per joint, with ``u`` the applied duty in [-1, 1] and ``q`` the joint angle (rad
     tau_m * dv/dt = v_max * (u_eff - k_spring * (q - q_rest)) - v     # first-order motor
     dq/dt  = v,  q clamped to [lower, upper] (hitting a stop zeroes v)
 
-``v`` is the joint speed the gear motor produces (rad/s at the joint), ``v_max`` its no-load
-speed at full duty, ``tau_m`` the motor's mechanical time constant.  The return springs (the
-paper's extension springs and MCP torsion spring) load the motor with a torque proportional to
-the deflection; ``k_spring`` expresses it as the duty that would just balance it (1/rad), so at
-duty 0 the spring back-drives the gear and the joint returns to ``q_rest``.  In TEACH mode the
-wearer's finger moves the joint instead: ``step(..., wearer=q_w)`` pulls joints with finite
-``q_w`` to it with time constant ``wearer_tau``.
+This is the torque-speed line of the joint's gear motors (``hiro_kinematics.actuator_params``)
+driving the joint's inertia through its tendons, divided by the line's slope: ``v_max`` is the
+joint's no-load speed at full duty (motor no-load speed / transmission ratio), ``tau_m`` the
+motor's mechanical time constant, and ``k_spring`` the return springs (the paper's extension
+springs and MCP torsion spring) as the duty that would just balance them per radian (spring
+stiffness / the joint's stall torque), so at duty 0 the spring back-drives the gear and the
+joint returns to ``q_rest``.  The defaults are the hand description's ``actuation`` section, the
+numbers the MuJoCo model uses.  In TEACH mode the wearer's finger moves the joint instead:
+``step(..., wearer=q_w)`` pulls joints with finite ``q_w`` to it with time constant
+``wearer_tau``.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import numpy.typing as npt
 
 from hiro_driver.errors import ConfigError
 from hiro_driver.limits import JointLimits, default_limits
+from hiro_kinematics.actuator_params import load_actuator_params
 from hiro_msgs_py.joints import NUM_JOINTS
 
 
@@ -35,26 +39,43 @@ def apply_deadband(duty: npt.ArrayLike, deadband: npt.ArrayLike) -> np.ndarray:
     return np.sign(u) * mag
 
 
+def _joint_no_load_speed() -> np.ndarray:
+    return load_actuator_params().joint_no_load_speed()
+
+
+def _spring_duty_per_rad() -> np.ndarray:
+    return load_actuator_params().spring_duty_per_rad()
+
+
 @dataclass(frozen=True)
 class PlantParams:
-    """Plant constants; scalars apply to every joint."""
+    """Plant constants; a scalar applies to every joint, ``v_max`` and ``k_spring`` may be
+    ``(15,)``.  The defaults come from the hand description's ``actuation`` section."""
 
-    v_max: float = 8.0  # rad/s at the joint, no-load, full duty
-    tau_m: float = 0.02  # s, motor mechanical time constant
-    k_spring: float = 0.03  # duty-equivalent per rad of deflection
-    deadband: float = 0.03  # duty
+    v_max: npt.ArrayLike = field(default_factory=_joint_no_load_speed)  # rad/s, no-load, full duty
+    tau_m: float = field(default_factory=lambda: load_actuator_params().motor.time_constant)  # s
+    k_spring: npt.ArrayLike = field(default_factory=_spring_duty_per_rad)  # duty per rad of deflection
+    deadband: float = field(default_factory=lambda: load_actuator_params().motor.deadband)  # duty
     q_rest: float = 0.0  # rad, where the springs return the joint
     wearer_tau: float = 0.03  # s, how fast the wearer's finger moves the joint in TEACH
     limits: JointLimits = field(default_factory=default_limits)
 
     def __post_init__(self) -> None:
-        for name in ("v_max", "tau_m", "wearer_tau"):
+        for name in ("v_max", "k_spring"):
+            arr = np.asarray(getattr(self, name), dtype=np.float64)
+            if arr.shape not in ((), (NUM_JOINTS,)):
+                raise ConfigError(f"{name} must be a scalar or {NUM_JOINTS} values, got shape {arr.shape}")
+        v_max = np.asarray(self.v_max, dtype=np.float64)
+        if not np.all(v_max > 0.0):
+            raise ConfigError(f"v_max must be > 0, got {v_max.tolist()}")
+        for name in ("tau_m", "wearer_tau"):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
         if not 0.0 <= self.deadband < 1.0:
             raise ConfigError(f"deadband must be in [0, 1), got {self.deadband}")
-        if self.k_spring < 0.0:
-            raise ConfigError(f"k_spring must be >= 0, got {self.k_spring}")
+        k_spring = np.asarray(self.k_spring, dtype=np.float64)
+        if not np.all(k_spring >= 0.0):
+            raise ConfigError(f"k_spring must be >= 0, got {k_spring.tolist()}")
 
 
 class HandPlant:
@@ -77,12 +98,14 @@ class HandPlant:
         u = apply_deadband(duty, p.deadband)
         rest = lim.clip(np.full(NUM_JOINTS, p.q_rest))
         w = None if wearer is None else np.asarray(wearer, dtype=np.float64)
+        v_max = np.asarray(p.v_max, dtype=np.float64)
+        k_spring = np.asarray(p.k_spring, dtype=np.float64)
         remaining = float(dt)
         while remaining > 1e-12:
             h = min(remaining, self.MAX_SUBSTEP)
             remaining -= h
             # exact first-order response over h (stable for any tau_m)
-            v_drive = p.v_max * (u - p.k_spring * (self.q - rest))
+            v_drive = v_max * (u - k_spring * (self.q - rest))
             self.v = v_drive + (self.v - v_drive) * np.exp(-h / p.tau_m)
             if w is not None:
                 held = np.isfinite(w)

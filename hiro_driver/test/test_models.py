@@ -80,10 +80,13 @@ def test_plant_spring_return_limits_and_first_order_speed() -> None:
     plant = HandPlant(p)
     plant.step(np.full(N, 1.0), 0.01)
     # first-order motor: after 10 ms (tau 20 ms) about 1 - e^-0.5 of the no-load speed
-    assert plant.v[1] == pytest.approx(p.v_max * (1 - math.exp(-0.5)), rel=0.1)
+    assert plant.v[1] == pytest.approx(np.asarray(p.v_max)[1] * (1 - math.exp(-0.5)), rel=0.1)
     plant.step(np.full(N, 1.0), 3.0)
     np.testing.assert_allclose(plant.q, p.limits.upper)  # stops at the upper limit
-    plant.step(np.zeros(N), 30.0)
+    # at duty 0 the springs back-drive the motors against their back-EMF: first order with
+    # time constant 1 / (v_max * k_spring) (24 s for a PIP); six of them bring it home
+    slowest = float(np.max(1.0 / (np.asarray(p.v_max) * np.asarray(p.k_spring))))
+    plant.step(np.zeros(N), 6.0 * slowest)
     assert np.all(np.abs(plant.q - p.limits.clip(np.zeros(N))) < 0.05)  # springs return it
     plant.step(np.full(N, 0.02), 1.0)  # inside the deadband: nothing moves
     assert np.all(np.abs(plant.v) < 1e-6) or np.all(plant.q <= 0.05)

@@ -98,3 +98,46 @@ fingers:
       - [0.0065, 0.006]
       - [0.0060, 0.005]
       - [0.0055, 0.004]
+
+# The actuators: 15 planetary gear motors, each winding one tendon on a 3D-printed axle sleeve
+# (paper Sec. III-A, Fig. 4).  Read by hiro_kinematics.actuator_params.load_actuator_params():
+# the MCU emulator's plant (hiro_driver.plant), the MuJoCo motors (hiro_sim.hand_mjcf) and the
+# URDF's joint effort all take their numbers from here.  SI units except where the key says.
+actuation:
+  motor:
+    # Paper: "The motor weighs 55 g and is rated for a torque of 0.784 N*m" (8 kgf*cm).
+    rated_torque: 0.784
+    # Not in the paper.  Catalogues of small brushed gear motors give the rated point near
+    # the maximum-efficiency point, at 70-80 % of the no-load speed, i.e. 20-30 % of the
+    # stall torque on the linear torque-speed line (Pololu micro metal gearmotors, e.g. 6 V
+    # 100:1: 1.7 kg*mm at maximum efficiency, 7.4 kg*mm stall extrapolated); the momentary
+    # torque a small planetary gearhead allows is typically about 3 x its rated torque.
+    # The gearhead is the tighter bound: stall = 3 x rated.
+    stall_torque: 2.352
+    # Not in the paper.  A 55 g gear motor (20-22 mm planetary head on a 180/370-size
+    # brushed motor, 1-2 W out) rated 0.784 N*m turns ~30-60 rpm no-load at 12 V: with
+    # 40 rpm the rated point (2/3 of no-load speed on the line) puts out 0.784 * 2.79 = 2.2 W.
+    no_load_speed_rpm: 40.0
+    # Mechanical time constant (rotor inertia / back-EMF damping): 10-30 ms for iron-core
+    # motors of this size; the reflected inertia follows from it and the line.
+    time_constant: 0.020
+    # PWM below this duty does not turn the geared motor (static friction of the gearhead).
+    deadband: 0.03
+  transmission:
+    # Radius at which the tendon (0.4 mm bundled wire, paper) winds on the axle sleeve.
+    spool_radius: 0.005
+    # Paper Fig. 4(a): the PIP wire is "directly connected to the motor with a reduction
+    # ratio of 1:1": the PIP pulley has the spool's radius.
+    pip_pulley_radius: 0.005
+    # MCP pitch: both MCP wires pull it (Fig. 4b).  The paper's 15 N fingertip force and
+    # its > 1500 g lift both equal one motor's rated torque over the 53.5 mm finger
+    # (0.784 / 0.0535 = 14.7 N = 1.5 kg * g): the two wires together act as one motor at 1:1,
+    # so each wire's pitch pulley is half the spool (ratio 0.5 per wire).
+    mcp_pitch_pulley_radius: 0.0025
+    # MCP roll: the wires pass the roll axis at this lever arm; pulling them differentially
+    # rolls the MCP (Fig. 4b).  Same lever as pitch (the two wires straddle the knuckle).
+    mcp_roll_lever: 0.0025
+  # The extension springs (PIP, DIP) and the MCP torsion spring that return the joints to
+  # the open hand, as a stiffness at each actuated joint, N*m/rad (1 % of a joint's stall
+  # torque per radian: the open hand is restored, a 90 deg flexion costs 1.6 % duty).
+  return_spring_stiffness: 0.02352

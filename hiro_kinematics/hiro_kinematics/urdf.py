@@ -24,6 +24,7 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
+from hiro_kinematics.actuator_params import load_actuator_params
 from hiro_kinematics.coupling import coupling_angle
 from hiro_kinematics.errors import KinematicsError
 from hiro_kinematics.fk import finger_positions
@@ -147,7 +148,7 @@ def hand_to_urdf(hand: HandModel, name: str = "hiro_hand") -> tuple[str, list[Mi
             body.append(
                 f'<joint name="{joint}" type="revolute"><parent link="{parent}"/>'
                 f'<child link="{link.name}"/>{_origin(xyz, rot_k)}<axis xyz="0 0 1"/>'
-                f'<limit lower="{limit.lower:.9g}" upper="{limit.upper:.9g}" effort="0.784" '
+                f'<limit lower="{limit.lower:.9g}" upper="{limit.upper:.9g}" effort="{load_actuator_params().motor.rated_torque:.9g}" '
                 f'velocity="6.0"/>{mimic}</joint>'
             )
             length = max(row.a, 1e-4)

@@ -3,19 +3,21 @@
 Paper, Sec. III-A and Fig. 4: each finger is pulled by three wires, each wound on the axle
 sleeve of one planetary gear motor (rated 0.784 N*m at the output):
 
-* the **PIP wire** flexes the PIP joint (reduction ratio 1:1, so joint torque = motor torque);
+* the **PIP wire** flexes the PIP joint (reduction ratio 1:1);
 * the **left and right MCP wires**: pulling both by the same amount bends MCP pitch, pulling
   them differentially rolls the MCP (roll limited to 40 degrees).
 
-The driver's controller works in joint space: it produces one duty per actuated joint
-(``(15,)`` in canonical order ``<finger>_{mcp_roll, mcp_pitch, pip}``).  ``mix_duties`` turns
-these into the 15 motor duties the way the hand's firmware does:
-``left = pitch + roll``, ``right = pitch - roll`` (each clipped to [-1, 1]), ``pip = pip``.
-In the MuJoCo model the two MCP wires are fixed tendons
-``L_left = 0.5 q_pitch + 0.5 q_roll`` and ``L_right = 0.5 q_pitch - 0.5 q_roll``, each driven by
-a motor of gear ``RATED_TORQUE_NM``; so an unsaturated duty ``u`` on one joint yields exactly
-``u * RATED_TORQUE_NM`` on that joint, and the shared motors saturate together as on the hand
-(``|u_pitch| + |u_roll| <= 1`` before clipping).
+The motors' torque-speed line and the tendon radii are the hand description's ``actuation``
+section (``hiro_kinematics.actuator_params``).  The driver's controller works in joint space:
+one duty per actuated joint (``(15,)`` in canonical order ``<finger>_{mcp_roll, mcp_pitch,
+pip}``).  ``mix_duties`` turns these into the 15 motor duties the way the hand's firmware
+does: ``left = pitch + roll``, ``right = pitch - roll`` (each clipped to [-1, 1]), ``pip = pip``.
+In the MuJoCo model every wire is a fixed tendon whose length is the motor's angle (rad):
+``L_left = k_p q_pitch + k_r q_roll``, ``L_right = k_p q_pitch - k_r q_roll``, ``L_pip = k_pip
+q_pip`` with ``k = pulley radius / spool radius`` (``tendon_coefficients``), each driven by its
+motor's torque-speed line; so at rest an unsaturated duty ``u`` on one joint yields
+``u * joint stall torque`` on that joint (``joint_torques``), and the shared MCP motors saturate
+together as on the hand (``|u_pitch| + |u_roll| <= 1`` before clipping).
 
 Wires are modelled as bidirectional: a negative duty unwinds the spool and the extension
 springs keep the wire taut, which the model lumps into a signed tendon force.
@@ -29,14 +31,15 @@ import numpy as np
 import numpy.typing as npt
 
 from hiro_driver.kernels import motor_commands
+from hiro_kinematics.actuator_params import ActuatorParams, load_actuator_params
 from hiro_msgs_py.joint_order import require_shape
 from hiro_msgs_py.joints import FINGER_NAMES, NUM_JOINTS
 
-RATED_TORQUE_NM: Final[float] = 0.784
-"""Rated output torque of one gear motor (paper), N*m: the torque at duty 1."""
+def tendon_coefficients(params: ActuatorParams | None = None) -> dict[str, float]:
+    """Motor angle per joint angle of each wire: ``{"mcp_pitch", "mcp_roll", "pip"}`` -> ratio."""
+    t = (params or load_actuator_params()).transmission
+    return {kind: t.ratio(kind) for kind in ("mcp_pitch", "mcp_roll", "pip")}
 
-TENDON_COEF: Final[float] = 0.5
-"""Lever ratio of each MCP wire on MCP pitch and on MCP roll (see module docstring)."""
 
 MOTOR_KINDS: Final[tuple[str, ...]] = ("mcp_left", "mcp_right", "pip")
 """The three motors of one finger, in motor order."""
@@ -95,15 +98,18 @@ class MotorCommands:
         return out
 
 
-def joint_torques(motor_duties: npt.ArrayLike) -> np.ndarray:
-    """Motor duties -> ``(15,)`` joint torques (N*m, canonical order) as the tendons apply them.
+def joint_torques(motor_duties: npt.ArrayLike, params: ActuatorParams | None = None) -> np.ndarray:
+    """Motor duties -> ``(15,)`` joint torques (N*m, canonical order) as the tendons apply them
+    at rest (zero speed: each motor at ``duty * stall_torque``).
 
     The reference the MuJoCo model is tested against (no friction, no saturation of the
     wires themselves).
     """
-    m = np.asarray(motor_duties, dtype=np.float64).reshape(-1, 3) * RATED_TORQUE_NM
+    p = params or load_actuator_params()
+    k = tendon_coefficients(p)
+    m = np.asarray(motor_duties, dtype=np.float64).reshape(-1, 3) * p.motor.stall_torque
     tau = np.empty_like(m)
-    tau[:, 0] = TENDON_COEF * (m[:, 0] - m[:, 1])
-    tau[:, 1] = TENDON_COEF * (m[:, 0] + m[:, 1])
-    tau[:, 2] = m[:, 2]
+    tau[:, 0] = k["mcp_roll"] * (m[:, 0] - m[:, 1])
+    tau[:, 1] = k["mcp_pitch"] * (m[:, 0] + m[:, 1])
+    tau[:, 2] = k["pip"] * m[:, 2]
     return tau.reshape(NUM_JOINTS)

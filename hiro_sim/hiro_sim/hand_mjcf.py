@@ -2,8 +2,9 @@
 
 Nothing about the hand's geometry is written here: D-H rows, joint limits, finger mounts,
 link radii and masses and the PIP-DIP coupling come from ``hiro_kinematics.hand_model``; the
-motor, gear and spring constants come from ``hiro_driver.plant.PlantParams`` (the same plant
-the MCU emulator integrates).  This module only decides how to express them in MJCF:
+motors' torque-speed line, the tendon radii and the return springs from
+``hiro_kinematics.actuator_params`` (the numbers the MCU emulator's plant integrates).  This
+module only decides how to express them in MJCF:
 
 * each D-H row ``Rz(q + theta_offset) Tz(d) Tx(a) Rx(alpha)`` becomes a body whose hinge turns
   about its local z; the link is a capsule from the body origin to ``(a, 0, d)`` and the next
@@ -11,13 +12,16 @@ the MCU emulator integrates).  This module only decides how to express them in M
   origin of the last D-H frame, as in ``hiro_kinematics.fk``;
 * DIP = lambda(PIP) is a joint equality with a polynomial fit of lambda
   (``hiro_sim.coupling_fit``);
-* the first-order motor of the plant (no-load speed ``v_max`` at full duty, time constant
-  ``tau_m``, spring ``k_spring`` in duty/rad) becomes torque ``RATED_TORQUE_NM * u``,
-  back-EMF damping ``RATED_TORQUE_NM / v_max``, reflected rotor inertia
-  ``tau_m * RATED_TORQUE_NM / v_max`` and joint stiffness ``RATED_TORQUE_NM * k_spring``,
-  so the joint obeys the emulator's equation up to the links' own (small) inertia and gravity;
-* the PIP motor acts on the PIP joint; the two MCP motors act on the fixed tendons
-  ``<finger>_mcp_left`` / ``_mcp_right`` (see ``hiro_sim.actuation``);
+* every wire is a fixed tendon whose length is its motor's angle (``<finger>_mcp_left``,
+  ``_mcp_right``, ``_pip_wire``; coefficients pulley / spool radius, ``hiro_sim.actuation``)
+  with the motor's reflected rotor inertia as armature;
+* each motor is a ``general`` actuator on its tendon that is the torque-speed line itself:
+  force ``stall_torque * u - (stall_torque / no_load_speed) * omega`` (gain ``stall_torque``,
+  affine bias ``-damping * velocity``; the actuator's velocity is the motor's speed), so the
+  torque falls to zero at the no-load speed and the back-EMF brakes a moving joint at duty 0;
+  the return springs are joint stiffness.  The joint then obeys the emulator's equation up to
+  the links' own (small) inertia and gravity.  The motors are actuator group ``MOTOR_GROUP``
+  (the simulator disables it in TEACH, when the board's H-bridges are in standby);
 * TEACH: a stiff position actuator per actuated joint (the wearer's finger in the glove),
   in actuator group ``GLOVE_GROUP``, which the model disables by default.
 
@@ -37,10 +41,11 @@ from typing import Final
 import numpy as np
 
 from hiro_driver.plant import PlantParams
+from hiro_kinematics.actuator_params import ActuatorParams, load_actuator_params
 from hiro_kinematics.hand_model import FingerModel, HandModel, load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, JOINT_NAMES
 from hiro_msgs_py.topics import CAMERA_FRAME, PALM_FRAME
-from hiro_sim.actuation import MOTOR_NAMES, RATED_TORQUE_NM, TENDON_COEF
+from hiro_sim.actuation import MOTOR_NAMES, tendon_coefficients
 from hiro_sim.coupling_fit import coupling_fit
 from hiro_sim.errors import ModelBuildError
 from hiro_sim.mjcf import AttrValue, mat_to_quat, rx, rz, sub, to_text
@@ -70,7 +75,8 @@ FINGERTIP_SITE: Final[str] = "{finger}_tip"
 class SimPhysics:
     """The simulator's physics settings that are not hand geometry.
 
-    ``plant``: the motor/spring constants shared with the MCU emulator.  ``timestep`` in s.
+    ``plant``: the wearer's time constant shared with the MCU emulator; ``actuators``: the
+    hand description's motors, tendons and springs.  ``timestep`` in s.
     ``glove_kp`` (N*m/rad) / ``glove_kv`` (N*m*s/rad): the wearer's finger; the default pulls
     with the emulator's ``wearer_tau`` (kp/kv = 1/wearer_tau).  ``rail_kp`` (N/m), ``rail_kv``
     (N*s/m): the stepper-driven carriage.  ``finger_friction``: sliding friction of the
@@ -78,6 +84,7 @@ class SimPhysics:
     """
 
     plant: PlantParams = field(default_factory=PlantParams)
+    actuators: ActuatorParams = field(default_factory=load_actuator_params)
     timestep: float = 0.002
     glove_kv: float = 0.5
     rail_kp: float = 30000.0
@@ -99,18 +106,23 @@ class SimPhysics:
 
     @property
     def motor_damping(self) -> float:
-        """Back-EMF damping reflected to the joint, N*m*s/rad."""
-        return RATED_TORQUE_NM / self.plant.v_max
+        """Back-EMF damping at a motor's output, N*m*s/rad (the torque-speed line's slope)."""
+        return self.actuators.motor.damping
 
     @property
     def motor_armature(self) -> float:
-        """Rotor inertia reflected to the joint, kg*m^2 (tau_m = J / b)."""
-        return self.plant.tau_m * self.motor_damping
+        """Rotor inertia reflected to a motor's output, kg*m^2 (tau_m = J / b)."""
+        return self.actuators.motor.inertia
 
     @property
     def spring_stiffness(self) -> float:
-        """Return-spring stiffness, N*m/rad."""
-        return RATED_TORQUE_NM * self.plant.k_spring
+        """Return-spring stiffness at each actuated joint, N*m/rad."""
+        return self.actuators.return_spring_stiffness
+
+    @property
+    def pip_damping(self) -> float:
+        """The PIP motor's back-EMF damping reflected to the PIP joint, N*m*s/rad."""
+        return self.motor_damping * tendon_coefficients(self.actuators)["pip"] ** 2
 
 
 def _assets(root: ET.Element) -> None:
@@ -210,11 +222,9 @@ def _finger(parent: ET.Element, finger: FingerModel, physics: SimPhysics) -> Non
             "range": (limits[i].lower, limits[i].upper),
         }
         if is_dip:
-            attrs.update(armature=physics.dip_armature, damping=0.01 * physics.motor_damping)
+            attrs.update(armature=physics.dip_armature, damping=0.01 * physics.pip_damping)
         else:
             attrs.update(stiffness=physics.spring_stiffness, springref=0.0)
-            if joint_name.endswith("_pip"):
-                attrs.update(damping=physics.motor_damping, armature=physics.motor_armature)
         sub(body, "joint", **attrs)
         end = (row.a, 0.0, row.d)
         sub(
@@ -256,17 +266,14 @@ def palm(parent: ET.Element, hand: HandModel, physics: SimPhysics) -> ET.Element
 def hand_actuation(root: ET.Element, hand: HandModel, physics: SimPhysics) -> list[str]:
     """Tendons, coupling equalities and the hand's actuators; returns the actuator names."""
     tendon = sub(root, "tendon")
+    k = tendon_coefficients(physics.actuators)
     for f in FINGER_NAMES:
         for side, sign in (("left", 1.0), ("right", -1.0)):
-            t = sub(
-                tendon,
-                "fixed",
-                name=f"{f}_mcp_{side}",
-                damping=2.0 * physics.motor_damping,
-                armature=2.0 * physics.motor_armature,
-            )
-            sub(t, "joint", joint=f"{f}_mcp_pitch", coef=TENDON_COEF)
-            sub(t, "joint", joint=f"{f}_mcp_roll", coef=sign * TENDON_COEF)
+            t = sub(tendon, "fixed", name=f"{f}_mcp_{side}", armature=physics.motor_armature)
+            sub(t, "joint", joint=f"{f}_mcp_pitch", coef=k["mcp_pitch"])
+            sub(t, "joint", joint=f"{f}_mcp_roll", coef=sign * k["mcp_roll"])
+        t = sub(tendon, "fixed", name=f"{f}_pip_wire", armature=physics.motor_armature)
+        sub(t, "joint", joint=f"{f}_pip", coef=k["pip"])
     equality = sub(root, "equality")
     for finger in hand.fingers:
         if finger.coupling is None:
@@ -284,16 +291,30 @@ def hand_actuation(root: ET.Element, hand: HandModel, physics: SimPhysics) -> li
         )
     actuator = sub(root, "actuator")
     names = []
-    for motor in MOTOR_NAMES:
-        finger_name, kind = motor.split("_", 1)
+    motor = physics.actuators.motor
+    for name in MOTOR_NAMES:
+        finger_name, kind = name.split("_", 1)
         kind = kind.removesuffix("_motor")
-        target = {"tendon": f"{finger_name}_{kind}"} if kind.startswith("mcp") else {"joint": f"{finger_name}_pip"}
-        sub(actuator, "motor", name=motor, gear=(RATED_TORQUE_NM,), ctrlrange=(-1, 1), group=str(MOTOR_GROUP), **target)
-        names.append(motor)
+        wire = f"{finger_name}_{kind}" if kind.startswith("mcp") else f"{finger_name}_pip_wire"
+        sub(
+            actuator,
+            "general",
+            name=name,
+            tendon=wire,
+            gaintype="fixed",
+            gainprm=(motor.stall_torque,),
+            biastype="affine",
+            biasprm=(0.0, 0.0, -motor.damping),
+            ctrllimited="true",
+            ctrlrange=(-1, 1),
+            group=str(MOTOR_GROUP),
+        )
+        names.append(name)
     lower, upper = hand.lower_limits, hand.upper_limits
+    rated = physics.actuators.joint_rated_torque()
     for j, joint in enumerate(JOINT_NAMES):
-        # The wearer's finger is force-limited to the motors' rated torque, so whatever the
-        # glove demonstrates the motors can reproduce (0.784 N*m per joint).
+        # The wearer's finger is force-limited to the joint's rated torque (its motors at
+        # their rated torque), so whatever the glove demonstrates the motors can hold.
         sub(
             actuator,
             "position",
@@ -303,7 +324,7 @@ def hand_actuation(root: ET.Element, hand: HandModel, physics: SimPhysics) -> li
             kv=physics.glove_kv,
             ctrlrange=(lower[j], upper[j]),
             forcelimited="true",
-            forcerange=(-RATED_TORQUE_NM, RATED_TORQUE_NM),
+            forcerange=(-rated[j], rated[j]),
             group=str(GLOVE_GROUP),
         )
         names.append(f"{joint}_glove")

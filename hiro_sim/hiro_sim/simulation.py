@@ -33,7 +33,7 @@ from hiro_msgs_py.topics import PALM_FRAME, RAIL_JOINT_NAME  # noqa: E402
 from hiro_sim.actuation import MOTOR_NAMES, MotorCommands  # noqa: E402
 from hiro_sim.camera import make_renderer  # noqa: E402
 from hiro_sim.errors import ModelLoadError, SimConfigError  # noqa: E402
-from hiro_sim.hand_mjcf import CAMERA_NAME, FINGERTIP_SITE, GLOVE_GROUP  # noqa: E402
+from hiro_sim.hand_mjcf import CAMERA_NAME, FINGERTIP_SITE, GLOVE_GROUP, MOTOR_GROUP  # noqa: E402
 from hiro_sim.kernels import OBS_TIME, SimBuffers  # noqa: E402
 from hiro_sim.model_builder import source_model_dir  # noqa: E402
 from hiro_sim.objects import ObjectPose, sample_pose  # noqa: E402
@@ -319,11 +319,13 @@ class Simulation:
 
     def set_glove(self, active: bool, targets: npt.ArrayLike | None = None) -> None:
         """Enable/disable the wearer's glove actuators; ``targets`` (15,) rad (NaN: keep)."""
-        bit = 1 << GLOVE_GROUP
+        # The glove on, the board's H-bridges are in standby: the motors neither drive nor
+        # brake (their back-EMF line is off); the glove off, the motors are back.
+        glove, motors = 1 << GLOVE_GROUP, 1 << MOTOR_GROUP
         if active:
-            self.model.opt.disableactuator &= ~bit
+            self.model.opt.disableactuator = (self.model.opt.disableactuator & ~glove) | motors
         else:
-            self.model.opt.disableactuator |= bit
+            self.model.opt.disableactuator = (self.model.opt.disableactuator | glove) & ~motors
         if targets is not None:
             t = require_shape(targets, field="wearer targets")
             ctrl = self.data.ctrl

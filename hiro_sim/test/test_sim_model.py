@@ -13,7 +13,8 @@ from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, FINGERS_WITH_DIP, JOINT_INDEX, JOINT_NAMES
 from hiro_sim import model_builder as mb
-from hiro_sim.actuation import MOTOR_NAMES, RATED_TORQUE_NM, joint_torques, mix_duties
+from hiro_kinematics.actuator_params import load_actuator_params
+from hiro_sim.actuation import MOTOR_NAMES, joint_torques, mix_duties
 from hiro_sim.coupling_fit import coupling_fit
 from hiro_sim.hand_mjcf import (
     FINGERTIP_SITE,
@@ -28,6 +29,9 @@ from hiro_sim.simulation import load_model, warning_counts
 from hiro_sim.tasks import TASKS
 
 HAND = load_hand_model()
+ACT = load_actuator_params()
+STALL = ACT.joint_stall_torque()
+"""(15,) N*m at each joint at duty 1 and rest, from the hand description's actuation section."""
 
 
 def test_committed_model_files_match_a_fresh_generation() -> None:
@@ -178,13 +182,13 @@ def test_mixing_is_common_pull_and_difference() -> None:
     left, right = MOTOR_NAMES.index("index_mcp_left_motor"), MOTOR_NAMES.index("index_mcp_right_motor")
     assert m[left] == pytest.approx(0.5) and m[right] == pytest.approx(0.3)
     assert m[MOTOR_NAMES.index("thumb_pip_motor")] == pytest.approx(-0.7)
-    np.testing.assert_allclose(joint_torques(m), u * RATED_TORQUE_NM, atol=1e-12)
+    np.testing.assert_allclose(joint_torques(m), u * STALL, atol=1e-12)
     # saturation: the shared motors clip together
     sat = mix_duties(np.tile([0.6, 0.8, 0.0], 5))
     assert sat.max() == 1.0
 
 
-def test_mujoco_joint_torques_equal_duty_times_rated_torque() -> None:
+def test_mujoco_joint_torques_equal_duty_times_stall_torque() -> None:
     model = load_model("hiro_hand.xml")
     data = mujoco.MjData(model)
     rng = np.random.default_rng(1)
@@ -192,7 +196,18 @@ def test_mujoco_joint_torques_equal_duty_times_rated_torque() -> None:
     data.ctrl[[model.actuator(n).id for n in MOTOR_NAMES]] = mix_duties(u)
     mujoco.mj_forward(model, data)
     dofs = [model.joint(n).dofadr[0] for n in JOINT_NAMES]
-    np.testing.assert_allclose(data.qfrc_actuator[dofs], u * RATED_TORQUE_NM, atol=1e-9)
+    np.testing.assert_allclose(data.qfrc_actuator[dofs], u * STALL, atol=1e-9)
+    # the torque-speed line: moving at a joint's no-load speed, full duty gives no torque
+    pip = JOINT_INDEX["middle_pip"]
+    data.ctrl[:] = 0.0
+    data.ctrl[model.actuator("middle_pip_motor").id] = 1.0
+    data.qvel[:] = 0.0
+    data.qvel[model.joint("middle_pip").dofadr[0]] = ACT.joint_no_load_speed()[pip]
+    mujoco.mj_forward(model, data)
+    assert data.actuator_force[model.actuator("middle_pip_motor").id] == pytest.approx(0.0, abs=1e-6)
+    data.qvel[model.joint("middle_pip").dofadr[0]] = 0.5 * ACT.joint_no_load_speed()[pip]
+    mujoco.mj_forward(model, data)
+    assert data.qfrc_actuator[model.joint("middle_pip").dofadr[0]] == pytest.approx(0.5 * STALL[pip], rel=1e-6)
 
 
 def test_glove_group_is_disabled_by_default() -> None:
@@ -205,8 +220,17 @@ def test_motor_constants_come_from_the_emulator_plant() -> None:
 
     p = PlantParams()
     phys = SimPhysics()
-    assert phys.motor_damping == pytest.approx(RATED_TORQUE_NM / p.v_max)
+    # one source: the plant's no-load speed and spring are the MuJoCo motors' line and springs
+    k = {"mcp_roll": ACT.transmission.ratio("mcp_roll"), "mcp_pitch": ACT.transmission.ratio("mcp_pitch")}
+    k["pip"] = ACT.transmission.ratio("pip")
+    assert phys.motor_damping == pytest.approx(ACT.motor.stall_torque / ACT.motor.no_load_speed)
     assert phys.motor_armature / phys.motor_damping == pytest.approx(p.tau_m)
-    assert phys.spring_stiffness / RATED_TORQUE_NM == pytest.approx(p.k_spring)
+    np.testing.assert_allclose(p.v_max, ACT.motor.no_load_speed / np.tile([k["mcp_roll"], k["mcp_pitch"], k["pip"]], 5))
+    np.testing.assert_allclose(np.asarray(p.k_spring) * STALL, phys.spring_stiffness)
+    assert p.deadband == ACT.motor.deadband
     model = load_model("hiro_hand.xml")
     assert model.jnt_stiffness[model.joint("index_pip").id] == pytest.approx(phys.spring_stiffness)
+    motor = model.actuator("index_pip_motor")
+    assert motor.gainprm[0] == pytest.approx(ACT.motor.stall_torque)
+    assert motor.biasprm[2] == pytest.approx(-phys.motor_damping)
+    assert model.tendon_armature[model.tendon("index_pip_wire").id] == pytest.approx(phys.motor_armature)

@@ -11,7 +11,7 @@
         <joint name="thumb_mcp_pitch" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
         <geom name="thumb_proximal_geom" type="capsule" size="0.0085" fromto="0 0 0 0.02 0 0" mass="0.009" />
         <body name="thumb_distal" pos="0.02 0 0" quat="1 0 0 0">
-          <joint name="thumb_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" damping="0.098" armature="0.00196" />
+          <joint name="thumb_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
           <geom name="thumb_distal_geom" type="capsule" size="0.008" fromto="0 0 0 0.018 0 0" mass="0.007" />
           <site name="thumb_tip" pos="0.018 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
         </body>
@@ -24,10 +24,10 @@
         <joint name="index_mcp_pitch" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
         <geom name="index_proximal_geom" type="capsule" size="0.0075" fromto="0 0 0 0.017 0 0" mass="0.007" />
         <body name="index_intermediate" pos="0.017 0 0" quat="1 0 0 0">
-          <joint name="index_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" damping="0.098" armature="0.00196" />
+          <joint name="index_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
           <geom name="index_intermediate_geom" type="capsule" size="0.007" fromto="0 0 0 0.016 0 0" mass="0.006" />
           <body name="index_distal" pos="0.016 0 0" quat="1 0 0 0">
-            <joint name="index_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.00098" />
+            <joint name="index_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.0056149864" />
             <geom name="index_distal_geom" type="capsule" size="0.0065" fromto="0 0 0 0.016 0 0" mass="0.005" />
             <site name="index_tip" pos="0.016 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
           </body>
@@ -41,10 +41,10 @@
         <joint name="middle_mcp_pitch" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
         <geom name="middle_proximal_geom" type="capsule" size="0.0075" fromto="0 0 0 0.018 0 0" mass="0.008" />
         <body name="middle_intermediate" pos="0.018 0 0" quat="1 0 0 0">
-          <joint name="middle_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" damping="0.098" armature="0.00196" />
+          <joint name="middle_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
           <geom name="middle_intermediate_geom" type="capsule" size="0.007" fromto="0 0 0 0.0175 0 0" mass="0.006" />
           <body name="middle_distal" pos="0.0175 0 0" quat="1 0 0 0">
-            <joint name="middle_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.00098" />
+            <joint name="middle_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.0056149864" />
             <geom name="middle_distal_geom" type="capsule" size="0.0065" fromto="0 0 0 0.018 0 0" mass="0.005" />
             <site name="middle_tip" pos="0.018 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
           </body>
@@ -58,10 +58,10 @@
         <joint name="ring_mcp_pitch" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
         <geom name="ring_proximal_geom" type="capsule" size="0.0075" fromto="0 0 0 0.017 0 0" mass="0.007" />
         <body name="ring_intermediate" pos="0.017 0 0" quat="1 0 0 0">
-          <joint name="ring_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" damping="0.098" armature="0.00196" />
+          <joint name="ring_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
           <geom name="ring_intermediate_geom" type="capsule" size="0.007" fromto="0 0 0 0.0165 0 0" mass="0.006" />
           <body name="ring_distal" pos="0.0165 0 0" quat="1 0 0 0">
-            <joint name="ring_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.00098" />
+            <joint name="ring_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.0056149864" />
             <geom name="ring_distal_geom" type="capsule" size="0.0065" fromto="0 0 0 0.017 0 0" mass="0.005" />
             <site name="ring_tip" pos="0.017 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
           </body>
@@ -75,10 +75,10 @@
         <joint name="little_mcp_pitch" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
         <geom name="little_proximal_geom" type="capsule" size="0.0065" fromto="0 0 0 0.014 0 0" mass="0.006" />
         <body name="little_intermediate" pos="0.014 0 0" quat="1 0 0 0">
-          <joint name="little_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" damping="0.098" armature="0.00196" />
+          <joint name="little_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
           <geom name="little_intermediate_geom" type="capsule" size="0.006" fromto="0 0 0 0.013 0 0" mass="0.005" />
           <body name="little_distal" pos="0.013 0 0" quat="1 0 0 0">
-            <joint name="little_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.00098" />
+            <joint name="little_dip" type="hinge" axis="0 0 1" range="0 1.5707963" armature="1e-05" damping="0.0056149864" />
             <geom name="little_distal_geom" type="capsule" size="0.0055" fromto="0 0 0 0.014 0 0" mass="0.004" />
             <site name="little_tip" pos="0.014 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
           </body>
