@@ -30,6 +30,7 @@ setup(
             "closed_loop = hiro_sim.closed_loop_node:main",
             "repeatability = hiro_sim.experiments.repeatability:main",
             "fingertip_force = hiro_sim.experiments.fingertip_force:main",
+            "bottle_lift = hiro_sim.experiments.bottle_lift:main",
             "grasp_taxonomy = hiro_sim.experiments.grasp_taxonomy:main",
         ]
     },

@@ -15,11 +15,17 @@ driver:
     velocity_cutoff_hz: 15.0      # low-pass of the finite-difference velocity estimate
     # Calibration: empty = the installed share/hiro_driver/config/calibration.yaml.
     calibration_file: ""
-    # PID (paper: kp = 0.5, ki = 0.1; radians in, duty out).  1 value = all joints, or 15.
-    kp: [0.5]
-    ki: [0.1]
-    kd: [0.0]
-    integral_limit: 0.5           # max |ki * integral|, duty
+    # PID: a named preset, config/pid_<name>.yaml (tuned | paper_si | paper_counts), or a path
+    # to a preset file; each says its units (hiro_driver.pid_presets).  tuned: radians in, duty
+    # out, gains for the modelled motors; paper_si: the paper's kp 0.5, ki 0.1 in those units;
+    # paper_counts: the paper's gains read literally (pot counts in, PWM counts out, sum(e)).
+    pid_preset: tuned
+    # Overrides of the preset's values, in its units; empty = the preset's.  1 value = all
+    # joints, or 15 (integral_limit: one value, max |ki * sum| in output units).
+    kp: []
+    ki: []
+    kd: []
+    integral_limit: []
     max_duty: 1.0                 # every duty on the wire is within +-max_duty
     # Joint limits (rad); empty = hiro_kinematics' hand description.
     joint_lower: []

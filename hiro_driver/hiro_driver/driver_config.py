@@ -10,9 +10,11 @@ from hiro_driver.errors import ConfigError
 from hiro_driver.limits import JointLimits, default_limits
 from hiro_driver.link import LinkConfig
 from hiro_driver.pid import PidConfig
+from hiro_driver.pid_presets import DEFAULT_PRESET, load_preset
 from hiro_msgs_py.validation import require_positive
 
 CONTROLLER_PARAMETERS: tuple[str, ...] = (
+    "pid_preset",
     "kp",
     "ki",
     "kd",
@@ -28,10 +30,19 @@ the same parameters with the same defaults, read from the driver's installed YAM
 
 def controller_config_from(params: Any) -> ControllerConfig:
     """The HandController's config from any object with the CONTROLLER_PARAMETERS as attributes
-    (DriverConfig, the simulator's SimConfig).  PidConfig and ControllerConfig validate the values
-    (ConfigError naming the parameter)."""
+    (DriverConfig, the simulator's SimConfig): the PID preset ``pid_preset`` (a name of
+    ``pid_presets.PRESETS`` or a file), with ``kp``, ``ki``, ``kd``, ``integral_limit`` replacing
+    its values where given (non-empty, in the preset's units).  PidConfig and ControllerConfig
+    validate the values (ConfigError naming the parameter)."""
+    preset = load_preset(params.pid_preset)
+    limit = list(params.integral_limit)
+    if len(limit) > 1:
+        raise ConfigError(f"integral_limit must be empty (the preset's) or one value, got {limit}")
+    kp, ki, kd, integral_limit = preset.si_gains(
+        list(params.kp), list(params.ki), list(params.kd), limit[0] if limit else None
+    )
     return ControllerConfig(
-        pid=PidConfig(list(params.kp), list(params.ki), list(params.kd), params.max_duty, params.integral_limit),
+        pid=PidConfig(kp, ki, kd, params.max_duty, integral_limit),
         max_duty=params.max_duty,
         command_timeout_s=params.command_timeout_s,
         position_watchdog_action=params.position_watchdog_action,
@@ -60,10 +71,11 @@ class DriverConfig:
     diagnostics_rate_hz: float = 1.0
     velocity_cutoff_hz: float = 15.0
     calibration_file: str = ""
-    kp: list[float] = field(default_factory=lambda: [0.5])
-    ki: list[float] = field(default_factory=lambda: [0.1])
-    kd: list[float] = field(default_factory=lambda: [0.0])
-    integral_limit: float = 0.5
+    pid_preset: str = DEFAULT_PRESET
+    kp: list[float] = field(default_factory=list)
+    ki: list[float] = field(default_factory=list)
+    kd: list[float] = field(default_factory=list)
+    integral_limit: list[float] = field(default_factory=list)
     max_duty: float = 1.0
     joint_lower: list[float] = field(default_factory=list)
     joint_upper: list[float] = field(default_factory=list)

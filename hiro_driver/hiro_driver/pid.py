@@ -8,7 +8,9 @@ The paper (Sec. "Teaching the HIRO Hand ... PID-based Method") writes, per joint
 with ``kp = 0.5`` and ``ki = 0.1``, ``q_m`` the measured and ``q_d`` the desired angle and
 ``q_r`` "the PWM output command".
 
-Units and discrete form used here (the paper states neither):
+Units and discrete form of the kernel (the paper states neither; ``hiro_driver.pid_presets``
+converts each named reading of the paper, e.g. the literal one in potentiometer and PWM
+counts, to this form):
 
 * angles in **radians**, the output a **duty fraction** in ``[-max_duty, max_duty]`` (1.0 is
   100 % PWM), time in seconds;
@@ -37,8 +39,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Final
+from dataclasses import dataclass, field
+from typing import Any, Final
 
 import numpy as np
 import numpy.typing as npt
@@ -48,9 +50,9 @@ from hiro_driver.kernels import STATE_INTEGRAL, STATE_PREV_ERROR, pid_kernel
 from hiro_msgs_py.joints import NUM_JOINTS
 
 PAPER_KP: Final[float] = 0.5
-"""Paper's proportional gain (here: duty per radian)."""
+"""Paper's proportional gain (the ``paper_si`` preset: duty per radian)."""
 PAPER_KI: Final[float] = 0.1
-"""Paper's integral gain (here: duty per radian-second)."""
+"""Paper's integral gain (the ``paper_si`` preset: duty per radian-second)."""
 
 GainLike = float | Sequence[float]
 
@@ -67,20 +69,25 @@ def broadcast_gain(value: GainLike, name: str, n: int = NUM_JOINTS) -> np.ndarra
     return arr
 
 
+def _default(index: int) -> Any:
+    from hiro_driver.pid_presets import load_preset
+
+    return load_preset().si_gains()[index]
+
+
 @dataclass(frozen=True)
 class PidConfig:
-    """Gains and limits of the 15 joint PIDs.
+    """Gains and limits of the 15 joint PIDs, in the kernel's units (rad, duty, s).
 
-    Gains are a scalar (all joints) or 15 values in canonical joint order.  The defaults are the
-    paper's; the driver's installed ``config/driver.yaml`` repeats them and a unit test keeps
-    the two equal.
+    Gains are a scalar (all joints) or 15 values in canonical joint order.  The defaults are
+    the driver's default preset (``pid_presets.DEFAULT_PRESET``, converted to these units).
     """
 
-    kp: GainLike = PAPER_KP
-    ki: GainLike = PAPER_KI
-    kd: GainLike = 0.0
+    kp: GainLike = field(default_factory=lambda: _default(0))
+    ki: GainLike = field(default_factory=lambda: _default(1))
+    kd: GainLike = field(default_factory=lambda: _default(2))
     max_duty: float = 1.0
-    integral_limit: float = 0.5
+    integral_limit: float = field(default_factory=lambda: _default(3))
 
     def __post_init__(self) -> None:
         for name in ("kp", "ki", "kd"):

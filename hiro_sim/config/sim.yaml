@@ -21,7 +21,7 @@ sim:
     rail_max_speed_mps: 0.05      # stepper-driven carriage speed
     sensor_noise_counts: 1.0      # potentiometer noise, ADC counts RMS (as the emulator)
     calibration_file: ""          # pot mounting; empty = hiro_driver's installed calibration
-    # The controller's parameters (kp, ki, kd, integral_limit, max_duty, command_timeout_s,
+    # The controller's parameters (pid_preset, kp, ki, kd, integral_limit, max_duty, command_timeout_s,
     # position_watchdog_action, pwm_watchdog_action) are the driver's, with the defaults of
     # hiro_driver's installed config/driver.yaml: override them here or with -p as usual.
     frame_id: ""

@@ -39,10 +39,11 @@ class SimConfig:
     sensor_noise_counts: float = 1.0
     calibration_file: str = ""
     # The controller: the driver's own parameters (same meaning, the driver's defaults).
+    pid_preset: str = _DRIVER.pid_preset
     kp: list[float] = field(default_factory=lambda: list(_DRIVER.kp))
     ki: list[float] = field(default_factory=lambda: list(_DRIVER.ki))
     kd: list[float] = field(default_factory=lambda: list(_DRIVER.kd))
-    integral_limit: float = _DRIVER.integral_limit
+    integral_limit: list[float] = field(default_factory=lambda: list(_DRIVER.integral_limit))
     max_duty: float = _DRIVER.max_duty
     command_timeout_s: float = _DRIVER.command_timeout_s
     position_watchdog_action: str = _DRIVER.position_watchdog_action

@@ -1,18 +1,21 @@
-"""Fingertip force at full duty (paper: 15 N) and the three-finger 3 kg bottle lift (Fig. 6b).
+"""Fingertip force (paper: "The developed finger can exert 15N fingertip force").
 
-Part 1, static force: the generated hand, palm down, a fixed force plate under the fingertip
-(its top where the fingertip is when the driven joints are at 20-30 deg, see ``VARIANTS``).
-The finger is driven in PWM mode at full duty (1.0: the motors' rated 0.784 N*m) on MCP pitch
-and PIP, on PIP only, or on MCP pitch only; the reading is the plate's normal contact force
-(MuJoCo ``mj_contactForce``), averaged over the last 0.3 s of 1.5 s.
+Method: the generated hand, palm down, a fixed force plate under the middle fingertip, its top
+where the tip is with MCP pitch at 20 deg and the PIP (and DIP) extended.  MCP pitch is driven
+in PWM mode at the duty at which its stalled motors give their **rated** torque
+(``duty = deadband + (1 - deadband) * rated / stall``: the continuous force the motors'
+datasheet rating allows; the paper's 15 N equals the 0.784 N*m rating over the 53.5 mm finger,
+0.784 / 0.0535 = 14.7 N).  The reading is the plate's normal contact force (MuJoCo
+``mj_contactForce``), averaged over the last 0.3 s of 1.5 s.  Goal: 15 N +- 20 %.  Beside it,
+the stall force at full duty (duty 1) for MCP pitch, PIP, and both: a peak the gearhead allows
+only momentarily (``hiro_kinematics`` config/hand.yaml, actuation: stall = 3 x rated).
 
-Part 2, bottle lift: the ``bottle_lift`` scene (3 kg bottle) in the pure ``Simulation``; the
-thumb, index and middle are closed by the driver's PID (POSITION mode, targets = the bottle
-grasp of the virtual wearer pushed ``--squeeze-deg`` further so the PID squeezes) while the
-rail follows ``rail_profile`` (descend, dwell, lift 40 mm, hold).  Held = the scene's success
-detector (bottle more than 20 mm above its rest for 2 s).
+The three-finger 3 kg lift is ``hiro_sim.experiments.bottle_lift`` (this CLI runs it too
+unless ``--no-bottle``).
 
-    ros2 run hiro_sim fingertip_force --out results/ [--quick]
+    ros2 run hiro_sim fingertip_force --out results/ [--quick] [--no-bottle]
+
+``run(...)`` is the pure entry point (``ForceExperiment.markdown()``, ``.plot(path)``).
 """
 
 from __future__ import annotations
@@ -29,24 +32,32 @@ from typing import Final
 import mujoco
 import numpy as np
 
-from hiro_driver.calibration import nominal_calibration
-from hiro_driver.controller import ControllerConfig, HandController, Mode
-from hiro_driver.limits import default_limits
-from hiro_driver.sensor_model import PotentiometerModel
+from hiro_kinematics.actuator_params import load_actuator_params
 from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, JOINT_INDEX, NUM_JOINTS
-from hiro_sim.experiments.report import new_figure, save_figure, write_table
+from hiro_sim.experiments.report import markdown_table, new_figure, save_figure, write_table
 from hiro_sim.experiments.rig import HandRig, rig_xml
 
 PAPER_FORCE_N: Final[float] = 15.0
+GOAL_TOLERANCE: Final[float] = 0.20
+"""The goal: the rated fingertip force within +-20 % of the paper's 15 N."""
 PALM_Z: Final[float] = 0.3
+RATED_POSE_DEG: Final[tuple[float, float]] = (20.0, 0.0)
+"""(MCP pitch, PIP) at which the plate touches the tip in the rated measurement, deg."""
 VARIANTS: Final[dict[str, tuple[tuple[str, ...], tuple[float, float]]]] = {
     "mcp_pitch+pip": (("mcp_pitch", "pip"), (20.0, 20.0)),
     "pip": (("pip",), (0.0, 30.0)),
     "mcp_pitch": (("mcp_pitch",), (20.0, 0.0)),
 }
-"""Driven joints and the (MCP pitch, PIP) pose, deg, at which the plate touches the tip."""
+"""Stall (full duty) variants: driven joints and the (MCP pitch, PIP) pose, deg, at which the
+plate touches the tip."""
+
+
+def rated_duty() -> float:
+    """The PWM duty at which a stalled motor gives its rated torque (past the deadband)."""
+    motor = load_actuator_params().motor
+    return motor.deadband + (1.0 - motor.deadband) * motor.rated_torque / motor.stall_torque
 
 
 @dataclass(frozen=True)
@@ -55,6 +66,7 @@ class ForceResult:
     driven: str
     force_n: float
     trace: np.ndarray  # (K, 2): time s, normal force N
+    duty: float = 1.0
 
 
 def plate_fixture(finger: str, pose_deg: tuple[float, float]):
@@ -100,130 +112,111 @@ def plate_force(rig: HandRig, plate_id: int) -> float:
 
 
 def static_force(
-    finger: str, driven: Sequence[str], pose_deg: tuple[float, float], seconds: float = 1.5
+    finger: str, driven: Sequence[str], pose_deg: tuple[float, float], seconds: float = 1.5, duty: float = 1.0
 ) -> ForceResult:
+    """The plate's force with ``duty`` on the ``driven`` joints of ``finger`` (PWM mode)."""
     rig = HandRig(rig_xml(plate_fixture(finger, pose_deg), palm_pos=(0.0, 0.0, PALM_Z)))
     plate = rig.model.geom("force_plate").id
     duties = np.zeros(NUM_JOINTS)
     for joint in driven:
-        duties[JOINT_INDEX[f"{finger}_{joint}"]] = 1.0
+        duties[JOINT_INDEX[f"{finger}_{joint}"]] = duty
     rig.pwm_mode(duties)
     trace: list[tuple[float, float]] = []
     rig.run(seconds, on_tick=lambda r: trace.append((r.time, plate_force(rig, plate))))
     arr = np.array(trace)
     last = arr[arr[:, 0] >= arr[-1, 0] - 0.3, 1]
-    return ForceResult(finger, "+".join(driven), float(last.mean()), arr)
+    return ForceResult(finger, "+".join(driven), float(last.mean()), arr, duty)
 
 
 @dataclass(frozen=True)
-class BottleResult:
-    held: bool
-    detail: str
-    max_lift_mm: float
-    trace: np.ndarray  # (K, 3): time s, rail m, bottle height above rest m
+class ForceExperiment:
+    """The rated fingertip force (the asserted figure) and the stall forces beside it."""
+
+    rated: ForceResult
+    stall: tuple[ForceResult, ...]
+
+    @property
+    def meets_goal(self) -> bool:
+        return abs(self.rated.force_n - PAPER_FORCE_N) <= GOAL_TOLERANCE * PAPER_FORCE_N
+
+    def rows(self) -> list[list[object]]:
+        rows: list[list[object]] = [
+            [
+                f"rated force, {self.rated.finger}, {self.rated.driven} at duty {self.rated.duty:.3f}",
+                round(self.rated.force_n, 2),
+                "N",
+                PAPER_FORCE_N,
+            ]
+        ]
+        rows += [[f"stall force, {r.finger}, full duty on {r.driven}", round(r.force_n, 2), "N", ""] for r in self.stall]
+        return rows
+
+    def notes(self) -> str:
+        motor = load_actuator_params().motor
+        return (
+            f"Palm down, fixed plate under the fingertip.  Rated: MCP pitch at {RATED_POSE_DEG[0]:.0f} deg, PIP "
+            f"extended, PWM duty {self.rated.duty:.3f} (the stalled motors at their rated {motor.rated_torque} N*m, "
+            f"stall {motor.stall_torque} N*m); normal force averaged over the last 0.3 s of 1.5 s.  Goal: "
+            f"{PAPER_FORCE_N:.0f} N +- {GOAL_TOLERANCE:.0%}.  Stall rows: duty 1.0, a momentary peak."
+        )
+
+    def markdown(self) -> str:
+        return (
+            "### Fingertip force (paper: 15 N)\n\n"
+            + markdown_table(["measurement", "value", "unit", "paper"], self.rows())
+            + "\n"
+            + self.notes()
+            + "\n"
+        )
+
+    def plot(self, path: Path) -> Path:
+        fig, ax = new_figure(1, width=6.0)
+        r = self.rated
+        ax.plot(r.trace[:, 0], r.trace[:, 1], lw=2, label=f"rated: {r.driven} at duty {r.duty:.2f}")
+        for s in self.stall:
+            ax.plot(s.trace[:, 0], s.trace[:, 1], lw=0.8, label=f"stall: {s.driven}")
+        ax.axhline(PAPER_FORCE_N, color="k", ls="--", label="paper 15 N")
+        ax.set(xlabel="time (s)", ylabel="plate normal force (N)", title="fingertip force")
+        ax.legend()
+        return save_figure(fig, path.parent, path.stem)
 
 
-def bottle_lift(seed: int = 0, squeeze_deg: float = 25.0, directory: Path | None = None) -> BottleResult:
-    """The three-finger 3 kg lift with the motors (PID), the rail on its profile."""
-    from hiro_sim.simulation import Simulation  # MuJoCo scene loading only when needed
-    from hiro_sim.wearer import VirtualWearer
-
-    sim = Simulation("bottle_lift", seed=seed, directory=directory)
-    wearer = VirtualWearer("bottle_lift", seed)
-    controller = HandController(ControllerConfig(), default_limits())
-    calibration = nominal_calibration()
-    pots = PotentiometerModel(calibration, seed=seed)
-    lower, upper = controller.limits.lower, controller.limits.upper
-    used = np.zeros(NUM_JOINTS, dtype=bool)
-    for f in ("thumb", "index", "middle"):
-        used[JOINT_INDEX[f"{f}_mcp_pitch"]] = used[JOINT_INDEX[f"{f}_pip"]] = True
-    n_steps = max(1, round(0.002 / sim.timestep))
-    t0 = sim.time
-    z0 = sim.object_pose()[0][2]
-
-    def measured() -> np.ndarray:
-        return calibration.to_radians(pots.read(sim.joint_positions()))
-
-    controller.set_mode(Mode.POSITION, 0.0, measured())
-    trace = []
-    while sim.time - t0 < wearer.duration:
-        t = sim.time - t0
-        plan = wearer.planned_targets(t)
-        squeeze = np.where(used & (wearer.closure(t) > 0), math.radians(squeeze_deg), 0.0)
-        controller.set_joint_targets(np.clip(plan + squeeze, lower, upper), t)
-        sim.set_rail_target(float(wearer.rail.target(t)))
-        sim.step(controller.update(t, measured()), n_steps=n_steps)
-        trace.append((t, sim.rail_state().position, sim.object_pose()[0][2] - z0))
-    status = sim.task_status()
-    arr = np.array(trace)
-    return BottleResult(bool(status.success), status.detail, float(arr[:, 2].max() * 1e3), arr)
+def run(*, finger: str = "middle", stall: bool = True, seconds: float = 1.5) -> ForceExperiment:
+    """The fingertip force by the method of the module docstring; ``stall``: the full-duty
+    variants too."""
+    if finger not in FINGER_NAMES or finger == "thumb":
+        raise ValueError(f"finger must be one of {FINGER_NAMES[1:]}, got {finger!r}")
+    rated = static_force(finger, ("mcp_pitch",), RATED_POSE_DEG, seconds, duty=rated_duty())
+    stalls = tuple(static_force(finger, j, pose, seconds) for j, pose in VARIANTS.values()) if stall else ()
+    return ForceExperiment(rated, stalls)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
-    parser.add_argument("--fingers", nargs="+", default=["index", "middle"], choices=FINGER_NAMES)
-    parser.add_argument("--quick", action="store_true", help="middle finger, both joints only")
+    parser.add_argument("--finger", default="middle", choices=FINGER_NAMES[1:])
+    parser.add_argument("--quick", action="store_true", help="the rated force only (no stall variants)")
     parser.add_argument("--no-bottle", action="store_true", help="skip the 3 kg bottle lift")
-    parser.add_argument(
-        "--squeeze-deg", type=float, default=25.0, help="bottle: how far past the grasp shape the PID targets go, deg"
-    )
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="bottle lift: sensor noise seed")
     args = parser.parse_args(argv)
-    fingers = ["middle"] if args.quick else args.fingers
-    variants = {"mcp_pitch+pip": VARIANTS["mcp_pitch+pip"]} if args.quick else VARIANTS
-    results = []
-    for finger in fingers:
-        for joints, pose in variants.values():
-            r = static_force(finger, joints, pose)
-            print(
-                f"[fingertip_force] {finger} full duty on {r.driven}: {r.force_n:.2f} N (paper: {PAPER_FORCE_N:.0f} N)",
-                flush=True,
-            )
-            results.append(r)
-    rows: list[list[object]] = [
-        [f"static force, {r.finger}, full duty on {r.driven}", round(r.force_n, 2), "N", PAPER_FORCE_N] for r in results
-    ]
-    bottle = None
-    if not args.no_bottle:
-        bottle = bottle_lift(args.seed, args.squeeze_deg)
-        print(
-            f"[fingertip_force] 3 kg bottle, three fingers: {'held' if bottle.held else 'NOT held'} ({bottle.detail})",
-            flush=True,
-        )
-        rows.append(["3 kg bottle, thumb+index+middle, PID", bottle.held, "held", "held (Fig. 6b)"])
-        rows.append(["3 kg bottle, max lift", round(bottle.max_lift_mm, 1), "mm", ""])
-    notes = (
-        "Static force: palm down, fixed plate under the fingertip, PWM duty 1.0 (rated "
-        "0.784 N*m per motor), normal force averaged over the last 0.3 s of 1.5 s.  Bottle: "
-        "`bottle_lift` scene, driver's PID (kp 0.5, ki 0.1), rail on its profile; held = "
-        "the scene's lift detector (> 20 mm for 2 s).  Command: `ros2 run hiro_sim "
-        f"fingertip_force {' '.join(sys.argv[1:] if argv is None else argv)}`."
-    )
+    result = run(finger=args.finger, stall=not args.quick)
+    for row in result.rows():
+        print(f"[fingertip_force] {row[0]}: {row[1]} N (paper: {PAPER_FORCE_N:.0f} N)", flush=True)
+    command = f"Command: `ros2 run hiro_sim fingertip_force {' '.join(sys.argv[1:] if argv is None else argv)}`."
     write_table(
         args.out,
         "fingertip_force",
         ["measurement", "value", "unit", "paper"],
-        rows,
-        "Fingertip force and the three-finger 3 kg lift",
-        notes,
+        result.rows(),
+        "Fingertip force (paper: 15 N)",
+        result.notes() + "  " + command,
     )
-    n_axes = 2 if bottle is not None else 1
-    fig, axes = new_figure(n_axes, width=6.0)
-    ax1 = axes[0] if n_axes > 1 else axes
-    for r in results:
-        ax1.plot(r.trace[:, 0], r.trace[:, 1], label=f"{r.finger}: {r.driven}")
-    ax1.axhline(PAPER_FORCE_N, color="k", ls="--", label="paper 15 N")
-    ax1.set(xlabel="time (s)", ylabel="plate normal force (N)", title="fingertip force, full duty")
-    ax1.legend()
-    if bottle is not None:
-        ax2 = axes[1]
-        ax2.plot(bottle.trace[:, 0], bottle.trace[:, 1] * 1e3, label="rail (mm)")
-        ax2.plot(bottle.trace[:, 0], bottle.trace[:, 2] * 1e3, label="bottle lift (mm)")
-        ax2.set(xlabel="time (s)", ylabel="mm", title=f"3 kg bottle: {'held' if bottle.held else 'not held'}")
-        ax2.legend()
-    save_figure(fig, args.out, "fingertip_force")
+    result.plot(args.out / "fingertip_force.png")
     print(f"[fingertip_force] wrote {args.out}/fingertip_force.csv, .md, .png")
+    if not args.no_bottle:
+        from hiro_sim.experiments import bottle_lift
+
+        return bottle_lift.main(["--out", str(args.out), "--seed", str(args.seed)])
     return 0
 
 

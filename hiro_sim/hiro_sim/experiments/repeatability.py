@@ -2,17 +2,23 @@
 
 Rig: the generated hand, palm up (back of the hand down) so that flexing lifts the fingertip;
 a point payload (600/900/1200/1500 g) rigidly attached at the middle fingertip.  The middle
-finger's MCP pitch is commanded through the driver's PID (``HandController``, POSITION mode,
-the driver's default gains kp = 0.5, ki = 0.1, measured joints through the potentiometer model)
-between 0 and the angle that raises the unloaded fingertip by 30 mm (hiro_kinematics FK),
-``--cycles`` times (paper: 100).  Each cycle: ramp up, hold, ramp down, rest.  At the end of
-each hold the "micrometer" (MuJoCo's true fingertip position) reads the fingertip height.
+finger's MCP pitch is commanded through the driver's PID (``HandController``, POSITION mode, a
+PID preset of the driver, default the driver's; measured joints through the potentiometer
+model) between 0 and the angle that raises the unloaded fingertip by 30 mm (hiro_kinematics
+FK), ``cycles`` times (paper: 100 periods).  Each period: ramp up, hold, ramp down, rest.
 
-Reported per payload (as Table 3): standard deviation and maximum deviation of the fingertip
-height at the top of the cycles about their mean, mm; plus the mean height actually reached
-above the start (a PID with kp = 0.5 sags under load) and the paper's values beside.
+The micrometer: the paper puts "a micrometer positioned beyond" the weight.  Here it is a dial
+gauge on the vertical through the fingertip at the top of the lift: at the end of each hold it
+reads the fingertip's height (MuJoCo's true position of the fingertip site), rounded to its
+0.01 mm graduation (``MICROMETER_RESOLUTION_MM``).  Reported per payload (as Table 3): the
+standard deviation and the maximum deviation of those readings about their mean, mm, after
+``warmup`` periods (the integrator settling); the height actually reached above the start; and
+the paper's values beside.  The plot is the paper's Fig. 6: the MCP pitch potentiometer's raw
+value (ADC counts) over time.
 
     ros2 run hiro_sim repeatability --out results/ [--cycles 100] [--quick]
+
+``run(...)`` is the pure entry point (``RepeatabilityResult.markdown()``, ``.plot(path)``).
 """
 
 from __future__ import annotations
@@ -28,13 +34,13 @@ from typing import Final
 
 import numpy as np
 
-from hiro_driver.controller import ControllerConfig
-from hiro_driver.pid import PidConfig
+from hiro_driver.driver_config import DriverConfig
+from hiro_driver.pid_presets import DEFAULT_PRESET
 from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, JOINT_INDEX
-from hiro_sim.experiments.report import new_figure, save_figure, write_table
-from hiro_sim.experiments.rig import PALM_UP_QUAT, HandRig, find_body, rig_xml
+from hiro_sim.experiments.report import markdown_table, new_figure, save_figure, write_table
+from hiro_sim.experiments.rig import PALM_UP_QUAT, HandRig, RigReading, find_body, rig_xml
 
 PAYLOADS_G: Final[tuple[int, ...]] = (600, 900, 1200, 1500)
 PAPER_TABLE3: Final[dict[int, tuple[int, float, float]]] = {
@@ -47,16 +53,21 @@ PAPER_TABLE3: Final[dict[int, tuple[int, float, float]]] = {
 
 FINGER: Final[str] = "middle"
 LIFT_M: Final[float] = 0.030
+MICROMETER_RESOLUTION_MM: Final[float] = 0.01
+"""Graduation of the dial gauge that reads the fingertip at the top of each period."""
+GOAL_STD_MM: Final[float] = 0.14
+GOAL_MAX_MM: Final[float] = 0.36
+"""The goal at every payload: the paper's worst standard and maximum deviation (Table 3)."""
 
 
 @dataclass(frozen=True)
 class CycleTiming:
     """One lift cycle, s: ramp up, hold at the top (reading at its end), ramp down, rest."""
 
-    up_s: float = 0.8
-    hold_s: float = 1.2
-    down_s: float = 0.8
-    rest_s: float = 0.4
+    up_s: float = 0.6
+    hold_s: float = 0.8
+    down_s: float = 0.6
+    rest_s: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -67,8 +78,18 @@ class PayloadResult:
     max_mm: float
     mean_lift_mm: float
     max_all_mm: float  # max deviation over every cycle, warm-up included
-    tops_mm: np.ndarray  # (cycles,) fingertip height at the top, relative to the start, mm
-    trace: np.ndarray  # (K, 3): time s, measured MCP pitch rad, target rad (first cycles)
+    tops_mm: np.ndarray  # (cycles,) micrometer readings at the top, relative to the start, mm
+    trace: np.ndarray  # (K, 3): time s, MCP pitch potentiometer (ADC counts), target (counts)
+
+    @property
+    def lifted(self) -> bool:
+        """The mean top reached at least 90 % of the 30 mm (else the deviations only measure
+        a finger that never left its stop)."""
+        return self.mean_lift_mm >= 0.9 * LIFT_M * 1e3
+
+    @property
+    def meets_goal(self) -> bool:
+        return self.lifted and self.std_mm <= GOAL_STD_MM and self.max_mm <= GOAL_MAX_MM
 
 
 def lift_angle(lift_m: float = LIFT_M) -> float:
@@ -109,23 +130,34 @@ def payload_fixture(mass_kg: float):
     return add
 
 
+def micrometer_mm(height_m: float) -> float:
+    """A dial gauge's reading of a height (m): mm, rounded to its graduation."""
+    return round(height_m * 1e3 / MICROMETER_RESOLUTION_MM) * MICROMETER_RESOLUTION_MM
+
+
 def run_payload(
     payload_g: int,
     cycles: int,
     timing: CycleTiming | None = None,
     seed: int = 0,
-    trace_cycles: int = 3,
-    pid: PidConfig | None = None,
+    trace_cycles: int = 5,
+    pid_preset: str = DEFAULT_PRESET,
     warmup: int = 0,
 ) -> PayloadResult:
-    """``cycles`` lift cycles with ``payload_g`` grams at the middle fingertip; ``pid``:
-    the controller's gains (default: the driver's, i.e. the paper's kp = 0.5, ki = 0.1).
-    Deviations are taken over the cycles after the first ``warmup`` (the PID's integrator
-    settling); ``max_all_mm`` includes them."""
+    """``cycles`` lift periods with ``payload_g`` grams at the middle fingertip through the
+    driver's PID with ``pid_preset``.  Deviations are taken over the periods after the first
+    ``warmup``; ``max_all_mm`` includes them."""
+    if cycles < 2 or warmup < 0 or payload_g <= 0:
+        raise ValueError(f"need cycles >= 2, warmup >= 0 and a payload > 0 g, got {cycles}, {warmup}, {payload_g}")
     timing = timing or CycleTiming()
-    config = ControllerConfig(pid=pid or PidConfig())
+    config = DriverConfig(pid_preset=pid_preset).controller_config()
     rig = HandRig(rig_xml(payload_fixture(payload_g / 1000.0), palm_quat=PALM_UP_QUAT), seed=seed, controller=config)
     pitch = JOINT_INDEX[f"{FINGER}_mcp_pitch"]
+    cal = rig.calibration
+
+    def counts(q: float) -> float:  # the potentiometer's raw value of an angle (ADC counts)
+        return float(cal.offset[pitch] + cal.sign[pitch] * q / cal.scale[pitch])
+
     top = lift_angle()
     targets = np.zeros(15)
     rig.position_mode(targets)
@@ -134,9 +166,9 @@ def run_payload(
     tops: list[float] = []
     trace: list[tuple[float, float, float]] = []
 
-    def record(reading) -> None:  # noqa: ANN001 - RigReading
+    def record(reading: RigReading) -> None:
         if len(tops) < trace_cycles:
-            trace.append((reading.time, float(reading.measured[pitch]), float(targets[pitch])))
+            trace.append((reading.time, counts(float(reading.measured[pitch])), counts(float(targets[pitch]))))
 
     for _ in range(cycles + warmup):
         for phase_s, a, b in (
@@ -151,8 +183,8 @@ def run_payload(
                 rig.set_targets(targets)
                 rig.run(rig.dt, on_tick=record, keep_commanding=False)
             if a == top and b == top:
-                tops.append(rig.tip(FINGER)[2])
-    all_mm = (np.array(tops) - z_start) * 1e3
+                tops.append(micrometer_mm(rig.tip(FINGER)[2] - z_start))
+    all_mm = np.array(tops)
     tops_mm = all_mm[warmup:]
     dev = tops_mm - tops_mm.mean()
     return PayloadResult(
@@ -167,99 +199,148 @@ def run_payload(
     )
 
 
+TABLE_HEADER: Final[tuple[str, ...]] = (
+    "payload_g",
+    "cycles",
+    "lifted",
+    "std_dev_mm",
+    "max_dev_mm",
+    "lift_reached_mm",
+    "max_dev_incl_warmup_mm",
+    "paper_cycles",
+    "paper_std_dev_mm",
+    "paper_max_dev_mm",
+)
+
+
+@dataclass(frozen=True)
+class RepeatabilityResult:
+    """Table 3 measured: one ``PayloadResult`` per payload, and how it was measured."""
+
+    payloads: tuple[PayloadResult, ...]
+    warmup: int
+    pid_preset: str
+    timing: CycleTiming
+
+    @property
+    def meets_goal(self) -> bool:
+        """Every payload lifted with std <= 0.14 mm and max <= 0.36 mm."""
+        return all(r.meets_goal for r in self.payloads)
+
+    def rows(self) -> list[list[object]]:
+        rows: list[list[object]] = []
+        for r in self.payloads:
+            p = PAPER_TABLE3.get(r.payload_g, ("", "", ""))
+            rows.append(
+                [
+                    r.payload_g,
+                    r.cycles,
+                    r.lifted,
+                    round(r.std_mm, 4),
+                    round(r.max_mm, 4),
+                    round(r.mean_lift_mm, 2),
+                    round(r.max_all_mm, 3),
+                    *p,
+                ]
+            )
+        return rows
+
+    def notes(self) -> str:
+        t = self.timing
+        return (
+            f"Middle finger, palm up, payload rigidly at the fingertip; MCP pitch commanded 0 -> "
+            f"{math.degrees(lift_angle()):.1f} deg (30 mm unloaded lift) and back, one period = "
+            f"{t.up_s} s up, {t.hold_s} s hold, {t.down_s} s down, {t.rest_s} s rest, through the "
+            f"driver's PID (preset `{self.pid_preset}`) with potentiometer noise and quantisation.  "
+            f"Micrometer: a dial gauge (graduation {MICROMETER_RESOLUTION_MM} mm) reads the fingertip "
+            f"height at the end of each hold; deviation = reading about the mean of the periods after "
+            f"{self.warmup} warm-up periods.  'lifted' = mean top at least 90 % of the 30 mm.  Goal: "
+            f"std <= {GOAL_STD_MM} mm and max <= {GOAL_MAX_MM} mm at every payload."
+        )
+
+    def markdown(self) -> str:
+        """Table 3 beside the paper's, with how it was measured."""
+        return (
+            "### Single-finger repeatability with payload (paper Table 3)\n\n"
+            + markdown_table(TABLE_HEADER, self.rows())
+            + "\n"
+            + self.notes()
+            + "\n"
+        )
+
+    def plot(self, path: Path) -> Path:
+        """The paper's Fig. 6 (the potentiometer's value over time, first periods) and the
+        micrometer's readings per period; written to ``path`` (a .png)."""
+        fig, (ax1, ax2) = new_figure(2, width=6.0)
+        for r in self.payloads:
+            if len(r.trace):
+                ax1.plot(r.trace[:, 0] - r.trace[0, 0], r.trace[:, 1], label=f"{r.payload_g} g")
+        first = self.payloads[0] if self.payloads else None
+        if first is not None and len(first.trace):
+            ax1.plot(first.trace[:, 0] - first.trace[0, 0], first.trace[:, 2], "k--", lw=0.8, label="target")
+        ax1.set(xlabel="time (s)", ylabel="MCP pitch potentiometer (ADC counts)", title="Fig. 6: potentiometer value")
+        for r in self.payloads:
+            ax2.plot(np.arange(1, r.cycles + 1), r.tops_mm - r.tops_mm.mean(), ".-", label=f"{r.payload_g} g")
+        ax2.set(xlabel="period", ylabel="micrometer reading - mean (mm)", title="fingertip at the top")
+        ax1.legend()
+        ax2.legend()
+        return save_figure(fig, path.parent, path.stem)
+
+
+def run(
+    *,
+    payloads: Sequence[int] = PAYLOADS_G,
+    cycles: int = 100,
+    warmup: int = 3,
+    seed: int = 0,
+    pid_preset: str = DEFAULT_PRESET,
+    timing: CycleTiming | None = None,
+) -> RepeatabilityResult:
+    """Table 3 by the paper's method: ``cycles`` lift periods per payload (grams)."""
+    timing = timing or CycleTiming()
+    results = tuple(
+        run_payload(g, cycles, timing=timing, seed=seed, pid_preset=pid_preset, warmup=warmup) for g in payloads
+    )
+    return RepeatabilityResult(results, warmup, pid_preset, timing)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
-    parser.add_argument("--cycles", type=int, default=100, help="lift cycles per payload")
+    parser.add_argument("--cycles", type=int, default=100, help="lift periods per payload")
     parser.add_argument("--payloads", type=int, nargs="+", default=list(PAYLOADS_G), help="payloads in grams")
-    parser.add_argument("--quick", action="store_true", help="3 cycles per payload, 1 warm-up")
-    parser.add_argument(
-        "--warmup", type=int, default=5, help="cycles run before the measured ones (integrator settling)"
-    )
+    parser.add_argument("--quick", action="store_true", help="5 periods per payload, 1 warm-up")
+    parser.add_argument("--warmup", type=int, default=3, help="periods run before the measured ones")
     parser.add_argument("--seed", type=int, default=0, help="sensor noise seed")
-    parser.add_argument("--kp", type=float, default=None, help="PID kp, duty/rad (default: driver's)")
-    parser.add_argument("--ki", type=float, default=None, help="PID ki, duty/(rad s)")
-    parser.add_argument("--integral-limit", type=float, default=None, help="max |ki I|, duty")
+    parser.add_argument("--pid-preset", default=DEFAULT_PRESET, help="the driver's PID preset (name or file)")
     parser.add_argument("--tag", default="", help="suffix of the output files")
     args = parser.parse_args(argv)
-    base = PidConfig()
-    pid = PidConfig(
-        kp=base.kp if args.kp is None else args.kp,
-        ki=base.ki if args.ki is None else args.ki,
-        integral_limit=base.integral_limit if args.integral_limit is None else args.integral_limit,
-    )
     name = "repeatability" + (f"_{args.tag}" if args.tag else "")
-    cycles = 3 if args.quick else args.cycles
+    cycles = 5 if args.quick else args.cycles
     warmup = 1 if args.quick else args.warmup
     if warmup < 0:
         parser.error(f"--warmup must be >= 0, got {warmup}")
     if cycles < 2 or any(p <= 0 for p in args.payloads):
         parser.error(f"need --cycles >= 2 and positive payloads, got {cycles}, {args.payloads}")
-    results = []
-    for g in args.payloads:
-        r = run_payload(g, cycles, seed=args.seed, pid=pid, warmup=warmup)
-        paper = PAPER_TABLE3.get(g)
+    result = run(payloads=args.payloads, cycles=cycles, warmup=warmup, seed=args.seed, pid_preset=args.pid_preset)
+    for r in result.payloads:
+        paper = PAPER_TABLE3.get(r.payload_g)
         print(
-            f"[repeatability] {g} g: {cycles} cycles, std {r.std_mm:.3f} mm, max "
+            f"[repeatability] {r.payload_g} g: {r.cycles} periods, std {r.std_mm:.3f} mm, max "
             f"{r.max_mm:.3f} mm, lift reached {r.mean_lift_mm:.1f} of {LIFT_M * 1e3:.0f} mm"
             + (f" (paper: std {paper[1]}, max {paper[2]})" if paper else ""),
             flush=True,
         )
-        results.append(r)
-    header = [
-        "payload_g",
-        "cycles",
-        "lifted",
-        "std_dev_mm",
-        "max_dev_mm",
-        "lift_reached_mm",
-        "max_dev_incl_warmup_mm",
-        "paper_cycles",
-        "paper_std_dev_mm",
-        "paper_max_dev_mm",
-    ]
-    rows = []
-    for r in results:
-        p = PAPER_TABLE3.get(r.payload_g, ("", "", ""))
-        lifted = r.mean_lift_mm >= 0.9 * LIFT_M * 1e3
-        rows.append(
-            [
-                r.payload_g,
-                r.cycles,
-                lifted,
-                round(r.std_mm, 4),
-                round(r.max_mm, 4),
-                round(r.mean_lift_mm, 2),
-                round(r.max_all_mm, 3),
-                *p,
-            ]
-        )
-    notes = (
-        f"Middle finger, palm up, payload rigidly at the fingertip; MCP pitch commanded "
-        f"0 -> {math.degrees(lift_angle()):.1f} deg (30 mm unloaded lift) through the "
-        f"driver's PID (kp {pid.kp}, ki {pid.ki}, integral limit {pid.integral_limit} "
-        f"duty) with potentiometer noise and quantisation.  Deviation = fingertip height "
-        f"at the top of each of the {cycles} cycles after {warmup} warm-up cycles, about "
-        f"their mean (MuJoCo ground truth); 'lifted' = mean "
-        f"top at least 90 % of the 30 mm (otherwise the finger never leaves its stop and "
-        f"the deviations only measure the rest position).  Command: `ros2 run hiro_sim "
-        f"repeatability {' '.join(sys.argv[1:] if argv is None else argv)}`."
+    command = f"Command: `ros2 run hiro_sim repeatability {' '.join(sys.argv[1:] if argv is None else argv)}`."
+    write_table(
+        args.out,
+        name,
+        TABLE_HEADER,
+        result.rows(),
+        "Single-finger repeatability with payload (paper Table 3)",
+        result.notes() + "  " + command,
     )
-    write_table(args.out, name, header, rows, "Single-finger repeatability with payload (paper Table 3)", notes)
-    fig, (ax1, ax2) = new_figure(2, width=6.0)
-    for r in results:
-        ax1.plot(np.arange(1, r.cycles + 1), r.tops_mm - r.tops_mm.mean(), ".-", label=f"{r.payload_g} g")
-        if len(r.trace):
-            ax2.plot(r.trace[:, 0] - r.trace[0, 0], np.degrees(r.trace[:, 1]), label=f"{r.payload_g} g")
-    if results and len(results[0].trace):
-        ax2.plot(
-            results[0].trace[:, 0] - results[0].trace[0, 0], np.degrees(results[0].trace[:, 2]), "k--", label="target"
-        )
-    ax1.set(xlabel="cycle", ylabel="top height - mean (mm)", title="fingertip at the top")
-    ax2.set(xlabel="time (s)", ylabel="measured MCP pitch (deg)", title="potentiometer (first cycles)")
-    ax1.legend()
-    ax2.legend()
-    save_figure(fig, args.out, name)
+    result.plot(args.out / f"{name}.png")
     print(f"[repeatability] wrote {args.out}/{name}.csv, .md, .png")
     return 0
 
