@@ -11,19 +11,107 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hiro_driver.controller import HandController, Mode
+from hiro_driver.driver_config import DriverConfig
 from hiro_driver.errors import ConfigError
+from hiro_driver.limits import default_limits
 from hiro_driver.pid import PAPER_KI, PAPER_KP, JointPid, PidConfig
+from hiro_driver.pid_presets import DEFAULT_PRESET, counts_per_rad, load_preset
+from hiro_driver.plant import HandPlant, PlantParams
 
 N = 15
 
 
-def test_defaults_are_the_papers_and_match_the_installed_yaml() -> None:
-    cfg = PidConfig()
-    assert cfg.kp == PAPER_KP == 0.5 and cfg.ki == PAPER_KI == 0.1
+def test_defaults_are_the_default_preset_named_in_the_installed_yaml() -> None:
     params = yaml.safe_load((Path(__file__).parents[1] / "config" / "driver.yaml").read_text())
     p = params["driver"]["ros__parameters"]
-    assert p["kp"] == [cfg.kp] and p["ki"] == [cfg.ki] and p["kd"] == [cfg.kd]
-    assert p["integral_limit"] == cfg.integral_limit
+    assert p["pid_preset"] == DEFAULT_PRESET
+    assert p["kp"] == p["ki"] == p["kd"] == p["integral_limit"] == []  # no second copy of the gains
+    cfg, preset = PidConfig(), load_preset(DEFAULT_PRESET)
+    assert preset.units == "si"
+    assert [cfg.kp, cfg.ki, cfg.kd] == [list(preset.kp), list(preset.ki), list(preset.kd)]
+    assert cfg.integral_limit == preset.integral_limit
+    assert DriverConfig().controller_config().pid == cfg
+
+
+def test_paper_si_preset_is_the_papers_gains_in_radians_and_duty() -> None:
+    cfg = DriverConfig(pid_preset="paper_si").controller_config().pid
+    assert cfg.kp == [PAPER_KP] and cfg.ki == [PAPER_KI] and cfg.kd == [0.0] and cfg.integral_limit == 0.5
+
+
+def test_paper_counts_preset_is_the_literal_reading() -> None:
+    """The kernel with the converted gains gives, in PWM counts, what Eq. 6-7 computes from
+    potentiometer counts with a plain sum at the board's loop rate."""
+    preset = load_preset("paper_counts")
+    assert (preset.units, preset.kp, preset.ki, preset.loop_rate_hz, preset.pwm_full_scale) == (
+        "counts",
+        (0.5,),
+        (0.1,),
+        500.0,
+        799.0,
+    )
+    pid = JointPid(DriverConfig(pid_preset="paper_counts").controller_config().pid)
+    c = counts_per_rad()
+    assert c == pytest.approx(4096 / math.radians(300))
+    rng = np.random.default_rng(3)
+    dt = 1.0 / preset.loop_rate_hz
+    q_d = rng.integers(1500, 2500, N).astype(float)  # targets, counts
+    total = np.zeros(N)
+    for _ in range(40):
+        q_m = q_d + rng.integers(-30, 30, N)  # measured, counts
+        e = q_m - q_d
+        total += e  # plain sum, once per loop
+        literal = 0.5 * e + 0.1 * total  # PWM counts, Eq. 7 (kd = 0); never near saturation here
+        duty = pid.update(q_m / c, q_d / c, dt)
+        np.testing.assert_allclose(-duty * 799.0, literal, rtol=1e-9, atol=1e-9)
+
+
+def test_overrides_are_in_the_presets_units_and_bad_presets_are_refused(tmp_path: Path) -> None:
+    cfg = DriverConfig(pid_preset="paper_counts", kp=[1.0], integral_limit=[799.0]).controller_config().pid
+    assert cfg.kp == [pytest.approx(1.0 * counts_per_rad() / 799.0)] and cfg.integral_limit == pytest.approx(1.0)
+    with pytest.raises(ConfigError, match="unknown PID preset 'fast'"):
+        DriverConfig(pid_preset="fast")
+    bad = tmp_path / "pid_bad.yaml"
+    bad.write_text("pid_preset: {units: volts, kp: [1.0], ki: [0.0], integral_limit: 0.5}\n")
+    with pytest.raises(ConfigError, match="units must be one of"):
+        DriverConfig(pid_preset=str(bad))
+    bad.write_text("pid_preset: {units: counts, kp: [1.0], ki: [0.0], integral_limit: 0.5}\n")
+    with pytest.raises(ConfigError, match="loop_rate_hz must be > 0"):
+        load_preset(str(bad))
+    own = tmp_path / "pid_mine.yaml"
+    own.write_text("pid_preset: {units: si, kp: [2.0], ki: [1.0], kd: [0.01], integral_limit: 0.3}\n")
+    mine = DriverConfig(pid_preset=str(own)).controller_config().pid
+    assert (mine.kp, mine.ki, mine.kd, mine.integral_limit) == ([2.0], [1.0], [0.01], 0.3)
+    with pytest.raises(ConfigError, match="cannot read PID preset"):
+        DriverConfig(pid_preset=str(tmp_path / "absent.yaml"))
+
+
+@pytest.mark.parametrize(("preset", "moves"), [(DEFAULT_PRESET, True), ("paper_si", False)])
+def test_one_degree_step_on_the_emulator_plant(preset: str, moves: bool) -> None:
+    """The emulator's plant under the driver's controller at its 400 Hz: with the default preset
+    a +1 deg step moves the joint by >= 0.8 deg within 0.5 s (paper_si: 1 deg gives 0.87 %
+    duty, inside the 3 % deadband: it does not move)."""
+    limits = default_limits()
+    ctrl = HandController(DriverConfig(pid_preset=preset).controller_config(), limits)
+    plant = HandPlant(PlantParams())
+    plant.q[:] = limits.clip(np.full(N, 0.2))
+    dt, now = 1.0 / 400.0, 0.0
+    ctrl.set_mode(Mode.POSITION, now, plant.q.copy())
+    for _ in range(200):  # settle where it is
+        now += dt
+        ctrl.set_joint_targets(ctrl.targets, now)
+        plant.step(ctrl.update(now, plant.q.copy()), dt)
+    q0, target = plant.q.copy(), plant.q + math.radians(1.0)
+    moved = np.zeros(N)
+    for _ in range(200):  # 0.5 s
+        now += dt
+        ctrl.set_joint_targets(target, now)
+        plant.step(ctrl.update(now, plant.q.copy()), dt)
+        moved = np.maximum(moved, np.degrees(plant.q - q0))
+    if moves:
+        assert moved.min() >= 0.8, moved
+    else:
+        assert moved.max() < 0.1, moved
 
 
 def test_sign_convention_positive_duty_flexes() -> None:
