@@ -1,5 +1,5 @@
-"""The paper's measurements in quick mode: each writes its CSV, Markdown and PNG, and gives
-the figures measured on this model in quick mode (``<experiment> --out DIR --quick``), within
+"""The paper's measurements in quick mode (Table 3, the fingertip force and the 3 kg lift are in
+test_exp_*.py): each writes its CSV, Markdown and PNG, and gives the figures measured on this model in quick mode (``<experiment> --out DIR --quick``), within
 the stated margin (MARGIN: platform arithmetic and solver noise, not a change of the model)."""
 
 from __future__ import annotations
@@ -11,8 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hiro_sim.experiments import fingertip_force, grasp_taxonomy, repeatability
-from hiro_sim.experiments.rig import PALM_UP_QUAT, HandRig, rig_xml
+from hiro_sim.experiments import grasp_taxonomy
 
 MARGIN = 0.10
 """Relative margin on a measured figure (a model change moves these by more)."""
@@ -29,51 +28,6 @@ def _outputs(out: Path, name: str) -> list[dict[str, str]]:
     assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| " in (out / f"{name}.md").read_text()
     return _rows(out / f"{name}.csv")
-
-
-def test_lift_angle_raises_the_fingertip_30_mm() -> None:
-    angle = repeatability.lift_angle(0.030)
-    assert np.degrees(angle) == pytest.approx(34.1, abs=0.05)  # 0.0535 m finger: asin(30/53.5)
-    # the rig (palm up) really lifts the unloaded tip by 30 mm at that angle
-    rig = HandRig(rig_xml(palm_quat=PALM_UP_QUAT))
-    z0 = rig.tip("middle")[2]
-    q = np.zeros(15)
-    q[7] = angle
-    rig.set_joints(q)
-    assert rig.tip("middle")[2] - z0 == pytest.approx(0.030, abs=1e-4)
-
-
-def test_repeatability_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert repeatability.main(["--out", str(tmp_path), "--quick", "--payloads", "600", "1500"]) == 0
-    rows = _outputs(tmp_path, "repeatability")
-    assert [r["payload_g"] for r in rows] == ["600", "1500"]
-    # measured (quick, 3 cycles): 600 g std 7.22 / max 9.29 mm, lifted to 16.5 of 30 mm;
-    # 1500 g std 0.040 / max 0.049 mm, lifted 0.25 mm (the finger barely leaves its rest)
-    measured = {"600": (7.22, 9.29, 16.46), "1500": (0.040, 0.049, 0.25)}
-    for r in rows:
-        assert r["cycles"] == "3"
-        std, mx, lift = measured[r["payload_g"]]
-        assert float(r["std_dev_mm"]) == pytest.approx(std, rel=MARGIN, abs=0.005), r
-        assert float(r["max_dev_mm"]) == pytest.approx(mx, rel=MARGIN, abs=0.005), r
-        assert float(r["lift_reached_mm"]) == pytest.approx(lift, rel=MARGIN, abs=0.05), r
-        assert r["lifted"] == "False"
-    assert [r["paper_std_dev_mm"] for r in rows] == ["0.14", "0.11"]
-    assert "[repeatability] 600 g" in capsys.readouterr().out
-
-
-def test_repeatability_rejects_bad_arguments(tmp_path: Path) -> None:
-    with pytest.raises(SystemExit):
-        repeatability.main(["--out", str(tmp_path), "--cycles", "1"])
-
-
-def test_fingertip_force_quick(tmp_path: Path) -> None:
-    assert fingertip_force.main(["--out", str(tmp_path), "--quick"]) == 0
-    rows = _outputs(tmp_path, "fingertip_force")
-    by_name = {r["measurement"]: r["value"] for r in rows}
-    # measured: 6.84 N (paper 15 N); the 3 kg bottle is not held (max lift 8.6 mm)
-    assert float(by_name["static force, middle, full duty on mcp_pitch+pip"]) == pytest.approx(6.84, rel=MARGIN)
-    assert by_name["3 kg bottle, thumb+index+middle, PID"] == "False"
-    assert float(by_name["3 kg bottle, max lift"]) == pytest.approx(8.6, rel=MARGIN, abs=0.5)
 
 
 @pytest.mark.parametrize(("name", "radius_mm"), [("tripod", 17.0), ("medium_wrap", 10.0), ("fixed_hook", 6.7)])
