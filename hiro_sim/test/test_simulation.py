@@ -87,9 +87,17 @@ def test_teach_glove_moves_fingers_and_motors_stay_passive() -> None:
     assert q[JOINT_INDEX["middle_mcp_pitch"]] == pytest.approx(0.8, abs=0.05)
     assert q[JOINT_INDEX["ring_pip"]] == pytest.approx(0.0, abs=0.02)
     assert np.all(runner.last_duties == 0)
-    runner.set_mode(Mode.DISARMED)  # glove off: the springs return the joints (tau ~2.5 s)
+    # glove off: the springs back-drive the motors against their back-EMF, first order with
+    # tau = damping / stiffness (hand.yaml actuation: ~24 s at a PIP), as the emulator's plant
+    from hiro_kinematics.actuator_params import load_actuator_params
+
+    act = load_actuator_params()
+    tau = act.motor.damping * act.transmission.ratio("pip") ** 2 / act.return_spring_stiffness
+    q0 = runner.sim.joint_positions()[JOINT_INDEX["index_pip"]]
+    runner.set_mode(Mode.DISARMED)
     runner.run_for(1.5)
-    assert runner.sim.joint_positions()[JOINT_INDEX["index_pip"]] < 0.85
+    q1 = runner.sim.joint_positions()[JOINT_INDEX["index_pip"]]
+    assert q1 < q0 and q1 == pytest.approx(q0 * math.exp(-1.5 / tau), abs=0.02), (q0, q1, tau)
 
 
 def test_step_response_matches_the_emulator_plant() -> None:
