@@ -190,9 +190,7 @@ def actuator_params_from_dict(data: Mapping[str, Any], source: str = "") -> Actu
         )
         names = ("spool_radius", "pip_pulley_radius", "mcp_pitch_pulley_radius", "mcp_roll_lever")
         transmission = TransmissionParams(**{n: _key(trans_raw, n, tp) for n in names})
-        return ActuatorParams(
-            motor, transmission, _key(act, "return_spring_stiffness", "actuation"), source=source
-        )
+        return ActuatorParams(motor, transmission, _key(act, "return_spring_stiffness", "actuation"), source=source)
     except (TypeError, ValueError) as err:
         if isinstance(err, HandModelError):
             raise HandModelError(f"{where}{err}") from err

@@ -140,6 +140,7 @@ def hand_to_urdf(hand: HandModel, name: str = "hiro_hand") -> tuple[str, list[Mi
         parent = PALM_FRAME
         xyz: Sequence[float] = f.mount.xyz
         rot = f.mount.rotation
+        effort = load_actuator_params().motor.rated_torque  # N*m, the hand description's actuation
         for k, (row, joint, limit, link) in enumerate(zip(f.dh, f.joint_names, f.limits, f.links, strict=True)):
             rot_k = rot @ _rz(row.theta_offset)
             mimic = ""
@@ -148,7 +149,7 @@ def hand_to_urdf(hand: HandModel, name: str = "hiro_hand") -> tuple[str, list[Mi
             body.append(
                 f'<joint name="{joint}" type="revolute"><parent link="{parent}"/>'
                 f'<child link="{link.name}"/>{_origin(xyz, rot_k)}<axis xyz="0 0 1"/>'
-                f'<limit lower="{limit.lower:.9g}" upper="{limit.upper:.9g}" effort="{load_actuator_params().motor.rated_torque:.9g}" '
+                f'<limit lower="{limit.lower:.9g}" upper="{limit.upper:.9g}" effort="{effort:.9g}" '
                 f'velocity="6.0"/>{mimic}</joint>'
             )
             length = max(row.a, 1e-4)

@@ -30,7 +30,9 @@ def test_values_and_the_joint_figures_they_give() -> None:
     # two wires at ratio 0.5 on MCP pitch: one motor's torque at twice its speed
     pitch, pip = JOINT_INDEX["middle_mcp_pitch"], JOINT_INDEX["middle_pip"]
     assert rated[pitch] == pytest.approx(0.784) and rated[pip] == pytest.approx(0.784)
-    assert speed[pitch] == pytest.approx(2 * a.motor.no_load_speed) and speed[pip] == pytest.approx(a.motor.no_load_speed)
+    assert speed[pitch] == pytest.approx(2 * a.motor.no_load_speed) and speed[pip] == pytest.approx(
+        a.motor.no_load_speed
+    )
     # the paper's 15 N and 1500 g both equal one motor's rated torque over the 53.5 mm finger
     assert rated[pitch] / 0.0535 == pytest.approx(15.0, rel=0.03)
     assert stall.shape == (15,) and not stall.flags.writeable
@@ -55,7 +57,11 @@ _DELETE = object()
 @pytest.mark.parametrize(
     ("path", "value", "message"),
     [
-        (("actuation", "transmission", "spool_radius"), 0.0, "actuation.transmission.spool_radius: must be finite and > 0 (the transmission ratio"),
+        (
+            ("actuation", "transmission", "spool_radius"),
+            0.0,
+            "actuation.transmission.spool_radius: must be finite and > 0 (the transmission ratio",
+        ),
         (("actuation", "transmission", "pip_pulley_radius"), -0.005, "actuation.transmission.pip_pulley_radius"),
         (("actuation", "transmission", "mcp_roll_lever"), float("nan"), "actuation.transmission.mcp_roll_lever"),
         (("actuation", "motor", "rated_torque"), 0.0, "actuation.motor.rated_torque: must be finite and > 0"),
@@ -68,8 +74,12 @@ _DELETE = object()
         (("actuation", "return_spring_stiffness"), -1.0, "actuation.return_spring_stiffness: must be finite and >= 0"),
     ],
 )
-def test_inconsistent_actuation_is_refused_with_key_and_reason(path: tuple[str, ...], value: object, message: str) -> None:
-    with pytest.raises(HandModelError, match="^hand.yaml: " + message.replace("(", r"\(").replace("[", r"\[").replace(")", r"\)")):
+def test_inconsistent_actuation_is_refused_with_key_and_reason(
+    path: tuple[str, ...], value: object, message: str
+) -> None:
+    with pytest.raises(
+        HandModelError, match="^hand.yaml: " + message.replace("(", r"\(").replace("[", r"\[").replace(")", r"\)")
+    ):
         actuator_params_from_dict(_with(path, value), source="hand.yaml")
 
 

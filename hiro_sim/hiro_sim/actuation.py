@@ -35,6 +35,7 @@ from hiro_kinematics.actuator_params import ActuatorParams, load_actuator_params
 from hiro_msgs_py.joint_order import require_shape
 from hiro_msgs_py.joints import FINGER_NAMES, NUM_JOINTS
 
+
 def tendon_coefficients(params: ActuatorParams | None = None) -> dict[str, float]:
     """Motor angle per joint angle of each wire: ``{"mcp_pitch", "mcp_roll", "pip"}`` -> ratio."""
     t = (params or load_actuator_params()).transmission

@@ -1,6 +1,7 @@
-"""The paper's measurements in quick mode (Table 3, the fingertip force and the 3 kg lift are in
-test_exp_*.py): each writes its CSV, Markdown and PNG, and gives the figures measured on this model in quick mode (``<experiment> --out DIR --quick``), within
-the stated margin (MARGIN: platform arithmetic and solver noise, not a change of the model)."""
+"""The grasp taxonomy in quick mode: it writes its CSV, Markdown and PNG, and gives the figures
+measured on this model in quick mode (``<experiment> --out DIR --quick``), within the stated
+margin (MARGIN: platform arithmetic and solver noise, not a change of the model).  Table 3, the
+fingertip force and the 3 kg lift: ``test_exp_*.py``."""
 
 from __future__ import annotations
 

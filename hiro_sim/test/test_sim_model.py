@@ -8,12 +8,12 @@ import mujoco
 import numpy as np
 import pytest
 
+from hiro_kinematics.actuator_params import load_actuator_params
 from hiro_kinematics.coupling import coupling_angle
 from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, FINGERS_WITH_DIP, JOINT_INDEX, JOINT_NAMES
 from hiro_sim import model_builder as mb
-from hiro_kinematics.actuator_params import load_actuator_params
 from hiro_sim.actuation import MOTOR_NAMES, joint_torques, mix_duties
 from hiro_sim.coupling_fit import coupling_fit
 from hiro_sim.hand_mjcf import (

@@ -148,7 +148,9 @@ class ForceExperiment:
                 PAPER_FORCE_N,
             ]
         ]
-        rows += [[f"stall force, {r.finger}, full duty on {r.driven}", round(r.force_n, 2), "N", ""] for r in self.stall]
+        rows += [
+            [f"stall force, {r.finger}, full duty on {r.driven}", round(r.force_n, 2), "N", ""] for r in self.stall
+        ]
         return rows
 
     def notes(self) -> str:
