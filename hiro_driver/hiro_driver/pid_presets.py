@@ -160,16 +160,15 @@ def preset_path(name: str) -> Path:
         raise ConfigError(f"unknown PID preset {name!r}; expected one of {PRESETS} or a path to a preset file")
     file_name = f"pid_{name}.yaml"
     try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        from hiro_msgs_py.node_utils import config_path
 
-        try:
-            installed = Path(get_package_share_directory("hiro_driver")) / "config" / file_name
-            if installed.is_file():
-                return installed
-        except PackageNotFoundError:
-            pass
-    except ImportError:
-        pass
+        installed = config_path("hiro_driver", file_name)  # LookupError: not installed
+        return installed if installed.is_file() else _source_config(file_name)
+    except (ImportError, LookupError):
+        return _source_config(file_name)
+
+
+def _source_config(file_name: str) -> Path:
     return Path(__file__).resolve().parent.parent / "config" / file_name
 
 
@@ -179,8 +178,6 @@ def load_preset(name: str = DEFAULT_PRESET) -> PidPreset:
     path = preset_path(name)
     try:
         data = yaml.safe_load(path.read_text())
-    except OSError as err:
+    except (OSError, yaml.YAMLError) as err:
         raise ConfigError(f"cannot read PID preset {path}: {err}") from err
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: invalid YAML: {err}") from err
     return preset_from_dict(data, name)

@@ -197,24 +197,19 @@ def actuator_params_from_dict(data: Mapping[str, Any], source: str = "") -> Actu
         raise HandModelError(f"{where}actuation: {err}") from err
 
 
+@functools.lru_cache(maxsize=1)
+def _installed() -> ActuatorParams:
+    return load_actuator_params(default_hand_path())
+
+
 def load_actuator_params(path: str | Path | None = None) -> ActuatorParams:
     """The actuators of the hand description at ``path`` (``None``: the installed
     ``hand.yaml``, cached)."""
     if path is None:
-        return _load_default()
-    return _load(Path(path))
-
-
-@functools.lru_cache(maxsize=1)
-def _load_default() -> ActuatorParams:
-    return _load(default_hand_path())
-
-
-def _load(path: Path) -> ActuatorParams:
+        return _installed()
+    source = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise HandModelError(f"cannot read hand description {path}: {err}") from err
-    except yaml.YAMLError as err:
-        raise HandModelError(f"{path}: invalid YAML: {err}") from err
-    return actuator_params_from_dict(data, source=str(path))
+        data = yaml.safe_load(source.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise HandModelError(f"cannot read hand description {source}: {err}") from err
+    return actuator_params_from_dict(data, source=str(source))

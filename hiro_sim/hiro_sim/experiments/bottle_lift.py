@@ -22,7 +22,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Final
+from typing import ClassVar, Final
 
 import numpy as np
 
@@ -33,17 +33,22 @@ from hiro_driver.limits import default_limits
 from hiro_driver.pid_presets import DEFAULT_PRESET
 from hiro_driver.sensor_model import PotentiometerModel
 from hiro_msgs_py.joints import JOINT_INDEX, NUM_JOINTS
-from hiro_sim.experiments.report import markdown_table, new_figure, save_figure, write_table
+from hiro_sim.experiments.fingertip_force import MEASUREMENT_HEADER
+from hiro_sim.experiments.report import TableResult, new_figure, save_figure
 from hiro_sim.tasks.bottle_lift import BOTTLE
 
 FINGERS: Final[tuple[str, ...]] = ("thumb", "index", "middle")
 LIFT_THRESHOLD_M: Final[float] = 0.020
 """Held = the bottle at least this far above its rest."""
 GOAL_HELD_S: Final[float] = 5.0
+TITLE: Final[str] = "Three-finger 3 kg lift (paper Fig. 5b)"
 
 
 @dataclass(frozen=True)
-class BottleResult:
+class BottleResult(TableResult):
+    TITLE: ClassVar[str] = TITLE
+    HEADER: ClassVar[tuple[str, ...]] = MEASUREMENT_HEADER
+
     held_s: float  # longest stretch with the bottle > 20 mm above its rest, s
     max_lift_mm: float
     mass_kg: float
@@ -66,15 +71,6 @@ class BottleResult:
             f"`bottle_lift` scene, the wearer's three-finger grasp + {self.squeeze_deg:g} deg squeeze as the PID's "
             f"targets (preset `{self.pid_preset}`), rail on the task's profile then held up; held = longest "
             f"stretch with the bottle > {LIFT_THRESHOLD_M * 1e3:.0f} mm above its rest.  Goal: >= {GOAL_HELD_S:g} s."
-        )
-
-    def markdown(self) -> str:
-        return (
-            "### Three-finger 3 kg lift (paper Fig. 5b)\n\n"
-            + markdown_table(["measurement", "value", "unit", "paper"], self.rows())
-            + "\n"
-            + self.notes()
-            + "\n"
         )
 
     def plot(self, path: Path) -> Path:
@@ -157,14 +153,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"(goal >= {GOAL_HELD_S:g} s), max lift {result.max_lift_mm:.1f} mm",
         flush=True,
     )
-    command = f"Command: `ros2 run hiro_sim bottle_lift {' '.join(sys.argv[1:] if argv is None else argv)}`."
-    write_table(
-        args.out,
-        "bottle_lift",
-        ["measurement", "value", "unit", "paper"],
-        result.rows(),
-        "Three-finger 3 kg lift (paper Fig. 5b)",
-        result.notes() + "  " + command,
+    result.write(
+        args.out, "bottle_lift", f"ros2 run hiro_sim bottle_lift {' '.join(sys.argv[1:] if argv is None else argv)}"
     )
     result.plot(args.out / "bottle_lift.png")
     print(f"[bottle_lift] wrote {args.out}/bottle_lift.csv, .md, .png")

@@ -27,7 +27,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Final
+from typing import ClassVar, Final
 
 import mujoco
 import numpy as np
@@ -36,10 +36,13 @@ from hiro_kinematics.actuator_params import load_actuator_params
 from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, JOINT_INDEX, NUM_JOINTS
-from hiro_sim.experiments.report import markdown_table, new_figure, save_figure, write_table
+from hiro_sim.experiments.report import TableResult, new_figure, save_figure
 from hiro_sim.experiments.rig import HandRig, rig_xml
 
 PAPER_FORCE_N: Final[float] = 15.0
+TITLE: Final[str] = "Fingertip force (paper: 15 N)"
+MEASUREMENT_HEADER: Final[tuple[str, ...]] = ("measurement", "value", "unit", "paper")
+"""The columns of a table of single measurements beside the paper's."""
 GOAL_TOLERANCE: Final[float] = 0.20
 """The goal: the rated fingertip force within +-20 % of the paper's 15 N."""
 PALM_Z: Final[float] = 0.3
@@ -129,7 +132,10 @@ def static_force(
 
 
 @dataclass(frozen=True)
-class ForceExperiment:
+class ForceExperiment(TableResult):
+    TITLE: ClassVar[str] = TITLE
+    HEADER: ClassVar[tuple[str, ...]] = MEASUREMENT_HEADER
+
     """The rated fingertip force (the asserted figure) and the stall forces beside it."""
 
     rated: ForceResult
@@ -160,15 +166,6 @@ class ForceExperiment:
             f"extended, PWM duty {self.rated.duty:.3f} (the stalled motors at their rated {motor.rated_torque} N*m, "
             f"stall {motor.stall_torque} N*m); normal force averaged over the last 0.3 s of 1.5 s.  Goal: "
             f"{PAPER_FORCE_N:.0f} N +- {GOAL_TOLERANCE:.0%}.  Stall rows: duty 1.0, a momentary peak."
-        )
-
-    def markdown(self) -> str:
-        return (
-            "### Fingertip force (paper: 15 N)\n\n"
-            + markdown_table(["measurement", "value", "unit", "paper"], self.rows())
-            + "\n"
-            + self.notes()
-            + "\n"
         )
 
     def plot(self, path: Path) -> Path:
@@ -204,14 +201,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     result = run(finger=args.finger, stall=not args.quick)
     for row in result.rows():
         print(f"[fingertip_force] {row[0]}: {row[1]} N (paper: {PAPER_FORCE_N:.0f} N)", flush=True)
-    command = f"Command: `ros2 run hiro_sim fingertip_force {' '.join(sys.argv[1:] if argv is None else argv)}`."
-    write_table(
+    result.write(
         args.out,
         "fingertip_force",
-        ["measurement", "value", "unit", "paper"],
-        result.rows(),
-        "Fingertip force (paper: 15 N)",
-        result.notes() + "  " + command,
+        f"ros2 run hiro_sim fingertip_force {' '.join(sys.argv[1:] if argv is None else argv)}",
     )
     result.plot(args.out / "fingertip_force.png")
     print(f"[fingertip_force] wrote {args.out}/fingertip_force.csv, .md, .png")

@@ -30,7 +30,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Final
+from typing import ClassVar, Final
 
 import numpy as np
 
@@ -39,7 +39,7 @@ from hiro_driver.pid_presets import DEFAULT_PRESET
 from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, JOINT_INDEX
-from hiro_sim.experiments.report import markdown_table, new_figure, save_figure, write_table
+from hiro_sim.experiments.report import TableResult, new_figure, save_figure
 from hiro_sim.experiments.rig import PALM_UP_QUAT, HandRig, RigReading, find_body, rig_xml
 
 PAYLOADS_G: Final[tuple[int, ...]] = (600, 900, 1200, 1500)
@@ -199,6 +199,7 @@ def run_payload(
     )
 
 
+TITLE: Final[str] = "Single-finger repeatability with payload (paper Table 3)"
 TABLE_HEADER: Final[tuple[str, ...]] = (
     "payload_g",
     "cycles",
@@ -214,7 +215,10 @@ TABLE_HEADER: Final[tuple[str, ...]] = (
 
 
 @dataclass(frozen=True)
-class RepeatabilityResult:
+class RepeatabilityResult(TableResult):
+    TITLE: ClassVar[str] = TITLE
+    HEADER: ClassVar[tuple[str, ...]] = TABLE_HEADER
+
     """Table 3 measured: one ``PayloadResult`` per payload, and how it was measured."""
 
     payloads: tuple[PayloadResult, ...]
@@ -256,16 +260,6 @@ class RepeatabilityResult:
             f"height at the end of each hold; deviation = reading about the mean of the periods after "
             f"{self.warmup} warm-up periods.  'lifted' = mean top at least 90 % of the 30 mm.  Goal: "
             f"std <= {GOAL_STD_MM} mm and max <= {GOAL_MAX_MM} mm at every payload."
-        )
-
-    def markdown(self) -> str:
-        """Table 3 beside the paper's, with how it was measured."""
-        return (
-            "### Single-finger repeatability with payload (paper Table 3)\n\n"
-            + markdown_table(TABLE_HEADER, self.rows())
-            + "\n"
-            + self.notes()
-            + "\n"
         )
 
     def plot(self, path: Path) -> Path:
@@ -331,15 +325,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             + (f" (paper: std {paper[1]}, max {paper[2]})" if paper else ""),
             flush=True,
         )
-    command = f"Command: `ros2 run hiro_sim repeatability {' '.join(sys.argv[1:] if argv is None else argv)}`."
-    write_table(
-        args.out,
-        name,
-        TABLE_HEADER,
-        result.rows(),
-        "Single-finger repeatability with payload (paper Table 3)",
-        result.notes() + "  " + command,
-    )
+    result.write(args.out, name, f"ros2 run hiro_sim repeatability {' '.join(sys.argv[1:] if argv is None else argv)}")
     result.plot(args.out / f"{name}.png")
     print(f"[repeatability] wrote {args.out}/{name}.csv, .md, .png")
     return 0

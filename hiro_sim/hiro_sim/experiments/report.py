@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import matplotlib
 
@@ -28,6 +28,36 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def titled_markdown(title: str, header: Sequence[str], rows: Sequence[Sequence[Any]], notes: str = "") -> str:
+    """``### title``, the table and the notes: an experiment's Markdown section."""
+    md = f"### {title}\n\n{markdown_table(header, rows)}"
+    return md + (f"\n{notes.strip()}\n" if notes else "")
+
+
+class TableResult:
+    """An experiment's result that is a table beside the paper's: subclasses set ``TITLE`` and
+    ``HEADER`` and give ``rows()`` and ``notes()`` (how it was measured)."""
+
+    TITLE: ClassVar[str] = ""
+    HEADER: ClassVar[tuple[str, ...]] = ()
+
+    def rows(self) -> list[list[object]]:
+        raise NotImplementedError
+
+    def notes(self) -> str:
+        raise NotImplementedError
+
+    def markdown(self) -> str:
+        """The table beside the paper's, with how it was measured."""
+        return titled_markdown(self.TITLE, self.HEADER, self.rows(), self.notes())
+
+    def write(self, out_dir: Path, name: str, command: str) -> tuple[Path, Path]:
+        """``<name>.csv`` and ``<name>.md`` (the notes followed by ``command``)."""
+        return write_table(
+            out_dir, name, self.HEADER, self.rows(), self.TITLE, f"{self.notes()}  Command: `{command}`."
+        )
+
+
 def write_table(
     out_dir: Path, name: str, header: Sequence[str], rows: Sequence[Sequence[Any]], title: str, notes: str = ""
 ) -> tuple[Path, Path]:
@@ -38,10 +68,7 @@ def write_table(
         writer = csv.writer(f)
         writer.writerow(header)
         writer.writerows(rows)
-    md = f"### {title}\n\n{markdown_table(header, rows)}"
-    if notes:
-        md += f"\n{notes.strip()}\n"
-    md_path.write_text(md)
+    md_path.write_text(titled_markdown(title, header, rows, notes))
     return csv_path, md_path
 
 
