@@ -32,16 +32,37 @@ defaults:
 
 fingers:
   thumb:
-    mount: {xyz: [0.000, 0.040, -0.010], rpy_deg: [135.0, 0.0, 45.0]}
+    # The opposable thumb (docs/design.md "The opposable thumb"; test_opposition.py).  The
+    # paper: the hand "adopts the structure of human hands", the thumb has the fingers' design
+    # without the intermediate phalanx (3 DoF: mcp_roll, mcp_pitch, pip).  A human thumb opposes
+    # because its metacarpal is held palmar-abducted and pronated at the trapezium (CMC joint).
+    # Here that metacarpal is printed into the palm: the mount below is its head, and its
+    # orientation is the CMC's, so the thumb's 2-DoF base joint works like the CMC:
+    #   x0 (the extended thumb) points distally 42 deg toward the radial side and 21 deg
+    #      palmar: the open-hand thumb of a relaxed human hand, away from the index finger;
+    #   z0 (the roll axis, the pad's side) points ulnar (~-y): mcp_pitch flexes the thumb
+    #      ACROSS the palm toward the finger pads (opposition), mcp_roll (+-20 deg about z0)
+    #      swings it palmar/dorsal like CMC palmar abduction, pip is the interphalangeal joint.
+    # Position: on the palmar face, 35 mm proximal of the finger MCP line and 19 mm radial of
+    # the midline, 7 mm proud of the palm (the knuckle capsule still overlaps the palm: a
+    # thenar boss), as the Allegro and LEAP hands seat their thumb bases on the palmar face,
+    # radial of the midline, mid-palm.  With the fingers' length (62-67 mm) a mount at the
+    # human CMC (proximal palm edge) cannot reach the ring finger's pad; this one reaches
+    # index, middle and ring pad-to-pad (not the little finger: 14 mm short).
+    # Lengths: the knuckle is the fingers' MCP mechanism (13 mm, as Table 2); the proximal
+    # (30 mm) and distal (24 mm) phalanges make the thumb 67 mm, the middle finger's 66.5 mm,
+    # as the Allegro and LEAP thumbs are about as long as their fingers (a human thumb from
+    # the CMC is ~1.1 x the middle finger); distal / proximal = 0.8 (human ~0.75).
+    mount: {xyz: [0.010, 0.019, -0.017], rpy_deg: [89.0, 21.0, 42.0]}
     dh:   # [a, alpha_deg, d, theta_offset_deg]
-      - [0.013, 90.0, 0.0, 0.0]      # mcp_roll
-      - [0.020, 0.0, 0.0, 0.0]       # mcp_pitch (proximal phalanx)
-      - [0.018, 0.0, 0.0, 0.0]       # pip = interphalangeal joint (distal phalanx)
+      - [0.013, 90.0, 0.0, 0.0]      # mcp_roll (knuckle: the MCP mechanism of the fingers)
+      - [0.030, 0.0, 0.0, 0.0]       # mcp_pitch (proximal phalanx)
+      - [0.024, 0.0, 0.0, 0.0]       # pip = interphalangeal joint (distal phalanx)
     limits_deg: [*roll, *flex, *flex]
-    links:   # [radius, mass] per D-H row: knuckle, proximal, distal
+    links:   # [radius, mass] per D-H row: knuckle, proximal, distal (printed mass ~ length)
       - [0.0085, 0.008]
-      - [0.0085, 0.009]
-      - [0.0080, 0.007]
+      - [0.0085, 0.013]
+      - [0.0080, 0.009]
   index:
     mount: {xyz: [0.045, 0.027, -0.010], rpy_deg: [180.0, 0.0, 4.0]}
     dh:

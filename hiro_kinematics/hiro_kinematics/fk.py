@@ -384,14 +384,23 @@ def link_frames(model: HandModel | None, q: npt.ArrayLike, *, check_limits: bool
     arr, single = check_joints(hand, q, check_limits=check_limits)
     out: dict[str, np.ndarray] = {}
     for i, f in enumerate(hand.fingers):
-        angles = finger_row_angles(f, arr[:, 3 * i : 3 * i + 3])
-        frames = np.empty((arr.shape[0], len(f.dh) + 1, 4, 4))
-        frames[:, 0] = f.mount.matrix
-        for k, row in enumerate(f.dh):
-            step = _dh_matrices(row.a, row.alpha, row.d, angles[:, k] + row.theta_offset)
-            frames[:, k + 1] = frames[:, k] @ step
+        frames = finger_frames(f, arr[:, 3 * i : 3 * i + 3])
         out[f.name] = frames[0] if single else frames
     return out
+
+
+def finger_frames(finger: FingerModel, q3: npt.ArrayLike) -> np.ndarray:
+    """Every D-H frame of one finger in the palm frame, ``(N, rows + 1, 4, 4)``, from its
+    ``(N, 3)`` actuated joints (not validated; callers check): index 0 is the mount, the last
+    the fingertip frame (as :func:`link_frames`)."""
+    q = np.asarray(q3, dtype=np.float64).reshape(-1, 3)
+    angles = finger_row_angles(finger, q)
+    frames = np.empty((q.shape[0], len(finger.dh) + 1, 4, 4))
+    frames[:, 0] = finger.mount.matrix
+    for k, row in enumerate(finger.dh):
+        step = _dh_matrices(row.a, row.alpha, row.d, angles[:, k] + row.theta_offset)
+        frames[:, k + 1] = frames[:, k] @ step
+    return frames
 
 
 def fk_reference(model: HandModel, q: Sequence[float]) -> list[tuple[list[float], list[list[float]]]]:

@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import yaml
@@ -34,6 +34,7 @@ from hiro_msgs_py.joints import FINGER_JOINT_TYPES, FINGER_NAMES, FINGERS_WITH_D
 PACKAGE = "hiro_kinematics"
 HAND_FILE = "hand.yaml"
 SCHEMA_VERSION = 1
+_T = TypeVar("_T")
 ROW_JOINT_TYPES: tuple[str, ...] = (*FINGER_JOINT_TYPES, "dip")
 """Joint type of each D-H row: mcp_roll, mcp_pitch, pip, dip."""
 
@@ -124,8 +125,8 @@ class DHRow:
     def __post_init__(self) -> None:
         for name in ("a", "alpha", "d", "theta_offset"):
             object.__setattr__(self, name, _finite(f"D-H {name}", getattr(self, name)))
-        if self.a < 0.0:
-            raise HandModelError(f"D-H a (link length) must be >= 0, got {self.a}")
+        if self.a <= 0.0:
+            raise HandModelError(f"D-H a (link length) must be > 0 m, got {self.a}")
 
     def matrix(self, q: float) -> np.ndarray:
         """``(4, 4)`` transform of this row at joint angle ``q`` (radians)."""
@@ -201,8 +202,8 @@ class LinkGeometry:
     mass: float
 
     def __post_init__(self) -> None:
-        _positive(f"link {self.name} radius", self.radius)
-        _positive(f"link {self.name} mass", self.mass)
+        _positive(f"link {self.name} radius (m)", self.radius)
+        _positive(f"link {self.name} mass (kg)", self.mass)
 
 
 @dataclass(frozen=True, eq=False)
@@ -293,8 +294,8 @@ class PalmModel:
     def __post_init__(self) -> None:
         if len(self.size) != 3:
             raise HandModelError(f"palm size needs 3 values, got {self.size}")
-        object.__setattr__(self, "size", tuple(_positive("palm size", v) for v in self.size))
-        _positive("palm mass", self.mass)
+        object.__setattr__(self, "size", tuple(_positive("palm size (m)", v) for v in self.size))
+        _positive("palm mass (kg)", self.mass)
 
 
 @dataclass(frozen=True, eq=False)
@@ -313,6 +314,9 @@ class HandModel:
         names = tuple(f.name for f in self.fingers)
         if names != FINGER_NAMES:
             raise HandModelError(f"fingers must be {FINGER_NAMES} in this order, got {names}")
+        from hiro_kinematics.hand_checks import check_rest_clearance
+
+        check_rest_clearance(self)
 
     def finger(self, name: str) -> FingerModel:
         """The finger called ``name`` (HandModelError if unknown)."""
@@ -369,29 +373,32 @@ def _finger_from_dict(name: str, data: Mapping[str, Any]) -> FingerModel:
     rows = []
     for i, row in enumerate(rows_raw):
         a, alpha, d, off = _numbers(row, 4, f"{where}.dh[{i}]")
-        rows.append(DHRow(a=a, alpha=math.radians(alpha), d=d, theta_offset=math.radians(off)))
+        rows.append(_at(f"{where}.dh[{i}]", DHRow, a, math.radians(alpha), d, math.radians(off)))
     limits = []
     for i, lim in enumerate(limits_raw):
         lo, hi = _numbers(lim, 2, f"{where}.limits_deg[{i}]")
-        limits.append(JointLimit(math.radians(lo), math.radians(hi)))
+        limits.append(_at(f"{where}.limits_deg[{i}]", JointLimit, math.radians(lo), math.radians(hi)))
     link_types = LINK_TYPES_WITH_DIP if name in FINGERS_WITH_DIP else LINK_TYPES_THUMB
     links = []
     for i, link in enumerate(links_raw):
         radius, mass = _numbers(link, 2, f"{where}.links[{i}]")
         link_type = link_types[i] if i < len(link_types) else f"link{i}"
-        links.append(LinkGeometry(f"{name}_{link_type}", radius, mass))
+        links.append(_at(f"{where}.links[{i}]", LinkGeometry, f"{name}_{link_type}", radius, mass))
     coupling = None
     if "coupling" in data and data["coupling"] is not None:
         c = data["coupling"]
-        coupling = CouplingGeometry(**{k: float(_get(c, k, f"{where}.coupling")) for k in ("r", "l1", "l3", "s")})
-    return FingerModel(
-        name=name,
-        dh=tuple(rows),
-        limits=tuple(limits),
-        mount=Pose(xyz=xyz, rpy=tuple(math.radians(v) for v in rpy)),  # type: ignore[arg-type]
-        links=tuple(links),
-        coupling=coupling,
-    )
+        values = [float(_get(c, k, f"{where}.coupling")) for k in ("r", "l1", "l3", "s")]
+        coupling = _at(f"{where}.coupling", CouplingGeometry, *values)
+    pose = _at(f"{where}.mount", Pose, xyz, tuple(math.radians(v) for v in rpy))
+    return _at(where, FingerModel, name, tuple(rows), tuple(limits), pose, tuple(links), coupling)
+
+
+def _at(where: str, build: Callable[..., _T], *args: Any) -> _T:
+    """``build(*args)``, with the key path ``where`` prefixed to a HandModelError."""
+    try:
+        return build(*args)
+    except HandModelError as err:
+        raise HandModelError(f"{where}: {err}") from err
 
 
 def hand_model_from_dict(data: Mapping[str, Any], source: str = "") -> HandModel:
@@ -403,10 +410,12 @@ def hand_model_from_dict(data: Mapping[str, Any], source: str = "") -> HandModel
     if version != SCHEMA_VERSION:
         raise HandModelError(f"{where}: schema_version must be {SCHEMA_VERSION}, got {version!r}")
     palm_raw = _get(data, "palm", where)
-    palm = PalmModel(
-        size=_numbers(_get(palm_raw, "size", f"{where}: palm"), 3, "palm.size"),  # type: ignore[arg-type]
-        mass=float(_get(palm_raw, "mass", f"{where}: palm")),
-    )
+    size = _numbers(_get(palm_raw, "size", f"{where}: palm"), 3, "palm.size")
+    mass = _numbers([_get(palm_raw, "mass", f"{where}: palm")], 1, "palm.mass")[0]
+    try:
+        palm = PalmModel(size=size, mass=mass)  # type: ignore[arg-type]
+    except HandModelError as err:
+        raise HandModelError(f"{where}: palm: {err}") from err
     fingers_raw = _get(data, "fingers", where)
     if not isinstance(fingers_raw, Mapping):
         raise HandModelError(f"{where}: fingers must be a mapping, got {fingers_raw!r}")
@@ -418,7 +427,10 @@ def hand_model_from_dict(data: Mapping[str, Any], source: str = "") -> HandModel
         fingers = tuple(_finger_from_dict(f, fingers_raw[f]) for f in FINGER_NAMES)
     except HandModelError as err:
         raise HandModelError(f"{where}: {err}") from err
-    return HandModel(palm=palm, fingers=fingers, source=source)
+    try:
+        return HandModel(palm=palm, fingers=fingers, source=source)
+    except HandModelError as err:
+        raise HandModelError(f"{where}: {err}") from err
 
 
 def default_hand_path() -> Path:

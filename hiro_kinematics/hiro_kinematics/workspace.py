@@ -14,13 +14,15 @@ so the convergence is visible.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from hiro_kinematics.fk import finger_positions
-from hiro_kinematics.hand_model import FingerModel
+from hiro_kinematics.hand_model import FingerModel, HandModel
+from hiro_kinematics.opposition import Opposition
 
 PAPER_ROLL_RANGE = (-math.pi / 2, math.pi / 2)
 FLEX_RANGE = (0.0, math.pi / 2)
@@ -126,5 +128,51 @@ def plot_workspace(ws: Workspace, path: str | Path, *, max_points: int = 30_000)
     )
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_opposition(
+    hand: HandModel, results: Sequence[Opposition], path: str | Path, *, n: int = 15_000, seed: int = 0
+) -> Path:
+    """Write a PNG of the reachable pad clouds (:func:`hiro_kinematics.opposition.pads`) of
+    the thumb and of each finger in ``results``, palm frame, in three projections, with each
+    found thumb-pad contact marked: where the thumb's cloud meets a finger's, the thumb can
+    oppose it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hiro_kinematics.opposition import pads
+
+    rng = np.random.default_rng(seed)
+    clouds = {}
+    for name in ("thumb", *(r.finger for r in results)):
+        f = hand.finger(name)
+        lo = [lim.lower for lim in f.actuated_limits]
+        hi = [lim.upper for lim in f.actuated_limits]
+        clouds[name] = pads(f, rng.uniform(lo, hi, size=(n, 3)))[0] * 1e3
+    colours = {"thumb": "tab:red", "index": "tab:blue", "middle": "tab:green", "ring": "tab:purple"}
+    half = np.asarray(hand.palm.size) * 1e3 / 2.0
+    fig, axes = plt.subplots(1, 3, figsize=(17, 6))
+    for ax, (i, j, title) in zip(axes, ((0, 1, "top (x-y)"), (0, 2, "side (x-z)"), (1, 2, "front (y-z)")), strict=True):
+        ax.add_patch(plt.Rectangle((-half[i], -half[j]), 2 * half[i], 2 * half[j], color="0.8", label="palm"))
+        for name, pts in clouds.items():
+            ax.scatter(pts[:, i], pts[:, j], s=0.3, alpha=0.25, color=colours.get(name, "k"))
+            ax.scatter([], [], s=20, color=colours.get(name, "k"), label=f"{name} pads")
+        for r in results:
+            ax.scatter(r.thumb_pad[i] * 1e3, r.thumb_pad[j] * 1e3, marker="x", s=80, color="k")
+            ax.annotate(r.finger, (r.thumb_pad[i] * 1e3, r.thumb_pad[j] * 1e3), fontsize=8)
+        ax.set_xlabel("xyz"[i] + " (mm)")
+        ax.set_ylabel("xyz"[j] + " (mm)")
+        ax.set_aspect("equal")
+        ax.set_title(title)
+    axes[0].legend(loc="lower left", fontsize=7, markerscale=1)
+    summary = ", ".join(f"{r.finger} {r.distance * 1e3:.2f} mm / {r.pad_angle_deg:.0f} deg" for r in results)
+    fig.suptitle(f"thumb pad vs finger pads (x: contact found; pad distance / normal angle): {summary}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

@@ -2,6 +2,10 @@
 
     ros2 run hiro_kinematics workspace --finger middle --samples 200000 --output ws.png
     ros2 run hiro_kinematics workspace --roll-limits        # the mechanism's +-20 deg roll
+    ros2 run hiro_kinematics workspace --opposition --output opposition.png
+
+``--opposition``: the thumb's and the index/middle/ring fingers' reachable pad clouds (palm
+frame) and the closest thumb-to-finger pad contact found for each (hiro_kinematics.opposition).
 
 Prints the volume estimate (cm^3) and writes the PNG; ``--points file.npy`` also saves the
 ``(N, 3)`` point cloud in metres.
@@ -18,7 +22,8 @@ import numpy as np
 
 from hiro_kinematics.errors import KinematicsError
 from hiro_kinematics.hand_model import load_hand_model
-from hiro_kinematics.workspace import compute_workspace, plot_workspace
+from hiro_kinematics.opposition import OPPOSED_FINGERS, opposition
+from hiro_kinematics.workspace import compute_workspace, plot_opposition, plot_workspace
 from hiro_msgs_py.joints import FINGER_NAMES
 
 
@@ -43,11 +48,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hand", default=None, help="hand description YAML (default: installed)")
     p.add_argument("--output", default="workspace.png", help="PNG to write")
     p.add_argument("--points", default=None, help="optional .npy file for the point cloud")
+    p.add_argument(
+        "--opposition",
+        action="store_true",
+        help="plot the thumb's pad cloud against the index/middle/ring pads and print each contact",
+    )
     return p
+
+
+def opposition_main(args: argparse.Namespace) -> int:
+    try:
+        hand = load_hand_model(args.hand)
+        results = [opposition(hand, f) for f in OPPOSED_FINGERS]
+        out = plot_opposition(hand, results, args.output, n=min(args.samples, 50_000), seed=args.seed)
+    except (KinematicsError, ValueError, OSError) as err:
+        print(f"workspace: {err}", file=sys.stderr)
+        return 2
+    for r in results:
+        print(
+            f"thumb-{r.finger}: pad distance {r.distance * 1e3:.3f} mm, pad normals {r.pad_angle_deg:.1f} deg "
+            f"from opposed; thumb (roll, pitch, pip) {np.round(np.degrees(r.thumb_q), 1).tolist()} deg, "
+            f"{r.finger} {np.round(np.degrees(r.finger_q), 1).tolist()} deg"
+        )
+    print(f"wrote {out}")
+    return 0 if all(r.distance <= 1e-3 for r in results) else 1
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.opposition:
+        return opposition_main(args)
     try:
         hand = load_hand_model(args.hand)
         finger = hand.finger(args.finger)

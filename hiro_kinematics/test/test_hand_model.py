@@ -104,3 +104,78 @@ def test_unreadable_and_malformed_files(tmp_path) -> None:
     bad.write_text("palm: [unclosed")
     with pytest.raises(HandModelError, match="invalid YAML"):
         load_hand_model(bad)
+
+
+@pytest.mark.parametrize(
+    ("edit", "key", "reason"),
+    [
+        (lambda d: d["palm"].__setitem__("mass", 0.0), "palm", "palm mass (kg) must be > 0, got 0.0"),
+        (lambda d: d["palm"].__setitem__("mass", -0.25), "palm", "must be > 0, got -0.25"),
+        (lambda d: d["palm"]["size"].__setitem__(2, 0.0), "palm", "palm size (m) must be > 0, got 0.0"),
+        (
+            lambda d: d["fingers"]["ring"]["links"][2].__setitem__(1, 0.0),
+            "fingers.ring.links[2]",
+            "link ring_intermediate mass (kg) must be > 0, got 0.0",
+        ),
+        (
+            lambda d: d["fingers"]["thumb"]["links"][1].__setitem__(1, -0.009),
+            "fingers.thumb.links[1]",
+            "thumb_proximal mass (kg) must be > 0, got -0.009",
+        ),
+        (
+            lambda d: d["fingers"]["thumb"]["dh"][2].__setitem__(0, 0.0),
+            "fingers.thumb.dh[2]",
+            "link length) must be > 0 m, got 0.0",
+        ),
+        (
+            lambda d: d["fingers"]["middle"]["dh"][1].__setitem__(0, -0.018),
+            "fingers.middle.dh[1]",
+            "must be > 0 m, got -0.018",
+        ),
+        (
+            lambda d: d["fingers"]["index"]["links"][3].__setitem__(0, -0.001),
+            "fingers.index.links[3]",
+            "index_distal radius (m) must be > 0",
+        ),
+    ],
+)
+def test_non_positive_masses_and_lengths_are_refused_with_the_key(edit, key, reason) -> None:
+    data = copy.deepcopy(raw())
+    edit(data)
+    with pytest.raises(HandModelError) as info:
+        hand_model_from_dict(data, source="test.yaml")
+    message = str(info.value)
+    assert message.startswith("test.yaml: ")
+    assert f"{key}:" in message and reason in message, message
+
+
+def test_a_thumb_inside_the_palm_at_rest_is_refused(tmp_path) -> None:
+    data = copy.deepcopy(raw())
+    # the thumb laid along the palm's palmar face, pointing across it
+    data["fingers"]["thumb"]["mount"] = {"xyz": [0.0, 0.040, -0.010], "rpy_deg": [180.0, 0.0, -90.0]}
+    with pytest.raises(HandModelError, match=r"fingers\.thumb: the thumb_proximal link intersects the palm"):
+        hand_model_from_dict(data, source="test.yaml")
+    path = tmp_path / "hand.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(HandModelError, match=r"hand\.yaml: fingers\.thumb: .* intersects the palm at rest by"):
+        load_hand_model(path)
+
+
+def test_a_thumb_through_the_index_finger_at_rest_is_refused() -> None:
+    data = copy.deepcopy(raw())
+    index = data["fingers"]["index"]["mount"]
+    # the thumb mounted on the index finger's knuckle, pointing the same way
+    data["fingers"]["thumb"]["mount"] = {"xyz": list(index["xyz"]), "rpy_deg": list(index["rpy_deg"])}
+    with pytest.raises(HandModelError, match=r"fingers\.thumb: the thumb_knuckle link intersects index_knuckle"):
+        hand_model_from_dict(data, source="test.yaml")
+
+
+def test_a_hand_model_cannot_be_assembled_around_the_check(hand) -> None:
+    """The check runs in HandModel itself, so no caller (the MuJoCo and URDF generators take a
+    HandModel) can hold an inconsistent hand, however it was built."""
+    import dataclasses
+
+    thumb = hand.finger("thumb")
+    sunk = dataclasses.replace(thumb, mount=dataclasses.replace(thumb.mount, xyz=(0.0, 0.0, 0.0)))
+    with pytest.raises(HandModelError, match="intersects the palm at rest"):
+        dataclasses.replace(hand, fingers=(sunk, *hand.fingers[1:]))

@@ -51,6 +51,16 @@ def test_cli_writes_a_png_and_the_points(tmp_path, capsys) -> None:
     assert "at least one sample" in capsys.readouterr().err
 
 
+def test_cli_opposition_plots_the_pad_clouds_meeting(tmp_path, capsys) -> None:
+    png = tmp_path / "opposition.png"
+    assert workspace_main(["--opposition", "--samples", "3000", "--output", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    out = capsys.readouterr().out
+    for finger in ("index", "middle", "ring"):
+        line = next(x for x in out.splitlines() if x.startswith(f"thumb-{finger}: pad distance "))
+        assert float(line.split("pad distance ")[1].split(" mm")[0]) <= 1.0
+
+
 @pytest.mark.e2e
 def test_installed_workspace_executable(tmp_path) -> None:
     from tests.harness import executable_path

@@ -352,6 +352,12 @@ def build_hand_xml(hand: HandModel | None = None, physics: SimPhysics | None = N
     world = sub(root, "worldbody")
     sub(world, "light", name="top", pos=(0, 0, 1.0), dir=(0, 0, -1), castshadow="false")
     add_hand(world, root, hand, physics, include=include)
+    # MuJoCo's parent filter does not apply to a body welded to the world, as this palm is:
+    # exclude the knuckles (the MCP housings seated on the palm) here; in the scenes the palm
+    # rides the rail carriage and the filter excludes them.
+    contact = sub(root, "contact")
+    for finger in hand.fingers:
+        sub(contact, "exclude", body1=PALM_FRAME, body2=finger.links[0].name)
     keyframe = sub(root, "keyframe")
     sub(keyframe, "key", name="home", qpos=np.zeros(hand_nq(hand)))
     return to_text(root)

@@ -11,7 +11,9 @@ import pytest
 from hiro_kinematics.coupling import coupling_angle
 from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
+from hiro_kinematics.opposition import OPPOSED_FINGERS, PAD_BACK_FRACTION, opposition
 from hiro_msgs_py.joints import FINGER_NAMES, FINGERS_WITH_DIP, JOINT_INDEX, JOINT_NAMES
+from hiro_msgs_py.topics import PALM_FRAME
 from hiro_sim import model_builder as mb
 from hiro_sim.actuation import MOTOR_NAMES, RATED_TORQUE_NM, joint_torques, mix_duties
 from hiro_sim.coupling_fit import coupling_fit
@@ -152,8 +154,12 @@ def test_coupling_polynomial_error_is_small_and_measured() -> None:
 
 
 def test_physics_keeps_dip_on_the_coupling_under_motion() -> None:
-    """Driving the PIPs, the equality constraint keeps DIP within 1 deg of lambda(PIP)."""
+    """Driving the PIPs, the equality constraint keeps DIP within 1 deg of lambda(PIP).
+
+    Contacts are off: curling together, the opposable thumb's distal phalanx meets the index
+    finger's and pushes its DIP (the contact test is test_the_thumb_pad_reaches_...)."""
     model = load_model("hiro_hand.xml")
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     data = mujoco.MjData(model)
     data.ctrl[[model.actuator(f"{f}_pip_motor").id for f in FINGER_NAMES]] = 0.6
     worst = 0.0
@@ -210,3 +216,64 @@ def test_motor_constants_come_from_the_emulator_plant() -> None:
     assert phys.spring_stiffness / RATED_TORQUE_NM == pytest.approx(p.k_spring)
     model = load_model("hiro_hand.xml")
     assert model.jnt_stiffness[model.joint("index_pip").id] == pytest.approx(phys.spring_stiffness)
+
+
+def _hand_geoms(model: mujoco.MjModel) -> set[int]:
+    """The geoms of the palm body and of every body below it."""
+    palm = model.body(PALM_FRAME).id
+
+    def in_hand(body: int) -> bool:
+        while body > 0 and body != palm:
+            body = int(model.body_parentid[body])
+        return body == palm
+
+    return {g for g in range(model.ngeom) if in_hand(int(model.geom_bodyid[g]))}
+
+
+def test_the_open_hand_has_no_self_contact() -> None:
+    """At the home keyframe (every joint 0) no two geoms of the hand touch, in the hand model
+    and in every scene (where the palm rides the rail)."""
+    for name in ("hiro_hand.xml", *[f"scene_{t}.xml" for t in TASKS]):
+        model = load_model(name)
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home"))
+        mujoco.mj_forward(model, data)
+        hand = _hand_geoms(model)
+        touching = [
+            (model.geom(c.geom1).name, model.geom(c.geom2).name, c.dist)
+            for c in data.contact[: data.ncon]
+            if c.geom1 in hand and c.geom2 in hand
+        ]
+        assert touching == [], f"{name}: {touching}"
+
+
+@pytest.mark.parametrize("finger", OPPOSED_FINGERS)
+def test_the_thumb_pad_reaches_the_finger_pad_in_mujoco(finger: str) -> None:
+    """The kinematic contact of hiro_kinematics.opposition, posed in MuJoCo: the pads (from
+    the fingertip sites) meet within 1 mm and MuJoCo's distal capsules touch."""
+    found = opposition(HAND, finger)
+    q = np.zeros(15)
+    q[0:3] = found.thumb_q
+    k = FINGER_NAMES.index(finger)
+    q[3 * k : 3 * k + 3] = found.finger_q
+    model = load_model("hiro_hand.xml")
+    data = mujoco.MjData(model)
+    thumb_geom, finger_geom = model.geom("thumb_distal_geom").id, model.geom(f"{finger}_distal_geom").id
+    data.qpos[:] = _qpos_for(model, q, "exact")
+    mujoco.mj_forward(model, data)
+    # the pads from MuJoCo's own kinematics of the generated model
+    pad_points = []
+    for name in ("thumb", finger):
+        f = HAND.finger(name)
+        tip = model.site(FINGERTIP_SITE.format(finger=name)).id
+        rot = data.site_xmat[tip].reshape(3, 3)
+        pad_points.append(
+            data.site_xpos[tip] - PAD_BACK_FRACTION * f.dh[-1].a * rot[:, 0] + f.links[-1].radius * rot[:, 1]
+        )
+    assert np.linalg.norm(pad_points[0] - pad_points[1]) <= 1e-3
+    fromto = np.zeros(6)
+    gap = mujoco.mj_geomDistance(model, data, thumb_geom, finger_geom, 0.05, fromto)
+    assert gap <= 1e-3, f"posed: distal capsules {gap * 1e3:.2f} mm apart"
+    if gap <= 0.0:
+        pair = {thumb_geom, finger_geom}
+        assert any({c.geom1, c.geom2} == pair for c in data.contact[: data.ncon])

@@ -34,6 +34,13 @@
     <include file="hiro_hand_body.xml" />
   </worldbody>
   <include file="hiro_hand_actuation.xml" />
+  <contact>
+    <exclude body1="hiro_palm" body2="thumb_knuckle" />
+    <exclude body1="hiro_palm" body2="index_knuckle" />
+    <exclude body1="hiro_palm" body2="middle_knuckle" />
+    <exclude body1="hiro_palm" body2="ring_knuckle" />
+    <exclude body1="hiro_palm" body2="little_knuckle" />
+  </contact>
   <keyframe>
     <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0" />
   </keyframe>
