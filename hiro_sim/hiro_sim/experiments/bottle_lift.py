@@ -60,6 +60,11 @@ class BottleResult(TableResult):
     def held(self) -> bool:
         return self.held_s >= GOAL_HELD_S
 
+    @property
+    def meets_goal(self) -> bool:
+        """Held for at least ``GOAL_HELD_S``."""
+        return self.held
+
     def rows(self) -> list[list[object]]:
         return [
             [f"{self.mass_kg:g} kg bottle, thumb+index+middle: held", round(self.held_s, 2), "s", ">= 5 (Fig. 5b)"],
