@@ -89,6 +89,7 @@ def declare_config(
     ``--ros-args -p name:=value`` or a ``--params-file`` win as usual.  Validation errors of
     ``cls.__post_init__`` propagate as ValueError with the offending value.
     """
+    from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.parameter import Parameter
 
     defaults = load_defaults(package, file_name, node.get_name())
@@ -111,7 +112,10 @@ def declare_config(
             raise ValueError(f"{file_name}: no default for required parameter {field.name!r}")
         if isinstance(default, tuple):
             default = list(default)
-        param = node.declare_parameter(field.name, default)
+        # An empty list has no element type (rclpy would make it a byte array and refuse a
+        # `-p name:=[1.0]` override): declare it dynamically typed.
+        empty = isinstance(default, list) and not default
+        param = node.declare_parameter(field.name, default, ParameterDescriptor(dynamic_typing=empty))
         value = param.value
         if param.type_ == Parameter.Type.NOT_SET:
             value = default

@@ -47,6 +47,22 @@ def test_defaults_from_yaml_and_overrides(ros_context, fake_package):
         node.destroy_node()
 
 
+@pytest.mark.parametrize(("override", "expected"), [(None, []), ([0.5, 0.25], [0.5, 0.25])])
+def test_an_empty_list_default_takes_a_float_list_override(ros_context, fake_package, override, expected):
+    """An empty default (e.g. the driver's PID overrides, empty = its preset's) accepts a
+    `-p gains:=[0.5, 0.25]` override instead of refusing it as a byte array."""
+    (fake_package / "share/hiro_fake/config/example.yaml").write_text(
+        "example:\n  ros__parameters:\n    rate_hz: 200\n    port: /dev/ttyACM0\n    gains: []\n"
+    )
+    overrides = [] if override is None else [Parameter("gains", value=override)]
+    node = Node("example", context=ros_context, parameter_overrides=overrides)
+    try:
+        cfg = node_utils.declare_config(node, ExampleConfig, "hiro_fake", "example.yaml")
+        assert cfg.gains == expected
+    finally:
+        node.destroy_node()
+
+
 def test_validation_error_shows_the_value(ros_context, fake_package):
     node = Node("example", context=ros_context, parameter_overrides=[Parameter("rate_hz", value=-1.0)])
     try:
