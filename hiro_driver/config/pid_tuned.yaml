@@ -12,8 +12,10 @@ pid_preset:
   # so a +1 deg step moves the joint.
   kp: [2.5, 2.5, 5.0, 2.5, 2.5, 5.0, 2.5, 2.5, 5.0, 2.5, 2.5, 5.0, 2.5, 2.5, 5.0]   # duty / rad
   # The integral takes the rest of a small step past the deadband and a held load's torque
-  # over (1500 g at the fingertip needs ~ 1/3 duty on MCP pitch) within ~ 1 s.
-  ki: [10.0, 10.0, 12.0, 10.0, 10.0, 12.0, 10.0, 10.0, 12.0, 10.0, 10.0, 12.0, 10.0, 10.0, 12.0]   # duty / (rad s)
+  # over (1500 g at the fingertip needs ~ 1/3 duty on MCP pitch) within ~ 1 s; MCP roll, which
+  # carries no load, gets less (its 0.2 rad step through the simulated firmware overshot
+  # 22-25 % with 10, 12 % with 6).
+  ki: [6.0, 10.0, 12.0, 6.0, 10.0, 12.0, 6.0, 10.0, 12.0, 6.0, 10.0, 12.0, 6.0, 10.0, 12.0]   # duty / (rad s)
   # kd damps the MCP joints' fast approach: a 0.2 rad roll step with 15 ms of delay overshoots
   # 19 % instead of 45 % (kp 5, kd 0; plant model); 1 count of noise differentiated at 400 Hz
   # is 2.5 % duty, inside the deadband.  The PIP needs none.
