@@ -53,6 +53,9 @@ STOPPED_FRACTION: Final[float] = 0.3
 """A lagging joint is felt as blocked only while it moves slower than this fraction of the
 planned speed (it has stopped against the object)."""
 
+THUMB_JOINTS: Final[np.ndarray] = np.arange(NUM_JOINTS) < JOINT_INDEX["index_mcp_roll"]
+"""The thumb's joints (canonical order: the thumb first)."""
+
 MAX_READING_AGE_S: Final[float] = 0.1
 """A joint reading older than this (s of episode time; a starved node on a loaded machine, a
 sim far faster than real time) is not used to feel contact: the wearer keeps to the plan."""
@@ -237,8 +240,7 @@ class VirtualWearer:
         plan = self.planned_targets(t)
         closing = self.closure(t) > 0.0
         tm = t if measured_t is None else min(float(measured_t), t)
-        feels = self.spec.sweep is None and not self.spec.hook
-        if measured is not None and feels and t - tm <= MAX_READING_AGE_S:
+        if measured is not None and self.spec.sweep is None and t - tm <= MAX_READING_AGE_S:
             q = np.asarray(measured, dtype=np.float64).reshape(NUM_JOINTS)
             plan_m = self.planned_targets(tm)
             # Flexing joints only: a blocked flexion is felt as contact.
@@ -260,6 +262,8 @@ class VirtualWearer:
                 self._last_reading = (tm, q.copy())
             felt = closing & np.isnan(self._frozen) & (lag > self.config.contact_lag_rad) & ~moving
             felt &= np.arange(NUM_JOINTS) % 3 != 0
+            if self.spec.hook:  # a hook closes to the limits whatever is felt; the thumb feels
+                felt &= THUMB_JOINTS
             self._frozen[felt] = q[felt] + self.config.squeeze_rad
         frozen = np.isfinite(self._frozen)
         targets = self._clip(np.where(frozen, np.minimum(plan, self._frozen), plan))

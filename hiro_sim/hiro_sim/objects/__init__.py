@@ -13,13 +13,12 @@ from hiro_sim.objects.base import (
 from hiro_sim.objects.cage import CAGE_SEGMENTS, Cage
 from hiro_sim.objects.egg_crate import EggCrate, egg_crate_bump_vertices
 from hiro_sim.objects.faucet import FAUCET_HANDLE_HEIGHT, Faucet
-from hiro_sim.objects.mug import MUG_ARM_Z, Mug
+from hiro_sim.objects.mug import Mug
 from hiro_sim.objects.primitives import Box, Cylinder, Sphere
 
 __all__ = [
     "CAGE_SEGMENTS",
     "FAUCET_HANDLE_HEIGHT",
-    "MUG_ARM_Z",
     "Box",
     "Cage",
     "Cylinder",

@@ -1,4 +1,5 @@
-"""A wire ball (pure): meridian circles of wire through the poles of a sphere, and its MJCF."""
+"""A wire ball (pure): meridian circles of wire through the poles of a sphere and an equator
+ring, and its MJCF.  Its mass is the wire's: steel density times the wire's length."""
 
 from __future__ import annotations
 
@@ -9,60 +10,88 @@ from typing import Final
 
 import numpy as np
 
+from hiro_msgs_py.validation import require_positive
+from hiro_sim.errors import TaskError
 from hiro_sim.mjcf import Attrs, Vec3, sub
 from hiro_sim.objects.base import FreeObject, ObjectSpec, free_body
 
 CAGE_SEGMENTS: Final[int] = 24
-"""Straight capsules per meridian circle of a wire cage (15 degrees each)."""
+"""Straight capsules per circle of a wire cage (15 degrees each)."""
+
+STEEL_DENSITY_KG_M3: Final[float] = 7850.0
+"""Mild steel (the wire of a bent-wire ball)."""
 
 
 @dataclass(frozen=True)
 class Cage(FreeObject):
-    """A ball of ``radius`` made of ``wires`` meridian circles of wire of ``wire_radius``, m.
+    """A ball of ``radius`` made of ``wires`` meridian circles (through the poles, equally
+    spaced in azimuth) and, with ``equator``, a ring round its equator, of wire of
+    ``wire_radius``, m.
 
-    The body origin is on the wire nearest the palm at the equator (what the curled fingers
-    hook, like the mug's handle bar); the ball's centre lies ``radius`` beyond it (+y, away
-    from the palm).  One meridian lies in the plane facing the palm, so that wire is vertical
-    where the fingers close."""
+    The body origin is the ball's centre (the fingers close round it).  Vertices lie half a
+    segment off the poles and the equator, so the ball rests on a star of level chords of its
+    meridians."""
 
     radius: float
     wire_radius: float
     wires: int
+    equator: bool = True
+
+    def __post_init__(self) -> None:
+        require_positive("wire ball radius", self.radius, TaskError)
+        require_positive("wire ball wire_radius", self.wire_radius, TaskError)
+        if self.wires < 1 or self.wire_radius >= self.radius / 4:
+            raise TaskError(f"a wire ball needs >= 1 meridian and a wire thinner than a quarter radius, got {self}")
 
     @property
     def height(self) -> float:
-        return 2 * (self.radius + self.wire_radius)
+        return 2 * self.rest_z
 
     @property
     def reach(self) -> float:
-        return self.wire_radius  # the wire nearest the palm is what the fingers close on
+        return self.radius + self.wire_radius
 
     @property
     def rest_z(self) -> float:
-        # The bottom wires (chords of the circles, see add_mjcf) rest on the table.
+        # The bottom chords of the meridians rest on the table.
         return self.radius * math.cos(math.pi / CAGE_SEGMENTS) + self.wire_radius
+
+    @property
+    def wire_length(self) -> float:
+        """Total length of wire, m (each circle a polygon of ``CAGE_SEGMENTS`` chords)."""
+        chord = 2 * self.radius * math.sin(math.pi / CAGE_SEGMENTS)
+        return (self.wires + self.equator) * CAGE_SEGMENTS * chord
+
+    def steel_mass(self) -> float:
+        """The ball's mass if its wire is steel, kg."""
+        return STEEL_DENSITY_KG_M3 * math.pi * self.wire_radius**2 * self.wire_length
+
+    def _circles(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``(u, v)`` per circle: points ``radius (cos a u + sin a v)``, a = 2 pi (j + 0.5) / N."""
+        up = np.array([0.0, 0.0, 1.0])
+        out = []
+        for k in range(self.wires):
+            phi = math.pi / 2 + k * math.pi / self.wires  # k = 0: the meridian facing the palm
+            out.append((np.array([math.cos(phi), math.sin(phi), 0.0]), up))
+        if self.equator:
+            out.append((np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])))
+        return out
 
     def add_mjcf(self, world: ET.Element, asset: ET.Element, obj: ObjectSpec, pos: Vec3, geom_common: Attrs) -> None:
         body = free_body(world, obj, pos)
-        radius, wire_r, n = self.radius, self.wire_radius, self.wires
-        # Vertices half a segment off the poles and the equator: a straight, vertical wire
-        # where the fingers close, and a star of level wires at the bottom that the ball
-        # rests on.
-        centre = np.array([0.0, radius * math.cos(math.pi / CAGE_SEGMENTS), 0.0])
-        mass = obj.mass / (n * CAGE_SEGMENTS)
-        for k in range(n):
-            phi = math.pi / 2 + k * math.pi / n  # meridian plane azimuth (k = 0: x = 0 plane)
-            u = np.array([math.cos(phi), math.sin(phi), 0.0])
+        circles = self._circles()
+        mass = obj.mass / (len(circles) * CAGE_SEGMENTS)
+        for k, (u, v) in enumerate(circles):
             for i in range(CAGE_SEGMENTS):
                 a0, a1 = (2 * math.pi * (j + 0.5) / CAGE_SEGMENTS for j in (i, i + 1))
-                p0 = centre + radius * (math.cos(a0) * u + math.sin(a0) * np.array([0, 0, 1.0]))
-                p1 = centre + radius * (math.cos(a1) * u + math.sin(a1) * np.array([0, 0, 1.0]))
+                p0 = self.radius * (math.cos(a0) * u + math.sin(a0) * v)
+                p1 = self.radius * (math.cos(a1) * u + math.sin(a1) * v)
                 sub(
                     body,
                     "geom",
                     name=f"{obj.name}_wire{k}_{i}",
                     type="capsule",
-                    size=(wire_r,),
+                    size=(self.wire_radius,),
                     fromto=(*p0, *p1),
                     mass=mass,
                     material="wire",

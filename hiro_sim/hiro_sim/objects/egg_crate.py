@@ -29,7 +29,7 @@ class EggCrate(FreeObject):
     height are whole numbers of pitches), so its edges carry half bumps (quarter bumps at
     the corners): each edge is a ridge.  Along the hooked end (+x) a ``lip`` of that width is
     the bare base (0: no lip, the end is a ridge too); ``length - lip`` is then the whole
-    number of pitches.  It stands on its bottom edge; the curled fingers hook its +x end.
+    number of pitches.  It stands on its bottom edge.
     """
 
     length: float
@@ -77,9 +77,18 @@ class EggCrate(FreeObject):
 
     @property
     def grasped_feature(self) -> tuple[float, float]:
-        """The body origin is the centre of the base slab (what the lift detector follows);
-        the hooked end (the lip's edge) is ``length / 2`` along +x."""
-        return self.length / 2.0, 0.0
+        """The body origin is the centre of the base slab (what the detectors follow); with a
+        lip the fingers close on the hooked end (the lip's edge, ``length / 2`` along +x),
+        without one on the piece's middle."""
+        return (self.length / 2.0, 0.0) if self.lip > 0 else (0.0, 0.0)
+
+    @property
+    def volume(self) -> float:
+        """Volume of the piece (base and bumps), m^3."""
+        bumps = sum(
+            _bump_volume(self) * (0.5 if cx else 1.0) * (0.5 if cz else 1.0) for _, _, cx, cz in self.bump_centres()
+        )
+        return self.length * self.height * self.base + bumps
 
     def bump_centres(self) -> list[tuple[float, float, int, int]]:
         """``(x, z, cut_x, cut_z)`` of every bump's foot centre in the piece's frame (origin
@@ -165,7 +174,7 @@ def add_egg_crate(
             sub(asset, "mesh", name=name, vertex=egg_crate_bump_vertices(crate, cut_x, cut_z).ravel().tolist())
     base_volume = crate.length * crate.height * crate.base
     bump_volumes = [_bump_volume(crate) * (0.5 if cx else 1.0) * (0.5 if cz else 1.0) for _, _, cx, cz in centres]
-    density = obj.mass / (base_volume + sum(bump_volumes))
+    density = obj.mass / crate.volume
     sub(
         body,
         "geom",

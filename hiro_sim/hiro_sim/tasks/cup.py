@@ -8,25 +8,34 @@ from hiro_sim.objects import Mug, ObjectSpec
 from hiro_sim.tasks.hook import hook_task
 from hiro_sim.tasks.spec import TaskSpec
 
+MUG: Final[Mug] = Mug(
+    radius=0.041,
+    half_height=0.0475,
+    wall=0.005,
+    handle_radius=0.005,
+    handle_gap=0.022,
+    handle_opening=0.056,
+    handle_z=0.003,
+)
+"""A standard 11 oz ceramic mug (``hiro_sim.objects.mug``): 82 mm across, 95 mm tall, 5 mm
+wall; a 10 mm thick handle with a 22 x 56 mm clear opening whose middle is 50.5 mm above the
+table (its arms 6.5 mm below the rim and 12.5 mm above the foot)."""
+
 CUP: Final[ObjectSpec] = ObjectSpec(
     "cup",
-    Mug(radius=0.030, half_height=0.040, bar_radius=0.002, gap=0.020),
-    0.080,
+    MUG,
+    0.320,
     (0.95, 0.95, 0.92, 1.0),
     friction=1.0,
     offset_xy=(0.002, -0.003),
-    yaw=0.30,
+    yaw=0.0,
     jitter_xy=0.0015,
     jitter_yaw=0.03,
 )
-"""A mug with a thin (4 mm, wire-like) handle bar: the curled fingers' hook between the
-proximal and distal phalanges (thick links: ~3.5 mm of room) holds a 4 mm bar, not an 8 mm
-one.  Placed 2 mm toward the fingertips and 3 mm toward the palm of the grasp point, so the bar
-sits inside that hook when the PIPs curl instead of in the distal phalanges' sweep (which
-pushes a thicker bar off the fingertips)."""
+"""The mug, 320 g (an 11 oz ceramic mug weighs 300-350 g), its handle toward the palm."""
 
 # The four fingers hook the handle, the thumb stays out of the way (the grasp
 # scripted_grasp.py also uses).
 TASK: Final[TaskSpec] = hook_task(
-    "cup", "approach the cup from 100 mm above, grasp and lift it", CUP, grasp_gap_m=0.020
+    "cup", "approach the cup from 100 mm above, grasp and lift it", CUP, grasp_gap_m=0.0015
 )

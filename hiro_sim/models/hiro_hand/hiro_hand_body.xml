@@ -4,16 +4,16 @@
     <geom name="palm_geom" type="box" size="0.045 0.04 0.01" mass="0.25" material="palm" />
     <camera name="hand_camera" pos="-0.06 0 -0.02" xyaxes="0.70710678 0 0.70710678 0 1 0" fovy="60" />
     <site name="hiro_camera_optical" pos="-0.06 0 -0.02" size="0.004" group="4" />
-    <body name="thumb_knuckle" pos="0 0.04 -0.01" quat="0.35355339 0.85355339 0.35355339 0.14644661" childclass="hand">
+    <body name="thumb_knuckle" pos="0.01 0.019 -0.017" quat="0.70050103 0.59681742 0.36832371 0.13207919" childclass="hand">
       <joint name="thumb_mcp_roll" type="hinge" axis="0 0 1" range="-0.34906585 0.34906585" stiffness="0.02352" springref="0" />
       <geom name="thumb_knuckle_geom" type="capsule" size="0.0085" fromto="0 0 0 0.013 0 0" mass="0.008" />
       <body name="thumb_proximal" pos="0.013 0 0" quat="0.70710678 0.70710678 0 0">
         <joint name="thumb_mcp_pitch" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" />
-        <geom name="thumb_proximal_geom" type="capsule" size="0.0085" fromto="0 0 0 0.02 0 0" mass="0.009" />
-        <body name="thumb_distal" pos="0.02 0 0" quat="1 0 0 0">
+        <geom name="thumb_proximal_geom" type="capsule" size="0.0085" fromto="0 0 0 0.03 0 0" mass="0.013" />
+        <body name="thumb_distal" pos="0.03 0 0" quat="1 0 0 0">
           <joint name="thumb_pip" type="hinge" axis="0 0 1" range="0 1.5707963" stiffness="0.02352" springref="0" damping="0.098" armature="0.00196" />
-          <geom name="thumb_distal_geom" type="capsule" size="0.008" fromto="0 0 0 0.018 0 0" mass="0.007" />
-          <site name="thumb_tip" pos="0.018 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
+          <geom name="thumb_distal_geom" type="capsule" size="0.008" fromto="0 0 0 0.024 0 0" mass="0.009" />
+          <site name="thumb_tip" pos="0.024 0 0" size="0.002" rgba="1 0.2 0.2 1" group="4" />
         </body>
       </body>
     </body>
