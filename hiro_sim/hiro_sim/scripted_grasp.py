@@ -1,8 +1,9 @@
 """A scripted cup grasp through the driver's controller (pure; used by tests and the bench).
 
 The paper's approach: the hand starts ``APPROACH_HEIGHT_M`` above the object, the rail lowers
-it beside the cup, the fingers close (here a hook around the cup's handle: MCP pitch 0,
-PIP at its upper limit, so the coupled DIP curls too), then the rail lifts and holds.
+it beside the mug, the fingers close (the cup task's grasp, ``hiro_sim.tasks.hook``: the
+fingers hook the handle, MCP slightly flexed, PIP curled, the coupled DIP too, and the thumb
+closes on it from the wrist side), then the rail lifts and holds.
 """
 
 from __future__ import annotations
@@ -19,21 +20,18 @@ GRASP_GAP_M = task_spec("cup").timing.grasp_gap_m
 """Rail position for the grasp: the cup task's (the open hand's lowest point 20 mm above the
 table)."""
 
-HOOK_PITCH_RAD = 0.0
-"""MCP pitch of the hook (the PIPs do the hooking)."""
+HOOK_PITCH_RAD = float(task_spec("cup").synergy.close[JOINT_INDEX["index_mcp_pitch"]])
+"""MCP pitch of the hook (the cup task's)."""
 
 
 def hook_targets(runner: HandSimRunner, pitch: float = HOOK_PITCH_RAD) -> np.ndarray:
-    """``(15,)`` targets: the four fingers' PIPs at their upper limit, MCP pitch at
-    ``pitch`` (rad), all else at home."""
+    """``(15,)`` targets: the cup task's grasp (``synergy.close``) with the four fingers' MCP
+    pitch at ``pitch`` (rad), clipped into the controller's limits."""
     lim = runner.controller.limits
-    targets = np.clip(np.zeros(15), lim.lower, lim.upper)
+    targets = task_spec("cup").synergy.close.copy()
     for finger in FINGERS_WITH_DIP:
-        i = JOINT_INDEX[f"{finger}_pip"]
-        targets[i] = lim.upper[i]
-        j = JOINT_INDEX[f"{finger}_mcp_pitch"]
-        targets[j] = np.clip(pitch, lim.lower[j], lim.upper[j])
-    return targets
+        targets[JOINT_INDEX[f"{finger}_mcp_pitch"]] = pitch
+    return np.clip(targets, lim.lower, lim.upper)
 
 
 def scripted_cup_grasp(

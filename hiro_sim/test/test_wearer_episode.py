@@ -10,10 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hiro_bc.labels import step_labels
+from hiro_msgs_py.joints import JOINT_NAMES
+from hiro_msgs_py.tasks import BC_TASKS, CAMERA_RATE_HZ
 from hiro_sim import wearer as wearer_module
 from hiro_sim.experiments.wearer_success import count_successes
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation
+from hiro_sim.tasks import task_spec
 from hiro_sim.wearer import VirtualWearer, run_episode
 
 
@@ -35,23 +39,59 @@ def test_in_process_wearer_episode_moves_hand_and_rail_in_teach() -> None:
     assert runner.controller.update(runner.sim.time, runner.measured).tolist() == [0.0] * 15
 
 
-README_SUCCESSES_SEEDS_1_10 = {"cup": 10, "foam_grasp": 10, "wire_ball": 5, "foam_rotate": 8, "faucet": 7}
-"""The in-process wearer's successes over seeds 1-10 that hiro_sim/README.md states
-(``python -m hiro_sim.experiments.wearer_success --seeds 1-10``)."""
+RATE_SEEDS = range(1, 41)
+"""The seeds of the success-rate test (``python -m hiro_sim.experiments.wearer_success --seeds 1-40``)."""
 
-RATE_MARGIN = 1
-"""Episodes of the 10 by which a measured count may differ from the README's."""
+RATE_GOAL = 0.90
+"""The virtual wearer's demonstrations succeed in at least 90 % of the seeds, every BC task."""
+
+BELOW_GOAL_SUCCESSES = {"foam_rotate": 32, "faucet": 29}
+"""Tasks whose measured rate over ``RATE_SEEDS`` is short of ``RATE_GOAL`` (hiro_sim/README.md
+says so): the count measured, which the test holds within ``RATE_MARGIN``."""
+
+RATE_MARGIN = 2
+"""Episodes of the 40 by which a below-goal task's count may fall under its measured count."""
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("task", list(README_SUCCESSES_SEEDS_1_10))
-def test_in_process_wearer_success_rate_is_the_readmes(task: str) -> None:
-    """The glove (force-limited to the motors' 0.784 N*m) hooks the mug's handle, the foam's
-    lip and the wire ball, turns the foam and the faucet: the task's own detector counts the
-    successes over seeds 1-10, which must be the rate the README states."""
-    results = count_successes(task, range(1, 11))
+@pytest.mark.parametrize("task", BC_TASKS)
+def test_in_process_wearer_success_rate_over_seeds_1_to_40(task: str) -> None:
+    """The glove (force-limited to the motors' torque) hooks the mug's handle, the foam's lip
+    and the wire ball against the opposing thumb, turns the foam and the faucet: the task's own
+    detector counts the successes over seeds 1-40, which must reach the goal (or, where the
+    README states the task is short of it, the measured count within the margin)."""
+    results = count_successes(task, RATE_SEEDS)
     ok = sum(r.success for r in results)
-    assert abs(ok - README_SUCCESSES_SEEDS_1_10[task]) <= RATE_MARGIN, [(r.seed, r.success, r.detail) for r in results]
+    need = BELOW_GOAL_SUCCESSES[task] - RATE_MARGIN if task in BELOW_GOAL_SUCCESSES else RATE_GOAL * len(results)
+    assert ok >= need, (ok, [(r.seed, r.detail) for r in results if not r.success])
+
+
+GRASP_TASKS = ("cup", "foam_grasp", "wire_ball")
+"""The BC tasks whose grasp opposes the thumb to the fingers."""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", BC_TASKS)
+def test_demonstration_labels_move_the_thumb_and_the_mcp_joints(task: str) -> None:
+    """The recorded joints of a demonstration (the potentiometer readings, sampled at the camera
+    rate) turned into the paper's step labels (``hiro_bc.labels``): the MCP pitch of the fingers
+    that grasp or sweep is stepped, and in the grasps the thumb's pitch and pip are too."""
+    runner = HandSimRunner(Simulation(task, seed=5))
+    runner.reset(task, 5)
+    trace: list[tuple[float, np.ndarray, float]] = []
+    result = run_episode(runner, VirtualWearer(task, 5), trace=trace)
+    assert result.success, result.detail
+    times = np.array([t for t, _, _ in trace])
+    joints = np.array([q for _, q, _ in trace])
+    frames = np.arange(0.0, times[-1], 1.0 / CAMERA_RATE_HZ)
+    labels = step_labels((frames * 1e9).astype(np.int64), (times * 1e9).astype(np.int64), joints)
+    positives = dict(zip(JOINT_NAMES, labels.sum(axis=0).tolist(), strict=True))
+    spec = task_spec(task)
+    fingers = spec.sweep.fingers if spec.sweep is not None else ("index", "middle", "ring", "little")
+    for finger in fingers:
+        assert positives[f"{finger}_mcp_pitch"] >= 3, positives
+    if task in GRASP_TASKS:
+        assert positives["thumb_mcp_pitch"] >= 3 and positives["thumb_pip"] >= 10, positives
 
 
 def test_faucet_fails_when_the_fingers_do_not_move(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -1,4 +1,5 @@
-"""wire_ball: approach the wire ball from 100 mm above, hook its nearest wire and lift it."""
+"""wire_ball: approach the wire ball from 100 mm above, hook its nearest wire against the thumb
+and lift it."""
 
 from __future__ import annotations
 
@@ -8,23 +9,36 @@ from hiro_sim.objects import Cage, ObjectSpec
 from hiro_sim.tasks.hook import hook_task
 from hiro_sim.tasks.spec import TaskSpec
 
+BALL: Final[Cage] = Cage(radius=0.040, wire_radius=0.0015, wires=3, equator=False)
+"""An 80 mm ball of three meridian circles of 3 mm steel wire (a bent-wire ball of the kind
+sold as a decorative or puzzle ball: 60-100 mm, 2-4 mm wire)."""
+
 WIRE_BALL: Final[ObjectSpec] = ObjectSpec(
     "wire_ball",
-    Cage(radius=0.040, wire_radius=0.0015, wires=3),
-    0.030,
+    BALL,
+    BALL.steel_mass(),
     (0.6, 0.6, 0.65, 1.0),
     friction=1.0,
     offset_xy=(0.002, -0.003),
     jitter_xy=0.003,
     jitter_yaw=0.03,
 )
-"""An 80 mm wire ball: three meridian circles of 3 mm wire through the poles (60 degrees
-apart), one facing the palm.  Its nearest wire is placed like the mug's handle bar, inside
-the hook the curled fingers make; the wire's curvature toward the poles keeps it in the hook
-as the rail lifts."""
+"""The wire ball, 42 g (steel: 7850 kg/m^3 x its 0.75 m of 3 mm wire), the meridians 60 degrees
+apart, one facing the palm.  Its nearest wire is placed like the mug's handle bar, inside the
+hook the curled fingers make; the thumb closes on the ball from the wrist side, and the wire's
+curvature toward the poles keeps it in the hook as the rail lifts."""
 
-# The hand comes down to the table (the middle and ring fingers at the ball's equator)
-# and hooks the nearest wire.
+WIRE_BALL_THUMB: Final[tuple[float, float, float]] = (-20.0, 40.0, 20.0)
+"""The thumb's ``(roll, pitch, pip)`` on the ball, deg: rolled palmar (the ball is larger
+than the mug's handle), its pad on the ball's near upper wires (measured, seeds 1-10: 7 lifts
+against 5 with ``HOOK_THUMB`` and 0 with the thumb left open)."""
+
+# The hand comes down to the table (the middle and ring fingers at the ball's equator),
+# hooks the nearest wire and closes the thumb on the ball.
 TASK: Final[TaskSpec] = hook_task(
-    "wire_ball", "approach the wire ball from 100 mm above, grasp and lift it", WIRE_BALL, grasp_gap_m=0.0
+    "wire_ball",
+    "approach the wire ball from 100 mm above, grasp and lift it",
+    WIRE_BALL,
+    grasp_gap_m=0.0,
+    thumb=WIRE_BALL_THUMB,
 )

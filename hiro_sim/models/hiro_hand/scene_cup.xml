@@ -32,7 +32,7 @@
   <worldbody>
     <light name="top" pos="0.3 -0.3 1.6" dir="-0.2 0.2 -1" castshadow="false" diffuse="0.6 0.6 0.6" />
     <geom name="floor" type="plane" size="2 2 0.05" material="floor" class="world" />
-    <geom name="table" type="box" size="0.3 0.3 0.02" pos="0.066175154 0.0265 0.38" material="table" class="world" />
+    <geom name="table" type="box" size="0.3 0.3 0.02" pos="0.066175154 0.0255 0.38" material="table" class="world" />
     <geom name="linear_guide" type="box" size="0.02 0.03 0.31500767" pos="-0.09 0 0.71500767" material="rail" contype="0" conaffinity="0" group="1" />
     <body name="rail_carriage" pos="0 0 0.48001535">
       <joint name="rail" type="slide" axis="0 0 1" range="0 0.45" damping="1" />
@@ -42,28 +42,28 @@
         <include file="hiro_hand_body.xml" />
       </frame>
     </body>
-    <body name="cup" pos="0.068175154 0.0235 0.4505" euler="0 0 0">
+    <body name="cup" pos="0.068175154 0.0895 0.4475" euler="0 0 0">
       <freejoint name="cup_free" />
-      <geom name="cup_floor" type="cylinder" size="0.041 0.0025" pos="0 0.068 -0.048" mass="0.082" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall0" type="box" size="0.0025 0.0081554071 0.045" pos="0.0385 0.068 -0.0005" euler="0 0 0" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall1" type="box" size="0.0025 0.0081554071 0.045" pos="0.035569362 0.082733312 -0.0005" euler="0 0 0.39269908" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall2" type="box" size="0.0025 0.0081554071 0.045" pos="0.027223611 0.095223611 -0.0005" euler="0 0 0.78539816" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall3" type="box" size="0.0025 0.0081554071 0.045" pos="0.014733312 0.10356936 -0.0005" euler="0 0 1.1780972" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall4" type="box" size="0.0025 0.0081554071 0.045" pos="2.3574451e-18 0.1065 -0.0005" euler="0 0 1.5707963" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall5" type="box" size="0.0025 0.0081554071 0.045" pos="-0.014733312 0.10356936 -0.0005" euler="0 0 1.9634954" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall6" type="box" size="0.0025 0.0081554071 0.045" pos="-0.027223611 0.095223611 -0.0005" euler="0 0 2.3561945" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall7" type="box" size="0.0025 0.0081554071 0.045" pos="-0.035569362 0.082733312 -0.0005" euler="0 0 2.7488936" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall8" type="box" size="0.0025 0.0081554071 0.045" pos="-0.0385 0.068 -0.0005" euler="0 0 3.1415927" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall9" type="box" size="0.0025 0.0081554071 0.045" pos="-0.035569362 0.053266688 -0.0005" euler="0 0 3.5342917" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall10" type="box" size="0.0025 0.0081554071 0.045" pos="-0.027223611 0.040776389 -0.0005" euler="0 0 3.9269908" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall11" type="box" size="0.0025 0.0081554071 0.045" pos="-0.014733312 0.032430638 -0.0005" euler="0 0 4.3196899" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall12" type="box" size="0.0025 0.0081554071 0.045" pos="-7.0723353e-18 0.0295 -0.0005" euler="0 0 4.712389" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall13" type="box" size="0.0025 0.0081554071 0.045" pos="0.014733312 0.032430638 -0.0005" euler="0 0 5.1050881" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall14" type="box" size="0.0025 0.0081554071 0.045" pos="0.027223611 0.040776389 -0.0005" euler="0 0 5.4977871" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_wall15" type="box" size="0.0025 0.0081554071 0.045" pos="0.035569362 0.053266688 -0.0005" euler="0 0 5.8904862" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_handle" type="capsule" size="0.005" fromto="0 0 -0.033 0 0 0.033" mass="0.024711388" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_handle_arm0" type="capsule" size="0.005" fromto="0 0 -0.033 0 0.0311 -0.033" mass="0.011644306" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
-      <geom name="cup_handle_arm1" type="capsule" size="0.005" fromto="0 0 0.033 0 0.0311 0.033" mass="0.011644306" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_floor" type="cylinder" size="0.041 0.0025" pos="0 0 -0.045" mass="0.082" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall0" type="box" size="0.0025 0.0081554071 0.045" pos="0.0385 0 0.0025" euler="0 0 0" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall1" type="box" size="0.0025 0.0081554071 0.045" pos="0.035569362 0.014733312 0.0025" euler="0 0 0.39269908" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall2" type="box" size="0.0025 0.0081554071 0.045" pos="0.027223611 0.027223611 0.0025" euler="0 0 0.78539816" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall3" type="box" size="0.0025 0.0081554071 0.045" pos="0.014733312 0.035569362 0.0025" euler="0 0 1.1780972" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall4" type="box" size="0.0025 0.0081554071 0.045" pos="2.3574451e-18 0.0385 0.0025" euler="0 0 1.5707963" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall5" type="box" size="0.0025 0.0081554071 0.045" pos="-0.014733312 0.035569362 0.0025" euler="0 0 1.9634954" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall6" type="box" size="0.0025 0.0081554071 0.045" pos="-0.027223611 0.027223611 0.0025" euler="0 0 2.3561945" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall7" type="box" size="0.0025 0.0081554071 0.045" pos="-0.035569362 0.014733312 0.0025" euler="0 0 2.7488936" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall8" type="box" size="0.0025 0.0081554071 0.045" pos="-0.0385 4.7148902e-18 0.0025" euler="0 0 3.1415927" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall9" type="box" size="0.0025 0.0081554071 0.045" pos="-0.035569362 -0.014733312 0.0025" euler="0 0 3.5342917" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall10" type="box" size="0.0025 0.0081554071 0.045" pos="-0.027223611 -0.027223611 0.0025" euler="0 0 3.9269908" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall11" type="box" size="0.0025 0.0081554071 0.045" pos="-0.014733312 -0.035569362 0.0025" euler="0 0 4.3196899" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall12" type="box" size="0.0025 0.0081554071 0.045" pos="-7.0723353e-18 -0.0385 0.0025" euler="0 0 4.712389" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall13" type="box" size="0.0025 0.0081554071 0.045" pos="0.014733312 -0.035569362 0.0025" euler="0 0 5.1050881" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall14" type="box" size="0.0025 0.0081554071 0.045" pos="0.027223611 -0.027223611 0.0025" euler="0 0 5.4977871" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_wall15" type="box" size="0.0025 0.0081554071 0.045" pos="0.035569362 -0.014733312 0.0025" euler="0 0 5.8904862" mass="0.011875" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_handle" type="capsule" size="0.004" fromto="0 -0.067 -0.029 0 -0.067 0.035" mass="0.024380952" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_handle_arm0" type="capsule" size="0.004" fromto="0 -0.067 -0.029 0 -0.036 -0.029" mass="0.011809524" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
+      <geom name="cup_handle_arm1" type="capsule" size="0.004" fromto="0 -0.067 0.035 0 -0.036 0.035" mass="0.011809524" rgba="0.95 0.95 0.92 1" friction="1 0.01 0.001" solref="0.004 1" class="world" />
     </body>
   </worldbody>
   <include file="hiro_hand_actuation.xml" />
@@ -71,6 +71,6 @@
     <position name="rail_stepper" joint="rail" kp="30000" kv="600" ctrlrange="0 0.45" group="1" />
   </actuator>
   <keyframe>
-    <key name="home" qpos="0.195 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.068175154 0.0235 0.4505 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.195" />
+    <key name="home" qpos="0.195 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.068175154 0.0895 0.4475 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.195" />
   </keyframe>
 </mujoco>
