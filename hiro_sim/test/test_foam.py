@@ -149,7 +149,10 @@ def test_foam_is_a_hook_task_timed_like_the_mug() -> None:
     for task in hooks:
         assert TASKS[task].close_s == HOOK_CURL_S
         assert TASKS[task].timing.dwell_s == HOOK_DWELL_S
-        assert TASKS[task].synergy is HOOK_SYNERGY
+        # the same hook of the four fingers; the thumb's pose is the task's (the wire ball's differs)
+        np.testing.assert_array_equal(TASKS[task].synergy.close[3:], HOOK_SYNERGY.close[3:])
+        np.testing.assert_array_equal(TASKS[task].synergy.open, HOOK_SYNERGY.open)
+        assert TASKS[task].synergy.close[1] > 0 and TASKS[task].synergy.close[2] > 0  # the thumb opposes
     w = VirtualWearer("foam_grasp", None)
     t = np.linspace(w.close_start + 0.5, w.close_start + w.close_s - 0.5, 20)
     pip = np.array([w.planned_targets(float(x))[8] for x in t])  # middle PIP

@@ -167,13 +167,19 @@ def test_late_or_stale_readings_are_not_felt_as_contact() -> None:
     assert felt.contact.any()
 
 
-def test_the_cup_hook_closes_to_the_limits_whatever_is_felt() -> None:
+def test_the_cup_hook_closes_to_the_limits_whatever_is_felt_and_the_thumb_feels() -> None:
+    """The fingers of a hook close to their limits whatever they feel; the opposing thumb,
+    held back at the open pose, is felt blocked and only squeezes beyond where it stopped."""
     w = VirtualWearer("cup", 4)
     t = w.close_start + w.close_s + 0.5
     for k in range(3):
         cmd = w.command(t + 0.01 * k, w.open)
-    assert not cmd.contact.any()
-    np.testing.assert_allclose(cmd.joint_targets, w.planned_targets(t + 0.02))
+    fingers = np.arange(15) >= JOINT_INDEX["index_mcp_roll"]
+    assert not cmd.contact[fingers].any()
+    assert cmd.contact[JOINT_INDEX["thumb_mcp_pitch"]] and cmd.contact[JOINT_INDEX["thumb_pip"]]
+    np.testing.assert_allclose(cmd.joint_targets[fingers], w.planned_targets(t + 0.02)[fingers])
+    thumb = [JOINT_INDEX["thumb_mcp_pitch"], JOINT_INDEX["thumb_pip"]]
+    np.testing.assert_allclose(cmd.joint_targets[thumb], w.open[thumb] + w.config.squeeze_rad)
     pip = [JOINT_INDEX[f"{f}_pip"] for f in ("index", "middle", "ring", "little")]
     assert np.degrees(cmd.joint_targets[pip]).min() > 85.0
 

@@ -23,7 +23,8 @@ FAUCET: Final[ObjectSpec] = ObjectSpec(
     jitter_xy=0.006,
     jitter_yaw=math.radians(20.0),
 )
-"""A cross handle (80 mm across, 16 mm bars) on a 5 mm spindle above an 80 mm body.  Placed
+"""A cross handle (80 mm across, 16 mm square bars: a cast cross-handle tap's size, 60-80 mm)
+on a 5 mm spindle above an 80 mm valve body; 100 g (a brass handle this size: 80-120 g).  Placed
 (offset from the grasp point) beside the little finger, ~68 mm from its MCP, clear of the open
 hand: the descent does not touch it, and the little finger, at the levers' height, strokes a
 lever round from the far side (``TASK.sweep``)."""

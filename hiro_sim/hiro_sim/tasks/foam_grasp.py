@@ -1,4 +1,5 @@
-"""foam_grasp: approach the egg-crate foam piece from 100 mm above, hook its lip and lift it."""
+"""foam_grasp: approach the egg-crate foam piece from 100 mm above, hook its lip against the
+thumb and lift it."""
 
 from __future__ import annotations
 
@@ -36,9 +37,11 @@ bumps begin.  Soft contacts (solref 0.02 s) in the normal direction; the frictio
 fingers uses 0.004 s, the other objects' contact time constant, because MuJoCo's friction is
 as soft as its contact, and a 0.02 s friction lets the hooked lip creep out of the hook
 through its open side (toward the wrist) while held.  Placement jitter +-5 mm, yaw +-0.05 rad
-(+-2.9 deg).  A real piece this size weighs ~1-2 g; 20 g makes the lift harder, not easier."""
+(+-2.9 deg).  A real piece this size weighs ~0.5 g (``FOAM_CRATE.volume``, 20 cm^3, at the
+25 kg/m^3 of packaging polyurethane foam); 20 g makes the lift harder, not easier."""
 
-# 4 mm up: all four fingers (13-67 mm above the hand's lowest point) hook the lip.
+# 4 mm up: all four fingers (13-67 mm above the hand's lowest point) hook the lip and the
+# thumb closes on the piece from the wrist side (``tasks.hook``).
 TASK: Final[TaskSpec] = hook_task(
     "foam_grasp", "approach the egg-crate foam piece from 100 mm above, hook it and lift it", FOAM, grasp_gap_m=0.004
 )

@@ -27,10 +27,12 @@ FOAM_ROTATE: Final[ObjectSpec] = ObjectSpec(
     jitter_xy=0.005,
     jitter_yaw=math.radians(15.0),
 )
-"""An 80 x 50 x 50 mm block (30 g, soft contacts; the rotation pushes its end, it has no
-handle to hook).  The hand starts close to it (paper), so it stands 55 mm toward the
-fingertips and 5 mm nearer the palm than the grasp point (its near end along the fingers, its
-far end beyond the fingertips, free to swing round), placement jitter +-5 mm, yaw +-15 deg."""
+"""An 80 x 50 x 50 mm foam block (soft contacts; the rotation pushes its end, it has no
+handle to hook), 30 g: a polyurethane block this size weighs ~5 g (packaging foam, 16-32
+kg/m^3) and a denser upholstery foam (~60 kg/m^3) 12 g; the heavier block is the harder
+push.  The hand starts close to it (paper), so it stands 55 mm toward the fingertips and 5 mm
+nearer the palm than the grasp point (its near end along the fingers, its far end beyond the
+fingertips, free to swing round), placement jitter +-5 mm, yaw +-15 deg."""
 
 # Starts 10 mm above the foam; descends onto it, rotates it during a long dwell, no lift.
 # The hand comes down to the table (gap 0): the little and ring fingers at the block's lower
