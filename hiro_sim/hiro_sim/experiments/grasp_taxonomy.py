@@ -1,34 +1,24 @@
-"""A harness that attempts the 28 grasp types of Cini et al. (2019) and counts those the model
-holds (paper: 21 of 28, "nearly 0.80").
+"""The grasp taxonomy by the paper's protocol: the 28 grasp types of Cini et al. (2019), each
+formed by the wearer through the glove and then held by the hand alone under the driver's PID
+(paper: 21 of 28, "nearly 0.80").
 
-The list: Cini et al. (Science Robotics 2019, "On the choice of grasp type and location when
-handing over an object") classify handover grasps into 28 types in three groups (power,
-intermediate, precision), adapted from the Feix et al. GRASP taxonomy.  ``GRASP_TYPES`` is our
-reconstruction of those 28 from the Feix names (the original figure is not in this
-repository); each entry fixes, for the model:
+The types, their objects and closing shapes: ``hiro_sim.experiments.grasp_types``.  Protocol,
+the same for every type (nothing tuned per grasp):
 
-* the fingers that take part and their closed shape (per finger MCP roll / pitch / PIP, deg)
-  -- the hand's closing synergy for that grasp;
-* an object primitive: ``sphere``, ``cylinder`` (axis across the fingers, palm y),
-  ``disk`` (a cylinder with its axis along the palm normal) or ``box``.
+1. Palm down, the hand fixed in the world.  The object (a primitive sized from the hand's
+   kinematics, ``grasp_types.place_object``) is held in place by the wearer's other hand (a
+   weld) in front of the open hand.
+2. TEACH: the motors are passive and the wearer's fingers in the glove (the model's glove
+   actuators) close from open to the grasp's closing shape in ``close_s``, beyond the
+   contact (the object touches at 80 % of the shape: the rest is the wearer's squeeze), and
+   keep squeezing for ``settle_s``.
+3. The hand is switched to POSITION: the driver's PID holds the pose the potentiometers read
+   (what a recording of the grasp holds), and the glove is released (the wearer slips out).
+   After ``release_s`` the wearer's other hand lets go of the object (weld off; gravity acts).
+4. Held = the object moved less than ``MAX_SLIP_M`` (5 mm) in ``hold_s`` (3 s) and still
+   touches the hand.
 
-Procedure (identical for every type, nothing tuned per grasp):
-
-1. Palm down in the world (the rail's orientation).  Size and place the object from the hand's
-   own kinematics (hiro_kinematics FK): at ``CONTACT_FRACTION`` of the closing shape, the
-   object is the primitive that touches all the taking-part fingertips (for power grasps also
-   the palm's underside) as equally as possible (:func:`fit_object`; a cube of that half size
-   for ``box``), shrunk by 1 mm.  A type whose
-   object would be under ``MIN_RADIUS_M`` cannot be realised and fails.
-2. A weld (the "table") holds the object in place while the driver's PID (POSITION mode)
-   closes the hand from open to the closed shape in ``close_s`` and keeps pushing for
-   ``settle_s``.
-3. The weld is removed (table removed; gravity acts on the object): success = after
-   ``hold_s`` (2 s) the object has moved less than
-   ``MAX_SLIP_M`` from where it was when gravity came on, and still touches the hand.
-
-Honest counts: the number printed is what this harness measured on this model; the paper's
-count came from people arranging objects in the real hand.
+A gallery (``<name>_gallery.png``) shows every type at the end of its hold, held or not.
 
     ros2 run hiro_sim grasp_taxonomy --out results/ [--quick] [--types tripod tip_pinch]
 """
@@ -42,242 +32,40 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Final, Literal
+from typing import Final
 
+import mujoco
 import numpy as np
 
-from hiro_driver.controller import ControllerConfig
+from hiro_driver.controller import ControllerConfig, Mode
 from hiro_driver.pid import PidConfig
 from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
-from hiro_msgs_py.joints import FINGER_NAMES, JOINT_INDEX, NUM_JOINTS
+from hiro_msgs_py.joints import FINGER_NAMES, JOINT_NAMES, NUM_JOINTS
+from hiro_sim.experiments.grasp_types import GRASP_TYPES, GraspType, ObjectPlacement, place_object
 from hiro_sim.experiments.report import new_figure, save_figure, write_table
 from hiro_sim.experiments.rig import HandRig, rig_xml
+from hiro_sim.hand_mjcf import GLOVE_GROUP
 
 PAPER_COUNT: Final[int] = 21
-CONTACT_FRACTION: Final[float] = 0.8
-MIN_RADIUS_M: Final[float] = 0.004
-MAX_SLIP_M: Final[float] = 0.015
+GOAL_COUNT: Final[int] = 21
+MAX_SLIP_M: Final[float] = 0.005
+"""Held = the object moved less than this in ``hold_s`` (the protocol: < 5 mm in 3 s)."""
+HOLD_S: Final[float] = 3.0
 OBJECT_MASS_KG: Final[float] = 0.05
 PALM_Z: Final[float] = 0.3
-
-Category = Literal["power", "intermediate", "precision"]
-Primitive = Literal["sphere", "cylinder", "disk", "box"]
-Shape = tuple[float, float, float]
-
-
-@dataclass(frozen=True)
-class GraspType:
-    """One grasp type: number and name (Feix naming), group, the closed shape of the fingers
-    that take part (finger -> (roll, pitch, pip) deg) and the object primitive."""
-
-    number: int
-    name: str
-    category: Category
-    primitive: Primitive
-    shape: dict[str, Shape] = field(default_factory=dict)
-
-    @property
-    def fingers(self) -> tuple[str, ...]:
-        return tuple(f for f in FINGER_NAMES if f in self.shape)
-
-    def closed(self) -> np.ndarray:
-        """``(15,)`` rad: the closed shape (fingers not taking part stay open)."""
-        q = np.zeros(NUM_JOINTS)
-        for finger, angles in self.shape.items():
-            base = JOINT_INDEX[f"{finger}_mcp_roll"]
-            q[base : base + 3] = np.radians(angles)
-        return q
-
-
-def _all(fingers: Shape, thumb: Shape, only: Sequence[str] = FINGER_NAMES[1:]) -> dict[str, Shape]:
-    return {"thumb": thumb, **{f: fingers for f in only}}
-
-
-_FOUR = ("index", "middle", "ring", "little")
-GRASP_TYPES: Final[tuple[GraspType, ...]] = (
-    # ---- power (palm opposition)
-    GraspType(1, "large_diameter", "power", "cylinder", _all((0, 45, 40), (0, 40, 30))),
-    GraspType(2, "small_diameter", "power", "cylinder", _all((0, 70, 85), (0, 60, 50))),
-    GraspType(3, "medium_wrap", "power", "cylinder", _all((0, 60, 60), (0, 50, 40))),
-    GraspType(4, "adducted_thumb", "power", "cylinder", _all((0, 60, 70), (0, 10, 10))),
-    GraspType(5, "light_tool", "power", "cylinder", _all((0, 65, 75), (-10, 40, 30))),
-    GraspType(
-        6,
-        "index_finger_extension",
-        "power",
-        "cylinder",
-        {"thumb": (0, 50, 40), "index": (0, 20, 10), "middle": (0, 65, 75), "ring": (0, 65, 75), "little": (0, 65, 75)},
-    ),
-    GraspType(7, "extension_type", "power", "box", _all((0, 40, 10), (0, 45, 20))),
-    GraspType(8, "distal_type", "power", "sphere", _all((0, 30, 70), (0, 50, 50))),
-    GraspType(
-        9,
-        "power_disk",
-        "power",
-        "disk",
-        {
-            "thumb": (0, 50, 40),
-            "index": (15, 45, 40),
-            "middle": (5, 45, 40),
-            "ring": (-5, 45, 40),
-            "little": (-15, 45, 40),
-        },
-    ),
-    GraspType(
-        10,
-        "power_sphere",
-        "power",
-        "sphere",
-        {
-            "thumb": (0, 50, 40),
-            "index": (10, 50, 50),
-            "middle": (0, 50, 50),
-            "ring": (-5, 50, 50),
-            "little": (-10, 50, 50),
-        },
-    ),
-    GraspType(11, "sphere_4_finger", "power", "sphere", _all((0, 50, 50), (0, 50, 40), ("index", "middle", "ring"))),
-    GraspType(12, "sphere_3_finger", "power", "sphere", _all((0, 50, 50), (0, 50, 40), ("index", "middle"))),
-    GraspType(13, "fixed_hook", "power", "cylinder", {f: (0, 30, 90) for f in _FOUR}),
-    # ---- intermediate (side opposition)
-    GraspType(14, "lateral", "intermediate", "box", {"thumb": (0, 60, 40), "index": (15, 50, 60)}),
-    GraspType(
-        15, "stick", "intermediate", "cylinder", {"thumb": (0, 55, 35), "index": (10, 40, 50), "middle": (0, 40, 50)}
-    ),
-    GraspType(16, "adduction_grip", "intermediate", "disk", {"index": (-20, 20, 10), "middle": (20, 20, 10)}),
-    GraspType(
-        17, "ventral", "intermediate", "cylinder", {"thumb": (0, 60, 60), "index": (0, 55, 60), "middle": (0, 40, 40)}
-    ),
-    GraspType(
-        18,
-        "lateral_tripod",
-        "intermediate",
-        "cylinder",
-        {"thumb": (0, 55, 45), "index": (10, 45, 50), "middle": (0, 55, 60)},
-    ),
-    # ---- precision (pad opposition)
-    GraspType(19, "prismatic_4_finger", "precision", "cylinder", _all((0, 40, 30), (0, 60, 40))),
-    GraspType(
-        20, "prismatic_3_finger", "precision", "cylinder", _all((0, 40, 30), (0, 60, 40), ("index", "middle", "ring"))
-    ),
-    GraspType(21, "prismatic_2_finger", "precision", "cylinder", _all((0, 40, 30), (0, 60, 40), ("index", "middle"))),
-    GraspType(22, "palmar_pinch", "precision", "box", {"thumb": (0, 45, 35), "index": (0, 45, 35)}),
-    GraspType(23, "tip_pinch", "precision", "sphere", {"thumb": (0, 60, 60), "index": (0, 50, 80)}),
-    GraspType(24, "tripod", "precision", "sphere", {"thumb": (0, 55, 50), "index": (0, 50, 50), "middle": (0, 50, 50)}),
-    GraspType(
-        25,
-        "writing_tripod",
-        "precision",
-        "cylinder",
-        {"thumb": (0, 50, 50), "index": (0, 40, 60), "middle": (0, 50, 70)},
-    ),
-    GraspType(26, "quadpod", "precision", "sphere", _all((0, 50, 50), (0, 55, 50), ("index", "middle", "ring"))),
-    GraspType(
-        27,
-        "precision_disk",
-        "precision",
-        "disk",
-        {
-            "thumb": (0, 45, 35),
-            "index": (15, 40, 30),
-            "middle": (5, 40, 30),
-            "ring": (-5, 40, 30),
-            "little": (-15, 40, 30),
-        },
-    ),
-    GraspType(
-        28,
-        "precision_sphere",
-        "precision",
-        "sphere",
-        {
-            "thumb": (0, 50, 40),
-            "index": (10, 45, 35),
-            "middle": (0, 45, 35),
-            "ring": (-5, 45, 35),
-            "little": (-10, 45, 35),
-        },
-    ),
-)
-"""The 28 grasp types (our reconstruction of Cini et al. 2019; see the module docstring)."""
-
-
-@dataclass(frozen=True)
-class ObjectPlacement:
-    """Palm-frame centre (m), radius (m) and the primitive; ``feasible`` False when too small."""
-
-    centre: np.ndarray
-    radius: float
-    primitive: Primitive
-    feasible: bool
-
-
-def _distances(delta: np.ndarray, primitive: Primitive) -> np.ndarray:
-    if primitive == "cylinder":  # axis along palm y: distance in the x-z plane
-        return np.hypot(delta[:, 0], delta[:, 2])
-    if primitive == "disk":  # axis along palm z: distance in the x-y plane
-        return np.hypot(delta[:, 0], delta[:, 1])
-    return np.linalg.norm(delta, axis=1)
-
-
-def fit_object(
-    points: np.ndarray, radii: np.ndarray, primitive: Primitive, palm_z: float | None = None, iterations: int = 400
-) -> tuple[np.ndarray, float]:
-    """Centre ``(3,)`` and radius of the primitive that touches every contact point (``(K, 3)``
-    palm frame, with link ``radii`` (K,)) as equally as possible, by gradient descent on the
-    variance of the gaps, pulled weakly toward the points' centroid.  ``palm_z``: the palm's
-    underside (power grasps), which the object must touch too."""
-    centroid = points.mean(axis=0)
-    c = centroid.copy()
-    if palm_z is not None:
-        c[2] = (centroid[2] + palm_z) / 2.0
-    step, reg = 0.2, 0.02
-    for _ in range(iterations):
-        delta = c - points
-        dist = np.maximum(_distances(delta, primitive), 1e-9)
-        gaps = dist - radii
-        grads = []
-        for k in range(len(points)):
-            g = np.zeros(3)
-            if primitive == "cylinder":
-                g[[0, 2]] = delta[k, [0, 2]] / dist[k]
-            elif primitive == "disk":
-                g[[0, 1]] = delta[k, [0, 1]] / dist[k]
-            else:
-                g = delta[k] / dist[k]
-            grads.append(g)
-        grads_arr = np.array(grads)
-        if palm_z is not None:
-            gaps = np.append(gaps, palm_z - c[2])
-            grads_arr = np.vstack([grads_arr, [0.0, 0.0, -1.0]])
-        resid = gaps - gaps.mean()
-        grad = 2.0 * (resid[:, None] * (grads_arr - grads_arr.mean(axis=0))).mean(axis=0)
-        grad += 2.0 * reg * (c - centroid)
-        c = c - step * grad
-    delta = c - points
-    gaps = _distances(delta, primitive) - radii
-    if palm_z is not None:
-        gaps = np.append(gaps, palm_z - c[2])
-    return c, float(gaps.min())
-
-
-def place_object(grasp: GraspType) -> ObjectPlacement:
-    """Size and place the grasp's object from FK (see the module docstring, step 1)."""
-    hand = load_hand_model()
-    tips = fingertip_positions(hand, CONTACT_FRACTION * grasp.closed())
-    idx = [FINGER_NAMES.index(f) for f in grasp.fingers]
-    radii = np.array([hand.finger(f).links[-1].radius for f in grasp.fingers])
-    palm_z = -hand.palm.size[2] / 2.0 if grasp.category == "power" else None
-    centre, radius = fit_object(tips[idx], radii, grasp.primitive, palm_z)
-    radius -= 0.001
-    return ObjectPlacement(centre, radius, grasp.primitive, radius >= MIN_RADIUS_M)
+SUPPORT_SOLREF: Final[tuple[float, float]] = (0.002, 1.0)
+"""The other hand's hold on the object while the glove closes (a stiff weld)."""
+CLEARANCE_M: Final[float] = 0.001
+"""The object starts this far clear of the open hand (moved away from the palm if needed)."""
+GALLERY_PX: Final[tuple[int, int]] = (240, 320)
 
 
 def object_fixture(grasp: GraspType, placement: ObjectPlacement):
+    """Adds the grasp's object (free body) and the weld that holds it (the other hand)."""
     hand = load_hand_model()
-    ys = [p[1] for p in fingertip_positions(hand, grasp.closed())[[FINGER_NAMES.index(f) for f in grasp.fingers]]]
-    half_len = max(0.01, (max(ys) - min(ys)) / 2.0 + 0.008)
+    tips = fingertip_positions(hand, grasp.closed())[[FINGER_NAMES.index(f) for f in grasp.fingers]]
+    half_len = max(0.01, (float(tips[:, 1].max()) - float(tips[:, 1].min())) / 2.0 + 0.008)
 
     def add(root: ET.Element, palm: ET.Element) -> None:
         world = root.find("worldbody")
@@ -304,83 +92,185 @@ def object_fixture(grasp: GraspType, placement: ObjectPlacement):
         else:
             attrs.update(type="box", size=f"{r:.6g} {r:.6g} {r:.6g}")
         ET.SubElement(body, "geom", attrib=attrs)
-        # The "table": a weld that holds the object while the hand closes, removed later.
         equality = root.find("equality")
         if equality is None:
             equality = ET.SubElement(root, "equality")
-        ET.SubElement(equality, "weld", name="support", body1="grasp_object")
+        ET.SubElement(equality, "weld", name="support", body1="grasp_object", solref=f"{SUPPORT_SOLREF[0]} {SUPPORT_SOLREF[1]}")
 
     return add
 
 
 @dataclass(frozen=True)
+class ProtocolTiming:
+    """Phase durations of the protocol, s."""
+
+    close_s: float = 2.0
+    settle_s: float = 0.8
+    release_s: float = 0.7
+    hold_s: float = HOLD_S
+
+
+@dataclass
 class GraspResult:
     grasp: GraspType
     radius_mm: float
     success: bool
     slip_mm: float
     reason: str
+    image: np.ndarray | None = field(default=None, repr=False)
+
+
+class GloveRig:
+    """``HandRig`` plus the wearer's glove (the model's glove actuators, ``GLOVE_GROUP``)."""
+
+    def __init__(self, rig: HandRig) -> None:
+        self.rig = rig
+        m = rig.model
+        self._glove = np.array([m.actuator(f"{j}_glove").id for j in JOINT_NAMES])
+
+    def wear(self, targets: np.ndarray) -> None:
+        """Glove on (motors passive in TEACH), pulling the joints to ``targets`` (15,) rad."""
+        self.rig.model.opt.disableactuator &= ~(1 << GLOVE_GROUP)
+        self.rig.data.ctrl[self._glove] = targets
+
+    def release(self) -> None:
+        self.rig.model.opt.disableactuator |= 1 << GLOVE_GROUP
+
+
+def _touching(data: mujoco.MjData, geom: int) -> bool:
+    return any(geom in (data.contact[i].geom1, data.contact[i].geom2) for i in range(data.ncon))
+
+
+def open_hand_gap(rig: HandRig) -> float:
+    """Smallest distance between the object and the hand's geoms at the rig's start (open
+    hand), m (negative: they overlap)."""
+    m, d = rig.model, rig.data
+    obj = m.geom("grasp_object_geom").id
+    body = m.geom_bodyid[obj]
+    from_to = np.zeros(6)
+    gaps = [
+        mujoco.mj_geomDistance(m, d, obj, i, 0.05, from_to)
+        for i in range(m.ngeom)
+        if m.geom_bodyid[i] not in (body, 0)
+    ]
+    return float(min(gaps, default=0.05))
+
+
+def render_view(model: mujoco.MjModel, data: mujoco.MjData, renderer: mujoco.Renderer) -> np.ndarray:
+    """The hand and its object seen from the front-left, slightly below, ``GALLERY_PX`` rgb."""
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = (0.05, 0.0, PALM_Z - 0.02)
+    cam.distance, cam.azimuth, cam.elevation = 0.30, 150.0, -10.0
+    renderer.update_scene(data, camera=cam)
+    return renderer.render().copy()
 
 
 def attempt(
-    grasp: GraspType, close_s: float = 3.0, hold_s: float = 2.0, pid: PidConfig | None = None, settle_s: float = 1.0
+    grasp: GraspType,
+    timing: ProtocolTiming | None = None,
+    pid: PidConfig | None = None,
+    renderer_factory=None,
 ) -> GraspResult:
+    """One grasp type by the protocol (module docstring); ``renderer_factory(model)`` gives a
+    renderer for the gallery image (None: no image)."""
+    timing = timing or ProtocolTiming()
     placement = place_object(grasp)
     if not placement.feasible:
         return GraspResult(
             grasp, placement.radius * 1e3, False, math.nan, f"no object fits (radius {placement.radius * 1e3:.1f} mm)"
         )
-    rig = HandRig(
-        rig_xml(object_fixture(grasp, placement), palm_pos=(0.0, 0.0, PALM_Z)),
-        controller=ControllerConfig(pid=pid or PidConfig()),
-    )
+    config = ControllerConfig(pid=pid or PidConfig())
+    rig = HandRig(rig_xml(object_fixture(grasp, placement), palm_pos=(0.0, 0.0, PALM_Z)), controller=config)
+    gap = open_hand_gap(rig)
+    if gap < CLEARANCE_M:  # the open hand would cut into it: the wearer holds it lower
+        centre = placement.centre - np.array([0.0, 0.0, CLEARANCE_M - gap])
+        placement = ObjectPlacement(centre, placement.radius, placement.primitive, placement.feasible)
+        rig = HandRig(rig_xml(object_fixture(grasp, placement), palm_pos=(0.0, 0.0, PALM_Z)), controller=config)
+    glove = GloveRig(rig)
     m, d = rig.model, rig.data
-    obj = m.body("grasp_object").id
-    obj_geom = m.geom("grasp_object_geom").id
-    support = m.equality("support").id
+    obj, obj_geom, support = m.body("grasp_object").id, m.geom("grasp_object_geom").id, m.equality("support").id
     closed = rig.controller.limits.clip(grasp.closed())
-    rig.position_mode(np.zeros(NUM_JOINTS))
-    n = max(1, round(close_s / rig.dt))
-    for k in range(n):
-        rig.set_targets(closed * (k + 1) / n)
+    rig.controller.set_mode(Mode.TEACH, rig.time)
+    n = max(1, round(timing.close_s / rig.dt))
+    for k in range(n):  # the wearer closes the glove
+        glove.wear(closed * 0.5 * (1.0 - math.cos(math.pi * (k + 1) / n)))
         rig.run(rig.dt, keep_commanding=False)
-    rig.run(settle_s)
-    d.eq_active[support] = 0  # table removed
+    rig.run(timing.settle_s, keep_commanding=False)
+    rig.position_mode()  # the PID holds what the potentiometers read
+    glove.release()
+    rig.run(timing.release_s)
+    d.eq_active[support] = 0  # the other hand lets go
     start = d.xpos[obj].copy()
-    rig.run(hold_s)
+    rig.run(timing.hold_s)
     slip = float(np.linalg.norm(d.xpos[obj] - start))
-    touching = any(obj_geom in (d.contact[i].geom1, d.contact[i].geom2) for i in range(d.ncon))
+    touching = _touching(d, obj_geom)
     ok = slip < MAX_SLIP_M and touching
     reason = "held" if ok else ("dropped" if not touching else f"slipped {slip * 1e3:.0f} mm")
-    return GraspResult(grasp, placement.radius * 1e3, ok, slip * 1e3, reason)
+    image = None
+    if renderer_factory is not None:
+        renderer = renderer_factory(m)
+        try:
+            image = render_view(m, d, renderer)
+        finally:
+            renderer.close()
+    return GraspResult(grasp, placement.radius * 1e3, ok, slip * 1e3, reason, image)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
-    parser.add_argument("--types", nargs="+", default=None, help="only these grasp type names")
-    parser.add_argument("--quick", action="store_true", help="shorter close/hold (1.5 s / 1 s)")
-    parser.add_argument("--kp", type=float, default=None, help="PID kp (default: driver's)")
-    parser.add_argument("--ki", type=float, default=None, help="PID ki (default: driver's)")
-    parser.add_argument("--integral-limit", type=float, default=None)
-    parser.add_argument("--tag", default="", help="suffix of the output files")
-    args = parser.parse_args(argv)
+def write_gallery(results: Sequence[GraspResult], out: Path, name: str) -> Path:
+    """A grid of every attempt's final image, titled with the type and the outcome."""
+    cols = 7
+    rows = max(1, math.ceil(len(results) / cols))
+    fig, axes = new_figure(1, width=2.6 * cols, height=2.3 * rows)
+    fig.clf()
+    for i, r in enumerate(results):
+        ax = fig.add_subplot(rows, cols, i + 1)
+        if r.image is not None:
+            ax.imshow(r.image)
+        ax.set_axis_off()
+        colour = "tab:green" if r.success else "tab:red"
+        ax.set_title(f"{r.grasp.number} {r.grasp.name}\n{r.grasp.obj}: {r.reason}", fontsize=7, color=colour)
+    return save_figure(fig, out, f"{name}_gallery")
+
+
+@dataclass(frozen=True)
+class TaxonomyResult:
+    results: list[GraspResult]
+    markdown: str
+    files: list[Path]
+
+    @property
+    def held(self) -> int:
+        return sum(r.success for r in self.results)
+
+
+def run(
+    out: Path,
+    names: Sequence[str] | None = None,
+    quick: bool = False,
+    pid: PidConfig | None = None,
+    gallery: bool = True,
+    tag: str = "",
+    command: str = "ros2 run hiro_sim grasp_taxonomy",
+) -> TaxonomyResult:
+    """Attempt the named types (all 28 by default); write ``<name>.csv/.md/.png`` and the
+    gallery into ``out``."""
     known = {g.name: g for g in GRASP_TYPES}
-    if args.types:
-        unknown = sorted(set(args.types) - set(known))
-        if unknown:
-            parser.error(f"unknown grasp types {unknown}; known: {sorted(known)}")
-    grasps = [known[n] for n in args.types] if args.types else list(GRASP_TYPES)
-    base = PidConfig()
-    pid = PidConfig(
-        kp=base.kp if args.kp is None else args.kp,
-        ki=base.ki if args.ki is None else args.ki,
-        integral_limit=base.integral_limit if args.integral_limit is None else args.integral_limit,
-    )
-    close_s, hold_s = (1.5, 1.0) if args.quick else (3.0, 2.0)
+    unknown = sorted(set(names or ()) - set(known))
+    if unknown:
+        raise ValueError(f"unknown grasp types {unknown}; known: {sorted(known)}")
+    grasps = [known[n] for n in names] if names else list(GRASP_TYPES)
+    timing = ProtocolTiming(close_s=1.2, settle_s=0.5, release_s=0.5) if quick else ProtocolTiming()
+    pid = pid or PidConfig()
+    factory = None
+    if gallery:
+        from hiro_sim.camera import make_renderer  # GL only when a gallery is asked for
+
+        def factory(model: mujoco.MjModel) -> mujoco.Renderer:
+            return make_renderer(model, GALLERY_PX)
+
     results = []
     for g in grasps:
-        r = attempt(g, close_s, hold_s, pid)
+        r = attempt(g, timing, pid, factory)
         print(
             f"[grasp_taxonomy] {g.number:2d} {g.name:24s} {g.primitive:8s} r={r.radius_mm:5.1f} mm "
             f"-> {'held' if r.success else 'FAILED'} ({r.reason})",
@@ -388,51 +278,73 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         results.append(r)
     count = sum(r.success for r in results)
-    print(f"[grasp_taxonomy] {count} of {len(results)} grasp types held (paper: {PAPER_COUNT} of 28)")
-    name = "grasp_taxonomy" + (f"_{args.tag}" if args.tag else "")
-    rows = [
+    name = "grasp_taxonomy" + (f"_{tag}" if tag else "")
+    rows: list[list[object]] = [
         [
             r.grasp.number,
             r.grasp.name,
             r.grasp.category,
+            r.grasp.obj,
             r.grasp.primitive,
             "+".join(r.grasp.fingers),
             round(r.radius_mm, 1),
             r.success,
-            "" if math.isnan(r.slip_mm) else round(r.slip_mm, 1),
+            "" if math.isnan(r.slip_mm) else round(r.slip_mm, 2),
             r.reason,
         ]
         for r in results
     ]
-    rows.append(["", "total", "", "", "", "", f"{count}/{len(results)}", "", f"paper: {PAPER_COUNT}/28"])
+    rows.append(["", "total", "", "", "", "", "", f"{count}/{len(results)}", "", f"paper: {PAPER_COUNT}/28"])
     notes = (
-        f"Palm down; object sized from FK at {CONTACT_FRACTION:.0%} closure and held by "
-        f"a weld (the table) while the driver's PID (kp {pid.kp}, ki {pid.ki}) closes in {close_s} s (+1 s), then "
-        f"the weld is removed for {hold_s} s; held = moved < {MAX_SLIP_M * 1e3:.0f} mm and still "
-        f"touching.  Command: `ros2 run hiro_sim grasp_taxonomy "
-        f"{' '.join(sys.argv[1:] if argv is None else argv)}`."
+        f"Protocol: palm down; the wearer closes the glove in {timing.close_s} s on the object (held by the "
+        f"other hand) and squeezes {timing.settle_s} s; the hand switches to POSITION (PID kp {pid.kp}, ki "
+        f"{pid.ki}) on the pose its potentiometers read and the glove is released; {timing.release_s} s later "
+        f"the object is let go; held = moved < {MAX_SLIP_M * 1e3:.0f} mm in {timing.hold_s} s and still "
+        f"touching.  Gallery: `{name}_gallery.png`.  Command: `{command}`."
     )
-    write_table(
-        args.out,
-        name,
-        ["#", "grasp", "group", "object", "fingers", "radius_mm", "held", "slip_mm", "result"],
-        rows,
-        f"Grasp taxonomy harness: {count} of {len(results)} held (paper: {PAPER_COUNT} of 28)",
-        notes,
-    )
+    header = ["#", "grasp", "group", "object", "model", "fingers", "radius_mm", "held", "moved_mm", "result"]
+    title = f"Grasp taxonomy: {count} of {len(results)} held (paper: {PAPER_COUNT} of 28)"
+    csv_path, md_path = write_table(out, name, header, rows, title, notes)
     fig, ax = new_figure(1, width=10.0)
     colours = ["tab:green" if r.success else "tab:red" for r in results]
-    slips = [0.0 if math.isnan(r.slip_mm) else min(r.slip_mm, 60.0) for r in results]
-    ax.bar(range(len(results)), slips, color=colours)
-    ax.axhline(MAX_SLIP_M * 1e3, color="k", ls="--", label="slip limit")
+    moved = [0.0 if math.isnan(r.slip_mm) else min(r.slip_mm, 30.0) for r in results]
+    ax.bar(range(len(results)), moved, color=colours)
+    ax.axhline(MAX_SLIP_M * 1e3, color="k", ls="--", label="held limit (5 mm)")
     ax.set_xticks(range(len(results)), [r.grasp.name for r in results], rotation=80, fontsize=7)
     ax.set(
-        ylabel="object slip after gravity on (mm, capped at 60)",
+        ylabel=f"object moved in {timing.hold_s} s (mm, capped at 30)",
         title=f"{count}/{len(results)} held (green) - paper {PAPER_COUNT}/28",
     )
     ax.legend()
-    save_figure(fig, args.out, name)
-    print(f"[grasp_taxonomy] wrote {args.out}/{name}.csv, .md, .png")
+    files = [csv_path, md_path, save_figure(fig, out, name)]
+    if gallery:
+        files.append(write_gallery(results, out, name))
+    return TaxonomyResult(results, md_path.read_text(), files)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    parser.add_argument("--types", nargs="+", default=None, help="only these grasp type names")
+    parser.add_argument("--quick", action="store_true", help="shorter close/squeeze/release (1.2/0.5/0.5 s)")
+    parser.add_argument("--no-gallery", action="store_true", help="skip the rendered gallery")
+    parser.add_argument("--kp", type=float, default=None, help="PID kp (default: driver's)")
+    parser.add_argument("--ki", type=float, default=None, help="PID ki (default: driver's)")
+    parser.add_argument("--tag", default="", help="suffix of the output files")
+    args = parser.parse_args(argv)
+    known = {g.name for g in GRASP_TYPES}
+    if args.types and set(args.types) - known:
+        parser.error(f"unknown grasp types {sorted(set(args.types) - known)}; known: {sorted(known)}")
+    base = PidConfig()
+    pid = PidConfig(
+        kp=base.kp if args.kp is None else args.kp,
+        ki=base.ki if args.ki is None else args.ki,
+        integral_limit=base.integral_limit,
+    )
+    command = "ros2 run hiro_sim grasp_taxonomy " + " ".join(sys.argv[1:] if argv is None else argv)
+    result = run(args.out, args.types, args.quick, pid, not args.no_gallery, args.tag, command.strip())
+    print(f"[grasp_taxonomy] {result.held} of {len(result.results)} grasp types held (paper: {PAPER_COUNT} of 28)")
+    print(f"[grasp_taxonomy] wrote {', '.join(str(p) for p in result.files)}")
     return 0
 
 
