@@ -31,6 +31,9 @@ setup(
             "repeatability = hiro_sim.experiments.repeatability:main",
             "fingertip_force = hiro_sim.experiments.fingertip_force:main",
             "grasp_taxonomy = hiro_sim.experiments.grasp_taxonomy:main",
+            "teach_replay = hiro_sim.experiments.teach_replay:main",
+            "typing_great = hiro_sim.experiments.typing_great:main",
+            "physical_experiments = hiro_sim.experiments.physical:main",
         ]
     },
 )

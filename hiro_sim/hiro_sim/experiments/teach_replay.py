@@ -17,7 +17,7 @@ For each object and seed:
 ``tests/test_teach_replay_ros.py`` runs the same teach and replay through ROS (sim, recorder,
 wearer and replay nodes as processes, a real bag) for one object.
 
-    python -m hiro_sim.experiments.teach_replay --out results/ [--tasks toy_ball box] [--seeds 1-10]
+    ros2 run hiro_sim teach_replay --out results/ [--tasks toy_ball box] [--seeds 1-10]
 """
 
 from __future__ import annotations
@@ -128,7 +128,7 @@ def run(
     out: Path,
     tasks: Sequence[str] = FIG9_TASKS,
     seeds: Sequence[int] = tuple(range(1, 11)),
-    command: str = "python -m hiro_sim.experiments.teach_replay",
+    command: str = "ros2 run hiro_sim teach_replay",
 ) -> TeachReplayResult:
     outcomes = [o for task in tasks for o in run_task(task, seeds)]
     rows: list[list[object]] = []
@@ -172,7 +172,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         seeds = parse_seeds(args.seeds)
     except ValueError as err:
         parser.error(str(err))
-    command = "python -m hiro_sim.experiments.teach_replay " + " ".join(sys.argv[1:] if argv is None else argv)
+    command = "ros2 run hiro_sim teach_replay " + " ".join(sys.argv[1:] if argv is None else argv)
     result = run(args.out, args.tasks, seeds, command.strip())
     print(result.markdown)
     return 0
