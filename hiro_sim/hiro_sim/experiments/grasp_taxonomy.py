@@ -5,16 +5,16 @@ formed by the wearer through the glove and then held by the hand alone under the
 The types, their objects and closing shapes: ``hiro_sim.experiments.grasp_types``.  Protocol,
 the same for every type (nothing tuned per grasp):
 
-1. Palm down, the hand fixed in the world.  The object (a primitive sized from the hand's
-   kinematics, ``grasp_types.place_object``) is held in place by the wearer's other hand (a
-   weld) in front of the open hand.
+1. The hand fixed as the rail carries it (fingers horizontal, thumb up).  The object (a primitive sized from the hand's
+   kinematics, ``grasp_types.place_object``) is held still by the wearer's other hand (its
+   pose is kept, velocity zero, every control tick) in front of the open hand.
 2. TEACH: the motors are passive and the wearer's fingers in the glove (the model's glove
    actuators) close from open to the grasp's closing shape in ``close_s``, beyond the
    contact (the object touches at 80 % of the shape: the rest is the wearer's squeeze), and
    keep squeezing for ``settle_s``.
 3. The hand is switched to POSITION: the driver's PID holds the pose the potentiometers read
    (what a recording of the grasp holds), and the glove is released (the wearer slips out).
-   After ``release_s`` the wearer's other hand lets go of the object (weld off; gravity acts).
+   After ``release_s`` the wearer's other hand lets go of the object (it is free; gravity acts).
 4. Held = the object moved less than ``MAX_SLIP_M`` (5 mm) in ``hold_s`` (3 s) and still
    touches the hand.
 
@@ -46,6 +46,8 @@ from hiro_sim.experiments.grasp_types import GRASP_TYPES, GraspType, ObjectPlace
 from hiro_sim.experiments.report import new_figure, save_figure, write_table
 from hiro_sim.experiments.rig import HandRig, rig_xml
 from hiro_sim.hand_mjcf import GLOVE_GROUP
+from hiro_sim.mjcf import mat_to_quat
+from hiro_sim.scene_layout import PALM_MOUNT_ROT
 
 PAPER_COUNT: Final[int] = 21
 GOAL_COUNT: Final[int] = 21
@@ -53,16 +55,21 @@ MAX_SLIP_M: Final[float] = 0.005
 """Held = the object moved less than this in ``hold_s`` (the protocol: < 5 mm in 3 s)."""
 HOLD_S: Final[float] = 3.0
 OBJECT_MASS_KG: Final[float] = 0.05
-PALM_Z: Final[float] = 0.3
-SUPPORT_SOLREF: Final[tuple[float, float]] = (0.002, 1.0)
-"""The other hand's hold on the object while the glove closes (a stiff weld)."""
+OBJECT_SOLREF: Final[str] = "-20000 -50"
+"""The object's contact as a spring (N/m) and damper (N s/m), not MuJoCo's default time
+constant: that one scales the stiffness with the light finger links' mass (a 5 g phalanx
+pushed by the glove's 0.784 N*m sank ~10 mm into the object)."""
+PALM_POS: Final[tuple[float, float, float]] = (0.0, 0.0, 0.3)
+PALM_ROT: Final[np.ndarray] = PALM_MOUNT_ROT
+"""The hand as the rig's rail carries it (``scene_layout.PALM_MOUNT_ROT``): fingers
+horizontal, thumb up, palm facing sideways, as a hand holds an object it hands over."""
 CLEARANCE_M: Final[float] = 0.001
 """The object starts this far clear of the open hand (moved away from the palm if needed)."""
 GALLERY_PX: Final[tuple[int, int]] = (240, 320)
 
 
 def object_fixture(grasp: GraspType, placement: ObjectPlacement):
-    """Adds the grasp's object (free body) and the weld that holds it (the other hand)."""
+    """Adds the grasp's object (a free body)."""
     hand = load_hand_model()
     tips = fingertip_positions(hand, grasp.closed())[[FINGER_NAMES.index(f) for f in grasp.fingers]]
     half_len = max(0.01, (float(tips[:, 1].max()) - float(tips[:, 1].min())) / 2.0 + 0.008)
@@ -70,8 +77,14 @@ def object_fixture(grasp: GraspType, placement: ObjectPlacement):
     def add(root: ET.Element, palm: ET.Element) -> None:
         world = root.find("worldbody")
         assert world is not None
-        c = placement.centre + np.array([0.0, 0.0, PALM_Z])
-        body = ET.SubElement(world, "body", name="grasp_object", pos=" ".join(f"{v:.6g}" for v in c))
+        c = np.asarray(PALM_POS) + PALM_ROT @ placement.centre
+        body = ET.SubElement(
+            world,
+            "body",
+            name="grasp_object",
+            pos=" ".join(f"{v:.6g}" for v in c),
+            quat=" ".join(f"{v:.8g}" for v in mat_to_quat(PALM_ROT)),
+        )
         ET.SubElement(body, "freejoint", name="grasp_object_free")
         r = placement.radius
         attrs = {
@@ -79,6 +92,7 @@ def object_fixture(grasp: GraspType, placement: ObjectPlacement):
             "mass": f"{OBJECT_MASS_KG}",
             "friction": "1.0 0.01 0.001",
             "condim": "4",
+            "solref": OBJECT_SOLREF,
             "contype": "1",
             "conaffinity": "3",
             "rgba": "0.9 0.5 0.2 1",
@@ -92,10 +106,6 @@ def object_fixture(grasp: GraspType, placement: ObjectPlacement):
         else:
             attrs.update(type="box", size=f"{r:.6g} {r:.6g} {r:.6g}")
         ET.SubElement(body, "geom", attrib=attrs)
-        equality = root.find("equality")
-        if equality is None:
-            equality = ET.SubElement(root, "equality")
-        ET.SubElement(equality, "weld", name="support", body1="grasp_object", solref=f"{SUPPORT_SOLREF[0]} {SUPPORT_SOLREF[1]}")
 
     return add
 
@@ -141,6 +151,10 @@ def _touching(data: mujoco.MjData, geom: int) -> bool:
     return any(geom in (data.contact[i].geom1, data.contact[i].geom2) for i in range(data.ncon))
 
 
+def _rig_xml(grasp: GraspType, placement: ObjectPlacement) -> str:
+    return rig_xml(object_fixture(grasp, placement), palm_quat=tuple(mat_to_quat(PALM_ROT)), palm_pos=PALM_POS)
+
+
 def open_hand_gap(rig: HandRig) -> float:
     """Smallest distance between the object and the hand's geoms at the rig's start (open
     hand), m (negative: they overlap)."""
@@ -159,8 +173,8 @@ def open_hand_gap(rig: HandRig) -> float:
 def render_view(model: mujoco.MjModel, data: mujoco.MjData, renderer: mujoco.Renderer) -> np.ndarray:
     """The hand and its object seen from the front-left, slightly below, ``GALLERY_PX`` rgb."""
     cam = mujoco.MjvCamera()
-    cam.lookat[:] = (0.05, 0.0, PALM_Z - 0.02)
-    cam.distance, cam.azimuth, cam.elevation = 0.30, 150.0, -10.0
+    cam.lookat[:] = np.asarray(PALM_POS) + PALM_ROT @ np.array([0.05, 0.0, -0.02])
+    cam.distance, cam.azimuth, cam.elevation = 0.25, 240.0, -15.0
     renderer.update_scene(data, camera=cam)
     return renderer.render().copy()
 
@@ -180,26 +194,33 @@ def attempt(
             grasp, placement.radius * 1e3, False, math.nan, f"no object fits (radius {placement.radius * 1e3:.1f} mm)"
         )
     config = ControllerConfig(pid=pid or PidConfig())
-    rig = HandRig(rig_xml(object_fixture(grasp, placement), palm_pos=(0.0, 0.0, PALM_Z)), controller=config)
+    rig = HandRig(_rig_xml(grasp, placement), controller=config)
     gap = open_hand_gap(rig)
     if gap < CLEARANCE_M:  # the open hand would cut into it: the wearer holds it lower
-        centre = placement.centre - np.array([0.0, 0.0, CLEARANCE_M - gap])
+        centre = placement.centre - np.array([0.0, 0.0, CLEARANCE_M - gap])  # palm frame
         placement = ObjectPlacement(centre, placement.radius, placement.primitive, placement.feasible)
-        rig = HandRig(rig_xml(object_fixture(grasp, placement), palm_pos=(0.0, 0.0, PALM_Z)), controller=config)
+        rig = HandRig(_rig_xml(grasp, placement), controller=config)
     glove = GloveRig(rig)
     m, d = rig.model, rig.data
-    obj, obj_geom, support = m.body("grasp_object").id, m.geom("grasp_object_geom").id, m.equality("support").id
+    obj, obj_geom = m.body("grasp_object").id, m.geom("grasp_object_geom").id
+    joint = m.joint("grasp_object_free").id
+    qadr, vadr = m.jnt_qposadr[joint], m.jnt_dofadr[joint]
+    held_at = d.qpos[qadr : qadr + 7].copy()
+
+    def other_hand(_reading: object) -> None:  # holds the object still
+        d.qpos[qadr : qadr + 7] = held_at
+        d.qvel[vadr : vadr + 6] = 0.0
+
     closed = rig.controller.limits.clip(grasp.closed())
     rig.controller.set_mode(Mode.TEACH, rig.time)
     n = max(1, round(timing.close_s / rig.dt))
     for k in range(n):  # the wearer closes the glove
         glove.wear(closed * 0.5 * (1.0 - math.cos(math.pi * (k + 1) / n)))
-        rig.run(rig.dt, keep_commanding=False)
-    rig.run(timing.settle_s, keep_commanding=False)
+        rig.run(rig.dt, on_tick=other_hand, keep_commanding=False)
+    rig.run(timing.settle_s, on_tick=other_hand, keep_commanding=False)
     rig.position_mode()  # the PID holds what the potentiometers read
     glove.release()
-    rig.run(timing.release_s)
-    d.eq_active[support] = 0  # the other hand lets go
+    rig.run(timing.release_s, on_tick=other_hand)
     start = d.xpos[obj].copy()
     rig.run(timing.hold_s)
     slip = float(np.linalg.norm(d.xpos[obj] - start))
@@ -296,7 +317,7 @@ def run(
     ]
     rows.append(["", "total", "", "", "", "", "", f"{count}/{len(results)}", "", f"paper: {PAPER_COUNT}/28"])
     notes = (
-        f"Protocol: palm down; the wearer closes the glove in {timing.close_s} s on the object (held by the "
+        f"Protocol: fingers horizontal, thumb up; the wearer closes the glove in {timing.close_s} s on the object (held by the "
         f"other hand) and squeezes {timing.settle_s} s; the hand switches to POSITION (PID kp {pid.kp}, ki "
         f"{pid.ki}) on the pose its potentiometers read and the glove is released; {timing.release_s} s later "
         f"the object is let go; held = moved < {MAX_SLIP_M * 1e3:.0f} mm in {timing.hold_s} s and still "

@@ -23,7 +23,14 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Final
 
-from hiro_sim.experiments import fingertip_force, grasp_taxonomy, repeatability, teach_replay, typing_great
+from hiro_sim.experiments import (
+    bottle_lift,
+    fingertip_force,
+    grasp_taxonomy,
+    repeatability,
+    teach_replay,
+    typing_great,
+)
 
 DEFAULT_OUT: Final[Path] = Path("docs") / "results"
 """Relative to the working directory: run it from the repository root."""
@@ -41,23 +48,25 @@ class Section:
     wall_s: float
 
 
-def _md(out: Path, name: str) -> str:
-    path = out / f"{name}.md"
-    return path.read_text() if path.is_file() else f"({name}.md was not written)\n"
-
-
 def _repeatability(out: Path, quick: bool) -> tuple[str, str]:
-    args = ["--out", str(out), *(["--quick"] if quick else [])]
-    repeatability.main(args)
-    body = _md(out, "repeatability") + "\n![Table 3 / Fig. 6](repeatability.png)\n"
-    return "ros2 run hiro_sim repeatability " + " ".join(args), body
+    cycles, warmup = (5, 1) if quick else (100, 3)
+    result = repeatability.run(cycles=cycles, warmup=warmup)
+    result.plot(out / "repeatability.png")
+    body = result.markdown() + "\n![Table 3 / Fig. 6](repeatability.png)\n"
+    return f"ros2 run hiro_sim repeatability --cycles {cycles} --warmup {warmup}", body
 
 
 def _force(out: Path, quick: bool) -> tuple[str, str]:
-    args = ["--out", str(out), *(["--quick"] if quick else [])]
-    fingertip_force.main(args)
-    body = _md(out, "fingertip_force") + "\n![fingertip force and 3 kg lift](fingertip_force.png)\n"
-    return "ros2 run hiro_sim fingertip_force " + " ".join(args), body
+    result = fingertip_force.run(stall=not quick)
+    result.plot(out / "fingertip_force.png")
+    body = result.markdown() + "\n![fingertip force](fingertip_force.png)\n"
+    return "ros2 run hiro_sim fingertip_force --no-bottle" + (" --quick" if quick else ""), body
+
+
+def _bottle(out: Path, quick: bool) -> tuple[str, str]:
+    result = bottle_lift.run()
+    result.plot(out / "bottle_lift.png")
+    return "ros2 run hiro_sim bottle_lift", result.markdown() + "\n![3 kg lift](bottle_lift.png)\n"
 
 
 def _taxonomy(out: Path, quick: bool) -> tuple[str, str]:
@@ -96,11 +105,8 @@ EXPERIMENTS: Final[dict[str, tuple[str, str, Callable[[Path, bool], tuple[str, s
         "Table 3: std 0.14 / 0.09 / 0.08 / 0.11 mm, max 0.36 / 0.16 / 0.21 / 0.26 mm at 600 / 900 / 1200 / 1500 g",
         _repeatability,
     ),
-    "force": (
-        "Fingertip force and the 3 kg three-finger lift (Fig. 5b)",
-        "15 N at the fingertip; 3 kg of bottled water lifted with three fingers",
-        _force,
-    ),
+    "force": ("Fingertip force", "15 N at the fingertip", _force),
+    "bottle": ("The 3 kg three-finger lift (Fig. 5b)", "3 kg of bottled water lifted with three fingers", _bottle),
     "taxonomy": (
         "Grasp taxonomy (Fig. 7)",
         "21 of the 28 grasp types of Cini et al. (2019), 'nearly 0.80'",

@@ -51,7 +51,8 @@ WAIT_DEG: Final[tuple[float, float, float]] = (0.0, 10.0, 20.0)
 """Where the fingers wait, clear of the keys, between strokes, (roll, pitch, pip) deg."""
 KEYBOARD_OFFSET_M: Final[tuple[float, float, float]] = (0.010, 0.010, 0.0)
 """Where the wearer rests the hand: A's cap top relative to the resting index fingertip, m
-(chosen so that every stroke's poses reach their keys, ``layout_error``)."""
+(chosen so that the strokes' poses reach their keys, ``layout_errors``, as nearly as the
+fingers' reach allows)."""
 PRESS_DEPTH_M: Final[float] = 0.005
 HOVER_GAP_M: Final[float] = 0.006
 """Before a press the finger hovers this far above its key's cap, m."""
@@ -99,18 +100,21 @@ class Layout:
     press: dict[str, np.ndarray]
 
 
-def layout_error(hand: HandModel, layout: Layout) -> float:
-    """The largest distance between a fingertip pose of ``layout`` and its aim, m."""
+def layout_errors(hand: HandModel, layout: Layout) -> dict[str, float]:
+    """Per letter, the largest distance between a fingertip pose of ``layout`` (hover or
+    press) and its aim, m (the joint limits can keep a finger short of a key)."""
     offsets = KEYBOARD.key_offsets()
-    worst = 0.0
-    for letter in set(WORD):
+    out = {}
+    for letter in sorted(set(WORD)):
         finger = FINGER_FOR[letter]
         i, r = FINGER_NAMES.index(finger), hand.finger(finger).links[-1].radius
         key = np.array([layout.a_top[0] + offsets[letter][0], layout.a_top[1] + offsets[letter][1], layout.a_top[2]])
+        worst = 0.0
         for q, dz in ((layout.hover[letter], r + HOVER_GAP_M), (layout.press[letter], r - PRESS_DEPTH_M)):
             tip = fingertip_positions(hand, q)[i] + (0.0, 0.0, PALM_Z)
             worst = max(worst, float(np.linalg.norm(tip - key - (0.0, 0.0, dz))))
-    return worst
+        out[letter] = worst
+    return out
 
 
 def make_layout(hand: HandModel | None = None, offset: tuple[float, float, float] = KEYBOARD_OFFSET_M) -> Layout:
@@ -295,4 +299,4 @@ if __name__ == "__main__":
     sys.exit(main())
 
 
-__all__ = ["WORD", "Layout", "TypingOutcome", "TypingResult", "finger_ik", "make_layout", "run", "teach_and_replay"]
+__all__ = ["WORD", "Layout", "TypingOutcome", "TypingResult", "finger_ik", "layout_errors", "make_layout", "run", "teach_and_replay"]

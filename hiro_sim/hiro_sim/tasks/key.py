@@ -12,10 +12,11 @@ from hiro_sim.success import LiftDetector
 from hiro_sim.tasks.spec import OPEN_PRESHAPE, RailTiming, Synergy, TaskSpec, hand_shape
 
 KEY: Final[ObjectSpec] = ObjectSpec(
-    "key", InStand(key_parts()), 0.006, (0.80, 0.70, 0.35, 1.0), friction=1.0, jitter_xy=0.004
+    "key", InStand(key_parts()), 0.006, (0.80, 0.70, 0.35, 1.0), friction=1.0, jitter_xy=0.0, jitter_yaw=0.0
 )
 """A house key: 35 mm blade, 24 mm bow, 2 mm thick, 6 g (a common pin-tumbler key is
-55-60 mm long and 5-7 g), standing blade down 15 mm deep in a key block."""
+55-60 mm long and 5-7 g), standing blade down 15 mm deep in a key block.  The block fixes its pose: the seeds vary
+the wearer and the rail only."""
 
 TASK: Final[TaskSpec] = TaskSpec(
     "key",

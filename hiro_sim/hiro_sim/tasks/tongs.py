@@ -12,10 +12,11 @@ from hiro_sim.success import LiftDetector
 from hiro_sim.tasks.spec import OPEN_PRESHAPE, RailTiming, Synergy, TaskSpec, hand_shape
 
 TONGS: Final[ObjectSpec] = ObjectSpec(
-    "tongs", InStand(tongs_parts()), 0.025, (0.75, 0.75, 0.78, 1.0), friction=0.9, jitter_xy=0.004
+    "tongs", InStand(tongs_parts()), 0.025, (0.75, 0.75, 0.78, 1.0), friction=0.9, jitter_xy=0.0, jitter_yaw=0.0
 )
 """Stainless sugar tongs, 122 mm long, arms 12 mm wide, 25 g (a common pair is 100-130 mm and
-20-30 g), standing hinge end down in a holder."""
+20-30 g), standing hinge end down in a holder.  The holder fixes its pose: the seeds vary the
+wearer and the rail only."""
 
 TASK: Final[TaskSpec] = TaskSpec(
     "tongs",
