@@ -28,6 +28,7 @@ def test_demonstration_recorded_through_ros_is_replayed_and_scored(start_exe, ro
     from std_msgs.msg import Float64
 
     from hiro_interfaces.srv import GetTaskStatus, SelectTask
+    from hiro_msgs_py import node_utils
     from hiro_msgs_py import qos as Q
     from hiro_msgs_py import topics as T
     from hiro_sim.wearer import VirtualWearer
@@ -56,10 +57,10 @@ def test_demonstration_recorded_through_ros_is_replayed_and_scored(start_exe, ro
     node = ros_node.node
     select = node.create_client(SelectTask, T.SELECT_TASK)
     status = node.create_client(GetTaskStatus, T.TASK_STATUS)
-    rail_pub = node.create_publisher(Float64, T.RAIL_COMMAND, Q.COMMAND_QOS)
+    rail_pub = node_utils.create_publisher(node, Float64, T.RAIL_COMMAND, Q.COMMAND_QOS)
     first_command: list[float] = []
-    node.create_subscription(
-        JointState, T.JOINT_COMMAND, lambda _m: first_command or first_command.append(time.monotonic()), Q.COMMAND_QOS
+    node_utils.create_subscription(
+        node, JointState, T.JOINT_COMMAND, lambda _m: first_command or first_command.append(time.monotonic()), Q.COMMAND_QOS
     )
     res = ros_node.call(select, SelectTask.Request(task=TASK, seed=EPISODE_SEED), timeout=20.0)
     assert res.success, res.message

@@ -75,14 +75,21 @@ def _spread(thumb: Shape, pitch: float, pip: float, rolls: Sequence[float] = (10
     return {"thumb": thumb, **{f: (r, pitch, pip) for f, r in zip(FINGER_NAMES[1:], rolls, strict=True)}}
 
 
+# The thumb's closing shapes, from its pad-to-pad opposition poses (hiro_kinematics.opposition:
+# to the index (19, 5, 90), middle (14, 43, 77), ring (10, 81, 30) deg), scaled back to leave
+# room for the object: the wearer closes toward them and the object stops the thumb.
+T_INDEX: Final[Shape] = (19.0, 5.0, 90.0)
+T_MIDDLE: Final[Shape] = (14.0, 43.0, 77.0)
+T_WRAP: Final[Shape] = (10.0, 60.0, 60.0)
+T_SIDE: Final[Shape] = (-20.0, 10.0, 40.0)
 _FOUR = ("index", "middle", "ring", "little")
 _WRAP = "wrap the four fingers round it and close the thumb over them"
 _PADS = "hold it between the thumb pad and the finger pads, palm clear"
 GRASP_TYPES: Final[tuple[GraspType, ...]] = (
     # ---- power (palm opposition)
-    GraspType(1, "large_diameter", "power", "cylinder", "a drinking glass", _WRAP, _all((0, 45, 40), (0, 40, 30))),
-    GraspType(2, "small_diameter", "power", "cylinder", "a broom handle", _WRAP, _all((0, 70, 85), (0, 60, 50))),
-    GraspType(3, "medium_wrap", "power", "cylinder", "a water bottle", _WRAP, _all((0, 60, 60), (0, 50, 40))),
+    GraspType(1, "large_diameter", "power", "cylinder", "a drinking glass", _WRAP, _all((0, 45, 40), T_WRAP)),
+    GraspType(2, "small_diameter", "power", "cylinder", "a broom handle", _WRAP, _all((0, 70, 85), T_WRAP)),
+    GraspType(3, "medium_wrap", "power", "cylinder", "a water bottle", _WRAP, _all((0, 60, 60), T_WRAP)),
     GraspType(
         4,
         "adducted_thumb",
@@ -90,7 +97,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "cylinder",
         "a screwdriver handle",
         "wrap the four fingers, the thumb lies along the side of the index",
-        _all((0, 60, 70), (0, 10, 10)),
+        _all((0, 60, 70), T_SIDE),
     ),
     GraspType(
         5,
@@ -99,7 +106,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "cylinder",
         "a table knife",
         "close the fingers lightly round the handle, thumb on the side",
-        _all((0, 65, 75), (-10, 40, 30)),
+        _all((0, 65, 75), T_SIDE),
     ),
     GraspType(
         6,
@@ -108,7 +115,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "cylinder",
         "a kitchen knife",
         "wrap middle, ring and little, lay the index along the handle",
-        {"thumb": (0, 50, 40), "index": (0, 20, 10), "middle": (0, 65, 75), "ring": (0, 65, 75), "little": (0, 65, 75)},
+        {"thumb": T_WRAP, "index": (0, 20, 10), "middle": (0, 65, 75), "ring": (0, 65, 75), "little": (0, 65, 75)},
     ),
     GraspType(
         7,
@@ -117,7 +124,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "box",
         "a book held flat",
         "fingers nearly straight under it, the thumb on top",
-        _all((0, 40, 10), (0, 45, 20)),
+        _all((0, 40, 10), T_MIDDLE),
     ),
     GraspType(
         8,
@@ -126,7 +133,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "sphere",
         "a pair of scissors",
         "hook the fingertips round it, thumb opposed",
-        _all((0, 30, 70), (0, 50, 50)),
+        _all((0, 30, 70), T_MIDDLE),
     ),
     GraspType(
         9,
@@ -135,7 +142,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "disk",
         "a jar lid",
         "spread the fingers round the rim, palm on the lid",
-        _spread((0, 50, 40), 45, 40, (15, 5, -5, -15)),
+        _spread(T_WRAP, 45, 40, (15, 5, -5, -15)),
     ),
     GraspType(
         10,
@@ -144,7 +151,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "sphere",
         "a tennis ball",
         "spread the fingers round the ball, palm on it",
-        _spread((0, 50, 40), 50, 50),
+        _spread(T_WRAP, 50, 50),
     ),
     GraspType(
         11,
@@ -153,7 +160,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "sphere",
         "an apple",
         "thumb, index, middle and ring round it",
-        _all((0, 50, 50), (0, 50, 40), ("index", "middle", "ring")),
+        _all((0, 50, 50), T_MIDDLE, ("index", "middle", "ring")),
     ),
     GraspType(
         12,
@@ -162,7 +169,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "sphere",
         "a golf ball",
         "thumb, index and middle round it",
-        _all((0, 50, 50), (0, 50, 40), ("index", "middle")),
+        _all((0, 50, 50), T_MIDDLE, ("index", "middle")),
     ),
     GraspType(
         13,
@@ -181,7 +188,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "box",
         "a key",
         "press the thumb pad on the side of the curled index",
-        {"thumb": (0, 60, 40), "index": (15, 50, 60)},
+        {"thumb": T_INDEX, "index": (15, 50, 60)},
     ),
     GraspType(
         15,
@@ -190,7 +197,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "cylinder",
         "a cigarette-sized stick",
         "hold it between the thumb and the sides of index and middle",
-        {"thumb": (0, 55, 35), "index": (10, 40, 50), "middle": (0, 40, 50)},
+        {"thumb": T_INDEX, "index": (10, 40, 50), "middle": (0, 40, 50)},
     ),
     GraspType(
         16,
@@ -208,7 +215,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "cylinder",
         "a pen held to point",
         "thumb, index and middle along it",
-        {"thumb": (0, 60, 60), "index": (0, 55, 60), "middle": (0, 40, 40)},
+        {"thumb": T_MIDDLE, "index": (0, 55, 60), "middle": (0, 40, 40)},
     ),
     GraspType(
         18,
@@ -217,7 +224,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "cylinder",
         "a matchbox held on its side",
         "thumb and index pads with the side of the middle",
-        {"thumb": (0, 55, 45), "index": (10, 45, 50), "middle": (0, 55, 60)},
+        {"thumb": T_INDEX, "index": (10, 45, 50), "middle": (0, 55, 60)},
     ),
     # ---- precision (pad opposition)
     GraspType(
@@ -227,7 +234,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "cylinder",
         "a rolling pin held at its middle",
         _PADS,
-        _all((0, 40, 30), (0, 60, 40)),
+        _all((0, 40, 30), T_MIDDLE),
     ),
     GraspType(
         20,
@@ -236,7 +243,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "cylinder",
         "a marker pen",
         _PADS,
-        _all((0, 40, 30), (0, 60, 40), ("index", "middle", "ring")),
+        _all((0, 40, 30), T_MIDDLE, ("index", "middle", "ring")),
     ),
     GraspType(
         21,
@@ -245,7 +252,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "cylinder",
         "a pencil",
         _PADS,
-        _all((0, 40, 30), (0, 60, 40), ("index", "middle")),
+        _all((0, 40, 30), T_INDEX, ("index", "middle")),
     ),
     GraspType(
         22,
@@ -254,7 +261,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "box",
         "a sugar cube",
         "thumb pad on the index pad",
-        {"thumb": (0, 45, 35), "index": (0, 45, 35)},
+        {"thumb": T_INDEX, "index": (-10, 70, 80)},
     ),
     GraspType(
         23,
@@ -263,7 +270,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "sphere",
         "a bead",
         "thumb tip on the index tip",
-        {"thumb": (0, 60, 60), "index": (0, 50, 80)},
+        {"thumb": T_INDEX, "index": (-11, 74, 90)},
     ),
     GraspType(
         24,
@@ -272,7 +279,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "sphere",
         "a walnut",
         "thumb, index and middle pads round it",
-        {"thumb": (0, 55, 50), "index": (0, 50, 50), "middle": (0, 50, 50)},
+        {"thumb": T_MIDDLE, "index": (-5, 70, 85), "middle": (3, 73, 88)},
     ),
     GraspType(
         25,
@@ -281,7 +288,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "cylinder",
         "a pen held to write",
         "thumb and index pads, the pen resting on the middle",
-        {"thumb": (0, 50, 50), "index": (0, 40, 60), "middle": (0, 50, 70)},
+        {"thumb": T_INDEX, "index": (-10, 70, 85), "middle": (0, 55, 70)},
     ),
     GraspType(
         26,
@@ -290,7 +297,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "sphere",
         "a plum",
         "thumb, index, middle and ring pads round it",
-        _all((0, 50, 50), (0, 55, 50), ("index", "middle", "ring")),
+        _all((0, 70, 85), T_MIDDLE, ("index", "middle", "ring")),
     ),
     GraspType(
         27,
@@ -299,7 +306,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "disk",
         "a coaster",
         "spread the pads round the rim, palm clear",
-        _spread((0, 45, 35), 40, 30, (15, 5, -5, -15)),
+        _spread(T_MIDDLE, 40, 30, (15, 5, -5, -15)),
     ),
     GraspType(
         28,
@@ -308,7 +315,7 @@ GRASP_TYPES: Final[tuple[GraspType, ...]] = (
         "sphere",
         "a ping-pong ball",
         "spread the pads round it, palm clear",
-        _spread((0, 50, 40), 45, 35),
+        _spread(T_MIDDLE, 45, 35),
     ),
 )
 """The 28 grasp types (our reconstruction of Cini et al. 2019; see the module docstring)."""
