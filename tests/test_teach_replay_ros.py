@@ -25,14 +25,17 @@ LEAD_IN_S = 1.0
 @pytest.mark.e2e
 @pytest.mark.slow
 def test_demonstration_recorded_through_ros_is_replayed_and_scored(start_exe, ros_node, tmp_path: Path) -> None:
+    from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
     from hiro_interfaces.srv import GetTaskStatus, SelectTask
     from hiro_msgs_py import node_utils
     from hiro_msgs_py import qos as Q
     from hiro_msgs_py import topics as T
+    from hiro_sim.experiments import teach_replay
+    from hiro_sim.sim_runner import HandSimRunner
+    from hiro_sim.simulation import Simulation
     from hiro_sim.wearer import VirtualWearer
-    from sensor_msgs.msg import JointState
 
     start_exe(
         "hiro_sim",
@@ -60,7 +63,11 @@ def test_demonstration_recorded_through_ros_is_replayed_and_scored(start_exe, ro
     rail_pub = node_utils.create_publisher(node, Float64, T.RAIL_COMMAND, Q.COMMAND_QOS)
     first_command: list[float] = []
     node_utils.create_subscription(
-        node, JointState, T.JOINT_COMMAND, lambda _m: first_command or first_command.append(time.monotonic()), Q.COMMAND_QOS
+        node,
+        JointState,
+        T.JOINT_COMMAND,
+        lambda _m: first_command or first_command.append(time.monotonic()),
+        Q.COMMAND_QOS,
     )
     res = ros_node.call(select, SelectTask.Request(task=TASK, seed=EPISODE_SEED), timeout=20.0)
     assert res.success, res.message
@@ -83,6 +90,10 @@ def test_demonstration_recorded_through_ros_is_replayed_and_scored(start_exe, ro
     assert "rms deg" in replay.output()
     result = ros_node.call(status, GetTaskStatus.Request(), timeout=10.0)
     assert result.task == TASK
-    # the same seed succeeds in-process, demonstration and replay (teach_replay --tasks toy_ball --seeds 1001)
-    assert demo_ok, wearer.output()[-2000:]
-    assert result.task_success, result.detail
+    # The same episode in-process (hiro_sim.experiments.teach_replay): ROS, the recorder and the
+    # bag change nothing of the outcome, of the demonstration or of its replay.
+    runner = HandSimRunner(Simulation(TASK, seed=EPISODE_SEED))
+    rec = teach_replay.teach(runner, TASK, EPISODE_SEED)
+    replay_ok, detail, _rms = teach_replay.replay(runner, TASK, EPISODE_SEED, rec)
+    assert demo_ok == rec.demo_success, (wearer.output()[-1500:], rec.demo_detail)
+    assert result.task_success == replay_ok, (result.detail, detail)

@@ -41,7 +41,7 @@ from hiro_driver.controller import ControllerConfig, Mode
 from hiro_driver.pid import PidConfig
 from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import load_hand_model
-from hiro_msgs_py.joints import FINGER_NAMES, JOINT_NAMES, NUM_JOINTS
+from hiro_msgs_py.joints import FINGER_NAMES, JOINT_NAMES
 from hiro_sim.experiments.grasp_types import GRASP_TYPES, GraspType, ObjectPlacement, place_object
 from hiro_sim.experiments.report import new_figure, save_figure, write_table
 from hiro_sim.experiments.rig import HandRig, rig_xml
@@ -163,9 +163,7 @@ def open_hand_gap(rig: HandRig) -> float:
     body = m.geom_bodyid[obj]
     from_to = np.zeros(6)
     gaps = [
-        mujoco.mj_geomDistance(m, d, obj, i, 0.05, from_to)
-        for i in range(m.ngeom)
-        if m.geom_bodyid[i] not in (body, 0)
+        mujoco.mj_geomDistance(m, d, obj, i, 0.05, from_to) for i in range(m.ngeom) if m.geom_bodyid[i] not in (body, 0)
     ]
     return float(min(gaps, default=0.05))
 
@@ -180,10 +178,7 @@ def render_view(model: mujoco.MjModel, data: mujoco.MjData, renderer: mujoco.Ren
 
 
 def attempt(
-    grasp: GraspType,
-    timing: ProtocolTiming | None = None,
-    pid: PidConfig | None = None,
-    renderer_factory=None,
+    grasp: GraspType, timing: ProtocolTiming | None = None, pid: PidConfig | None = None, renderer_factory=None
 ) -> GraspResult:
     """One grasp type by the protocol (module docstring); ``renderer_factory(model)`` gives a
     renderer for the gallery image (None: no image)."""
@@ -317,11 +312,12 @@ def run(
     ]
     rows.append(["", "total", "", "", "", "", "", f"{count}/{len(results)}", "", f"paper: {PAPER_COUNT}/28"])
     notes = (
-        f"Protocol: fingers horizontal, thumb up; the wearer closes the glove in {timing.close_s} s on the object (held by the "
-        f"other hand) and squeezes {timing.settle_s} s; the hand switches to POSITION (PID kp {pid.kp}, ki "
-        f"{pid.ki}) on the pose its potentiometers read and the glove is released; {timing.release_s} s later "
-        f"the object is let go; held = moved < {MAX_SLIP_M * 1e3:.0f} mm in {timing.hold_s} s and still "
-        f"touching.  Gallery: `{name}_gallery.png`.  Command: `{command}`."
+        f"Protocol: fingers horizontal, thumb up; the wearer closes the glove in {timing.close_s} s "
+        f"on the object (held by the other hand) and squeezes {timing.settle_s} s; the hand switches "
+        f"to POSITION (the driver's PID, kp {pid.kp}, ki {pid.ki}) on the pose its potentiometers "
+        f"read and the glove is released; {timing.release_s} s later the object is let go; held = "
+        f"moved < {MAX_SLIP_M * 1e3:.0f} mm in {timing.hold_s} s and still touching.  Gallery: "
+        f"`{name}_gallery.png`.  Command: `{command}`."
     )
     header = ["#", "grasp", "group", "object", "model", "fingers", "radius_mm", "held", "moved_mm", "result"]
     title = f"Grasp taxonomy: {count} of {len(results)} held (paper: {PAPER_COUNT} of 28)"

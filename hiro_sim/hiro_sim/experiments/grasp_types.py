@@ -392,4 +392,12 @@ def place_object(grasp: GraspType) -> ObjectPlacement:
     return ObjectPlacement(centre, radius, grasp.primitive, radius >= MIN_RADIUS_M)
 
 
-__all__ = ["CONTACT_FRACTION", "GRASP_TYPES", "MIN_RADIUS_M", "GraspType", "ObjectPlacement", "fit_object", "place_object"]
+__all__ = [
+    "CONTACT_FRACTION",
+    "GRASP_TYPES",
+    "MIN_RADIUS_M",
+    "GraspType",
+    "ObjectPlacement",
+    "fit_object",
+    "place_object",
+]

@@ -19,18 +19,11 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Final
 
-from hiro_sim.experiments import (
-    bottle_lift,
-    fingertip_force,
-    grasp_taxonomy,
-    repeatability,
-    teach_replay,
-    typing_great,
-)
+from hiro_sim.experiments import bottle_lift, fingertip_force, grasp_taxonomy, repeatability, teach_replay, typing_great
 
 DEFAULT_OUT: Final[Path] = Path("docs") / "results"
 """Relative to the working directory: run it from the repository root."""
@@ -107,11 +100,7 @@ EXPERIMENTS: Final[dict[str, tuple[str, str, Callable[[Path, bool], tuple[str, s
     ),
     "force": ("Fingertip force", "15 N at the fingertip", _force),
     "bottle": ("The 3 kg three-finger lift (Fig. 5b)", "3 kg of bottled water lifted with three fingers", _bottle),
-    "taxonomy": (
-        "Grasp taxonomy (Fig. 7)",
-        "21 of the 28 grasp types of Cini et al. (2019), 'nearly 0.80'",
-        _taxonomy,
-    ),
+    "taxonomy": ("Grasp taxonomy (Fig. 7)", "21 of the 28 grasp types of Cini et al. (2019), 'nearly 0.80'", _taxonomy),
     "fig9": (
         "Teach and replay (Fig. 9 a-f, method 1)",
         "cup, glue bottle, toy ball, box, tongs and key grasped, a tennis ball rotated: shown, no rate given",
@@ -127,7 +116,7 @@ EXPERIMENTS: Final[dict[str, tuple[str, str, Callable[[Path, bool], tuple[str, s
 
 def render(sections: Sequence[Section], total_s: float, command: str) -> str:
     """The text of ``physical.md``."""
-    when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    when = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     lines = [
         "# The paper's physical experiments, in simulation",
         "",

@@ -299,4 +299,14 @@ if __name__ == "__main__":
     sys.exit(main())
 
 
-__all__ = ["WORD", "Layout", "TypingOutcome", "TypingResult", "finger_ik", "layout_errors", "make_layout", "run", "teach_and_replay"]
+__all__ = [
+    "WORD",
+    "Layout",
+    "TypingOutcome",
+    "TypingResult",
+    "finger_ik",
+    "layout_errors",
+    "make_layout",
+    "run",
+    "teach_and_replay",
+]

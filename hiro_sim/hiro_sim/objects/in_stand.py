@@ -89,7 +89,9 @@ class InStand(FreeObject):
             )
 
 
-def key_parts(blade_len: float = 0.035, blade_half_w: float = 0.0045, bow_half: float = 0.012, t: float = 0.001) -> tuple[Part, ...]:
+def key_parts(
+    blade_len: float = 0.035, blade_half_w: float = 0.0045, bow_half: float = 0.012, t: float = 0.001
+) -> tuple[Part, ...]:
     """A house key (blade down in the stand, bow up): blade ``blade_len`` long, ``2*blade_half_w``
     wide, a square bow of ``2*bow_half``, ``2*t`` thick, m."""
     return (
@@ -98,7 +100,9 @@ def key_parts(blade_len: float = 0.035, blade_half_w: float = 0.0045, bow_half: 
     )
 
 
-def tongs_parts(length: float = 0.11, arm_half_w: float = 0.006, spread: float = 0.012, t: float = 0.0015) -> tuple[Part, ...]:
+def tongs_parts(
+    length: float = 0.11, arm_half_w: float = 0.006, spread: float = 0.012, t: float = 0.0015
+) -> tuple[Part, ...]:
     """Sugar tongs standing on their hinge end: two arms ``length`` long, ``2*arm_half_w`` wide,
     ``2*t`` thick, ``spread`` apart at the open end (world x), joined by the hinge block."""
     half = length / 2.0
