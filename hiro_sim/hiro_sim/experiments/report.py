@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import csv
 from collections.abc import Sequence
 from pathlib import Path
@@ -84,3 +85,13 @@ def save_figure(fig: Any, out_dir: Path, name: str) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def seeds_option(parser: argparse.ArgumentParser, text: str) -> list[int]:
+    """The ``--seeds`` option's seeds (``"1-10"``, ``"1,4,7"``), or the parser's usage error."""
+    from hiro_sim.experiments.wearer_success import parse_seeds
+
+    try:
+        return parse_seeds(text)
+    except ValueError as err:
+        parser.error(str(err))

@@ -32,8 +32,7 @@ from typing import Final
 import numpy as np
 
 from hiro_driver.controller import Mode
-from hiro_sim.experiments.report import new_figure, save_figure, write_table
-from hiro_sim.experiments.wearer_success import parse_seeds
+from hiro_sim.experiments.report import new_figure, save_figure, seeds_option, write_table
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.simulation import Simulation
 from hiro_sim.wearer import VirtualWearer, run_episode
@@ -168,10 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--tasks", nargs="+", default=list(FIG9_TASKS), choices=FIG9_TASKS)
     parser.add_argument("--seeds", default="1-10", help="e.g. 1-10 or 1,2,5 (default 1-10)")
     args = parser.parse_args(argv)
-    try:
-        seeds = parse_seeds(args.seeds)
-    except ValueError as err:
-        parser.error(str(err))
+    seeds = seeds_option(parser, args.seeds)
     command = "ros2 run hiro_sim teach_replay " + " ".join(sys.argv[1:] if argv is None else argv)
     result = run(args.out, args.tasks, seeds, command.strip())
     print(result.markdown)

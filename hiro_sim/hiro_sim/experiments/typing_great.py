@@ -36,9 +36,8 @@ from hiro_kinematics.fk import fingertip_positions
 from hiro_kinematics.hand_model import HandModel, load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES, JOINT_INDEX, NUM_JOINTS
 from hiro_sim.experiments.grasp_taxonomy import GloveRig
-from hiro_sim.experiments.report import new_figure, save_figure, write_table
+from hiro_sim.experiments.report import new_figure, save_figure, seeds_option, write_table
 from hiro_sim.experiments.rig import HandRig, rig_xml
-from hiro_sim.experiments.wearer_success import parse_seeds
 from hiro_sim.objects.keyboard import Keyboard
 
 WORD: Final[str] = "GREAT"
@@ -286,10 +285,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("results"))
     parser.add_argument("--seeds", default="1-10", help="e.g. 1-10 or 1,2,5 (default 1-10)")
     args = parser.parse_args(argv)
-    try:
-        seeds = parse_seeds(args.seeds)
-    except ValueError as err:
-        parser.error(str(err))
+    seeds = seeds_option(parser, args.seeds)
     command = "ros2 run hiro_sim typing_great " + " ".join(sys.argv[1:] if argv is None else argv)
     print(run(args.out, seeds, command.strip()).markdown)
     return 0

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Final
 
-from hiro_msgs_py.tasks import APPROACH_HEIGHT_M
 from hiro_sim.objects import ObjectSpec, Sphere
-from hiro_sim.success import LiftDetector
-from hiro_sim.tasks.spec import OPEN_PRESHAPE, RailTiming, Synergy, TaskSpec, hand_shape
+from hiro_sim.tasks.spec import TaskSpec
+from hiro_sim.tasks.tennis_ball import TASK as TENNIS_BALL_TASK
 
 TOY_BALL: Final[ObjectSpec] = ObjectSpec(
     "toy_ball", Sphere(radius=0.0315), 0.025, (0.90, 0.25, 0.30, 1.0), friction=1.1, solref=(0.015, 0.9)
@@ -15,15 +15,7 @@ TOY_BALL: Final[ObjectSpec] = ObjectSpec(
 """A 63 mm foam (PU) toy ball of 25 g, soft contact (a typical stress ball; the paper gives
 no size)."""
 
-TASK: Final[TaskSpec] = TaskSpec(
-    "toy_ball",
-    "grasp a toy ball and lift it",
-    TOY_BALL,
-    APPROACH_HEIGHT_M,
-    LiftDetector,
-    RailTiming(dwell_s=2.0),
-    Synergy(
-        hand_shape(**OPEN_PRESHAPE),
-        hand_shape(thumb=(10, 65, 50), index=(0, 60, 75), middle=(0, 60, 75), ring=(0, 60, 75), little=(0, 60, 75)),
-    ),
+TASK: Final[TaskSpec] = dataclasses.replace(
+    TENNIS_BALL_TASK, name="toy_ball", description="grasp a toy ball and lift it", obj=TOY_BALL
 )
+"""Grasped and lifted as the tennis ball is (``tennis_ball``: a five-finger wrap)."""
