@@ -59,9 +59,11 @@ def test_typing_great_one_seed() -> None:
     assert outcome.success == (outcome.typed == "GREAT")
 
 
-MEASURED_TYPING = ("GRFEDA", "GRFEDSAS")
-"""Seed 1, measured: what the demonstration and the replay typed (the little finger does not
-reach T on the top row; neighbours of R, E and A are brushed by the finger's middle phalanx)."""
+MEASURED_TYPING = ("GRFEDA", "GVGRFREDEA")
+"""Seed 1, measured (docs/results/physical.md): what the demonstration and the replay typed.
+The little finger does not reach T on the top row; reaching for R and E the fingers' middle
+phalanges press F and D below them; the replay adds V and a second G and R (the PID's
+overshoot on the little finger's strokes)."""
 
 
 @pytest.mark.parametrize("task", ["key", "tongs"])
@@ -88,8 +90,10 @@ def test_teach_replay_records_what_the_wearer_did(tmp_path: Path) -> None:
     assert ok == MEASURED_TOY_BALL_SEED_1, detail
 
 
-MEASURED_TOY_BALL_RMS_DEG = 5.0
+MEASURED_TOY_BALL_RMS_DEG = 0.65
 MEASURED_TOY_BALL_SEED_1 = False
+"""Seed 1, measured (docs/results/physical.md): the replay tracks the recording to 0.65 deg
+RMS (margin x1.5) and, like the demonstration, does not lift the ball (knocked off the table)."""
 
 
 def test_runner_writes_physical_md(tmp_path: Path) -> None:
