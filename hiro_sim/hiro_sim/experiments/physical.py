@@ -124,7 +124,7 @@ def render(sections: Sequence[Section], total_s: float, command: str) -> str:
         f"{total_s:.0f} s in all.  Every figure below is what this run measured on the simulated hand "
         "(MuJoCo model generated from `hiro_kinematics/config/hand.yaml`, the driver's own PID and "
         "potentiometer model); the paper's figures are from the real hand.  Where a goal is not met, "
-        "why and how to re-measure: `docs/design.md`, \"The paper's physical experiments\".",
+        'why and how to re-measure: `docs/design.md`, "The paper\'s physical experiments".',
         "",
         "| experiment | paper | wall time (s) | command |",
         "|---|---|---:|---|",
