@@ -75,11 +75,10 @@ def _taxonomy(out: Path, quick: bool) -> tuple[str, str]:
 
 
 def _fig9(out: Path, quick: bool) -> tuple[str, str]:
-    seeds = "1-3" if quick else "1-10"
-    args = ["--out", str(out), "--seeds", seeds]
+    """Always 10 seeds per object (the issue's count), quick or not."""
+    args = ["--out", str(out), "--seeds", "1-10"]
     command = "ros2 run hiro_sim teach_replay " + " ".join(args)
-    seed_list = list(range(1, 4 if quick else 11))
-    result = teach_replay.run(out, teach_replay.FIG9_TASKS, seed_list, command)
+    result = teach_replay.run(out, teach_replay.FIG9_TASKS, list(range(1, 11)), command)
     body = result.markdown + "\n![Fig. 9 success](teach_replay.png)\n"
     return command, body
 
