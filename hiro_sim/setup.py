@@ -32,6 +32,9 @@ setup(
             "fingertip_force = hiro_sim.experiments.fingertip_force:main",
             "bottle_lift = hiro_sim.experiments.bottle_lift:main",
             "grasp_taxonomy = hiro_sim.experiments.grasp_taxonomy:main",
+            "teach_replay = hiro_sim.experiments.teach_replay:main",
+            "typing_great = hiro_sim.experiments.typing_great:main",
+            "physical_experiments = hiro_sim.experiments.physical:main",
         ]
     },
 )
