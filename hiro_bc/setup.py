@@ -25,6 +25,7 @@ setup(
             "evaluate = hiro_bc.evaluate_cli:main",
             "policy = hiro_bc.policy_node:main",
             "export_lerobot = hiro_bc.export_lerobot_cli:main",
+            "paper_table = hiro_bc.paper_table:main",
         ]
     },
 )

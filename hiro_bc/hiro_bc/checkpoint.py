@@ -16,8 +16,10 @@ executing it.  The configuration is JSON text, never pickled objects.
 What loads a checkpoint also refuses one it cannot use as it is: other preprocessing constants
 (``preprocessing.require_same``), another action (``require_action``: the policy raises a joint
 by ``JointStep.STEP_RAD`` per step, so a model whose labels meant steps of another size would
-command other motions), and, for ``train --resume``, another model or label rule
-(``require_resumable``).
+command other motions), a checkpoint of the other action mode where the mode is fixed
+(``require_action_mode``: binary +1 steps vs ternary -1/0/+1 steps), and, for
+``train --resume``, another model or label rule (``require_resumable``).  Checkpoints from
+before the action mode carry none and are binary.
 """
 
 from __future__ import annotations
@@ -117,10 +119,12 @@ def load_checkpoint(path: Path) -> Checkpoint:
     if missing or not isinstance(state, dict):
         raise CheckpointError(f"{path}: checkpoint meta lacks {missing}")
     try:
-        ModelConfig.from_dict(meta["model"])
-        LabelRule.from_dict(meta["label_rule"])
+        model_cfg = ModelConfig.from_dict(meta["model"])
+        rule = LabelRule.from_dict(meta["label_rule"])
     except (KeyError, TypeError, ValueError) as err:
         raise CheckpointError(f"{path}: malformed model config or label rule ({err!r})") from err
+    if model_cfg.action != rule.action:
+        raise CheckpointError(f"{path}: malformed: a {model_cfg.action} head trained on {rule.action} labels")
     bad = [
         k
         for k, v in state.items()
@@ -142,11 +146,27 @@ def require_action(ckpt: Checkpoint, path: Path) -> None:
         )
 
 
+def action_mode(ckpt: Checkpoint) -> str:
+    """``"binary"`` or ``"ternary"``: what the checkpoint's steps mean."""
+    return ckpt.model_config.action
+
+
+def require_action_mode(ckpt: Checkpoint, expected: str, path: Path) -> None:
+    """CheckpointError unless the checkpoint's action mode is ``expected`` (empty: any)."""
+    if expected and action_mode(ckpt) != expected:
+        raise CheckpointError(
+            f"{path}: a {action_mode(ckpt)}-mode checkpoint where {expected} mode is fixed "
+            f"({'-1/0/+1' if action_mode(ckpt) == 'ternary' else '+1-only'} steps per joint "
+            f"and frame): refusing it"
+        )
+
+
 def require_resumable(path: Path, model_cfg: ModelConfig, rule: LabelRule) -> Checkpoint:
     """Load ``path`` for ``train --resume``: CheckpointError (PreprocessingMismatch) unless its
     preprocessing, model config and label rule are the ones this run trains with."""
     ckpt = load_checkpoint(path)
     preprocessing.require_same(ckpt.meta["preprocessing"])
+    require_action_mode(ckpt, model_cfg.action, path)
     if ckpt.model_config != model_cfg:
         raise CheckpointError(
             f"{path}: model config {ckpt.meta['model']} != this run's {model_cfg.to_dict()}; refusing to resume"
@@ -158,12 +178,13 @@ def require_resumable(path: Path, model_cfg: ModelConfig, rule: LabelRule) -> Ch
     return ckpt
 
 
-def load_model(path: Path, device: str = "cpu") -> tuple[BcNet, Checkpoint]:
-    """Load a checkpoint, refuse other preprocessing or another action, rebuild the network in
-    eval mode."""
+def load_model(path: Path, device: str = "cpu", action: str = "") -> tuple[BcNet, Checkpoint]:
+    """Load a checkpoint, refuse other preprocessing, another action or (``action`` given)
+    another action mode, rebuild the network in eval mode."""
     ckpt = load_checkpoint(path)
     preprocessing.require_same(ckpt.meta["preprocessing"])
     require_action(ckpt, Path(path))
+    require_action_mode(ckpt, action, Path(path))
     try:
         model = build_model(ckpt.model_config)
         model.load_state_dict(ckpt.model_state, strict=True)

@@ -29,12 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from hiro_bc import episode_reader, preprocessing
+from hiro_bc import episode_quality, episode_reader, preprocessing
 from hiro_bc.errors import DatasetError, EpisodeError
 from hiro_bc.labels import LabelRule, interpolate_positions, step_labels
 from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
+"""2: labels may be int8 -1/0/+1 (ternary); episodes carry their ``quality``."""
 
 
 @dataclass(frozen=True)
@@ -123,9 +124,13 @@ def align_frames(frame_ns: np.ndarray, joint_ns: np.ndarray, joint_q: np.ndarray
 
 def _pair_episode(
     info: episode_reader.EpisodeInfo, rule: LabelRule
-) -> tuple[list[np.ndarray | None], np.ndarray, np.ndarray]:
-    """One episode's model-size frames (in frame order), their labels ``(n, 15)`` and positions."""
+) -> tuple[list[np.ndarray | None], np.ndarray, np.ndarray, episode_quality.Quality]:
+    """One episode's model-size frames (in frame order), their labels ``(n, 15)``, positions
+    and stream quality (EpisodeError when it breaks a bound)."""
     episode_reader.check_task(info)
+    quality = episode_quality.check(*episode_reader.stream_times(info.path))
+    if quality.problems:
+        raise EpisodeError(f"{info.path}: refused: {'; '.join(quality.problems)}")
     joint_ns, joint_q = episode_reader.read_joint_states(info.path)
     frame_ns = []
     frames = []
@@ -135,7 +140,7 @@ def _pair_episode(
     aligned = align_frames(np.asarray(frame_ns, dtype=np.int64), joint_ns, joint_q, rule)
     if not len(aligned.order):
         raise EpisodeError(f"{info.path}: no camera frame lies within the joint_states time range")
-    return [frames[i] for i in aligned.order], aligned.labels, aligned.positions.astype(np.float32)
+    return [frames[i] for i in aligned.order], aligned.labels, aligned.positions.astype(np.float32), quality
 
 
 def build_dataset(
@@ -170,7 +175,7 @@ def _write_cache(
 
             iterator = tqdm(infos, desc="decoding episodes", unit="ep")
         for e, info in enumerate(iterator):
-            ep_frames, ep_labels, ep_pos = _pair_episode(info, rule)
+            ep_frames, ep_labels, ep_pos, quality = _pair_episode(info, rule)
             if len(ep_frames) > counts[e]:  # ``frames`` was sized from the metadata's counts
                 raise EpisodeError(
                     f"{info.path}: holds more camera images than its "
@@ -189,6 +194,7 @@ def _write_cache(
                     "success": info.success,
                     "frames": len(ep_frames),
                     "path": str(info.path),
+                    "quality": quality.to_dict(),
                 }
             )
         frames.flush()
@@ -258,12 +264,29 @@ def split_by_episode(dataset: FrameDataset, val_fraction: float, seed: int) -> t
     return sorted(order[n_val:]), sorted(order[:n_val])
 
 
+def require_positive_labels(dataset: FrameDataset, idx: np.ndarray) -> None:
+    """DatasetError unless every task among frames ``idx`` has at least one step (a nonzero
+    label): a task whose demonstrations never step would train a model that never moves."""
+    tasks = np.array([dataset.episodes[e]["task"] for e in dataset.episode[idx]]) if len(idx) else np.array([])
+    for task in sorted(set(tasks.tolist())):
+        mine = idx[tasks == task]
+        if not np.any(dataset.labels[mine] != 0):
+            n_eps = len({int(e) for e in dataset.episode[mine]})
+            raise DatasetError(
+                f"task {task!r}: no positive label in {len(mine)} training frames of {n_eps} episode(s) "
+                f"(label rule {dataset.rule.to_dict()}): the demonstrations never move a joint "
+                f"by a step; refusing to train on them"
+            )
+
+
 def label_stats(labels: np.ndarray) -> dict[str, dict[str, float]]:
-    """Per joint: number of frames, positives and the positive rate."""
+    """Per joint: number of frames, positives (steps either way), lowering steps and the
+    positive rate."""
     n = int(labels.shape[0])
-    pos = labels.sum(axis=0) if n else np.zeros(NUM_JOINTS)
+    pos = (labels != 0).sum(axis=0) if n else np.zeros(NUM_JOINTS)
+    neg = (labels.astype(np.int8) < 0).sum(axis=0) if n else np.zeros(NUM_JOINTS)
     return {
-        name: {"frames": n, "positives": int(pos[j]), "rate": float(pos[j] / n) if n else 0.0}
+        name: {"frames": n, "positives": int(pos[j]), "down": int(neg[j]), "rate": float(pos[j] / n) if n else 0.0}
         for j, name in enumerate(JOINT_NAMES)
     }
 

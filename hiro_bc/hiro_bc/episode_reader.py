@@ -212,3 +212,14 @@ def camera_frames_info(path: Path, limit: int | None = None) -> tuple[np.ndarray
     if not stamps:
         raise EpisodeError(f"{path}: no camera image in bag")
     return np.asarray(stamps, dtype=np.int64), size, count
+
+
+def stream_times(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(camera stamps, camera receive times, joint_states stamps, joint_states receive
+    times)``, each ``(N,)`` int64 ns in bag order (stamps 0 where a message had none), for
+    ``episode_quality.check``."""
+    with _open(path) as episode:
+        cam = _require_topic(episode, topics.CAMERA_IMAGE, path)
+        joints = _require_topic(episode, topics.JOINT_STATES, path)
+        traj = episode.joint_trajectory(joints)
+        return episode.header_stamps(cam), episode.log_times(cam), traj.stamp_ns, traj.log_time_ns

@@ -1,4 +1,5 @@
-"""From a recorded joint trajectory to the paper's per-frame binary step labels (pure numpy).
+"""From a recorded joint trajectory to per-frame step labels (pure numpy): the paper's binary
+steps, or ternary steps (beyond the paper) that also lower a joint.
 
 The paper records, per camera frame, fifteen binary values: 1 when that joint "should rotate by
 1 degree" now, 0 when no response is needed.  At test time every 1 raises that joint's target
@@ -18,6 +19,17 @@ positions ``q`` (radians) sampled at the frame times ``t_k``:
     one step higher ``horizon`` seconds from now.  Simple, but a joint moving slower than one
     step per ``horizon`` never gets a 1.
 
+The action mode (``LabelRule.action``):
+
+``binary`` (default, the paper's)
+    Labels 0/1, steps only raise a joint, as above.
+``ternary``
+    Labels -1/0/+1 (``tracking`` only): the reference follows the demonstration both ways:
+    ``g - c >= step`` gives +1 and ``c += step``; ``c - g >= step`` gives -1 and ``c -= step``;
+    otherwise 0.  Replaying the labels through ``+-1 degree`` reproduces the whole
+    demonstration (flex and return) to within one step wherever it moves at most one step
+    per frame.
+
 ``q(t_k + horizon)`` is linearly interpolated in the joint-state stream and held at its last
 value past the end.
 """
@@ -33,6 +45,8 @@ from hiro_msgs_py.joints import JOINT_STEP_RAD, NUM_JOINTS
 from hiro_msgs_py.tasks import CAMERA_RATE_HZ
 
 LabelKind = Literal["tracking", "lookahead"]
+ActionMode = Literal["binary", "ternary"]
+ACTION_MODES: tuple[ActionMode, ...] = ("binary", "ternary")
 
 
 @dataclass(frozen=True)
@@ -42,8 +56,13 @@ class LabelRule:
     kind: LabelKind = "tracking"
     horizon_s: float = 1.0 / CAMERA_RATE_HZ
     step_rad: float = JOINT_STEP_RAD
+    action: ActionMode = "binary"
 
     def __post_init__(self) -> None:
+        if self.action not in ACTION_MODES:
+            raise ValueError(f"label action must be one of {ACTION_MODES}, got {self.action!r}")
+        if self.action == "ternary" and self.kind != "tracking":
+            raise ValueError("ternary labels follow the 'tracking' rule only")
         if self.kind not in ("tracking", "lookahead"):
             raise ValueError(f"label rule kind must be 'tracking' or 'lookahead', got {self.kind!r}")
         if not (0.0 <= self.horizon_s <= 5.0):
@@ -56,7 +75,13 @@ class LabelRule:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> LabelRule:
-        return cls(kind=data["kind"], horizon_s=float(data["horizon_s"]), step_rad=float(data["step_rad"]))
+        # checkpoints and caches from before the action mode are binary
+        return cls(
+            kind=data["kind"],
+            horizon_s=float(data["horizon_s"]),
+            step_rad=float(data["step_rad"]),
+            action=data.get("action", "binary"),
+        )
 
 
 def interpolate_positions(stamps_ns: np.ndarray, positions: np.ndarray, query_ns: np.ndarray) -> np.ndarray:
@@ -75,14 +100,16 @@ def interpolate_positions(stamps_ns: np.ndarray, positions: np.ndarray, query_ns
 def step_labels(
     frame_ns: np.ndarray, joint_ns: np.ndarray, joint_positions: np.ndarray, rule: LabelRule = LabelRule()
 ) -> np.ndarray:
-    """Per-frame labels ``(K, 15)`` uint8 for frames at ``frame_ns`` (K,), increasing.
+    """Per-frame labels ``(K, 15)`` for frames at ``frame_ns`` (K,), increasing: uint8 0/1
+    (binary) or int8 -1/0/+1 (ternary).
 
     ``joint_ns`` (M,) increasing, ``joint_positions`` (M, 15) radians, canonical order.
     """
     if joint_positions.ndim != 2 or joint_positions.shape[1] != NUM_JOINTS:
         raise ValueError(f"joint positions must be (M, {NUM_JOINTS}), got {joint_positions.shape}")
+    dtype = np.int8 if rule.action == "ternary" else np.uint8
     if len(frame_ns) == 0:
-        return np.zeros((0, NUM_JOINTS), dtype=np.uint8)
+        return np.zeros((0, NUM_JOINTS), dtype=dtype)
     horizon_ns = np.int64(round(rule.horizon_s * 1e9))
     goal = interpolate_positions(joint_ns, joint_positions, frame_ns + horizon_ns)
     if rule.kind == "lookahead":
@@ -90,8 +117,15 @@ def step_labels(
         # a tiny tolerance so that an exact one-step rise counts despite float rounding
         rises: np.ndarray = (goal - now >= rule.step_rad - 1e-9).astype(np.uint8)
         return rises
-    labels = np.zeros(goal.shape, dtype=np.uint8)
+    labels = np.zeros(goal.shape, dtype=dtype)
     ref = interpolate_positions(joint_ns, joint_positions, frame_ns[:1])[0]
+    if rule.action == "ternary":
+        for k in range(goal.shape[0]):
+            up = goal[k] - ref >= rule.step_rad - 1e-9
+            down = ref - goal[k] >= rule.step_rad - 1e-9
+            labels[k] = up.astype(np.int8) - down.astype(np.int8)
+            ref = ref + labels[k] * rule.step_rad
+        return labels
     for k in range(goal.shape[0]):
         fire = goal[k] - ref >= rule.step_rad - 1e-9
         labels[k] = fire
@@ -100,5 +134,6 @@ def step_labels(
 
 
 def replay(labels: np.ndarray, start: np.ndarray, step_rad: float = JOINT_STEP_RAD) -> np.ndarray:
-    """The targets ``(K, 15)`` an integrator reaches from ``start`` (15,) after each frame's steps."""
-    return start[None, :] + np.cumsum(labels, axis=0) * step_rad
+    """The targets ``(K, 15)`` an integrator reaches from ``start`` (15,) after each frame's
+    steps (0/1 or -1/0/+1)."""
+    return start[None, :] + np.cumsum(labels.astype(np.float64), axis=0) * step_rad

@@ -1,7 +1,7 @@
 """The policy without ROS: a checkpoint, the shared preprocessing, thresholded steps, latency.
 
 ``BcPolicy.infer(rgb)`` runs ``preprocessing.preprocess`` and the network in inference mode and
-returns the 15 binary steps with their probabilities and timings.  It raises PolicyOutputError
+returns the 15 steps (binary: +1/0; ternary: -1/0/+1) with their probabilities and timings.  It raises PolicyOutputError
 when the network's output is not finite; construction raises PreprocessingMismatch when the
 checkpoint was trained with other preprocessing constants.
 """
@@ -20,13 +20,13 @@ import torch
 from hiro_bc import preprocessing
 from hiro_bc.checkpoint import Checkpoint, load_model
 from hiro_bc.errors import PolicyOutputError
-from hiro_bc.model import probabilities
+from hiro_bc.model import decide
 
 
 @dataclass(frozen=True)
 class PolicyOutput:
-    steps: np.ndarray  # (15,) bool, canonical joint order
-    probabilities: np.ndarray  # (15,) float32 in [0, 1]
+    steps: np.ndarray  # (15,) bool (binary mode) or int8 in -1/0/+1 (ternary), canonical joint order
+    probabilities: np.ndarray  # (15,) float32 in [0, 1]; ternary: (15, 3), classes -1/0/+1
     preprocess_ms: float
     inference_ms: float
 
@@ -39,8 +39,16 @@ class BcPolicy:
     """A loaded checkpoint ready to map camera images to joint steps."""
 
     def __init__(
-        self, checkpoint_path: str | Path, *, threshold: float = 0.5, device: str = "cpu", threads: int = 1
+        self,
+        checkpoint_path: str | Path,
+        *,
+        threshold: float = 0.5,
+        device: str = "cpu",
+        threads: int = 1,
+        action_mode: str = "",
     ) -> None:
+        """``action_mode`` "binary"/"ternary" refuses a checkpoint of the other mode
+        (CheckpointError); empty accepts either.  ``threshold`` applies to binary mode."""
         if not 0.0 < threshold < 1.0:
             raise ValueError(f"threshold must be in (0, 1), got {threshold}")
         if threads < 1:
@@ -50,10 +58,10 @@ class BcPolicy:
         torch.set_num_threads(threads)
         self.threshold = threshold
         self.device = device
-        self.model, self.checkpoint = load_model(Path(checkpoint_path), device)
+        self.model, self.checkpoint = load_model(Path(checkpoint_path), device, action_mode)
         # channels-last convolutions are ~1.3x faster on one CPU thread here (bench_bc.py)
         self.model = self.model.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
-        self._loss = self.checkpoint.model_config.loss
+        self._cfg = self.checkpoint.model_config
         self._input = np.empty((1, 3, preprocessing.INPUT_HEIGHT, preprocessing.INPUT_WIDTH), dtype=np.float32)
         # warm-up (first-call allocations); its output is not judged here, infer() judges
         with torch.inference_mode():
@@ -74,14 +82,15 @@ class BcPolicy:
         t1 = time.perf_counter()
         with torch.inference_mode():
             out = self.model(self._tensor())
-            prob = probabilities(out, self._loss)[0].cpu().numpy()
+            steps, prob_t = decide(out, self._cfg, self.threshold)
+            prob = prob_t[0].cpu().numpy()
             raw = out[0].cpu().numpy()
         t2 = time.perf_counter()
         if not np.isfinite(raw).all():
             bad = np.flatnonzero(~np.isfinite(raw)).tolist()
             raise PolicyOutputError(f"network output is not finite at joints {bad}: {raw.tolist()}")
         return PolicyOutput(
-            steps=prob >= self.threshold,
+            steps=steps[0].cpu().numpy().astype(bool if self._cfg.action == "binary" else np.int8),
             probabilities=prob,
             preprocess_ms=(t1 - t0) * 1e3,
             inference_ms=(t2 - t1) * 1e3,
@@ -108,6 +117,6 @@ def describe(ckpt: Checkpoint) -> str:
     """One line about a checkpoint for logs."""
     m = ckpt.meta
     return (
-        f"{m['model']['arch']}/{m['model']['loss']} epoch {m.get('epoch', '?')} "
+        f"{m['model']['arch']}/{m['model']['loss']} {m['model'].get('action', 'binary')} epoch {m.get('epoch', '?')} "
         f"dataset {m['dataset_fingerprint']} tasks {m.get('tasks', [])}"
     )

@@ -1,4 +1,5 @@
-"""``ros2 run hiro_bc policy``: camera images in, the CNN's 15 binary joint steps out.
+"""``ros2 run hiro_bc policy``: camera images in, the CNN's 15 joint steps out (binary +1/0, or
+ternary -1/0/+1 with ``JointStep.direction``; ``action_mode`` fixes which checkpoints start).
 
 Subscribes ``camera/image_raw`` (sensor_msgs/Image rgb8/bgr8, sensor-data QoS) and publishes one
 ``joint_step`` (hiro_interfaces/JointStep, stamped with the image's stamp) per processed image,
@@ -41,6 +42,7 @@ class PolicyNodeConfig:
     threshold: float = 0.5
     num_threads: int = 1
     device: str = "cpu"
+    action_mode: str = ""  # "binary" / "ternary": refuse a checkpoint of the other mode; "": either
     stale_timeout_s: float = 0.5
     diagnostics_period_s: float = 1.0
 
@@ -53,6 +55,8 @@ class PolicyNodeConfig:
             raise ValueError(f"num_threads must be >= 1, got {self.num_threads}")
         if self.device not in ("cpu", "cuda"):
             raise ValueError(f"device must be 'cpu' or 'cuda', got {self.device!r}")
+        if self.action_mode not in ("", "binary", "ternary"):
+            raise ValueError(f"action_mode must be '', 'binary' or 'ternary', got {self.action_mode!r}")
         require_positive_fields(self, ("stale_timeout_s", "diagnostics_period_s"))
 
 
@@ -61,7 +65,11 @@ class PolicyNode(Node):
         super().__init__("policy", **kwargs)
         self.cfg = declare_config(self, PolicyNodeConfig, "hiro_bc", "policy.yaml")
         self.policy = BcPolicy(
-            self.cfg.checkpoint, threshold=self.cfg.threshold, device=self.cfg.device, threads=self.cfg.num_threads
+            self.cfg.checkpoint,
+            threshold=self.cfg.threshold,
+            device=self.cfg.device,
+            threads=self.cfg.num_threads,
+            action_mode=self.cfg.action_mode,
         )
         self._lock = threading.Lock()
         self._state_lock = threading.Lock()

@@ -6,6 +6,9 @@ disc is large (the second half of the episode) a fixed set of joints closes at
 CNN can learn it.  Bags are written with rosbags' Writer (``Stores.ROS2_JAZZY``), with the
 topics ``/camera/image_raw`` (rgb8, 160x320), ``/joint_states`` (15 joints, ``joint_rate_hz``)
 and custom_data ``hiro.task``, ``hiro.success``, ``hiro.episode_index``, ``hiro.operator``.
+``returns`` makes the joints flex over the third quarter and return over the last (a stroke
+only ternary steps imitate); ``drop_frames`` leaves camera frames out and
+``camera_stamp_offset_ns`` stamps the camera behind its receive time (the bad-input tests).
 """
 
 from __future__ import annotations
@@ -36,11 +39,17 @@ def synthetic_image(progress: float, brightness: float = 1.0) -> np.ndarray:
     return np.clip(img, 0, 255).astype(np.uint8)
 
 
-def synthetic_trajectory(t_s: np.ndarray, duration_s: float, close_rate_steps: float = 1.5) -> np.ndarray:
-    """Joint positions ``(len(t_s), 15)`` radians: still, then CLOSING_JOINTS rise from mid-way."""
+def synthetic_trajectory(
+    t_s: np.ndarray, duration_s: float, close_rate_steps: float = 1.5, returns: bool = False
+) -> np.ndarray:
+    """Joint positions ``(len(t_s), 15)`` radians: still, then CLOSING_JOINTS rise from mid-way
+    (``returns``: rise over the third quarter, fall back over the last)."""
     q = np.zeros((t_s.shape[0], NUM_JOINTS))
     rate = close_rate_steps * JOINT_STEP_RAD * CAMERA_RATE_HZ  # rad/s
     rise = np.clip(t_s - duration_s / 2, 0.0, None) * rate
+    if returns:
+        peak = 0.75 * duration_s
+        rise = np.clip(np.minimum(t_s - duration_s / 2, 2 * peak - duration_s / 2 - t_s), 0.0, None) * rate
     for j in CLOSING_JOINTS:
         q[:, j] = rise
     return q
@@ -60,6 +69,9 @@ def write_episode(
     start_ns: int = 1_000_000_000_000,
     close_rate_steps: float = 1.5,
     topic_prefix: str = "/",
+    returns: bool = False,
+    drop_frames: tuple[int, ...] = (),
+    camera_stamp_offset_ns: int = 0,
 ) -> Path:
     """Write one synthetic episode bag at ``path`` (must not exist) and return ``path``.
 
@@ -91,9 +103,9 @@ def write_episode(
         n_joint = int(duration_s * joint_rate_hz) + 1
         joint_t = np.arange(n_joint) / joint_rate_hz
         frame_t = np.arange(n_frames) / CAMERA_RATE_HZ
-        q = synthetic_trajectory(joint_t, duration_s, close_rate_steps)
+        q = synthetic_trajectory(joint_t, duration_s, close_rate_steps, returns)
         events = [(float(t), 0, i) for i, t in enumerate(joint_t)]
-        events += [(float(t), 1, i) for i, t in enumerate(frame_t)]
+        events += [(float(t), 1, i) for i, t in enumerate(frame_t) if i not in drop_frames]
         for t, kind, i in sorted(events):
             ns = start_ns + int(round(t * 1e9))
             if kind == 0:
@@ -108,7 +120,7 @@ def write_episode(
             else:
                 img = synthetic_image(i / max(n_frames - 1, 1), brightness)
                 msg = Image(
-                    header=header(ns, "hiro_camera_optical"),
+                    header=header(ns - camera_stamp_offset_ns, "hiro_camera_optical"),
                     height=img.shape[0],
                     width=img.shape[1],
                     encoding="rgb8",

@@ -4,6 +4,7 @@
           [--batch-size 75] [--lr 1e-3] [--seed 0] [--arch pilotnet|paper] [--loss bce|mse]
           [--device cpu|cuda] [--threads N] [--val-fraction 0.2] [--cache-dir DIR]
           [--label-rule tracking|lookahead] [--horizon-s 0.0667] [--include-unknown]
+          [--action binary|ternary]
           [--resume RUN_DIR/last.pt]
 
 Writes RUN_DIR/{last.pt, best.pt, history.json, history.csv, loss.png, label_stats.json}.
@@ -19,7 +20,7 @@ from pathlib import Path
 from hiro_bc.checkpoint import require_resumable
 from hiro_bc.dataset import build_dataset, format_label_stats, label_stats, select_episodes, split_by_episode
 from hiro_bc.errors import BcError
-from hiro_bc.labels import LabelRule
+from hiro_bc.labels import ACTION_MODES, LabelRule
 from hiro_bc.model import ModelConfig
 from hiro_bc.training import TrainConfig, train
 
@@ -63,6 +64,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--device", choices=("cpu", "cuda"), default=d.device)
     p.add_argument("--threads", type=int, default=d.threads, help="torch threads (0: default)")
     p.add_argument("--label-rule", choices=("tracking", "lookahead"), default=LabelRule().kind)
+    p.add_argument(
+        "--action",
+        choices=ACTION_MODES,
+        default=LabelRule().action,
+        help="binary: the paper's +1/0 steps; ternary: -1/0/+1 steps (labels and head)",
+    )
     p.add_argument("--horizon-s", type=float, default=LabelRule().horizon_s)
     p.add_argument("--cache-dir", type=Path, default=DEFAULT_CACHE)
     p.add_argument("--resume", type=Path, help="continue from a last.pt of the same run")
@@ -85,8 +92,8 @@ def main(argv: list[str] | None = None) -> int:
             threads=args.threads,
             prior_bias=args.prior_bias,
         )
-        model_cfg = ModelConfig(arch=args.arch, loss=args.loss)
-        rule = LabelRule(kind=args.label_rule, horizon_s=args.horizon_s)
+        model_cfg = ModelConfig(arch=args.arch, loss=args.loss, action=args.action)
+        rule = LabelRule(kind=args.label_rule, horizon_s=args.horizon_s, action=args.action)
         if args.resume is not None:  # refuse an unusable checkpoint before decoding any bag
             require_resumable(args.resume, model_cfg, rule)
         success = ("true", "unknown") if args.include_unknown else ("true",)

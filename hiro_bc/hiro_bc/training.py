@@ -24,10 +24,10 @@ import numpy as np
 import torch
 
 from hiro_bc import checkpoint, preprocessing
-from hiro_bc.dataset import FrameDataset
+from hiro_bc.dataset import FrameDataset, require_positive_labels
 from hiro_bc.errors import CheckpointError, DatasetError
 from hiro_bc.metrics import per_joint_metrics
-from hiro_bc.model import ModelConfig, build_model, loss_function, probabilities
+from hiro_bc.model import TERNARY_CLASSES, ModelConfig, build_model, decide, loss_function
 
 
 @dataclass(frozen=True)
@@ -126,19 +126,32 @@ def evaluate_frames(
     threshold: float = 0.5,
 ) -> tuple[float, dict[str, np.ndarray], np.ndarray]:
     """Mean loss, per-joint metrics and probabilities ``(len(idx), 15)`` over frames ``idx``."""
-    loss_fn = loss_function(model_cfg.loss)
+    loss_fn = loss_function(model_cfg.loss, model_cfg.action)
     model.eval()
-    total, probs = 0.0, []
+    total, probs, steps = 0.0, [], []
     with torch.inference_mode():
         for start in range(0, len(idx), batch_size):
             x, y = load_batch(dataset, idx[start : start + batch_size], None, 0.0)
             out = model(torch.from_numpy(x).to(device))
             yt = torch.from_numpy(y).to(device)
             total += float(loss_fn(out, yt)) * len(x)
-            probs.append(probabilities(out, model_cfg.loss).cpu().numpy())
-    p = np.concatenate(probs) if probs else np.zeros((0, dataset.labels.shape[1]))
-    metrics = per_joint_metrics(p >= threshold, dataset.labels[idx])
-    return total / max(len(idx), 1), metrics, p
+            s, p = decide(out, model_cfg, threshold)
+            probs.append(p.cpu().numpy())
+            steps.append(s.cpu().numpy())
+    n_joints = dataset.labels.shape[1]
+    p_all = np.concatenate(probs) if probs else np.zeros((0, n_joints))
+    s_all = np.concatenate(steps) if steps else np.zeros((0, n_joints), dtype=np.int8)
+    return total / max(len(idx), 1), step_metrics(s_all, dataset.labels[idx]), p_all
+
+
+def step_metrics(steps: np.ndarray, labels: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-joint metrics of predicted steps against labels (0/1 or -1/0/+1): precision,
+    recall and F1 of "moves" (a step either way), accuracy of the exact class."""
+    metrics = per_joint_metrics(steps != 0, labels != 0)
+    metrics["accuracy"] = (
+        (steps.astype(np.int8) == labels.astype(np.int8)).mean(axis=0) if len(labels) else np.ones(labels.shape[1])
+    )
+    return metrics
 
 
 def save_history(history: list[EpochRecord], out_dir: Path) -> None:
@@ -187,14 +200,24 @@ PRIOR_RATE_CLIP = 1e-3
 def set_prior_bias(model: torch.nn.Module, labels: np.ndarray, loss: str) -> np.ndarray:
     """Start the output layer at the training labels' per-joint rates: bias = logit(rate) for
     BCE (sigmoid(bias) = rate), bias = rate for MSE.  ``labels``: ``(N, 15)`` 0/1.  Returns the
-    ``(15,)`` clipped rates.
+    ``(15,)`` clipped rates.  Ternary head (labels -1/0/+1): per joint and class, bias =
+    log(rate) for cross-entropy (softmax(bias) = rates), rate for MSE; returns ``(15, 3)``.
 
     Why: a joint that never steps in the demonstrations (say the MCP pitches of a hook grasp)
     otherwise starts at probability 0.5 and needs many steps to fall below the threshold; a short
     schedule leaves it stepping falsely in closed loop, which bends the grasp out of shape.
     """
-    rates = np.clip(np.asarray(labels, dtype=np.float64).mean(axis=0), PRIOR_RATE_CLIP, 1.0 - PRIOR_RATE_CLIP)
     last = [m for m in model.modules() if isinstance(m, torch.nn.Linear)][-1]
+    labels = np.asarray(labels)
+    if last.out_features == labels.shape[1] * len(TERNARY_CLASSES):  # ternary: per-class rates
+        rates = np.stack([(labels == c).mean(axis=0) for c in TERNARY_CLASSES], axis=1)
+        rates = np.clip(rates, PRIOR_RATE_CLIP, 1.0 - PRIOR_RATE_CLIP)
+        value = (np.log(rates) if loss == "bce" else rates).reshape(-1)
+        ternary: np.ndarray = rates
+        with torch.no_grad():
+            last.bias.copy_(torch.as_tensor(value, dtype=last.bias.dtype))
+        return ternary
+    rates = np.clip(np.asarray(labels, dtype=np.float64).mean(axis=0), PRIOR_RATE_CLIP, 1.0 - PRIOR_RATE_CLIP)
     value = np.log(rates / (1.0 - rates)) if loss == "bce" else rates
     with torch.no_grad():
         last.bias.copy_(torch.as_tensor(value, dtype=last.bias.dtype))
@@ -226,6 +249,12 @@ def train(
     val_idx = dataset.indices_of(set(val_keys))
     if len(train_idx) == 0:
         raise DatasetError(f"no training frames (train episodes: {train_keys})")
+    if dataset.rule.action != model_cfg.action:
+        raise DatasetError(
+            f"the dataset's labels are {dataset.rule.action} steps, the model's head is "
+            f"{model_cfg.action}: build the dataset with the same action mode"
+        )
+    require_positive_labels(dataset, train_idx)
 
     seed_epoch(cfg.seed, 0)
     model = build_model(model_cfg)
@@ -233,7 +262,7 @@ def train(
         set_prior_bias(model, dataset.labels[train_idx], model_cfg.loss)
     model = model.to(cfg.device)
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    loss_fn = loss_function(model_cfg.loss)
+    loss_fn = loss_function(model_cfg.loss, model_cfg.action)
     result = TrainResult()
     start_epoch = 1
     best = float("inf")
@@ -287,8 +316,8 @@ def train(
             loss_value, out = train_step(model, optimizer, loss_fn, xt, yt)
             losses.append(loss_value)
             with torch.no_grad():
-                pred = probabilities(out, model_cfg.loss) >= 0.5
-                correct += float((pred == (yt >= 0.5)).float().sum())
+                pred, _ = decide(out, model_cfg)
+                correct += float((pred.to(yt.dtype) == yt).float().sum())
                 seen += yt.numel()
             if bar is not None:
                 bar.set_postfix(loss=f"{losses[-1]:.4f}")

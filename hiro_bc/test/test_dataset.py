@@ -151,7 +151,10 @@ def _recorder_episode(path: Path, n_frames: int = 6, finalise: bool = True) -> P
             )
             writer.write("/camera/image_raw", ns, store.serialize_cdr(msg, "sensor_msgs/msg/Image"))
             step = store.types["hiro_interfaces/msg/JointStep"](
-                header=hdr, name=list(synthetic.JOINT_NAMES), step=np.ones(15, dtype=bool)
+                header=hdr,
+                name=list(synthetic.JOINT_NAMES),
+                step=np.ones(15, dtype=bool),
+                direction=np.zeros(0, dtype=np.int8),
             )
             writer.write("/joint_step", ns, store.serialize_cdr(step, "hiro_interfaces/msg/JointStep"))
     if finalise:

@@ -75,3 +75,30 @@ def test_rule_validation_and_round_trip() -> None:
         LabelRule(horizon_s=-1.0)
     with pytest.raises(ValueError, match=r"\(M, 15\)"):
         step_labels(np.zeros(2, np.int64), np.zeros(3, np.int64), np.zeros((3, 4)))
+
+
+def test_ternary_labels_follow_flex_and_return_within_one_step() -> None:
+    frames = np.arange(60, dtype=np.int64) * FRAME_NS
+    jt = np.arange(0, 60 * FRAME_NS, 5_000_000, dtype=np.int64)
+    k = jt / FRAME_NS
+    q = np.zeros((jt.size, 15))
+    # flex 15 steps (0.75 a frame), return to 0, hold: a stroke binary steps cannot imitate
+    q[:, 0] = STEP * np.clip(np.where(k < 20, 0.75 * k, 15 - 0.75 * (k - 20)), 0, None)
+    q[:, 1] = STEP * 0.3 * k  # slow rise
+    rule = LabelRule("tracking", horizon_s=0.0, action="ternary")
+    labels = step_labels(frames, jt, q, rule)
+    assert labels.dtype == np.int8 and set(np.unique(labels)) <= {-1, 0, 1}
+    assert (labels[:, 0] == -1).sum() >= 13 and (labels[:, 0] == 1).sum() >= 13
+    assert not (labels[:, 1] < 0).any() and not labels[:, 2:].any()
+    demo = interpolate_positions(jt, q, frames)
+    assert np.abs(replay(labels, demo[0]) - demo).max() <= STEP + 1e-9
+    binary = step_labels(frames, jt, q, LabelRule("tracking", horizon_s=0.0))
+    assert np.abs(replay(binary, demo[0])[:, 0] - demo[:, 0]).max() > 10 * STEP  # never comes back
+    # the rule round-trips; a dict from before the action mode is binary
+    assert LabelRule.from_dict(rule.to_dict()) == rule
+    old = {k: v for k, v in LabelRule().to_dict().items() if k != "action"}
+    assert LabelRule.from_dict(old).action == "binary"
+    with pytest.raises(ValueError, match="ternary labels follow the 'tracking' rule"):
+        LabelRule("lookahead", action="ternary")
+    with pytest.raises(ValueError, match="label action"):
+        LabelRule(action="quaternary")  # type: ignore[arg-type]

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hiro_driver.errors import CommandRejected
-from hiro_msgs_py.conversions import joint_state_to_arrays, joint_step_to_array
+from hiro_msgs_py.conversions import joint_state_to_arrays, joint_step_to_signed
 from hiro_msgs_py.errors import JointNameError, JointValueError
 from hiro_msgs_py.joints import NUM_JOINTS
 
@@ -83,9 +83,10 @@ class CommandHandlers:
             self.reject(err, err.reason)
 
     def on_joint_step(self, msg: Any) -> None:
-        """``joint_step`` (hiro_interfaces/JointStep): one step per true joint."""
+        """``joint_step`` (hiro_interfaces/JointStep): one step per true joint, +1 degree, or
+        its ``direction`` (-1 lowers the target: the ternary mode)."""
         try:
-            self.sink.step(joint_step_to_array(msg))
+            self.sink.step(joint_step_to_signed(msg))
         except (JointNameError, JointValueError) as err:
             self.count(err, "unknown_names")
         except CommandRejected as err:

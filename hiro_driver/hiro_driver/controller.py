@@ -180,14 +180,18 @@ class HandController:
         self._command_seen(now)
 
     def step(self, steps: npt.ArrayLike, now: float) -> None:
-        """The BC policy's binary steps: +1 deg on each true joint, clamped to its upper limit."""
+        """The BC policy's steps: ``(15,)`` of -1, 0, +1 (bool: true = +1, the binary mode);
+        each joint's target moves by that many degrees, clamped into its limits."""
         self._require(Mode.POSITION, "joint_step")
         s = np.asarray(steps)
         if s.shape != (NUM_JOINTS,):
             self.rejected["wrong_shape"] += 1
             raise CommandRejected("wrong_shape", f"steps must have shape ({NUM_JOINTS},), got {s.shape}")
-        raised = self.targets + np.where(s.astype(bool), JOINT_STEP_RAD, 0.0)
-        self.targets = np.minimum(raised, self.limits.upper)
+        if not np.isin(s, (-1, 0, 1)).all():
+            self.rejected["out_of_range"] += 1
+            raise CommandRejected("out_of_range", f"steps must be -1, 0 or +1, got {s.tolist()}")
+        moved = self.targets + s.astype(np.float64) * JOINT_STEP_RAD
+        self.targets = np.clip(moved, self.limits.lower, self.limits.upper)
         self._command_seen(now)
 
     def set_pwm(self, duties: npt.ArrayLike, now: float) -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections import Counter
 
 import numpy as np
+import pytest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -86,3 +87,44 @@ def test_count_is_for_rejections_the_controller_did_not_see() -> None:
     handlers.count(ValueError("rail target 2 m"), "rail_out_of_range")
     handlers.count(ValueError("rail target 3 m"), "rail_out_of_range")
     assert rejected == Counter({"rail_out_of_range": 2})
+
+
+def test_ternary_steps_lower_and_raise_and_binary_messages_still_raise() -> None:
+    from hiro_driver.errors import CommandRejected
+    from hiro_interfaces.msg import JointStep
+    from hiro_msgs_py.conversions import joint_step_to_signed
+    from hiro_msgs_py.errors import JointValueError
+    from hiro_msgs_py.joints import JOINT_STEP_RAD
+
+    ctrl = position_controller()
+    handlers = CommandHandlers(AtClock(ctrl, lambda: 1.0), ctrl.rejected, Log())
+    before = ctrl.targets.copy()
+    signed = np.zeros(NUM_JOINTS, dtype=np.int8)
+    signed[[1, 5]], signed[[2, 9]] = 1, -1
+    msg = array_to_joint_step(signed)
+    assert list(msg.direction) == [(-1 if s < 0 else 1) for s in signed]
+    np.testing.assert_array_equal(joint_step_to_signed(msg), signed)
+    handlers.on_joint_step(msg)
+    np.testing.assert_allclose(ctrl.targets - before, signed * JOINT_STEP_RAD, atol=1e-12)
+    # a binary (paper) message has no direction and raises every true joint, as before
+    binary = array_to_joint_step(signed > 0)
+    assert len(binary.direction) == 0
+    handlers.on_joint_step(binary)
+    np.testing.assert_allclose(ctrl.targets - before, (signed + (signed > 0)) * JOINT_STEP_RAD, atol=1e-12)
+    # a lowering step stops at the lower limit
+    for _ in range(400):
+        handlers.on_joint_step(array_to_joint_step(-np.ones(NUM_JOINTS, dtype=np.int8)))
+    np.testing.assert_allclose(ctrl.targets, default_limits().lower)
+    assert not ctrl.rejected
+    # bad directions are refused with the reason and counted, nothing moves
+    bad = JointStep(name=list(JOINT_NAMES), step=[True] * NUM_JOINTS, direction=[2] * NUM_JOINTS)
+    short = JointStep(name=list(JOINT_NAMES), step=[True] * NUM_JOINTS, direction=[1, -1])
+    held = ctrl.targets.copy()
+    for m, text in ((bad, "must be \\+1 or -1"), (short, "2 directions for 15 names")):
+        with pytest.raises(JointValueError, match=text):
+            joint_step_to_signed(m)
+        handlers.on_joint_step(m)
+    assert ctrl.rejected["unknown_names"] == 2
+    np.testing.assert_array_equal(ctrl.targets, held)
+    with pytest.raises(CommandRejected, match="-1, 0 or \\+1"):
+        ctrl.step(np.full(NUM_JOINTS, 2), 1.0)

@@ -2,7 +2,8 @@
 
 * ``sensor_msgs/JointState`` <-> ``(15,)`` arrays in canonical order;
 * ``sensor_msgs/Image`` <-> image arrays (no cv_bridge);
-* ``hiro_interfaces/JointStep`` <-> ``(15,)`` bool arrays.
+* ``hiro_interfaces/JointStep`` <-> ``(15,)`` signed step arrays (-1, 0, +1; bool for the
+  binary mode).
 """
 
 from __future__ import annotations
@@ -110,28 +111,52 @@ def arrays_to_joint_state(
     return msg
 
 
-def joint_step_to_array(msg: JointStep) -> np.ndarray:
-    """A complete JointStep -> ``(15,)`` bool array in canonical order."""
+def joint_step_to_signed(msg: JointStep) -> np.ndarray:
+    """A complete JointStep -> ``(15,)`` int8 in canonical order: +1 raise, -1 lower, 0 hold.
+
+    An empty ``direction`` is the binary mode (every true step is +1); otherwise it must be
+    parallel to ``name`` with values +1 or -1 (JointValueError names what is wrong)."""
     if len(msg.step) != len(msg.name):
         raise JointValueError(f"JointStep has {len(msg.step)} steps for {len(msg.name)} names")
+    direction = np.asarray(msg.direction, dtype=np.int8)
+    if len(direction) and len(direction) != len(msg.name):
+        raise JointValueError(f"JointStep has {len(direction)} directions for {len(msg.name)} names")
+    if len(direction) and not np.isin(direction, (1, -1)).all():
+        raise JointValueError(f"JointStep directions must be +1 or -1, got {direction.tolist()}")
     idx = canonical_indices(list(msg.name))
-    out = np.zeros(NUM_JOINTS, dtype=bool)
-    out[idx] = np.asarray(msg.step, dtype=bool)
+    signed = np.asarray(msg.step, dtype=bool).astype(np.int8)
+    if len(direction):
+        signed = signed * direction
+    out = np.zeros(NUM_JOINTS, dtype=np.int8)
+    out[idx] = signed
     return out
 
 
+def joint_step_to_array(msg: JointStep) -> np.ndarray:
+    """A complete JointStep -> ``(15,)`` bool array in canonical order: which joints step
+    (either direction; ``joint_step_to_signed`` gives the direction)."""
+    moves: np.ndarray = joint_step_to_signed(msg) != 0
+    return moves
+
+
 def array_to_joint_step(steps: npt.ArrayLike, *, stamp_ns: int = 0, frame_id: str = "") -> JointStep:
-    """``(15,)`` bool/0-1 array -> JointStep with all names in canonical order."""
+    """``(15,)`` bool, 0/1 or -1/0/+1 array -> JointStep with all names in canonical order.
+
+    Without a -1 the message is the binary mode's (``direction`` empty), so a binary policy
+    publishes exactly what it published before directions existed."""
     arr = np.asarray(steps)
     if arr.shape != (NUM_JOINTS,):
         raise JointValueError(f"joint step must have shape ({NUM_JOINTS},), got {arr.shape}")
-    if not np.isin(arr, (0, 1)).all():
-        raise JointValueError(f"joint steps must be 0/1 or bool, got {arr.tolist()}")
+    if not np.isin(arr, (-1, 0, 1)).all():
+        raise JointValueError(f"joint steps must be -1/0/+1 (0/1 or bool: binary), got {arr.tolist()}")
+    signed = arr.astype(np.int8)
     msg = JointStep()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.header.frame_id = frame_id
     msg.name = list(JOINT_NAMES)
-    msg.step = [bool(v) for v in arr]
+    msg.step = [bool(v) for v in signed]
+    if (signed < 0).any():
+        msg.direction = [int(v) for v in np.where(signed < 0, -1, 1)]
     return msg
 
 

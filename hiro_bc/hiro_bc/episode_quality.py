@@ -1,0 +1,93 @@
+"""Is an episode's camera stream fit to train on?  Dropped frames and timing skew (pure numpy).
+
+Two bounds, checked per episode before its frames enter a dataset:
+
+``MAX_DROPPED_FRACTION`` (5 %) and ``MAX_FRAME_GAP_S`` (0.5 s)
+    The camera runs at ``CAMERA_RATE_HZ``; a gap between consecutive frame stamps of more than
+    1.5 periods counts ``round(gap / period) - 1`` dropped frames.  More than 5 % dropped, or a
+    single gap over 0.5 s (the policy node's stale timeout: the policy would have stopped), and
+    the episode is refused: its labels step over motion the model never sees.
+``MAX_SKEW_S`` (0.1 s, 1.5 camera periods)
+    Each stream's offset is the median of (receive time - header stamp) over its messages; the
+    skew is the camera's offset minus the joint states'.  Frames are paired with the joint
+    positions at their header stamps, so a camera clock that runs ahead or behind the joint
+    clock by more than 1.5 frames pairs each image with another frame's pose: refused.
+
+``check`` returns a ``Quality`` whose ``problems`` is empty when the episode passes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hiro_msgs_py.tasks import CAMERA_RATE_HZ
+
+MAX_DROPPED_FRACTION = 0.05
+MAX_FRAME_GAP_S = 0.5
+MAX_SKEW_S = 0.1
+
+
+@dataclass(frozen=True)
+class Quality:
+    frames: int
+    dropped: int
+    max_gap_s: float
+    skew_s: float
+    problems: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "frames": self.frames,
+            "dropped": self.dropped,
+            "max_gap_s": round(self.max_gap_s, 4),
+            "skew_s": round(self.skew_s, 4),
+            "problems": list(self.problems),
+        }
+
+
+def dropped_frames(frame_stamp_ns: np.ndarray, rate_hz: float = CAMERA_RATE_HZ) -> tuple[int, float]:
+    """``(dropped frames, largest gap s)`` of frame stamps ``(F,)`` at ``rate_hz``."""
+    stamps = np.sort(np.asarray(frame_stamp_ns, dtype=np.int64))
+    if stamps.size < 2:
+        return 0, 0.0
+    gaps = np.diff(stamps) * 1e-9
+    period = 1.0 / rate_hz
+    missing = np.where(gaps > 1.5 * period, np.rint(gaps / period) - 1, 0)
+    return int(missing.sum()), float(gaps.max())
+
+
+def stream_offset_s(stamp_ns: np.ndarray, log_ns: np.ndarray) -> float:
+    """Median of (receive time - header stamp), s; 0 for a stream without stamps."""
+    stamp = np.asarray(stamp_ns, dtype=np.int64)
+    log = np.asarray(log_ns, dtype=np.int64)
+    keep = stamp > 0
+    return float(np.median((log[keep] - stamp[keep]) * 1e-9)) if keep.any() else 0.0
+
+
+def check(
+    frame_stamp_ns: np.ndarray,
+    frame_log_ns: np.ndarray,
+    joint_stamp_ns: np.ndarray,
+    joint_log_ns: np.ndarray,
+    rate_hz: float = CAMERA_RATE_HZ,
+) -> Quality:
+    """The episode's dropped frames, largest gap and camera-vs-joint skew, with the bounds
+    it breaks (each as a sentence with the measured value and the bound)."""
+    dropped, max_gap = dropped_frames(frame_stamp_ns, rate_hz)
+    frames = int(np.asarray(frame_stamp_ns).size)
+    skew = stream_offset_s(frame_stamp_ns, frame_log_ns) - stream_offset_s(joint_stamp_ns, joint_log_ns)
+    problems = []
+    expected = frames + dropped
+    if expected and dropped / expected > MAX_DROPPED_FRACTION:
+        problems.append(
+            f"{dropped} of {expected} camera frames dropped ({dropped / expected:.1%} > {MAX_DROPPED_FRACTION:.0%})"
+        )
+    if max_gap > MAX_FRAME_GAP_S:
+        problems.append(f"a {max_gap:.2f} s gap between camera frames (> {MAX_FRAME_GAP_S} s)")
+    if abs(skew) > MAX_SKEW_S:
+        problems.append(
+            f"camera stamps skewed {skew * 1e3:+.0f} ms against joint_states (bound {MAX_SKEW_S * 1e3:.0f} ms)"
+        )
+    return Quality(frames, dropped, max_gap, skew, problems)
