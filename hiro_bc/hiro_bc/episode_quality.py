@@ -8,10 +8,13 @@ Two bounds, checked per episode before its frames enter a dataset:
     single gap over 0.5 s (the policy node's stale timeout: the policy would have stopped), and
     the episode is refused: its labels step over motion the model never sees.
 ``MAX_SKEW_S`` (0.1 s, 1.5 camera periods)
-    Each stream's offset is the median of (receive time - header stamp) over its messages; the
-    skew is the camera's offset minus the joint states'.  Frames are paired with the joint
-    positions at their header stamps, so a camera clock that runs ahead or behind the joint
-    clock by more than 1.5 frames pairs each image with another frame's pose: refused.
+    For each camera frame, its delay (receive time - header stamp) minus the joint states'
+    delay at the same stamp (interpolated); the skew is the median over the frames.  A camera
+    whose stamps run behind or ahead of the joint clock (or whose images arrive consistently
+    later than the joint states they are paired with) shows as that offset; a clock that
+    drifts against the receiver (the simulator's ``fast`` mode) cancels out, and the median
+    ignores transient queueing.  Frames are paired with the joint positions at their header
+    stamps, so a skew of more than 1.5 frames pairs images with another frame's pose: refused.
 
 ``check`` returns a ``Quality`` whose ``problems`` is empty when the episode passes.
 """
@@ -58,12 +61,20 @@ def dropped_frames(frame_stamp_ns: np.ndarray, rate_hz: float = CAMERA_RATE_HZ) 
     return int(missing.sum()), float(gaps.max())
 
 
-def stream_offset_s(stamp_ns: np.ndarray, log_ns: np.ndarray) -> float:
-    """Median of (receive time - header stamp), s; 0 for a stream without stamps."""
-    stamp = np.asarray(stamp_ns, dtype=np.int64)
-    log = np.asarray(log_ns, dtype=np.int64)
-    keep = stamp > 0
-    return float(np.median((log[keep] - stamp[keep]) * 1e-9)) if keep.any() else 0.0
+def skew_s(
+    frame_stamp_ns: np.ndarray, frame_log_ns: np.ndarray, joint_stamp_ns: np.ndarray, joint_log_ns: np.ndarray
+) -> float:
+    """Median over camera frames of (frame delay - joint-state delay at the frame's stamp), s;
+    0 without stamped frames and joint states."""
+    fs, fl = np.asarray(frame_stamp_ns, dtype=np.int64), np.asarray(frame_log_ns, dtype=np.int64)
+    js, jl = np.asarray(joint_stamp_ns, dtype=np.int64), np.asarray(joint_log_ns, dtype=np.int64)
+    fk, jk = fs > 0, js > 0
+    if not fk.any() or not jk.any():
+        return 0.0
+    order = np.argsort(js[jk], kind="stable")
+    j_stamp, j_delay = js[jk][order], (jl[jk] - js[jk])[order]
+    delay = (fl[fk] - fs[fk]) - np.interp(fs[fk], j_stamp, j_delay.astype(np.float64))
+    return float(np.median(delay) * 1e-9)
 
 
 def check(
@@ -77,7 +88,7 @@ def check(
     it breaks (each as a sentence with the measured value and the bound)."""
     dropped, max_gap = dropped_frames(frame_stamp_ns, rate_hz)
     frames = int(np.asarray(frame_stamp_ns).size)
-    skew = stream_offset_s(frame_stamp_ns, frame_log_ns) - stream_offset_s(joint_stamp_ns, joint_log_ns)
+    skew = skew_s(frame_stamp_ns, frame_log_ns, joint_stamp_ns, joint_log_ns)
     problems = []
     expected = frames + dropped
     if expected and dropped / expected > MAX_DROPPED_FRACTION:
