@@ -14,6 +14,11 @@
    decoded from real MCAP bags, per-batch brightness augmentation and preprocessing, Adam step)
    against a synthetic in-memory loop with the same model, batch size and threads (random
    preprocessed tensors already in memory, same optimiser).  Goal: >= 80 %.
+3. The machine's limit (``bc_speed``): training FLOPs per sample (forward + backward, counted)
+   times samples/s against the cores' fp32 peak; then the library options on the training
+   step (channels-last, bf16 autocast where the CPU has bf16, torch.compile), each with its
+   speed and its largest relative difference to the plain step (kept only when faster and
+   within ``bc_speed.TOLERANCE``).  ONNX Runtime is not installed here, so it is not tried.
 
 The machine is shared and noisy: every figure is printed beside a baseline from the same run.
 """
@@ -29,6 +34,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import bc_speed
 from bench_report import BenchReport, Figure
 
 from hiro_msgs_py.ros_isolation import isolate
@@ -308,6 +314,32 @@ def main() -> int:
             f"   training.train() epoch, end to end: {full.history[-1].samples_per_s:.1f} samples/s "
             f"({full.history[-1].samples_per_s / base:.2f} of the baseline)"
         )
+        # 3. against the machine's limit, and the library options on the step
+        loss_fn = loss_function(model_cfg.loss)
+        x = torch.randn(batch, 3, 160, 320)
+        y = (torch.rand(batch, 15) > 0.5).float()
+        model = build_model(model_cfg)
+        flops = bc_speed.train_flops_per_sample(model, loss_fn, x, y)
+        peak, peak_text = bc_speed.peak_flops(args.train_threads)
+        fraction = real * flops / peak if peak else float("nan")
+        print(f"\n3. the machine's limit: {flops / 1e6:.1f} MFLOP per training sample (forward + backward)")
+        print(f"   peak {peak / 1e9:.1f} GFLOP/s ({peak_text})")
+        print(
+            f"   real pipeline {real:.1f} samples/s = {real * flops / 1e9:.2f} GFLOP/s = {fraction:.1%} of the peak; "
+            f"in-memory loop {base * flops / peak:.1%}"
+        )
+        options = bc_speed.try_options(model, loss_fn, x, y, steps)
+        plain = options[0].samples_per_s
+        print(f"   options on the in-memory step (median of {steps} steps; tolerance {bc_speed.TOLERANCE:g}):")
+        for o in options:
+            if not o.available:
+                print(f"     {o.name:<26} not used: {o.note}")
+                continue
+            keep = o is options[0] or (o.samples_per_s > 1.05 * plain and o.max_rel_diff <= bc_speed.TOLERANCE)
+            print(
+                f"     {o.name:<26} {o.samples_per_s:7.1f} samples/s ({o.samples_per_s / plain:.2f}x), "
+                f"max rel. diff {o.max_rel_diff:.1e}: {'keep' if keep else 'not kept'}"
+            )
     print(f"\nload average at end {os.getloadavg()[0]:.1f}")
 
     command = "python bench/bench_bc.py" + (" --quick" if args.quick else "") + ("" if args.with_sim else " --no-sim")
@@ -344,6 +376,16 @@ def main() -> int:
             baseline="synthetic in-memory loop (samples/s)",
             baseline_value=float(base),
             note=f"{full.history[-1].samples_per_s:.1f} samples/s",
+        )
+    )
+    report.add(
+        Figure(
+            "training throughput as a fraction of the cores' fp32 peak",
+            float(fraction),
+            "fraction",
+            baseline="peak (GFLOP/s)",
+            baseline_value=float(peak / 1e9),
+            note=f"{flops / 1e6:.1f} MFLOP/sample; {peak_text}",
         )
     )
     report.write()
