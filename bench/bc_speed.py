@@ -8,7 +8,7 @@ work is not counted, so the fraction is an upper bound on the useful share).
 and core with AVX2 + FMA (two 8-lane fused multiply-adds), 64 with AVX-512, 16 with AVX only.
 ``try_options``: each option's samples/s on the same in-memory step as the plain step, and the
 largest relative difference of its first-step outputs and gradients to the plain step's;
-kept only if faster and within ``TOLERANCE``.
+kept only if faster and within ``TOLERANCE`` (compared in eval mode: dropout off).
 """
 
 from __future__ import annotations
@@ -82,8 +82,9 @@ def _rel(a: torch.Tensor, b: torch.Tensor) -> float:
 
 
 def _first_step(model: torch.nn.Module, loss_fn: torch.nn.Module, x: torch.Tensor, y: torch.Tensor, prep: Callable):
-    m = copy.deepcopy(model).train()
-    torch.manual_seed(1)  # same dropout masks
+    # eval mode: dropout masks follow the memory layout, so train-mode outputs of a
+    # channels-last copy differ by the masks alone; batch norm uses its running statistics
+    m = copy.deepcopy(model).eval()
     fn, xx = prep(m, x)
     out = fn(xx)
     loss_fn(out.float(), y).backward()
@@ -150,5 +151,7 @@ def try_options(model: torch.nn.Module, loss_fn: torch.nn.Module, x: torch.Tenso
             diff = max(_rel(ref_out, out), _rel(ref_grad, grad))
             results.append(Option(name, _speed(model, loss_fn, x, y, prep, steps), diff))
         except Exception as err:  # noqa: BLE001 - an option that does not work here is reported
-            results.append(Option(name, float("nan"), float("nan"), False, f"failed: {type(err).__name__}: {err}"[:160]))
+            results.append(
+                Option(name, float("nan"), float("nan"), False, f"failed: {type(err).__name__}: {err}"[:160])
+            )
     return results

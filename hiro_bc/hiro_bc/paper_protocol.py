@@ -10,22 +10,24 @@ action mode (binary, the paper's; ternary, beyond it), architecture and loss.
 from __future__ import annotations
 
 import csv
-import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from hiro_bc.labels import ACTION_MODES, ActionMode, LabelRule
+from hiro_bc.metrics import wilson_interval
 from hiro_bc.model import Arch, Loss, ModelConfig
 from hiro_msgs_py.tasks import PAPER_BC_SUCCESS
 
 PAPER_SAMPLES_PER_TASK = 600
 """The paper: "Throughout each task, we process approximately 600 data samples"."""
 DEMO_SEED_BASE = 0
-"""Demonstration seeds are ``DEMO_SEED_BASE + round * 100 + episode`` (< EVAL_SEED_BASE)."""
-EVAL_SEED_BASE = 100_000
-"""Evaluation seeds start here: never a demonstration's seed (held out)."""
+"""The wearer's ``seed`` of recording round k is ``DEMO_SEED_BASE + 100 k`` (episode seeds
+below 1000)."""
+EVAL_SEED_BASE = 1001
+"""``closed_loop``'s ``seed``: it plays episode seeds ``seed * 10000 + 100 * task + episode + 1``
+(>= 10,010,001), never a demonstration's: the evaluation is held out."""
 BASELINES: tuple[str, ...] = ("never_step", "replay", "wearer")
 
 
@@ -41,8 +43,8 @@ class Schedule:
 
 
 PAPER_SCHEDULE = Schedule(45, 45, 75)
-QUICK_SCHEDULE = Schedule(6, 15, 32)
-"""``--quick`` (and ``make demo``): a reduced schedule a 2-core CPU trains in about a minute a model."""
+QUICK_SCHEDULE = Schedule(4, 10, 16)
+"""``--quick`` (and ``make demo``): a reduced schedule (640 samples a model, ~0.5 % of the paper's)."""
 
 
 @dataclass(frozen=True)
@@ -88,16 +90,6 @@ def pick_episodes(frames: Sequence[tuple[str, int]], target: int) -> list[str]:
     return chosen
 
 
-def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """The Wilson score interval (95 % by default) of ``successes`` in ``n``; (nan, nan) if n is 0."""
-    if n <= 0:
-        return float("nan"), float("nan")
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
-
-
 def read_success_csv(path: Path) -> dict[str, dict[str, tuple[int, int]]]:
     """``closed_loop``'s ``success.csv``: task -> label -> (successes, episodes), from its
     ``<label>_successes`` / ``<label>_episodes`` columns."""
@@ -114,7 +106,7 @@ def cell(counts: tuple[int, int] | None) -> str:
     if counts is None or counts[1] == 0:
         return "-"
     k, n = counts
-    lo, hi = wilson(k, n)
+    lo, hi = wilson_interval(k, n)
     return f"{k / n:.2f} [{lo:.2f}, {hi:.2f}] ({k}/{n})"
 
 
@@ -156,7 +148,7 @@ def plot_results(tasks: Sequence[str], columns: dict[str, dict[str, tuple[int, i
         else:
             counts = [columns[name].get(t, (0, 0)) for t in tasks]
             rates = [k / n if n else np.nan for k, n in counts]
-            bounds = [wilson(k, n) for k, n in counts]
+            bounds = [wilson_interval(k, n) if n else (np.nan, np.nan) for k, n in counts]
             err = np.array([[r - lo, hi - r] for r, (lo, hi) in zip(rates, bounds, strict=True)]).T
         ax.bar(x + (i - (len(names) - 1) / 2) * width, rates, width, label=name, yerr=err, capsize=2)
     ax.set_xticks(x, list(tasks))

@@ -31,7 +31,7 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -67,7 +67,7 @@ def parser() -> argparse.ArgumentParser:
 class PaperTable:
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
-        self.out = args.out.resolve()
+        self.out: Path = Path(args.out).resolve()
         self.runner = StageRunner(self.out / "logs", tag="paper_table")
         self.schedule = pp.QUICK_SCHEDULE if args.quick else pp.PAPER_SCHEDULE
         self.variants = [pp.Variant.parse(v) for v in args.variants]
@@ -136,6 +136,12 @@ class PaperTable:
                 raise StageError(f"{task}: no successful demonstration recorded; see {self.out / 'logs'}")
 
     # -- train -----------------------------------------------------------------------------
+    def logger(self, prefix: str) -> Callable[[str], None]:
+        def log(text: str) -> None:
+            self.runner.say(f"{prefix}: {text}")
+
+        return log
+
     def train(self) -> None:
         from hiro_bc.dataset import build_dataset, select_episodes, split_by_episode
         from hiro_bc.training import TrainConfig, train
@@ -180,7 +186,7 @@ class PaperTable:
                         run,
                         resume=last if last.is_file() else None,
                         progress=False,
-                        log=lambda s, t=task, v=variant.name: self.runner.say(f"{t} {v}: {s}"),
+                        log=self.logger(f"{task} {variant.name}"),
                     )
                     done.write_text(json.dumps({"best": str(result.best_checkpoint), "train_s": time.monotonic() - t0}))
                 info = json.loads(done.read_text())
@@ -230,6 +236,8 @@ class PaperTable:
         return out
 
     def evaluate(self) -> None:
+        from hiro_bc.checkpoint import load_checkpoint, require_action_mode
+
         a = self.args
         models = self.state.get("models", {})
         evals = self.state.setdefault("evaluations", {})
@@ -238,16 +246,24 @@ class PaperTable:
             missing = [t for t in a.tasks if t not in ckpts]
             if missing:
                 raise StageError(f"{variant.name}: no model for {missing}; run the train stage")
+            for t in a.tasks:  # the column's mode is fixed: a checkpoint of the other is refused
+                path = Path(ckpts[t]["checkpoint"])
+                require_action_mode(load_checkpoint(path), variant.action, path)
             pairs = ",".join(f"'{t}={ckpts[t]['checkpoint']}'" for t in a.tasks)
-            out = self.closed_loop(
-                variant.name,
-                ["-p", f"task_checkpoints:=[{pairs}]", "-p", f"action_mode:={variant.action}", "-p", "baselines:=[]"],
-            )
+            out = self.closed_loop(variant.name, ["-p", f"task_checkpoints:=[{pairs}]", "-p", "baseline:=false"])
             evals[variant.name] = str(out / "success.csv")
         if a.baselines:
             demos = self.out / "demos"
             out = self.closed_loop(
-                "baselines", ["-p", f"baselines:=[{','.join(a.baselines)}]", "-p", f"demonstrations:={demos}"]
+                "baselines",
+                [
+                    "-p",
+                    "baseline:=true",
+                    "-p",
+                    f"baselines:=[{','.join(a.baselines)}]",
+                    "-p",
+                    f"demonstrations:={demos}",
+                ],
             )
             evals["baselines"] = str(out / "success.csv")
         self.save_state()
@@ -256,7 +272,7 @@ class PaperTable:
     def report(self) -> None:
         from hiro_bc.paper_report import write_report
 
-        results = self.args.results or self.out / "bc.md"
+        results: Path = self.args.results or self.out / "bc.md"
         write_report(self.state, self.args, self.schedule, [v.name for v in self.variants], results)
         self.runner.say(f"wrote {results} and {results.with_suffix('.png')}")
 

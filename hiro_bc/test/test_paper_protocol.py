@@ -1,0 +1,58 @@
+"""paper_protocol (pure): variants, the ~600-sample choice of demonstrations, the table with
+Wilson intervals read from closed_loop's success.csv, and the report from a run's state."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pytest
+
+from hiro_bc import paper_protocol as pp
+from hiro_bc.paper_report import write_report
+
+
+def test_variants_parse_and_build_matching_configs() -> None:
+    v = pp.Variant.parse("ternary-paper-mse")
+    assert (v.action, v.arch, v.loss, v.name) == ("ternary", "paper", "mse", "ternary-paper-mse")
+    assert v.model_config().action == v.label_rule().action == "ternary"
+    assert pp.Variant.parse("binary") == pp.Variant("binary", "pilotnet", "bce")
+    for bad in ("quaternary", "binary-resnet", "binary-paper-l1", "a-b-c-d"):
+        with pytest.raises(ValueError, match="variant"):
+            pp.Variant.parse(bad)
+    assert pp.PAPER_SCHEDULE.samples == 45 * 45 * 75
+
+
+def test_demonstrations_are_taken_until_the_samples_are_reached() -> None:
+    frames = [("a", 300), ("b", 290), ("c", 310), ("d", 305)]
+    assert pp.pick_episodes(frames, 600) == ["a", "b", "c"]  # 590 < 600 after two
+    assert pp.pick_episodes(frames, 10_000) == ["a", "b", "c", "d"]
+    assert pp.pick_episodes([], 600) == []
+
+
+def test_table_and_report_from_success_csv(tmp_path: Path) -> None:
+    csv = tmp_path / "success.csv"
+    csv.write_text(
+        "task,policy_successes,policy_episodes,policy_rate,policy_ci_low,policy_ci_high,policy_aborted,paper,mode\n"
+        "cup,14,20,0.7,0.4810,0.8545,0,0.67,lockstep\n"
+    )
+    base = tmp_path / "base.csv"
+    base.write_text(
+        "task,never_step_successes,never_step_episodes,never_step_rate,paper,mode\ncup,0,20,0.0,0.67,lockstep\n"
+    )
+    assert pp.read_success_csv(csv) == {"cup": {"policy": (14, 20)}}
+    assert pp.cell((14, 20)) == "0.70 [0.48, 0.85] (14/20)"
+    assert pp.cell(None) == "-"
+    state = {
+        "wall_s": {"record": 752.0, "train": 120.0},
+        "evaluations": {"binary-pilotnet-bce": str(csv), "baselines": str(base)},
+        "models": {},
+    }
+    args = argparse.Namespace(
+        tasks=["cup"], quick=True, episodes_per_task=20, seed=1001, samples_per_task=600, device="cpu"
+    )
+    out = write_report(state, args, pp.QUICK_SCHEDULE, ["binary-pilotnet-bce"], tmp_path / "bc.md")
+    text = out.read_text()
+    assert "| cup | 0.67 | 0.70 [0.48, 0.85] (14/20) | 0.00 [0.00, 0.16] (0/20) |" in text
+    assert "**lockstep**" in text and "N = 20" in text and "| record | 752 |" in text
+    assert (tmp_path / "bc.png").read_bytes()[:4] == b"\x89PNG"
