@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 from hiro_bc import paper_protocol as pp  # noqa: E402  (after the discovery settings)
 from hiro_bc.paper_table import PaperTable, parser  # noqa: E402
-from hiro_bc.ros_stages import StageError  # noqa: E402
+from hiro_bc.ros_stages import run_guarded  # noqa: E402
 from hiro_msgs_py.tasks import BC_TASKS  # noqa: E402
 
 
@@ -72,7 +72,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     table = PaperTable(table_args(a))
     say = table.runner.say
     t0 = time.monotonic()
-    try:
+
+    def body() -> None:
         schedule = table.schedule
         say(
             f"tasks {a.tasks}: demonstrations until {a.samples_per_task} frames a task, one model per task and "
@@ -92,15 +93,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         table.timed("report", table.report)
         print((table.out / "bc.md").read_text(), flush=True)
         say(f"done in {time.monotonic() - t0:.0f} s")
-    except (StageError, ValueError) as err:
-        print(f"\n[demo] FAILED: {err}", file=sys.stderr, flush=True)
-        return 1
-    except KeyboardInterrupt:
-        print("\n[demo] interrupted", file=sys.stderr)
-        return 130
-    finally:
-        table.runner.stop_all()
-    return 0
+
+    return run_guarded("demo", table.runner, body, "rerun with --resume to continue")
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:

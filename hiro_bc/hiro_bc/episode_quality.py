@@ -7,14 +7,17 @@ Two bounds, checked per episode before its frames enter a dataset:
     1.5 periods counts ``round(gap / period) - 1`` dropped frames.  More than 5 % dropped, or a
     single gap over 0.5 s (the policy node's stale timeout: the policy would have stopped), and
     the episode is refused: its labels step over motion the model never sees.
-``MAX_SKEW_S`` (0.1 s, 1.5 camera periods)
+``MAX_SKEW_S`` (0.25 s, about 4 camera periods)
     For each camera frame, its delay (receive time - header stamp) minus the joint states'
     delay at the same stamp (interpolated); the skew is the median over the frames.  A camera
     whose stamps run behind or ahead of the joint clock (or whose images arrive consistently
     later than the joint states they are paired with) shows as that offset; a clock that
     drifts against the receiver (the simulator's ``fast`` mode) cancels out, and the median
     ignores transient queueing.  Frames are paired with the joint positions at their header
-    stamps, so a skew of more than 1.5 frames pairs images with another frame's pose: refused.
+    stamps, so a camera on another clock pairs images with another moment's pose: refused.  The
+    bound leaves twice the largest skew measured on good recordings of the loaded 2-core
+    machine (118 ms, rendering latency) and still catches a camera whose stamps are off by more
+    than about 4 frames.
 
 ``check`` returns a ``Quality`` whose ``problems`` is empty when the episode passes.
 """
@@ -29,7 +32,7 @@ from hiro_msgs_py.tasks import CAMERA_RATE_HZ
 
 MAX_DROPPED_FRACTION = 0.05
 MAX_FRAME_GAP_S = 0.5
-MAX_SKEW_S = 0.1
+MAX_SKEW_S = 0.25
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from hiro_bc import paper_protocol as pp
-from hiro_bc.ros_stages import StageError, StageRunner, record_demonstrations
+from hiro_bc.ros_stages import StageError, StageRunner, record_demonstrations, run_guarded
 from hiro_msgs_py.ros_isolation import isolate
 from hiro_msgs_py.tasks import BC_TASKS
 
@@ -68,7 +68,7 @@ class PaperTable:
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
         self.out: Path = Path(args.out).resolve()
-        self.runner = StageRunner(self.out / "logs", tag="paper_table")
+        self.runner = StageRunner(self.out / "logs" / time.strftime("%Y%m%d-%H%M%S"), tag="paper_table")
         self.schedule = pp.QUICK_SCHEDULE if args.quick else pp.PAPER_SCHEDULE
         self.variants = [pp.Variant.parse(v) for v in args.variants]
         self.state_path = self.out / "state.json"
@@ -103,11 +103,25 @@ class PaperTable:
         for path in episode_reader.find_episodes([root]):
             try:
                 info = episode_reader.read_episode_info(path)
-                if info.task == task and info.success == "true":
+                if info.task == task and info.success == "true" and self.fit_to_train(path):
                     out.append((str(path), episode_reader.count_images(path)))
             except BcError as err:
                 self.runner.say(f"skipping {path}: {err}")
         return sorted(out)
+
+    def fit_to_train(self, path: Path) -> bool:
+        """``episode_quality``'s verdict on an episode (kept in the state); a refused episode
+        is reported once with its reasons and left out."""
+        from hiro_bc import episode_quality, episode_reader
+
+        verdicts = self.state.setdefault("quality", {})
+        if str(path) not in verdicts:
+            quality = episode_quality.check(*episode_reader.stream_times(path))
+            verdicts[str(path)] = quality.to_dict()
+            if quality.problems:
+                self.runner.say(f"refusing {path}: {'; '.join(quality.problems)}")
+            self.save_state()
+        return not verdicts[str(path)]["problems"]
 
     def record(self) -> None:
         a = self.args
@@ -289,17 +303,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.quick and args.episodes_per_task == 20:
         args.episodes_per_task = 3
     table = PaperTable(args)
-    try:
-        table.main()
-    except (StageError, ValueError) as err:  # BcError subclasses ValueError
-        print(f"paper_table: {err}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("paper_table: interrupted; rerun the same command to resume", file=sys.stderr)
-        return 130
-    finally:
-        table.runner.stop_all()
-    return 0
+    return run_guarded("paper_table", table.runner, table.main, "rerun the same command to resume")
 
 
 if __name__ == "__main__":

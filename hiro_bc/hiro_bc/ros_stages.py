@@ -20,7 +20,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from hiro_msgs_py import launch
@@ -161,3 +161,20 @@ def record_demonstrations(
         runner.stop(recorder)
         runner.stop(sim)
     return session
+
+
+def run_guarded(name: str, runner: StageRunner, body: Callable[[], None], resume_hint: str = "") -> int:
+    """Run ``body``; exit code 0, or 1 with the failing stage's reason (StageError, or a
+    ValueError such as every BcError), 130 on Ctrl-C; every process ``runner`` started is
+    stopped in any case."""
+    try:
+        body()
+    except (StageError, ValueError) as err:
+        print(f"\n[{name}] FAILED: {err}", file=sys.stderr, flush=True)
+        return 1
+    except KeyboardInterrupt:
+        print(f"\n[{name}] interrupted{'; ' + resume_hint if resume_hint else ''}", file=sys.stderr)
+        return 130
+    finally:
+        runner.stop_all()
+    return 0

@@ -43,8 +43,8 @@ def test_dropped_camera_frames_are_refused_with_the_count(tmp_path: Path) -> Non
 
 
 def test_a_camera_clock_skewed_beyond_the_bound_is_refused(tmp_path: Path) -> None:
-    session = one_episode(tmp_path, "skewed", camera_stamp_offset_ns=250_000_000)
-    with pytest.raises(EpisodeError, match=r"camera stamps skewed \+250 ms against joint_states \(bound 100 ms\)"):
+    session = one_episode(tmp_path, "skewed", camera_stamp_offset_ns=400_000_000)
+    with pytest.raises(EpisodeError, match=r"camera stamps skewed \+400 ms against joint_states \(bound 250 ms\)"):
         build_dataset(select_episodes([session]), LabelRule(), tmp_path / "cache")
     q = episode_quality.check(
         np.arange(10) * 66_666_667, np.arange(10) * 66_666_667 + 40_000_000, np.arange(50), np.arange(50)
