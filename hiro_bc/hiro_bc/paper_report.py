@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from hiro_bc import paper_protocol as pp
+from hiro_msgs_py.tasks import BC_TASKS
 
 POLICY_LABEL = "policy"
 """The label ``closed_loop`` gives the checkpoints' column in its ``success.csv``."""
@@ -63,6 +64,11 @@ def write_report(
         + (" (reduced: `--quick`)" if args.quick else " (the paper's schedule)")
         + f", device {args.device}.",
         "- Cells: success rate [Wilson 95 % interval] (successes/N); `-`: not evaluated.",
+        *(
+            [f"- Not in this table (not run with these settings): {', '.join(missing)}."]
+            if (missing := [t for t in BC_TASKS if t not in tasks])
+            else []
+        ),
         "",
     ]
     if columns:
