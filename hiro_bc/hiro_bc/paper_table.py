@@ -302,7 +302,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if args.quick and args.episodes_per_task == 20:
         args.episodes_per_task = 3
-    table = PaperTable(args)
+    try:
+        table = PaperTable(args)
+    except ValueError as err:  # a bad --variants entry
+        print(f"paper_table: {err}", file=sys.stderr)
+        return 1
     return run_guarded("paper_table", table.runner, table.main, "rerun the same command to resume")
 
 

@@ -5,7 +5,8 @@
 timeout), runs foreground steps (``run``: streams their output, stops them at a deadline or
 when a watched node dies), and stops everything it started (``stop_all``).  Executables are
 resolved through the ament index as ``ros2 run`` does (``hiro_msgs_py.launch``); packages such
-as ``hiro_sim`` are run as processes, never imported, so ``hiro_bc`` does not depend on them.
+as ``hiro_sim`` are run as processes, never imported, so ``hiro_bc`` does not depend on them
+(``hiro_sim`` depends on ``hiro_bc``); without them installed a stage fails with the reason.
 
 ``record_demonstrations`` is the teach stage: ``hiro_sim sim`` + ``hiro_teach recorder`` +
 ``hiro_sim wearer`` (TEACH mode, ``record:=true``): one rosbag2 episode per demonstration in
@@ -64,7 +65,10 @@ class StageRunner:
         indent: str = "    ",
     ) -> None:
         """Run an executable in the foreground, streaming its output, failing on non-zero exit."""
-        path = launch.executable_path(package, exe)
+        try:
+            path = launch.executable_path(package, exe)
+        except launch.LaunchError as err:  # e.g. hiro_sim not installed: paper_table needs it
+            raise StageError(str(err)) from None
         self.say(f"running {package} {exe} {' '.join(args)}")
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
         # binary pipe: progress bars end their updates with '\r', which text mode would turn

@@ -56,3 +56,10 @@ def test_table_and_report_from_success_csv(tmp_path: Path) -> None:
     assert "| cup | 0.67 | 0.70 [0.48, 0.85] (14/20) | 0.00 [0.00, 0.16] (0/20) |" in text
     assert "**lockstep**" in text and "N = 20" in text and "| record | 752 |" in text
     assert (tmp_path / "bc.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_paper_table_refuses_a_bad_variant_with_the_reason(tmp_path: Path, capsys) -> None:
+    from hiro_bc import paper_table
+
+    assert paper_table.main(["--out", str(tmp_path), "--variants", "binary", "sideways"]) == 1
+    assert "variant 'sideways'" in capsys.readouterr().err
