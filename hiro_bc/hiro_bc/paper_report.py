@@ -9,7 +9,9 @@ checkpoint's sha256 and the samples it was trained on.
 from __future__ import annotations
 
 import argparse
+import csv
 import hashlib
+import os
 from pathlib import Path
 from typing import Any
 
@@ -58,7 +60,10 @@ def write_report(
         + "` (every stage cached: rerun to continue).",
         "",
         f"- Evaluation: **lockstep** (`hiro_sim closed_loop mode:=lockstep`), N = {args.episodes_per_task} "
-        f"held-out episodes per task, seeds from {args.seed} (demonstrations use seeds < {pp.EVAL_SEED_BASE}).",
+        f"held-out episodes per task, `seed:={args.seed}` (episode seeds `seed * 10000 + 100 * task + episode + 1`; "
+        "the demonstrations' seeds are below 1000).",
+        f"- Machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} when this report was written "
+        "(lockstep outcomes do not depend on it; wall times do).",
         f"- Training: one model per task, {args.samples_per_task} samples per task asked (the paper: ~600), "
         f"{schedule.epochs} epochs x {schedule.steps_per_epoch} steps, batch {schedule.batch_size}, Adam 1e-3"
         + (" (reduced: `--quick`)" if args.quick else " (the paper's schedule)")
@@ -77,22 +82,39 @@ def write_report(
         lines += [f"![success rates]({path.with_suffix('.png').name})", ""]
     else:
         lines += ["No evaluation has finished yet (run the `evaluate` stage).", ""]
-    lines += ["## Wall time per stage (s, all runs of this work folder)", "", "| stage | wall s |", "|---|---:|"]
+    lines += [
+        "## Wall time",
+        "",
+        "Per stage, summed over the completed runs of this work folder (a stage interrupted and",
+        "rerun from its cache counts only the finishing run):",
+        "",
+        "| stage | wall s |",
+        "|---|---:|",
+    ]
     for stage, seconds in state.get("wall_s", {}).items():
         lines.append(f"| {stage} | {seconds:.0f} |")
+    lines += ["", "Per evaluation, the sum of `closed_loop`'s per-episode wall seconds:", ""]
+    lines += ["| evaluation | episodes | wall s |", "|---|---:|---:|"]
+    for name, csv_path in state.get("evaluations", {}).items():
+        episodes = Path(csv_path).with_name("episodes.csv")
+        if episodes.is_file():
+            with open(episodes, newline="") as fh:
+                walls = [float(r["wall_s"]) for r in csv.DictReader(fh)]
+            lines.append(f"| {name} | {len(walls)} | {sum(walls):.0f} |")
     lines += [
         "",
         "## Models",
         "",
-        "| task | variant | frames | episodes | dataset fingerprint | checkpoint sha256 |",
-        "|---|---|---:|---:|---|---|",
+        "| task | variant | frames | episodes | train s | dataset fingerprint | checkpoint sha256 |",
+        "|---|---|---:|---:|---:|---|---|",
     ]
     for name, per_task in state.get("models", {}).items():
         for task, m in per_task.items():
             ckpt = Path(m["checkpoint"])
             sha = file_sha256(ckpt) if ckpt.is_file() else "missing"
             lines.append(
-                f"| {task} | {name} | {m['frames']} | {m['episodes']} | `{m['dataset_fingerprint']}` | `{sha}` |"
+                f"| {task} | {name} | {m['frames']} | {m['episodes']} | {m.get('train_s', float('nan')):.0f} "
+                f"| `{m['dataset_fingerprint']}` | `{sha}` |"
             )
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")

@@ -210,6 +210,7 @@ class PaperTable:
                     "frames": len(data),
                     "episodes": len(data.episodes),
                     "schedule": pp.plain(self.schedule),
+                    "train_s": float(info.get("train_s", float("nan"))),
                 }
         self.save_state()
 
