@@ -11,14 +11,17 @@
  *   in  'l' n:u16              lockstep: run at most n simulated ms past the last 'a' record
  *                              (the plant's last step), 0: free-running
  *   in  'm' addr:u16 n:u8      read n bytes of data memory -> out 'm' n bytes
+ *   in  'z'                    zero the profile (with --profile)
  *   in  'q'                    quit
  *   out 'u' n:u8 bytes[n]      bytes the MCU sent on UART0's TX line
  *   out 'o' cycle:u64 15 x i16 stby:u8   motor duties read back (+-10000: the compare
  *                              value written over TOP, the sign from the IN1/IN2 pins, 0 while
  *                              the STBY pin is low), on change
  *   out 't' cycle:u64 sleep:u64          every simulated millisecond: cycles so far, of them asleep
+ *   out 'r' cycle:u64          every byte received so far is in UART0's input FIFO (wire-paced)
  *
  * The MCU starts when the first 'a' record arrives (its inputs are connected).
+ * --profile FILE: the awake cycles per instruction address, written at exit (hil_profile.h).
  * Pacing: with --speed S > 0 simulated time runs at S x the wall clock (1 = real time; when
  * the host cannot keep up it runs as fast as it can); --speed 0 runs unpaced. */
 #include <errno.h>
@@ -39,6 +42,7 @@
 #include <sim_elf.h>
 
 #include "../firmware/src/hiro_pins.h"
+#include "hil_profile.h"
 
 #define NUM_MOTORS 15
 #define SLICE_CYCLES 1600 /* 100 us of simulated time between looks at stdin */
@@ -59,6 +63,7 @@ static uint8_t tx_n;
 static avr_cycle_count_t sleep_cycles;
 static uint8_t out_buf[1 << 16];
 static size_t out_n;
+static int profiling; /* --profile */
 
 static const uint16_t motor_top[NUM_MOTORS] = {
 #define TOP_OF(m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2) HIRO_TIMER_TOP(t),
@@ -103,8 +108,7 @@ static void flush_tx(void)
 
 static void on_uart_out(avr_irq_t *irq, uint32_t value, void *param)
 {
-    (void)irq;
-    (void)param;
+    (void)irq, (void)param;
     tx_pending[tx_n++] = (uint8_t)value;
     if (tx_n == sizeof tx_pending)
         flush_tx();
@@ -115,29 +119,27 @@ static double rx_budget;         /* bytes that may still be delivered under rx_p
 
 static void feed_uart(void)
 {
+    uint32_t tail = rx_tail;
     while (uart_xon && rx_tail != rx_head && (!rx_per_ms || rx_budget >= 1.0)) {
         rx_budget -= 1.0;
         uint8_t b = rx_queue[rx_tail & (sizeof rx_queue - 1)];
         rx_tail++;
         avr_raise_irq(uart_in, b);
     }
+    if (rx_tail != tail && rx_tail == rx_head) { /* all the host's bytes are in the UART */
+        out_bytes("r", 1);
+        out_bytes(&avr->cycle, 8);
+    }
 }
 
-static void on_xon(avr_irq_t *irq, uint32_t value, void *param)
+/* param: 1 for the UART's XON, 0 for its XOFF */
+static void on_xon_xoff(avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
     (void)value;
-    (void)param;
-    uart_xon = 1;
-    feed_uart();
-}
-
-static void on_xoff(avr_irq_t *irq, uint32_t value, void *param)
-{
-    (void)irq;
-    (void)value;
-    (void)param;
-    uart_xon = 0;
+    uart_xon = (uint8_t)(uintptr_t)param;
+    if (uart_xon)
+        feed_uart();
 }
 
 /* param: motor * 2 + (0 for IN1, 1 for IN2); 255 for STBY */
@@ -153,23 +155,18 @@ static void on_pin(avr_irq_t *irq, uint32_t value, void *param)
 }
 
 /* The PWM duty is the compare value the firmware writes (simavr 1.6 reports PWM outputs for
- * channels A and B only): each OCRnx write goes through on_ocr_write, then to simavr's timer. */
-#define OCR_0_B 0x48
-#define OCR_1_A 0x88
-#define OCR_1_B 0x8A
-#define OCR_1_C 0x8C
-#define OCR_2_A 0xB3
-#define OCR_2_B 0xB4
-#define OCR_3_A 0x98
-#define OCR_3_B 0x9A
-#define OCR_3_C 0x9C
-#define OCR_4_A 0xA8
-#define OCR_4_B 0xAA
-#define OCR_4_C 0xAC
-#define OCR_5_A 0x128
-#define OCR_5_B 0x12A
-#define OCR_5_C 0x12C
-#define OCR_ADDR(t, ch) OCR_##t##_##ch
+ * channels A and B only): each OCRnx write goes through on_ocr_write, then to simavr's timer.
+ * OCR_<timer>: OCRnA's data address and the step to B and C (2 for the 16-bit timers). */
+#define OCR_0 0x47, 1
+#define OCR_1 0x88, 2
+#define OCR_2 0xB3, 1
+#define OCR_3 0x98, 2
+#define OCR_4 0xA8, 2
+#define OCR_5 0x128, 2
+enum { OCR_CH_A, OCR_CH_B, OCR_CH_C };
+#define OCR_AT(base, step, ch) ((base) + (step) * (ch))
+#define OCR_AT_(args, ch) OCR_AT(args, ch)
+#define OCR_ADDR(t, ch) OCR_AT_(OCR_##t, OCR_CH_##ch)
 static const uint16_t ocr_addr[NUM_MOTORS] = {
 #define ADDR_OF(m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2) OCR_ADDR(t, ch),
     HIRO_MOTORS(ADDR_OF)};
@@ -235,7 +232,6 @@ static void no_sleep(avr_t *a, avr_cycle_count_t how_long)
 static void connect(void)
 {
     uint32_t flags = 0;
-    uint8_t m;
     avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
     flags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
@@ -243,9 +239,9 @@ static void connect(void)
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
                             on_uart_out, NULL);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON),
-                            on_xon, NULL);
+                            on_xon_xoff, (void *)1);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF),
-                            on_xoff, NULL);
+                            on_xon_xoff, (void *)0);
 #define CONNECT_MOTOR(m, t, ch, pp, pb, pn, p1, b1, n1, p2, b2, n2)                        \
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(#p1[0]), b1), on_pin, \
                             (void *)(uintptr_t)(2 * m));                                   \
@@ -257,7 +253,6 @@ static void connect(void)
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(STR(HIRO_STBY_PORT)[0]),
                                           HIRO_STBY_BIT),
                             on_pin, (void *)(uintptr_t)255);
-    (void)m;
 }
 
 /* simavr 1.6 (Debian 12) keeps inputs for ADC0..ADC7 only (adc_values[8]); A8..A14 would
@@ -358,6 +353,8 @@ static int handle_input(void)
         } else if (tag == 'p') {
             rx_per_ms = (uint16_t)(in_buf[pos + 1] | (in_buf[pos + 2] << 8));
             rx_budget = 0.0;
+        } else if (tag == 'z') {
+            hil_profile_zero();
         } else if (tag == 'q') {
             running = 0;
         } else {
@@ -385,6 +382,18 @@ static int read_input(int timeout_ms)
     return handle_input();
 }
 
+/* One instruction (or one sleep up to the next timer event), its cycles counted with --profile. */
+static int run_one(void)
+{
+    avr_cycle_count_t before = avr->cycle, slept = sleep_cycles;
+    uint32_t pc = avr->pc;
+    int state = avr_run(avr);
+    /* a SLEEP instruction sleeps within the same call: those cycles are not the instruction's */
+    if (profiling)
+        hil_profile_add(pc, (avr->cycle - before) - (sleep_cycles - slept));
+    return state;
+}
+
 static double wall_s(void)
 {
     struct timespec ts;
@@ -403,11 +412,18 @@ int main(int argc, char **argv)
     for (i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--speed") && i + 1 < argc)
             speed = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--profile") && i + 1 < argc) {
+            if (hil_profile_open(argv[++i]) != 0) {
+                fprintf(stderr, "hiro_hil_sim: no memory for the profile\n");
+                return 2;
+            }
+            profiling = 1;
+        }
         else
             elf = argv[i];
     }
     if (!elf) {
-        fprintf(stderr, "usage: hiro_hil_sim [--speed S] FIRMWARE.elf\n");
+        fprintf(stderr, "usage: hiro_hil_sim [--speed S] [--profile FILE] FIRMWARE.elf\n");
         return 2;
     }
     signal(SIGPIPE, SIG_IGN);
@@ -432,7 +448,6 @@ int main(int argc, char **argv)
     connect();
     hook_adc();
     hook_ocr();
-    t0 = wall_s();
     next_report = report_every;
     while (!powered)
         if (!read_input(100))
@@ -441,7 +456,7 @@ int main(int argc, char **argv)
     for (;;) {
         avr_cycle_count_t slice_end = avr->cycle + SLICE_CYCLES;
         while (avr->cycle < slice_end) {
-            int state = avr_run(avr);
+            int state = run_one();
             if (state == cpu_Done || state == cpu_Crashed) {
                 fprintf(stderr, "hiro_hil_sim: MCU stopped (state %d) at cycle %llu\n", state,
                         (unsigned long long)avr->cycle);
@@ -480,5 +495,6 @@ int main(int argc, char **argv)
             break;
         }
     }
+    hil_profile_write();
     return 0;
 }
