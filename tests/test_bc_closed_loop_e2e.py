@@ -14,10 +14,11 @@ Every step is an installed executable in its own process, over real DDS:
 
 The counts are printed (``pytest -s`` shows them) and the policy's cup successes must exceed
 the never-step baseline's; the replay and the wearer must have run on the same seeds.  About
-7 minutes on a quiet 2-core machine (before the lockstep baselines); training slows ~8x on a
-loaded one, hence the long timeouts.  The schedule (12 epochs x 10 steps: a training loss near 0.06),
-8 demonstrations and 3 evaluation episodes are what the policy needs to learn the whole curl
-over the seeded object poses; with 4 x 8 steps or 4 demonstrations it stops curling part-way.
+10 minutes on a quiet 2-core machine; training slows ~8x on a loaded one, hence the long
+timeouts.  The schedule (30 epochs x 10 steps: a training loss near 0.10), 8 demonstrations
+and 5 evaluation episodes: the mug is hooked and held against the opposing thumb, which the
+policy learns on some of the seeded object poses (1 of the first 3 held-out seeds measured;
+the scripted wearer itself 2 of 3).
 """
 
 from __future__ import annotations
@@ -34,10 +35,10 @@ import pytest
 from hiro_msgs_py import launch
 
 DEMOS = 8
-EVAL_EPISODES = 3
+EVAL_EPISODES = 5
 TRAIN = [
     "--epochs",
-    "12",
+    "30",
     "--steps-per-epoch",
     "10",
     "--batch-size",

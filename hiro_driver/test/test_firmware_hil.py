@@ -13,7 +13,7 @@ import pytest
 from hiro_driver import protocol as proto
 from hiro_driver.hil.board import McuParser, unmix
 from hiro_driver.hil.build import ensure_built
-from hiro_driver.hil.mcu import SimulatedMcu, symbol_address
+from hiro_driver.hil.mcu import F_CPU, SimulatedMcu, symbol_address
 from hiro_driver.protocol import BoardMode, FrameParser, MsgType
 
 pytestmark = pytest.mark.e2e
@@ -109,7 +109,7 @@ BURST_FRAMES = 2000
 
 def test_back_to_back_pwm_frames_at_the_full_wire_rate_lose_no_byte() -> None:
     """2000 PWM frames back to back at 1 Mbaud, each with other duties, 0.74 s of wire: every
-    one accepted within the wire time, none lost to the RX ring, the last one on the pins."""
+    one accepted as the UART delivers it, none lost to the RX ring, the last one on the pins."""
     elf, _ = ensure_built()
     rng = np.random.default_rng(99)
     duties = rng.uniform(-0.19, 0.19, (BURST_FRAMES, 15))  # under the stall check's 20 %
@@ -126,16 +126,17 @@ def test_back_to_back_pwm_frames_at_the_full_wire_rate_lose_no_byte() -> None:
         after = parser.stats
         lost = mcu.read_memory(*symbol_address(elf, "hiro_rx_lost"))[0]
         wait_for(lambda: (drain(), states[-1].ack_seq == last_seq)[1], 5.0, "the STATE acknowledging the last frame")
+        rx_done_cycle = mcu.rx_done_cycle
         final = mcu.outputs
     assert lost == 0, f"{lost} bytes lost to a full RX ring"
     assert after.frames - before.frames == BURST_FRAMES
     assert (after.crc_errors, after.length_errors) == (before.crc_errors, before.length_errors)
-    # the burst went through at (at least) the wire rate, in MCU time: from the STATE
-    # acknowledging its first frame to the one acknowledging its last, no more than the wire
-    # time of the frames (simavr 1.6 hands bytes over up to ~1.3x faster than 1 Mbaud)
+    # the firmware kept pace with the bytes as the UART delivered them, in MCU time: the STATE
+    # acknowledging the last frame came no more than two STATE periods after the burst's last
+    # byte was in the UART (when the host's writes keep the UART busy, that is the wire time;
+    # a loaded host that feeds the simulator late only moves rx_done later)
     during = states[n_before:]
-    first = next(s for s in during if s.ack_seq != 2)
     done = next(s for s in during if s.ack_seq == last_seq)
-    wire_us = len(burst) * 10  # 10 bits a byte at 1 Mbaud
-    assert done.mcu_time_us - first.mcu_time_us <= wire_us + 2 * 2000
+    rx_done_us = rx_done_cycle * 1_000_000 // F_CPU
+    assert 0 <= done.mcu_time_us - rx_done_us <= 2 * 2000, (done.mcu_time_us, rx_done_us)
     np.testing.assert_allclose(unmix(final.duty) / 1e4, duties[-1], atol=0.004)  # the last frame on the pins

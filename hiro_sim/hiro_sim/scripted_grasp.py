@@ -3,7 +3,7 @@
 The paper's approach: the hand starts ``APPROACH_HEIGHT_M`` above the object, the rail lowers
 it beside the mug, the fingers close (the cup task's grasp, ``hiro_sim.tasks.hook``: the
 fingers hook the handle, MCP slightly flexed, PIP curled, the coupled DIP too, and the thumb
-closes on it from the wrist side), then the rail lifts and holds.
+closes on it from the wrist side and is held where it stopped), then the rail lifts and holds.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from hiro_driver.controller import Mode
-from hiro_msgs_py.joints import FINGERS_WITH_DIP, JOINT_INDEX
+from hiro_msgs_py.joints import FINGER_JOINT_TYPES, FINGERS_WITH_DIP, JOINT_INDEX
 from hiro_sim.sim_runner import HandSimRunner
 from hiro_sim.success import DetectorStatus
 from hiro_sim.tasks import task_spec
@@ -50,8 +50,15 @@ def scripted_cup_grasp(
     start = sim.rail_state().position
     sim.set_rail_target(gap)
     runner.run_for(abs(start - gap) / sim.rail_max_speed + 0.5)
-    runner.controller.set_joint_targets(hook_targets(runner, pitch), sim.time)
+    targets = hook_targets(runner, pitch)
+    runner.controller.set_joint_targets(targets, sim.time)
     runner.run_for(1.0)
+    # the thumb stops on the mug short of its closing target; held there, not pushed on at the
+    # motors' stall torque (which pries the handle out of the hook over the hold)
+    thumb = [JOINT_INDEX[f"thumb_{joint}"] for joint in FINGER_JOINT_TYPES]
+    lim = runner.controller.limits
+    targets[thumb] = np.clip(runner.measured[thumb], lim.lower[thumb], lim.upper[thumb])
+    runner.controller.set_joint_targets(targets, sim.time)
     sim.set_rail_target(gap + lift_m)
     runner.run_for(lift_m / sim.rail_max_speed + hold_s)
     return sim.task_status(), float(sim.object_pose()[0][2]) - rest_z

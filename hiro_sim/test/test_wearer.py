@@ -13,7 +13,9 @@ from hiro_msgs_py.tasks import APPROACH_HEIGHT_M, BC_TASKS
 from hiro_sim.errors import SimConfigError, TaskError
 from hiro_sim.rail_profile import PHASES, RailTiming, make_rail_profile
 from hiro_sim.rig_setup import RAIL_MAX_SPEED_MPS, RAIL_TRAVEL_M
+from hiro_sim.success import RotationDetector
 from hiro_sim.tasks import TASKS, Sweep, task_spec
+from hiro_sim.tasks.foam_rotate import CLOSE_START_HEIGHT_M
 from hiro_sim.wearer import ObjectOffset, VirtualWearer, episode_plan, offset_from_world, yaw_of
 
 ALL_TASKS = tuple(TASKS)
@@ -32,8 +34,9 @@ def test_rail_profile_shape(task: str, seed: int | None) -> None:
     assert len(p.times) == len(PHASES) + 1 and p.times[0] == 0.0
     assert np.all(np.diff(p.times) >= 0)
     assert p.start_height == pytest.approx(spec.obj.height + spec.start_height)
-    if task != "foam_rotate":
-        assert p.start_height - spec.obj.height == pytest.approx(APPROACH_HEIGHT_M)
+    # the in-hand rotations start close to their object, every other task at the approach height
+    close = spec.detector is RotationDetector
+    assert p.start_height - spec.obj.height == pytest.approx(CLOSE_START_HEIGHT_M if close else APPROACH_HEIGHT_M)
     assert 0.0 <= p.grasp_height <= p.start_height <= RAIL_TRAVEL_M
     assert p.top_height >= p.grasp_height
     # sampled targets move no faster than the carriage can

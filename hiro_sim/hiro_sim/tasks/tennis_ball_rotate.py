@@ -12,6 +12,7 @@ import numpy as np
 from hiro_msgs_py.joints import NUM_JOINTS
 from hiro_sim.objects import ObjectSpec
 from hiro_sim.success import RotationDetector
+from hiro_sim.tasks.foam_rotate import CLOSE_START_HEIGHT_M
 from hiro_sim.tasks.spec import RailTiming, Sweep, Synergy, TaskSpec
 from hiro_sim.tasks.tennis_ball import TENNIS_BALL
 
@@ -25,7 +26,7 @@ TASK: Final[TaskSpec] = TaskSpec(
     "tennis_ball_rotate",
     "starting close to a tennis ball, rotate it in hand",
     TENNIS_BALL_NEAR,
-    0.010,
+    CLOSE_START_HEIGHT_M,
     RotationDetector,
     RailTiming(settle_s=0.3, descend_speed=0.02, grasp_gap_m=0.0, dwell_s=6.0, lift_m=0.0, hold_s=1.0),
     Synergy(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)),

@@ -42,7 +42,7 @@
         <include file="hiro_hand_body.xml" />
       </frame>
     </body>
-    <body name="wire_ball" pos="0.068175154 0.06 0.44115779" euler="0 0 0">
+    <body name="wire_ball" pos="0.071175154 0.06 0.44115779" euler="0 0 0">
       <freejoint name="wire_ball_free" />
       <geom name="wire_ball_wire0_0" type="capsule" size="0.0015" fromto="2.4283396e-18 0.039657794 0.0052210477 2.2628522e-18 0.036955181 0.015307337" mass="0.00057941496" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
       <geom name="wire_ball_wire0_1" type="capsule" size="0.0015" fromto="2.2628522e-18 0.036955181 0.015307337 1.9431553e-18 0.031734134 0.024350457" mass="0.00057941496" material="wire" friction="1 0.01 0.001" solref="0.004 1" class="world" />
@@ -123,6 +123,6 @@
     <position name="rail_stepper" joint="rail" kp="30000" kv="600" ctrlrange="0 0.45" group="1" />
   </actuator>
   <keyframe>
-    <key name="home" qpos="0.18231559 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.068175154 0.06 0.44115779 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.18231559" />
+    <key name="home" qpos="0.18231559 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.071175154 0.06 0.44115779 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.18231559" />
   </keyframe>
 </mujoco>
