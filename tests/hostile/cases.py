@@ -12,13 +12,15 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
+
+T = TypeVar("T")
 
 NON_FINITE = (math.nan, math.inf, -math.inf)
 FUTURE_S = 10**9
@@ -80,13 +82,13 @@ def stamp(kind: str) -> Any:
 STAMPS = st.sampled_from(("zero", "now", "future"))
 
 
-def draw_all(strategy: st.SearchStrategy[Case]) -> list[Case]:
+def draw_all(strategy: st.SearchStrategy[T]) -> list[T]:
     """The strategy's examples (``HYPOTHESIS`` settings), collected by running ``given``."""
-    out: list[Case] = []
+    out: list[T] = []
 
     @HYPOTHESIS
     @given(strategy)
-    def collect(case: Case) -> None:
+    def collect(case: T) -> None:
         out.append(case)
 
     collect()
@@ -205,3 +207,94 @@ def fixed_joint_state_cases(lower: np.ndarray, upper: np.ndarray, *, subset_ok: 
     if not subset_ok:
         cases.append(Case("14_of_15", joint_state(all_names[:14], mid[:14]), "unknown_names"))
     return cases
+
+
+# --------------------------------------------------------------------------- JointStep, PWM, modes
+
+
+def joint_step(names: Sequence[str], steps: Sequence[bool], stamp_kind: str = "zero") -> Any:
+    from hiro_interfaces.msg import JointStep
+
+    msg = JointStep(name=list(names), step=list(steps))
+    msg.header.stamp = stamp(stamp_kind)
+    return msg
+
+
+@st.composite
+def joint_step_cases(draw: Callable[..., Any]) -> Case:
+    """All steps true (an accepted one raises every target); one defect in the names/sizes."""
+    names = list(draw(st.permutations(JOINT_NAMES)))
+    kind = draw(st.sampled_from(("unknown", "duplicate", "missing", "length")))
+    if kind == "unknown":
+        names.insert(draw(st.integers(0, NUM_JOINTS)), draw(NAME_TEXT.filter(lambda s: s not in JOINT_NAMES)))
+        steps = [True] * len(names)
+    elif kind == "duplicate":
+        names.append(names[draw(st.integers(0, NUM_JOINTS - 1))])
+        steps = [True] * len(names)
+    elif kind == "missing":
+        names = names[: draw(st.integers(0, NUM_JOINTS - 1))]
+        steps = [True] * len(names)
+    else:
+        steps = [True] * draw(st.integers(0, 40).filter(lambda n: n != NUM_JOINTS))
+    return Case(f"step_{kind}", joint_step(names, steps, draw(STAMPS)), "unknown_names")
+
+
+def all_joint_step_cases() -> list[Case]:
+    """The fixed ``joint_step`` edge cases and the strategy's (reason ``unknown_names``)."""
+    names = list(JOINT_NAMES)
+    fixed = [
+        Case("empty", joint_step([], []), "unknown_names"),
+        Case("names_no_steps", joint_step(names, []), "unknown_names"),
+        Case("steps_no_names", joint_step([], [True] * NUM_JOINTS, "future"), "unknown_names"),
+        Case("1000_steps", joint_step(names, [True] * 1000), "unknown_names"),
+        Case("duplicated", joint_step([names[0]] * NUM_JOINTS, [True] * NUM_JOINTS), "unknown_names"),
+        Case("14_of_15", joint_step(names[:14], [True] * 14, "now"), "unknown_names"),
+    ]
+    return fixed + draw_all(joint_step_cases())
+
+
+def pwm(data: Sequence[float]) -> Any:
+    from std_msgs.msg import Float64MultiArray
+
+    return Float64MultiArray(data=list(data))
+
+
+@st.composite
+def pwm_cases(draw: Callable[..., Any]) -> Case:
+    kind = draw(st.sampled_from(("length", "non_finite", "out_of_range")))
+    duties = draw(st.lists(st.floats(-0.5, 0.5), min_size=NUM_JOINTS, max_size=NUM_JOINTS))
+    if kind == "length":
+        n = draw(st.integers(0, 64).filter(lambda n: n != NUM_JOINTS))
+        duties = draw(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=n, max_size=n))
+        reason = "wrong_shape"
+    elif kind == "non_finite":
+        duties[draw(st.integers(0, NUM_JOINTS - 1))] = draw(st.sampled_from(NON_FINITE))
+        reason = "non_finite"
+    else:
+        big = draw(st.floats(1.0, 1e300, exclude_min=True))
+        duties[draw(st.integers(0, NUM_JOINTS - 1))] = big if draw(st.booleans()) else -big
+        reason = "out_of_range"
+    return Case(f"pwm_{kind}", pwm(duties), reason)
+
+
+def all_pwm_cases() -> list[Case]:
+    """The fixed ``pwm_command`` edge cases (max duty 1.0) and the strategy's."""
+    zeros = [0.0] * NUM_JOINTS
+    fixed = [
+        Case("empty", pwm([]), "wrong_shape"),
+        Case("14", pwm([0.5] * 14), "wrong_shape"),
+        Case("16", pwm([0.5] * 16), "wrong_shape"),
+        Case("1000", pwm([0.5] * 1000), "wrong_shape"),
+        Case("nan", pwm([math.nan] * NUM_JOINTS), "non_finite"),
+        Case("+inf", pwm([math.inf, *zeros[1:]]), "non_finite"),
+        Case("-inf", pwm([*zeros[1:], -math.inf]), "non_finite"),
+        Case("1.5", pwm([1.5, *zeros[1:]]), "out_of_range"),
+        Case("-1.0001", pwm([*zeros[1:], -1.0001]), "out_of_range"),
+        Case("max_float", pwm([1.7976931348623157e308] * NUM_JOINTS), "out_of_range"),
+    ]
+    return fixed + draw_all(pwm_cases())
+
+
+def bad_modes() -> list[int]:
+    """``SetMode`` modes no node knows (0-3 are DISARMED, TEACH, POSITION, PWM): fixed and drawn."""
+    return [4, 5, 9, 127, 128, 254, 255, *draw_all(st.integers(4, 255))]

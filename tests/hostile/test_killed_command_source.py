@@ -21,7 +21,7 @@ from hiro_msgs_py import topics
 from hiro_msgs_py.joints import JOINT_INDEX
 from hiro_msgs_py.qos import COMMAND_QOS
 
-from .rigs import DriverRig, matched_publisher, start_driver_rig
+from .rigs import HandRig, matched_publisher, start_driver_rig
 
 pytestmark = pytest.mark.e2e
 
@@ -58,7 +58,7 @@ def test_policy_killed_in_position(action: str, start_exe: Any, ros_node: Any, t
     # a 0.25 s timeout (default 0.05): a command delayed on this loaded machine must not trip it
     # before the kill; the trip after the kill is what is tested
     params = [f"position_watchdog_action:={action}", f"command_timeout_s:={TIMEOUT_S}"]
-    rig: DriverRig = start_driver_rig(start_exe, ros_node, tmp_path, params)
+    rig: HandRig = start_driver_rig(start_exe, ros_node, tmp_path, params)
     rig.enter(2)
     i = JOINT_INDEX["index_pip"]
     proc, log = start_publisher(tmp_path, index_pip=GOAL)
@@ -100,4 +100,4 @@ def test_policy_killed_in_position(action: str, start_exe: Any, ros_node: Any, t
             pytest.fail(f"index_pip never reached {goal} after the watchdog: {rig.position()[i]:.3f}")
         pub.publish(JointState(name=["index_pip"], position=[goal]))
         rig.ros.spin_for(0.02)
-    assert rig.driver.running()
+    assert rig.proc.running()
