@@ -405,13 +405,18 @@ class SimNode(Node):
     def _on_wearer(self, msg: JointState) -> None:
         try:
             arrays = joint_state_to_arrays(msg, allow_subset=True)
+            if not arrays.present.any():
+                raise JointNameError("wearer targets name no joint")
+            if not np.all(np.isfinite(arrays.position[arrays.present])):
+                # NaN means "keep" to the runner: a non-finite angle must not pass as one
+                raise JointValueError("wearer targets must be finite")
             self.runner.set_wearer_targets(np.where(arrays.present, arrays.position, np.nan))
         except (JointNameError, JointValueError) as err:
             self._commands.count(err, "bad_wearer_targets")
 
     def _on_step_request(self, msg: UInt32) -> None:
         if self.config.time_mode not in ("stepped", "lockstep"):
-            self._commands.reject(
+            self._commands.count(
                 SimError(f"sim/step needs time_mode 'stepped' or 'lockstep', running {self.config.time_mode!r}"),
                 "step_not_stepped",
             )
