@@ -9,6 +9,8 @@ and custom_data ``hiro.task``, ``hiro.success``, ``hiro.episode_index``, ``hiro.
 ``returns`` makes the joints flex over the third quarter and return over the last (a stroke
 only ternary steps imitate); ``drop_frames`` leaves camera frames out and
 ``camera_stamp_offset_ns`` stamps the camera behind its receive time (the bad-input tests).
+``pattern_checkpoint`` writes a checkpoint whose steps are a fixed pattern whatever the image
+(the policy node's tests).
 """
 
 from __future__ import annotations
@@ -21,6 +23,9 @@ import numpy as np
 from hiro_msgs_py import topics
 from hiro_msgs_py.joints import JOINT_NAMES, JOINT_STEP_RAD, NUM_JOINTS
 from hiro_msgs_py.tasks import CAMERA_HEIGHT_PX, CAMERA_RATE_HZ, CAMERA_WIDTH_PX
+
+STEP_PATTERN: tuple[bool, ...] = tuple(i % 3 == 0 for i in range(NUM_JOINTS))
+"""The steps of ``pattern_checkpoint``'s network: every MCP roll."""
 
 CLOSING_JOINTS: tuple[int, ...] = (1, 2, 4, 5, 7, 8, 10, 11, 13, 14)
 """mcp_pitch and pip of every finger: the joints that close in the synthetic grasp."""
@@ -147,3 +152,31 @@ def write_session(root: Path, session: str = "session_synthetic", n_episodes: in
             **kwargs,  # type: ignore[arg-type]
         )
     return session_dir
+
+
+def pattern_checkpoint(path: Path, *, overflow: bool = False, **meta_changes: Any) -> Path:
+    """A paper-architecture checkpoint whose steps are ``STEP_PATTERN`` whatever the image
+    (bias +-4 after a zeroed last layer: probabilities 0.982 / 0.018), or, with ``overflow``,
+    finite weights whose output overflows to inf.  ``meta_changes`` overwrite its metadata."""
+    import torch
+
+    from hiro_bc import checkpoint
+    from hiro_bc.labels import LabelRule
+    from hiro_bc.model import ModelConfig, build_model
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(arch="paper")
+    model = build_model(cfg)
+    with torch.no_grad():
+        last, penultimate = model.head[-1], model.head[-3]
+        assert isinstance(last, torch.nn.Linear) and isinstance(penultimate, torch.nn.Linear)
+        last.weight.zero_()
+        last.bias.copy_(torch.tensor([4.0 if p else -4.0 for p in STEP_PATTERN]))
+        if overflow:  # relu(0*x + 1) = 1 into weights and bias of 3e38: the sum is inf
+            penultimate.weight.zero_()
+            penultimate.bias.fill_(1.0)
+            last.weight.fill_(3e38)
+            last.bias.fill_(3e38)
+    meta = checkpoint.make_meta(cfg, LabelRule(), "feedfacefeedface", epoch=1, tasks=["cup"])
+    meta.update(meta_changes)
+    return checkpoint.save_checkpoint(path, model, meta)

@@ -7,36 +7,13 @@ import time
 from pathlib import Path
 
 import pytest
-import torch
 
-from hiro_bc import checkpoint, preprocessing
-from hiro_bc.labels import LabelRule
-from hiro_bc.model import ModelConfig, build_model
-from hiro_bc.synthetic import synthetic_image
+from hiro_bc import preprocessing
+from hiro_bc.synthetic import STEP_PATTERN, pattern_checkpoint, synthetic_image
 
 pytestmark = pytest.mark.e2e
 
-PATTERN = [i % 3 == 0 for i in range(15)]
-
-
-def pattern_checkpoint(path: Path, *, overflow: bool = False, **meta_changes) -> Path:
-    """A network whose steps are PATTERN whatever the image (bias +-4 after a zeroed last
-    layer), or, with ``overflow``, finite weights whose output overflows to inf."""
-    torch.manual_seed(0)
-    cfg = ModelConfig(arch="paper")
-    model = build_model(cfg)
-    with torch.no_grad():
-        last, penultimate = model.head[-1], model.head[-3]
-        last.weight.zero_()
-        last.bias.copy_(torch.tensor([4.0 if p else -4.0 for p in PATTERN]))
-        if overflow:  # relu(0*x + 1) = 1 into weights and bias of 3e38: the sum is inf
-            penultimate.weight.zero_()
-            penultimate.bias.fill_(1.0)
-            last.weight.fill_(3e38)
-            last.bias.fill_(3e38)
-    meta = checkpoint.make_meta(cfg, LabelRule(), "feedfacefeedface", epoch=1, tasks=["cup"])
-    meta.update(meta_changes)
-    return checkpoint.save_checkpoint(path, model, meta)
+PATTERN = list(STEP_PATTERN)
 
 
 class Harness:
