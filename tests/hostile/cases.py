@@ -298,3 +298,76 @@ def all_pwm_cases() -> list[Case]:
 def bad_modes() -> list[int]:
     """``SetMode`` modes no node knows (0-3 are DISARMED, TEACH, POSITION, PWM): fixed and drawn."""
     return [4, 5, 9, 127, 128, 254, 255, *draw_all(st.integers(4, 255))]
+
+
+# --------------------------------------------------------------------------- Image
+
+CAMERA_H, CAMERA_W = 160, 320
+"""The camera's size (``hiro_msgs_py.tasks``), which the policy's model takes."""
+
+OTHER_ENCODINGS = ("mono8", "mono16", "rgba8", "bgra8", "rgb16", "8UC3", "16UC1", "32FC1", "yuv422", "bayer_rggb8")
+"""Real ROS encodings that are not the policy's (``rgb8``/``bgr8``)."""
+
+
+def image(
+    height: int, width: int, step: int, data: bytes | int, encoding: str = "rgb8", stamp_kind: str = "now"
+) -> Any:
+    """A sensor_msgs/Image with exactly these fields; ``data`` an int: that many grey bytes."""
+    from sensor_msgs.msg import Image
+
+    msg = Image(height=height, width=width, step=step, encoding=encoding, is_bigendian=0)
+    msg.data = bytes([128]) * data if isinstance(data, int) else data
+    msg.header.stamp = stamp(stamp_kind)
+    return msg
+
+
+def fixed_image_cases() -> list[Case]:
+    """Named camera-sized images with one defect each (reason ``refused``)."""
+    h, w, row = CAMERA_H, CAMERA_W, 3 * CAMERA_W
+    n = h * row
+    big = 2**32 - 1
+    cases = [Case(f"encoding_{e}", image(h, w, row, n, e), "refused") for e in OTHER_ENCODINGS]
+    cases += [
+        Case("mono8_sized", image(h, w, w, h * w, "mono8"), "refused"),
+        Case("rgba8_sized", image(h, w, 4 * w, 4 * h * w, "rgba8", "future"), "refused"),
+        Case("encoding_empty", image(h, w, row, n, ""), "refused"),
+        Case("encoding_RGB8", image(h, w, row, n, "RGB8"), "refused"),
+        Case("encoding_space", image(h, w, row, n, "rgb8 ", "zero"), "refused"),
+        Case("empty_message", image(0, 0, 0, b"", ""), "refused"),
+        Case("empty_data", image(h, w, row, b""), "refused"),
+        Case("height_0", image(0, w, row, n), "refused"),
+        Case("width_0", image(h, 0, row, n, stamp_kind="zero"), "refused"),
+        Case("step_0", image(h, w, 0, n), "refused"),
+        Case("step_short", image(h, w, row - 1, h * (row - 1)), "refused"),
+        Case("step_long", image(h, w, row + 1, n, stamp_kind="future"), "refused"),
+        Case("data_short", image(h, w, row, n - 1), "refused"),
+        Case("data_long", image(h, w, row, n + 1), "refused"),
+        Case("height_more", image(h + 1, w, row, n), "refused"),
+        Case("width_more", image(h, w + 1, row, n), "refused"),
+        Case("height_huge", image(big, w, row, n), "refused"),
+        Case("width_huge", image(h, big, row, n, stamp_kind="zero"), "refused"),
+        Case("step_huge", image(h, w, big, n), "refused"),
+        Case("all_huge", image(big, big, big, n, stamp_kind="future"), "refused"),
+    ]
+    return cases
+
+
+@st.composite
+def image_cases(draw: Callable[..., Any]) -> Case:
+    """Images whose encoding is not rgb8/bgr8, or whose height, width, step and data length
+    disagree (small sizes: the messages stay small)."""
+    h, w = draw(st.integers(1, 64)), draw(st.integers(1, 64))
+    kind = draw(st.sampled_from(("encoding", "short_step", "data_length", "zero_size")))
+    sk, row = draw(STAMPS), 3 * w
+    if kind == "encoding":
+        enc = draw(st.one_of(st.sampled_from(OTHER_ENCODINGS), NAME_TEXT.filter(lambda s: s not in ("rgb8", "bgr8"))))
+        return Case(f"image_{kind}", image(h, w, row, h * row, enc, sk), "refused")
+    if kind == "short_step":
+        step = draw(st.integers(0, row - 1))
+        return Case(f"image_{kind}", image(h, w, step, h * step, stamp_kind=sk), "refused")
+    step = row + draw(st.integers(0, 8))
+    if kind == "data_length":
+        n = draw(st.integers(0, h * step + 64).filter(lambda n: n != h * step))
+        return Case(f"image_{kind}", image(h, w, step, n, stamp_kind=sk), "refused")
+    h, w = (0, w) if draw(st.booleans()) else (h, 0)
+    return Case(f"image_{kind}", image(h, w, step, h * step, stamp_kind=sk), "refused")
