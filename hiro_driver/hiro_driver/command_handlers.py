@@ -70,8 +70,12 @@ class CommandHandlers:
         self.rejected[reason] += 1
         self.reject(err, reason)
 
-    def on_joint_command(self, msg: Any) -> None:
-        """``joint_command`` (sensor_msgs/JointState): POSITION targets, a subset allowed."""
+    def on_joint_command(self, msg: Any) -> bool:
+        """``joint_command`` (sensor_msgs/JointState): POSITION targets, a subset allowed.
+
+        Returns False when the message itself is malformed (names, sizes, non-finite values),
+        True when it is well formed, applied or refused for the controller's mode or limits
+        (the simulator's lockstep gate takes only a well-formed answer as a frame's)."""
         try:
             arrays = joint_state_to_arrays(msg, allow_subset=True)
             self.sink.set_joint_targets(arrays.position, arrays.present)
@@ -81,16 +85,23 @@ class CommandHandlers:
             self.count(err, "wrong_shape")
         except CommandRejected as err:
             self.reject(err, err.reason)
+            return err.reason != "non_finite"
+        else:
+            return True
+        return False
 
-    def on_joint_step(self, msg: Any) -> None:
+    def on_joint_step(self, msg: Any) -> bool:
         """``joint_step`` (hiro_interfaces/JointStep): one step per true joint, +1 degree, or
-        its ``direction`` (-1 lowers the target: the ternary mode)."""
+        its ``direction`` (-1 lowers the target: the ternary mode).  Returns False when the
+        message is malformed (names, sizes, directions), as ``on_joint_command``."""
         try:
             self.sink.step(joint_step_to_signed(msg))
         except (JointNameError, JointValueError) as err:
             self.count(err, "unknown_names")
+            return False
         except CommandRejected as err:
             self.reject(err, err.reason)
+        return True
 
     def on_pwm(self, msg: Any) -> None:
         """``pwm_command`` (std_msgs/Float64MultiArray): NUM_JOINTS joint-space duties."""

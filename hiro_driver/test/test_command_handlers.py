@@ -128,3 +128,24 @@ def test_ternary_steps_lower_and_raise_and_binary_messages_still_raise() -> None
     np.testing.assert_array_equal(ctrl.targets, held)
     with pytest.raises(CommandRejected, match="-1, 0 or \\+1"):
         ctrl.step(np.full(NUM_JOINTS, 2), 1.0)
+
+
+def test_handlers_tell_a_malformed_message_from_a_refused_one() -> None:
+    """False only for what is malformed itself (the simulator's lockstep gate then keeps the
+    frame waiting); a well-formed command refused for the controller's state or limits is True."""
+    ctrl = position_controller()
+    handlers = CommandHandlers(AtClock(ctrl, lambda: 1.0), ctrl.rejected, Log())
+    assert handlers.on_joint_command(JointState(name=["index_pip"], position=[0.3])) is True
+    assert handlers.on_joint_command(JointState(name=["index_pip"], position=[99.0])) is True  # out of range
+    assert handlers.on_joint_command(JointState(name=["index_pip"], position=[float("nan")])) is False
+    assert handlers.on_joint_command(JointState(name=["nope"], position=[0.3])) is False
+    assert handlers.on_joint_command(JointState(name=["index_pip"], position=[])) is False
+    assert handlers.on_joint_step(array_to_joint_step(np.zeros(NUM_JOINTS, dtype=bool))) is True
+    step = array_to_joint_step(np.ones(NUM_JOINTS, dtype=bool))
+    step.direction = [5] * NUM_JOINTS
+    assert handlers.on_joint_step(step) is False
+    ctrl.set_mode(Mode.DISARMED, 2.0)
+    assert handlers.on_joint_step(array_to_joint_step(np.ones(NUM_JOINTS, dtype=bool))) is True  # wrong mode
+    assert ctrl.rejected == Counter(
+        {"out_of_range": 1, "non_finite": 1, "unknown_names": 2, "wrong_shape": 1, "wrong_mode": 1}
+    ), ctrl.rejected

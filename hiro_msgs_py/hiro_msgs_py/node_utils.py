@@ -151,7 +151,7 @@ def create_publisher(node: Any, msg_type: Any, topic: str, qos: Any, **kwargs: A
 
 
 def create_subscription(
-    node: Any, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: Any, **kwargs: Any
+    node: Any, msg_type: Any, topic: str, callback: Callable[[Any], object], qos: Any, **kwargs: Any
 ) -> Any:
     """``node.create_subscription`` with QoS tunable by parameter (see ``create_publisher``)."""
     return node.create_subscription(

@@ -100,10 +100,14 @@ class FrameGate:
         self.episode.frames += 1
         self.total_frames += 1
 
-    def accept(self, stamp_ns: int) -> bool:
-        """An answer stamped ``stamp_ns`` arrived: True (apply it; the gate opens) when it
-        answers the awaited frame, else False (drop it; counted)."""
+    def accept(self, stamp_ns: int, apply: Callable[[], bool] | None = None) -> bool:
+        """An answer stamped ``stamp_ns`` arrived: True (the gate opens) when it answers the
+        awaited frame and ``apply()`` (when given) took it, else False: another stamp is
+        dropped (counted); one that ``apply`` refused as malformed (its handler counted it)
+        leaves the frame waiting for its answer."""
         if self.awaited is not None and stamp_ns == self.awaited:
+            if apply is not None and not apply():
+                return False
             self.awaited = None
             return True
         self.episode.dropped += 1
@@ -188,15 +192,15 @@ class Lockstep:
         self.rail = RailPlayer(make_rail_profile(task, seed), now)
         runner.sim.set_rail_target(self.rail.first_target())
 
-    def answer(self, handler: Callable[[Any], None], msg: Any, stamp_ns: int) -> None:
+    def answer(self, handler: Callable[[Any], bool | None], msg: Any, stamp_ns: int) -> None:
         """Apply the stamped command ``msg`` through ``handler`` if it answers the awaited
-        frame (a JointStep's steps are counted), else drop it."""
-        if not self.gate.accept(stamp_ns):
+        frame (a JointStep's steps are counted), else drop it.  ``handler`` returns False
+        when ``msg`` is malformed (it counted why): the frame then still awaits its answer."""
+        if not self.gate.accept(stamp_ns, lambda: handler(msg) is not False):
             return
-        if hasattr(msg, "step"):  # a JointStep (a malformed one is the handler's to count)
+        if hasattr(msg, "step"):  # a JointStep
             with contextlib.suppress(JointNameError, JointValueError):
                 self.gate.episode.steps += int(np.count_nonzero(joint_step_to_array(msg)))
-        handler(msg)
 
     def diagnostics(self) -> dict[str, int]:
         g = self.gate

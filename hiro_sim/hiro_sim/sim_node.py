@@ -177,9 +177,9 @@ class SimNode(Node):
         )
 
     # ------------------------------------------------------------ executor -> stepping thread
-    def _posted(self, handler: Callable[[Any], None], answer: bool = False) -> Callable[[Any], None]:
+    def _posted(self, handler: Callable[[Any], bool | None], answer: bool = False) -> Callable[[Any], None]:
         """A callback handing ``handler(msg)`` to the stepping thread (a lockstep ``answer``:
-        through ``Lockstep.answer``)."""
+        through ``Lockstep.answer``; such a handler returns False for a malformed ``msg``)."""
         post, ls = self._inbox.post, self._lockstep
         if answer and ls is not None:
             stamped = functools.partial(ls.answer, handler)
@@ -402,7 +402,7 @@ class SimNode(Node):
         except SimError as err:
             self._commands.count(err, "rail_out_of_range")
 
-    def _on_wearer(self, msg: JointState) -> None:
+    def _on_wearer(self, msg: JointState) -> bool:
         try:
             arrays = joint_state_to_arrays(msg, allow_subset=True)
             if not arrays.present.any():
@@ -413,6 +413,8 @@ class SimNode(Node):
             self.runner.set_wearer_targets(np.where(arrays.present, arrays.position, np.nan))
         except (JointNameError, JointValueError) as err:
             self._commands.count(err, "bad_wearer_targets")
+            return False
+        return True
 
     def _on_step_request(self, msg: UInt32) -> None:
         if self.config.time_mode not in ("stepped", "lockstep"):

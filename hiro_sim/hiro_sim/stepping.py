@@ -42,11 +42,11 @@ class Inbox:
         if self.flag.shape != (1,) or self.flag.dtype != np.int64:
             raise ValueError(f"flag must be a (1,) int64 array, got {self.flag.shape} {self.flag.dtype}")
         self._cv = threading.Condition()
-        self._jobs: deque[Callable[[], None]] = deque()
+        self._jobs: deque[Callable[[], object]] = deque()
         self._closed: BaseException | None = None
 
     # ------------------------------------------------------------ posting side (callbacks)
-    def post(self, job: Callable[[], None]) -> bool:
+    def post(self, job: Callable[[], object]) -> bool:
         """Queue ``job`` for the stepping thread; False (dropped) once the inbox is closed."""
         with self._cv:
             if self._closed is not None:

@@ -13,7 +13,7 @@ from hiro_msgs_py import topics
 from hiro_msgs_py.joints import NUM_JOINTS
 from hiro_sim import closed_loop_baselines as bl
 from hiro_sim.errors import SimError
-from hiro_sim.lockstep import RESEND_S, EpisodeCounters, FrameGate, RailPlayer, format_status, parse_status
+from hiro_sim.lockstep import RESEND_S, EpisodeCounters, FrameGate, Lockstep, RailPlayer, format_status, parse_status
 from hiro_sim.rail_profile import make_rail_profile
 
 
@@ -53,6 +53,23 @@ def test_the_gate_opens_on_the_awaited_stamp_only() -> None:
     jobs.run_pending()
     assert applied == [1000]
     assert gate.episode == EpisodeCounters(t0_ns=5, frames=1, missed=0, dropped=2)
+
+
+def test_a_refused_answer_leaves_the_frame_waiting() -> None:
+    """A malformed answer with the awaited stamp (its handler refuses it) opens nothing: the
+    frame's own answer, after it, is still applied at the frame's instant."""
+    gate = FrameGate(timeout_s=2.0)
+    gate.frame(1000)
+    assert gate.accept(1000, lambda: False) is False
+    assert gate.awaited == 1000 and gate.episode.dropped == 0
+    assert gate.accept(1000, lambda: True) is True and gate.awaited is None
+    ls = Lockstep(timeout_s=2.0)
+    ls.gate.frame(7)
+    seen: list[str] = []
+    ls.answer(lambda m: seen.append(m) or False, "malformed", 7)
+    assert ls.gate.awaited == 7
+    ls.answer(lambda m: seen.append(m) or None, "valid", 7)  # None: a handler that cannot refuse
+    assert ls.gate.awaited is None and seen == ["malformed", "valid"]
 
 
 def test_an_unanswered_frame_is_resent_then_missed() -> None:

@@ -212,10 +212,12 @@ def fixed_joint_state_cases(lower: np.ndarray, upper: np.ndarray, *, subset_ok: 
 # --------------------------------------------------------------------------- JointStep, PWM, modes
 
 
-def joint_step(names: Sequence[str], steps: Sequence[bool], stamp_kind: str = "zero") -> Any:
+def joint_step(
+    names: Sequence[str], steps: Sequence[bool], stamp_kind: str = "zero", direction: Sequence[int] = ()
+) -> Any:
     from hiro_interfaces.msg import JointStep
 
-    msg = JointStep(name=list(names), step=list(steps))
+    msg = JointStep(name=list(names), step=list(steps), direction=list(direction))
     msg.header.stamp = stamp(stamp_kind)
     return msg
 
@@ -240,7 +242,8 @@ def joint_step_cases(draw: Callable[..., Any]) -> Case:
 
 
 def all_joint_step_cases() -> list[Case]:
-    """The fixed ``joint_step`` edge cases and the strategy's (reason ``unknown_names``)."""
+    """The fixed ``joint_step`` edge cases and the strategy's (reason ``unknown_names``: the
+    handlers count bad directions under it too)."""
     names = list(JOINT_NAMES)
     fixed = [
         Case("empty", joint_step([], []), "unknown_names"),
@@ -249,6 +252,10 @@ def all_joint_step_cases() -> list[Case]:
         Case("1000_steps", joint_step(names, [True] * 1000), "unknown_names"),
         Case("duplicated", joint_step([names[0]] * NUM_JOINTS, [True] * NUM_JOINTS), "unknown_names"),
         Case("14_of_15", joint_step(names[:14], [True] * 14, "now"), "unknown_names"),
+        Case("direction_short", joint_step(names, [True] * NUM_JOINTS, direction=[1] * 3), "unknown_names"),
+        Case("direction_0", joint_step(names, [True] * NUM_JOINTS, "future", [0] * NUM_JOINTS), "unknown_names"),
+        Case("direction_127", joint_step(names, [True] * NUM_JOINTS, direction=[127] * NUM_JOINTS), "unknown_names"),
+        Case("direction_-128", joint_step(names, [True] * NUM_JOINTS, direction=[1] * 14 + [-128]), "unknown_names"),
     ]
     return fixed + draw_all(joint_step_cases())
 

@@ -120,8 +120,8 @@ class HandRig:
         return {k[len("rejected_") :]: int(v) for k, v in self.diag.last().items() if k.startswith("rejected_")}
 
 
-def watch_hand(ros: Any, proc: Any, diag_name: str, control: str = "") -> HandRig:
-    """The rig of a started hand node: waits for its joint_states and /diagnostics."""
+def watch_hand(ros: Any, proc: Any, diag_name: str, control: str = "", min_states: int = 20) -> HandRig:
+    """The rig of a started hand node: waits for ``min_states`` joint_states and /diagnostics."""
     from sensor_msgs.msg import JointState
 
     from hiro_interfaces.srv import SetMode
@@ -138,7 +138,7 @@ def watch_hand(ros: Any, proc: Any, diag_name: str, control: str = "") -> HandRi
 
     ros.node.create_subscription(JointState, topics.JOINT_STATES, on_state, to_rclpy(STATE_QOS))
     rig.mode_client = ros.node.create_client(SetMode, topics.SET_MODE)
-    if not ros.spin_until(lambda: len(rig.states) > 20 and rig.diag.history, 30.0):
+    if not ros.spin_until(lambda: len(rig.states) >= min_states and rig.diag.history, 30.0):
         pytest.fail(f"no joint_states/diagnostics from {diag_name}; output:\n{proc.tail(3000)}")
     return rig
 
@@ -158,13 +158,14 @@ def start_driver_rig(start_exe: Any, ros: Any, tmp_path: Path, driver_params: li
     return watch_hand(ros, driver, "board link", control)
 
 
-def start_sim_rig(start_exe: Any, ros: Any, sim_params: list[str] = ()) -> HandRig:  # type: ignore[assignment]
-    """``sim`` in realtime with the camera off (the hand's interface only), diagnostics at 5 Hz."""
+def start_sim_rig(start_exe: Any, ros: Any, sim_params: list[str] = (), min_states: int = 20) -> HandRig:  # type: ignore[assignment]
+    """``sim`` (default: realtime with the camera off, the hand's interface only), diagnostics
+    at 5 Hz; ``sim_params`` override."""
     params = ["camera_rate_hz:=0.0", f"diagnostics_rate_hz:={DIAG_RATE_HZ}", *sim_params]
     sim = start_exe(
         "hiro_sim", "sim", ["--ros-args", *[a for p in params for a in ("-p", p)]], ready="sim ready", timeout=180.0
     )
-    return watch_hand(ros, sim, "sim: simulated hand")
+    return watch_hand(ros, sim, "sim: simulated hand", min_states=min_states)
 
 
 # --------------------------------------------------------------------------- shared checks
