@@ -131,12 +131,9 @@ def test_back_to_back_pwm_frames_at_the_full_wire_rate_lose_no_byte() -> None:
     assert lost == 0, f"{lost} bytes lost to a full RX ring"
     assert after.frames - before.frames == BURST_FRAMES
     assert (after.crc_errors, after.length_errors) == (before.crc_errors, before.length_errors)
-    # the firmware kept pace with the bytes as the UART delivered them, in MCU time: the STATE
-    # acknowledging the last frame came no more than two STATE periods after the burst's last
-    # byte was in the UART (when the host's writes keep the UART busy, that is the wire time;
-    # a loaded host that feeds the simulator late only moves rx_done later)
-    during = states[n_before:]
-    done = next(s for s in during if s.ack_seq == last_seq)
-    rx_done_us = rx_done_cycle * 1_000_000 // F_CPU
-    assert 0 <= done.mcu_time_us - rx_done_us <= 2 * 2000, (done.mcu_time_us, rx_done_us)
+    # the firmware kept pace with the bytes as the UART delivered them, in MCU time: the last
+    # frame's duties were on the pins within 2 ms of the burst's last byte reaching the UART
+    # (when the host's writes keep the UART busy, the burst takes its wire time; a loaded host
+    # that feeds the simulator late only moves that last byte later)
+    assert 0 <= final.cycle - rx_done_cycle <= 2e-3 * F_CPU, (final.cycle, rx_done_cycle)
     np.testing.assert_allclose(unmix(final.duty) / 1e4, duties[-1], atol=0.004)  # the last frame on the pins

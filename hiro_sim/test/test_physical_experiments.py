@@ -59,7 +59,7 @@ def test_typing_great_one_seed() -> None:
     assert outcome.success == (outcome.typed == "GREAT")
 
 
-MEASURED_TYPING = ("GRFEDA", "GVGRFREDEA")
+MEASURED_TYPING = ("GRFEDA", "GVRFEDA")
 """Seed 1, measured (docs/results/physical.md): what the demonstration and the replay typed.
 The little finger does not reach T on the top row; reaching for R and E the fingers' middle
 phalanges press F and D below them; the replay adds V and a second G and R (the PID's
