@@ -120,7 +120,6 @@ def test_back_to_back_pwm_frames_at_the_full_wire_rate_lose_no_byte() -> None:
         states, drain = log.states, log.drain
         parser = McuParser(mcu)
         before = parser.stats
-        n_before = len(states)
         mcu.uart_write(burst)
         wait_for(lambda: (drain(), parser.stats.frames - before.frames >= BURST_FRAMES)[1], 120.0, "the burst")
         after = parser.stats
