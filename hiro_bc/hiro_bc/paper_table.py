@@ -157,7 +157,7 @@ class PaperTable:
         return log
 
     def train(self) -> None:
-        from hiro_bc.dataset import build_dataset, select_episodes, split_by_episode
+        from hiro_bc.dataset import build_dataset, format_label_stats, label_stats, select_episodes, split_by_episode
         from hiro_bc.training import TrainConfig, train
 
         a = self.args
@@ -190,6 +190,8 @@ class PaperTable:
                     )
                     last = run / "last.pt"
                     self.runner.say(f"{task} {variant.name}: {len(data)} frames of {len(data.episodes)} episodes")
+                    for line in format_label_stats(label_stats(data.labels)).splitlines():
+                        self.runner.say(f"  {line}")
                     t0 = time.monotonic()
                     result = train(
                         data,
