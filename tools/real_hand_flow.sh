@@ -194,9 +194,12 @@ import numpy as np
 from hiro_driver.emulator import request
 from hiro_driver.limits import default_limits
 from hiro_msgs_py.joints import JOINT_NAMES
-ctl, seconds = sys.argv[1], float(sys.argv[2])
+import os
+ctl, seconds, go = sys.argv[1], float(sys.argv[2]), sys.argv[3]
 lim = default_limits()
 goal = np.where(lim.lower < 0, 0.5 * lim.upper, 0.7 * lim.upper)  # rolls: half, flexion: 70 %
+while not os.path.exists(go):                                   # started, waiting for its cue
+    time.sleep(0.005)
 t0 = time.monotonic()
 while (t := time.monotonic() - t0) < seconds:
     s = 0.5 - 0.5 * np.cos(2 * np.pi * t / seconds)                # open -> closed -> open
@@ -211,11 +214,22 @@ LOSSES_BEFORE=$(grep -c 'link lost' "$OUT/logs/driver.log" || true)
 exec {KEYS}< <(sleep 60)
 PIDS+=("$!")
 say "teach: one 4 s episode, task cup, operator emulator; the wearer demonstrates"
-python3 -c "$WEARER_DEMO" "$CTL" 4.0 &
+# The wearer (started now, so that its start-up is over) demonstrates on its cue: when teach says
+# the episode is recording (teach's own start-up takes a second or more), as a person would.
+# (teach's lines are read straight from it, it flushes each: a filter such as tr in between would
+# hold them in its buffer until teach exits.)
+GO="$OUT/wearer_go"
+rm -f "$GO"
+python3 -c "$WEARER_DEMO" "$CTL" 4.0 "$GO" &
 PID_wearer=$!
 PIDS+=("$PID_wearer")
 hiro teach --task cup --operator emulator --num-episodes 1 --episode-time-s 4 <&"$KEYS" \
-  | tr -d '\r' | sed 's/^/    /' || fail "teach failed"
+  | while IFS= read -r line; do
+      line=${line%$'\r'}
+      printf '    %s\n' "$line"
+      if [[ "$line" == "recording episode"* ]]; then touch "$GO"; fi
+    done || fail "teach failed"
+[ -f "$GO" ] || fail "teach never started the episode"
 wait "$PID_wearer" || fail "the scripted wearer failed"
 exec {KEYS}<&-
 stop recorder

@@ -93,16 +93,23 @@ class SimRunner:
         except launch.LaunchError as err:
             raise cl.EvaluationAborted(f"the policy did not start: {err}") from None
         self.policy_checkpoint = policy
-        # Discovery: the policy's joint_step publisher seen (the sim sees it too), then a margin
-        # for its camera subscription to match the sim's publisher.
+        # Discovery: the policy's joint_step publisher and its camera subscription seen (the
+        # sim, in the same domain, discovers them at about the same time), then a margin.
         deadline = time.monotonic() + cfg.service_timeout_s
-        while self.node.count_publishers(topics.JOINT_STEP) < 1:
+        while not self._policy_discovered():
             if time.monotonic() > deadline:
                 raise cl.EvaluationAborted(
-                    f"the policy's {topics.JOINT_STEP} publisher was not discovered within {cfg.service_timeout_s:g} s"
+                    f"the policy's {topics.JOINT_STEP} publisher and {topics.CAMERA_IMAGE} subscription were "
+                    f"not discovered within {cfg.service_timeout_s:g} s"
                 )
             time.sleep(0.05)
         time.sleep(0.5)
+
+    def _policy_discovered(self) -> bool:
+        subscribers = self.node.get_subscriptions_info_by_topic(topics.CAMERA_IMAGE)
+        return self.node.count_publishers(topics.JOINT_STEP) >= 1 and any(
+            info.node_name == "policy" for info in subscribers
+        )
 
     def check_policy(self, tag: str) -> None:
         if self.policy is not None and not self.policy.running():
