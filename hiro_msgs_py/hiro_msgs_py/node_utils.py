@@ -301,6 +301,12 @@ def run_node(
         if failed:  # a callback raised: the job was interrupted so that it does not wait forever
             rclpy.logging.get_logger("hiro").fatal(f"a callback failed: {type(failed[0]).__name__}: {failed[0]}")
             code = 1
+    except Exception:
+        # SIGTERM's handler shuts the context down; an executor caught building its wait set
+        # at that moment raises RCLError ("context is not valid") instead of
+        # ExternalShutdownException: the same external shutdown
+        if rclpy.ok():
+            raise
     finally:
         job_done.set()  # from here on, the background executor ends quietly
         if spin is not None:
@@ -318,6 +324,7 @@ def _spin_in_background(executor: Any, failed: list[BaseException], job_done: th
     callback raises while the job runs, the error goes to ``failed`` (printed with its
     traceback) and the main thread is interrupted, so the job does not wait forever.  (After
     the job, an interrupt would reach the interpreter's exit and end the process by SIGINT.)"""
+    import rclpy
     from rclpy.executors import ExternalShutdownException
 
     try:
@@ -325,7 +332,7 @@ def _spin_in_background(executor: Any, failed: list[BaseException], job_done: th
     except ExternalShutdownException:
         pass
     except Exception as err:  # noqa: BLE001 - handed to the main thread
-        if job_done.is_set():
+        if job_done.is_set() or not rclpy.ok():  # over, or the context shut down under it
             return
         traceback.print_exc()
         failed.append(err)
