@@ -14,7 +14,7 @@ Every step is an installed executable in its own process, over real DDS:
 
 The counts are printed (``pytest -s`` shows them) and the policy's cup successes must exceed
 the never-step baseline's; the replay and the wearer must have run on the same seeds.  About
-10 minutes on a quiet 2-core machine; training slows ~8x on a loaded one, hence the long
+8 minutes on a quiet 2-core machine; training slows ~8x on a loaded one, hence the long
 timeouts.  The schedule (30 epochs x 10 steps: a training loss near 0.10), 8 demonstrations
 and 5 evaluation episodes: the mug is hooked and held against the opposing thumb, which the
 policy learns on some of the seeded object poses (1 of the first 3 held-out seeds measured;

@@ -34,6 +34,7 @@ import yaml
 from hiro_kinematics.errors import HandModelError
 from hiro_kinematics.hand_model import default_hand_path
 from hiro_msgs_py.joints import FINGER_NAMES, NUM_JOINTS
+from hiro_msgs_py.validation import require_positive
 
 JOINT_KINDS: Final[tuple[str, ...]] = ("mcp_roll", "mcp_pitch", "pip")
 """The actuated joints of one finger, in canonical order."""
@@ -48,10 +49,7 @@ RPM: Final[float] = 2.0 * math.pi / 60.0
 def _require_positive(path: str, value: object, reason: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise HandModelError(f"{path}: must be a number, got {value!r}")
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise HandModelError(f"{path}: must be finite and > 0 ({reason}), got {value!r}")
-    return v
+    return require_positive(f"{path}:", value, HandModelError, reason)
 
 
 @dataclass(frozen=True)

@@ -6,15 +6,17 @@ import math
 from collections.abc import Iterable
 
 
-def require_positive(name: str, value: object, error: type[Exception] = ValueError) -> float:
-    """``value`` as a float when it is a finite number > 0, else ``error`` naming it.
+def require_positive(name: str, value: object, error: type[Exception] = ValueError, reason: str = "") -> float:
+    """``value`` as a float when it is a finite number > 0, else ``error`` naming it (and
+    ``reason``, why it must be, when given).
 
     The one "finite and > 0" check of the suite: rates, periods, timeouts and sizes of every
     config dataclass go through it, so they all refuse NaN, inf, 0, negatives and non-numbers
     (a bool included) with the same message."""
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
     if not ok:
-        raise error(f"{name} must be finite and > 0, got {value!r}")
+        why = f" ({reason})" if reason else ""
+        raise error(f"{name} must be finite and > 0{why}, got {value!r}")
     return float(value)  # type: ignore[arg-type]
 
 
