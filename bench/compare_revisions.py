@@ -17,7 +17,15 @@ fresh process of that revision's own tree:
   replaying the hold's motor commands, the compiled core against the same replay, and the node
   DISARMED against the bare loop from the keyframe.  Each figure is already a ratio against a
   baseline measured in the same process a moment before, so the machine's load cancels to
-  first order; the ABBA alternation cancels its drift.
+  first order; the ABBA alternation cancels its drift.  The compiled core's figure of
+  bench_sim compares two *different* stretches of physics (the runner holds on from where it
+  was, the replay starts each time from one saved state), and MuJoCo's cost per step depends
+  on the contacts of the stretch (it was above 1 before the refactor: faster than the bare
+  physics).  ``batched_vs_own_replay`` removes that: two runners settled alike, one run tick
+  by tick to record its commands, the other timed in batches of 50, then those commands
+  replayed from the second's start state; all three end in the same state (asserted), so the
+  physics is identical and the ratio is the cost of the control code and of the batch's
+  bookkeeping alone.
 * ``driver``: each round runs that tree's ``bench/bench_driver.py --quick`` and reads its
   printed figures (the same lines in both revisions): STATE frames parsed as a share of the
   wire limit, round-trip p99 (wire-paced and at the 1 kHz stream), joint_states received as a
@@ -50,7 +58,7 @@ isolate("HIRO_BENCH_DOMAIN_ID")  # children inherit this domain
 from hiro_msgs_py.launch import stop_process  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-SIM_FIGURES = ("hold_node_vs_replay", "hold_batched_vs_replay", "rest_node_vs_bare")
+SIM_FIGURES = ("hold_node_vs_replay", "hold_batched_vs_replay", "rest_node_vs_bare", "batched_vs_own_replay")
 
 DRIVER_FIGURES: dict[str, str] = {
     "state_frames_pct_of_wire": r"\[1\] STATE frames parsed .*?= *([\d.]+) % of the",
@@ -90,6 +98,53 @@ rates, dt = B.node_rate(secs, quiet, position=True, between=baselines, rounds=ro
 out = {"hold_node_vs_replay": med(r / dt / p for r, p in zip(rates, replays)),
        "hold_batched_vs_replay": med(b / p for b, p in zip(batched, replays)),
        "rest_node_vs_bare": rest}
+
+# The compiled core against a replay of its *own* trajectory: two runners settled alike, A run
+# tick by tick to record its commands, B timed in batches of 50, then the commands replayed from
+# B's start state; all three must end in the same state (asserted), so the physics is the same
+# and the ratio is the cost of the control code and the batch's bookkeeping alone.
+import mujoco, time
+import numpy as np
+from hiro_driver.controller import Mode
+from hiro_sim.batch import MJ_STEP_ADDRESS
+from hiro_sim.sim_runner import BATCH_MAX_TICKS, HandSimRunner
+from hiro_sim.simulation import Simulation
+def settled():
+    sim = Simulation("cup", 1)
+    r = HandSimRunner(sim)
+    r.set_mode(Mode.POSITION)
+    while sim.time < S.SETTLE_S:
+        r.run_ticks(BATCH_MAX_TICKS)
+    return r
+A, B = settled(), settled()
+assert np.array_equal(A.sim.data.qpos, B.sim.data.qpos), "two runners settled differently"
+kernel = S._replay_kernel()
+m, spt, ticks = B.sim.model, B.steps_per_tick, 2000
+own = []
+for _ in range(3 * rounds):
+    start = mujoco.MjData(m)
+    mujoco.mj_copyData(start, m, B.sim.data)
+    cmds = np.empty((ticks, m.nu))
+    for i in range(ticks):
+        A.run_ticks(1)
+        cmds[i] = A.sim.data.ctrl
+    cmds = np.repeat(cmds, spt, axis=0)
+    t0 = time.perf_counter()
+    done = 0
+    while done < ticks:
+        done += B.run_ticks(min(50, ticks - done))
+    t_batched = time.perf_counter() - t0
+    replay = mujoco.MjData(m)
+    mujoco.mj_copyData(replay, m, start)
+    kernel(MJ_STEP_ADDRESS, m._address, replay._address, cmds[:1], replay.ctrl)  # compile
+    mujoco.mj_copyData(replay, m, start)
+    t0 = time.perf_counter()
+    kernel(MJ_STEP_ADDRESS, m._address, replay._address, cmds, replay.ctrl)
+    t_replay = time.perf_counter() - t0
+    assert np.array_equal(A.sim.data.qpos, B.sim.data.qpos), "batched and tick-by-tick runs differ"
+    assert np.array_equal(replay.qpos, B.sim.data.qpos), "the replay left the core's trajectory"
+    own.append(t_replay / t_batched)
+out["batched_vs_own_replay"] = med(own)
 print("FIGURES " + json.dumps(out))
 """
 

@@ -12,6 +12,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>hiro_interfaces</exec_depend>
   <exec_depend>hiro_msgs_py</exec_depend>
+  <exec_depend>hiro_kinematics</exec_depend>  <!-- the joint limits the reader checks readings against -->
   <exec_depend>hiro_teach</exec_depend>  <!-- hiro_teach.bag_io reads the episodes -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>

@@ -36,9 +36,10 @@ from hiro_bc.errors import DatasetError, EpisodeError
 from hiro_bc.labels import LabelRule, interpolate_positions, step_labels
 from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 
-CACHE_FORMAT = 3
+CACHE_FORMAT = 4
 """Part of the fingerprint: 2 = frames in a joint_states gap dropped; 3 = labels may be int8
--1/0/+1 (ternary) and episodes carry their ``quality``."""
+-1/0/+1 (ternary) and episodes carry their ``quality``; 4 = joint states beyond the joint
+limits dropped (``episode_reader.usable_rows``)."""
 
 MAX_JOINT_GAP_S = 0.1
 """Longest interval between two joint states a frame's position or label may be interpolated

@@ -18,6 +18,7 @@ A bag recorded in the simulator also holds the simulator's own ``/diagnostics`` 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from hiro_bc.errors import EpisodeError
+from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py import image_codec, topics
 from hiro_msgs_py.errors import HiroError
 from hiro_teach import bag_io
@@ -120,16 +122,40 @@ def _stamp_ns(msg: object, log_ns: int) -> int:
     return ns if ns > 0 else int(log_ns)
 
 
+JOINT_LIMIT_TOLERANCE_RAD = 0.1
+"""How far beyond the hand's joint limits (``hiro_kinematics`` hand description) a recorded
+reading may lie and still be used (5.7 deg): a finger pushed against its stop goes past the
+nominal limit (the simulator's limits are soft: the wearer's demonstrations reach 4.1 deg past
+them) and a potentiometer reads past it by its calibration error.  Further out, a row is a
+wrong message, not a pose (docs/design.md, "Out-of-limit joint states")."""
+
+
+@functools.cache
+def _hand_limits() -> tuple[np.ndarray, np.ndarray]:
+    hand = load_hand_model(None)
+    return hand.lower_limits, hand.upper_limits
+
+
+def usable_rows(position: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """``(M,)`` bool: the rows of ``position`` ``(M, 15)`` that are finite and within the joint
+    ``limits`` (lower, upper; default: the hand description's) by ``JOINT_LIMIT_TOLERANCE_RAD``."""
+    lo, hi = _hand_limits() if limits is None else limits
+    with np.errstate(invalid="ignore"):
+        inside = (position >= lo - JOINT_LIMIT_TOLERANCE_RAD) & (position <= hi + JOINT_LIMIT_TOLERANCE_RAD)
+    return np.asarray(inside.all(axis=1), dtype=bool)  # NaN compares False: non-finite rows fail
+
+
 def read_joint_states(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """``(stamps_ns (M,) int64, positions (M, 15) float64 radians)``, sorted by time.
 
-    Messages that do not name all 15 joints or carry non-finite positions are skipped.
+    Messages that do not name all 15 joints, carry non-finite positions or lie beyond the
+    joint limits (``usable_rows``) are skipped.
     """
     with _open(path) as episode:
         topic = _require_topic(episode, topics.JOINT_STATES, path)
         traj = episode.joint_trajectory(topic)
     stamps = np.where(traj.stamp_ns > 0, traj.stamp_ns, traj.log_time_ns)
-    keep = np.isfinite(traj.position).all(axis=1)
+    keep = usable_rows(traj.position)
     if not keep.any():
         raise EpisodeError(f"{path}: no complete joint_states message")
     stamps, position = stamps[keep], traj.position[keep]

@@ -11,6 +11,7 @@ from hiro_bc import dataset as ds
 from hiro_bc import episode_reader, synthetic
 from hiro_bc.errors import DatasetError, EpisodeError
 from hiro_bc.labels import LabelRule, step_labels
+from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.tasks import CAMERA_RATE_HZ
 
 
@@ -33,6 +34,24 @@ def test_reader_sees_the_layout(recordings: Path) -> None:
     assert q.shape == (stamps.size, 15) and np.all(np.diff(stamps) > 0)
     frames = list(episode_reader.iter_images(sqlite))
     assert len(frames) == 24 and frames[0][1].shape == (160, 320, 3)
+
+
+def test_reader_drops_readings_beyond_the_joint_limits() -> None:
+    hand = load_hand_model(None)
+    lo, hi = hand.lower_limits, hand.upper_limits
+    tol = episode_reader.JOINT_LIMIT_TOLERANCE_RAD
+    mid = (lo + hi) / 2
+    rows = np.array([mid, mid, mid, mid, mid, mid, mid])
+    rows[1, 3] = hi[3] + 0.9 * tol  # past the stop by less than the tolerance: a reading
+    rows[2, 7] = lo[7] - 0.9 * tol
+    rows[3, 3] = hi[3] + 1.1 * tol  # further out: not a pose
+    rows[4, 14] = lo[14] - 1e300
+    rows[5, 0] = np.nan
+    rows[6, 9] = np.inf
+    keep = episode_reader.usable_rows(rows)
+    assert keep.tolist() == [True, True, True, False, False, False, False]
+    # explicit limits: the same rule against them
+    assert episode_reader.usable_rows(rows[:1], (mid + 1.0, mid + 2.0)).tolist() == [False]
 
 
 def test_only_successful_episodes_by_default(recordings: Path) -> None:
@@ -110,6 +129,10 @@ def test_bad_episodes_are_refused_clearly(tmp_path: Path) -> None:
         episode_reader.read_joint_states(empty)
 
 
+LOWER = load_hand_model(None).lower_limits
+"""The synthetic recorder episode rises from the joints' lower limits (inside them throughout)."""
+
+
 def _recorder_episode(path: Path, n_frames: int = 6, finalise: bool = True) -> Path:
     """An episode written by hiro_teach's own EpisodeWriter (the recorder's writer), with the
     recorder's fully qualified topics and an extra hiro_interfaces/JointStep topic."""
@@ -139,7 +162,7 @@ def _recorder_episode(path: Path, n_frames: int = 6, finalise: bool = True) -> P
         js = store.types["sensor_msgs/msg/JointState"](
             header=hdr,
             name=list(synthetic.JOINT_NAMES),
-            position=np.full(15, 0.01 * k),
+            position=LOWER + 0.002 * k,
             velocity=np.zeros(0),
             effort=np.zeros(0),
         )
@@ -172,9 +195,10 @@ def test_reads_what_the_recorder_writes(tmp_path: Path) -> None:
     data = ds.build_dataset([info], LabelRule(), tmp_path / "cache")
     # the last frame has no joint state past it, so horizon lookups hold; all frames kept
     assert len(data) == 6
-    # 0.01 rad per joint sample, 14 samples per frame: 0.14 rad (~8 steps) ahead per frame
+    # 0.002 rad per joint sample from the lower limits, 14 samples per frame: 0.028 rad (1.6 deg,
+    # more than a step) ahead per frame
     assert data.labels[:-1].all()
-    np.testing.assert_allclose(data.positions[:, 0], 0.14 * np.arange(6), atol=1e-6)
+    np.testing.assert_allclose(data.positions[:, 0], LOWER[0] + 0.028 * np.arange(6), atol=1e-6)
     assert ep.is_dir()
 
 

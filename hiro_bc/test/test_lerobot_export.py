@@ -68,7 +68,8 @@ def write_bag(
         stamps[swap[0]], stamps[swap[1]] = stamps[swap[1]], stamps[swap[0]]
     for ns, kind, i in sorted(events):
         if kind == 0 and joints:
-            q = 0.1 * np.sin(i / 20 + np.arange(15)) + 0.002 * i
+            q = 0.1 * np.sin(i / 20 + np.arange(15)) + 0.0002 * i + 0.2  # inside the joint limits
+            q[0::3] -= 0.2
             msg = t[JS](
                 header=_header(ns), name=list(JOINT_NAMES), position=q, velocity=np.zeros(0), effort=np.zeros(0)
             )

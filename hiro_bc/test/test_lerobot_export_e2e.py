@@ -74,6 +74,7 @@ def record_session(ros_node, start_exe, out: Path) -> dict[int, np.ndarray]:  # 
             if now >= next_js:
                 stamp = time.time_ns()
                 q = 0.4 + 0.3 * np.sin(2.0 * (now - t0) + np.arange(15) / 3.0)
+                q[0::3] -= 0.4  # rolls about 0: every reading inside the joint limits
                 js.publish(arrays_to_joint_state(q, stamp_ns=stamp))
                 next_js += 1.0 / JOINT_HZ
             if now >= next_img:

@@ -43,7 +43,49 @@ class ReceivedFrame:
     duty: np.ndarray | None = None
 
 
-class Board:
+class BoardHand:
+    """What every board the emulator serves has besides its firmware: the 15 ``HandPlant``
+    joints and their potentiometers (``wearer``: the TEACH targets, NaN = none), and the
+    log of the valid frames it received (``history``, ``rx_counts``, ``last_pwm``) that the
+    emulator's control socket reports.  ``Board`` (the model) and
+    ``hil.board.SimulatedBoard`` (the real firmware in simavr) both build on it."""
+
+    def __init__(
+        self,
+        mounting: Calibration,
+        plant: PlantParams | None = None,
+        sensor: SensorParams | None = None,
+        seed: int | None = None,
+        history: int = 8192,
+    ) -> None:
+        self.plant = HandPlant(plant)
+        self.pots = PotentiometerModel(mounting, sensor, seed)
+        self.history: collections.deque[ReceivedFrame] = collections.deque(maxlen=history)
+        self.rx_counts: collections.Counter[str] = collections.Counter()
+        self.wearer = np.full(NUM_JOINTS, np.nan)
+
+    def record(self, frame: proto.Frame, now: float) -> ReceivedFrame | None:
+        """Logs a received frame (a PWM frame with its duty, also one the board refuses);
+        None for a type the protocol does not know, which is not logged."""
+        try:
+            kind = MsgType(frame.type)
+        except ValueError:
+            return None
+        self.rx_counts[kind.name] += 1
+        record = ReceivedFrame(now, frame.type)
+        if kind is MsgType.PWM:  # FrameParser passes only PWM payloads of the right length
+            record.duty = proto.unpack_pwm(frame.payload) / proto.DUTY_SCALE
+        self.history.append(record)
+        return record
+
+    def last_pwm(self) -> np.ndarray | None:
+        for rec in reversed(self.history):
+            if rec.duty is not None:
+                return rec.duty
+        return None
+
+
+class Board(BoardHand):
     def __init__(
         self,
         mounting: Calibration,
@@ -53,12 +95,8 @@ class Board:
         seed: int | None = None,
         history: int = 8192,
     ) -> None:
-        self.plant = HandPlant(plant)
-        self.pots = PotentiometerModel(mounting, sensor, seed)
+        super().__init__(mounting, plant, sensor, seed, history)
         self.parser = proto.FrameParser()
-        self.history: collections.deque[ReceivedFrame] = collections.deque(maxlen=history)
-        self.rx_counts: collections.Counter[str] = collections.Counter()
-        self.wearer = np.full(NUM_JOINTS, np.nan)
         self.reset(now)
 
     # ------------------------------------------------------------ lifecycle
@@ -91,13 +129,9 @@ class Board:
         return bytes(out)
 
     def _handle(self, frame: proto.Frame, now: float) -> bytes:
-        try:
-            kind = MsgType(frame.type)
-        except ValueError:
+        if self.record(frame, now) is None:
             return b""
-        self.rx_counts[kind.name] += 1
-        record = ReceivedFrame(now, frame.type)
-        self.history.append(record)
+        kind = MsgType(frame.type)
         self.ack_seq = frame.seq
         if kind is MsgType.HELLO:
             hello = proto.Hello.unpack(frame.payload)
@@ -125,7 +159,6 @@ class Board:
             return b""
         if kind is MsgType.PWM:
             raw = proto.unpack_pwm(frame.payload)
-            record.duty = raw / proto.DUTY_SCALE
             if np.any(np.abs(raw) > proto.DUTY_SCALE):
                 self._raise_fault(Fault.BAD_COMMAND, "duty beyond 100 % refused")
                 return b""
@@ -191,9 +224,3 @@ class Board:
         out = b"".join(self._pending_faults)
         self._pending_faults.clear()
         return out
-
-    def last_pwm(self) -> np.ndarray | None:
-        for rec in reversed(self.history):
-            if rec.duty is not None:
-                return rec.duty
-        return None

@@ -24,7 +24,9 @@ interval, the paper's rate, the mode), ``episodes.csv`` (``hiro_bc.closed_loop.E
 task, seed, label, outcome, steps, missed_frames, mode, ...) and ``policy.log``.  Progress:
 ``[cup 2/3] policy: success (...)``.  A simulator that stops under an episode (killed) ends
 the run: that episode is recorded as ``aborted`` (not a failure, not in N), the tables of
-the episodes before it are written, exit code 1.  Exit code 0 when every episode ran, 1 on
+the episodes before it are written, exit code 1.  A malformed ``joint_step`` is not counted
+(the simulator refuses it): it is logged (throttled), counted in ``/diagnostics``
+(``joint_steps_ignored``, each second) and the total printed at the end.  Exit code 0 when every episode ran, 1 on
 bad parameters, no simulator, or a simulator that stopped.  The executor spins in a
 background thread; the episodes run in the main thread and only wait on futures and the
 clock (``hiro_msgs_py.node_utils.run_node`` with a job).
@@ -41,7 +43,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.srv import GetParameters
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, JointState
 from std_msgs.msg import Float64, UInt32
@@ -52,9 +56,16 @@ from hiro_bc.errors import BcError, EpisodeError
 from hiro_interfaces.msg import JointStep
 from hiro_interfaces.srv import GetTaskStatus, SelectTask, SetMode
 from hiro_msgs_py import node_utils, topics
-from hiro_msgs_py.conversions import array_to_joint_step, arrays_to_joint_state, joint_step_to_array, stamp_to_ns
+from hiro_msgs_py.conversions import (
+    array_to_joint_step,
+    arrays_to_joint_state,
+    diagnostic_array,
+    joint_step_to_array,
+    stamp_to_ns,
+)
+from hiro_msgs_py.errors import HiroError
 from hiro_msgs_py.node_utils import ServiceCall, ServiceCallError, declare_config, run_node
-from hiro_msgs_py.qos import CAMERA_PUBLISHER_QOS, COMMAND_QOS
+from hiro_msgs_py.qos import CAMERA_PUBLISHER_QOS, COMMAND_QOS, DIAGNOSTICS_QOS
 from hiro_msgs_py.tasks import BC_TASKS, CAMERA_RATE_HZ
 from hiro_msgs_py.validation import require_positive_fields
 from hiro_sim.closed_loop_baselines import Baseline, DemoLibrary
@@ -148,6 +159,11 @@ class ClosedLoopConfig:
         return out
 
 
+DIAGNOSTICS_PERIOD_S = 1.0
+"""How often ``/diagnostics`` reports the joint_step counters (wall time: also while the
+simulator waits in lockstep), s."""
+
+
 class ClosedLoopNode(Node):
     """The ROS side of one evaluation: clients, the command publishers, a joint_step counter
     and (lockstep) the baseline's answer to every camera frame."""
@@ -174,16 +190,39 @@ class ClosedLoopNode(Node):
         self._lock = threading.Lock()
         self._messages = 0
         self._steps = 0
+        self.ignored = 0
+        """Malformed ``joint_step`` messages seen (not counted as steps; the simulator refuses them)."""
         self._answer: tuple[Baseline, int] | None = None
+        self._diag_pub = pub(self, DiagnosticArray, topics.DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.create_timer(
+            DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
 
     def _on_step(self, msg: JointStep) -> None:
         try:
             steps = int(np.count_nonzero(joint_step_to_array(msg)))
-        except Exception:  # noqa: BLE001 - a malformed message is the sim's to reject
+        except (HiroError, ValueError, TypeError) as err:  # the simulator refuses it too, and counts it
+            with self._lock:
+                self.ignored += 1
+            self.get_logger().warning(f"malformed joint_step not counted: {err}", throttle_duration_sec=5.0)
             return
         with self._lock:
             self._messages += 1
             self._steps += steps
+
+    def _publish_diagnostics(self) -> None:
+        with self._lock:
+            values = {"joint_steps": self._messages, "joint_step_flexions": self._steps}
+            values["joint_steps_ignored"] = self.ignored
+        self._diag_pub.publish(
+            diagnostic_array(
+                f"{self.get_name()}: closed-loop evaluation",
+                DiagnosticStatus.OK,
+                "evaluating",
+                values,
+                self.get_clock().now().to_msg(),
+            )
+        )
 
     def set_answer(self, baseline: Baseline | None, t0_ns: int = 0) -> None:
         """Answer every camera frame with ``baseline``'s command at the frame's episode time
@@ -296,6 +335,8 @@ def run(node: ClosedLoopNode) -> int:
     paths = cl.write_report(rows, out_dir, stem="success", mode=cfg.mode)
     paths.append(cl.write_episodes(results, out_dir / "episodes.csv"))
     print(cl.to_markdown(rows, cfg.mode), flush=True)
+    if node.ignored:
+        print(f"[closed_loop] malformed joint_step messages ignored: {node.ignored}", flush=True)
     print(f"[closed_loop] wrote {', '.join(str(p) for p in paths)}", flush=True)
     return code
 

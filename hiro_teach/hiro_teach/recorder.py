@@ -126,7 +126,8 @@ class Recorder:
         self._max_wakeup_delay = 0.0
         self._rate_mark = (time.monotonic(), 0, 0)  # (t, messages, bytes) of the last stats()
         self._last_writer: EpisodeWriter | None = None
-        self.results: list[EpisodeResult] = []
+        self.last_result: EpisodeResult | None = None
+        """The last episode's result (one kept: a long session must not grow with its episodes)."""
         self._thread = threading.Thread(target=self._run, name="hiro_teach_writer", daemon=True)
         self._thread.start()
 
@@ -167,11 +168,11 @@ class Recorder:
         dropped = (
             self._dropped_total(active)
             if active is not None
-            else (dict(self.results[-1].dropped) if self.results else {})
+            else (dict(self.last_result.dropped) if self.last_result else {})
         )
         return RecorderStats(
             state="recording" if self._recording else "idle",
-            episode=active.index if active is not None else (self.results[-1].index if self.results else None),
+            episode=active.index if active is not None else (self.last_result.index if self.last_result else None),
             queue_depth=len(self._queue),
             queue_capacity=self.config.queue_size,
             received=dict(self._received),
@@ -342,7 +343,7 @@ class Recorder:
             dict(self._lost),
         )
         self._active = None
-        self.results.append(result)
+        self.last_result = result
         self._write_session_file(active, label, result)
         return result
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import io
 import itertools
+import re
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -81,5 +82,7 @@ def test_hostile_traffic_through_a_lockstep_episode(start_exe: Any, ros_node: An
     status = ros_node.call(ros_node.node.create_client(GetTaskStatus, topics.TASK_STATUS), GetTaskStatus.Request())
     counters = parse_status(status.message)
     assert rig.proc.running() and counters is not None and counters.dropped > 0, status.message
+    ignored = re.search(r"malformed joint_step messages ignored: (\d+)", evaluation.output())
+    assert ignored is not None and int(ignored.group(1)) > 0, evaluation.tail()  # counted as such, not as steps
     print(f"\nclosed_loop: {sent} hostile messages through the episode: {row['outcome']}, {row['note']}")
     TALLY.add("joint_step + camera_info during an episode", sent)

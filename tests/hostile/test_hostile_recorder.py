@@ -27,6 +27,7 @@ from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py import qos as Q
 from hiro_msgs_py import topics as T
 from hiro_msgs_py.conversions import arrays_to_joint_state
+from hiro_msgs_py.joints import JOINT_NAMES
 from hiro_teach import bag_io
 
 from .cases import NAME_TEXT, Case, Tally, draw_all, fixed_joint_state_cases, joint_state_cases
@@ -167,13 +168,20 @@ def test_hostile_joint_states_never_reach_training_data(rec: Rec, ros_node: Any)
 
     hand = load_hand_model(None)
     lo, hi = hand.lower_limits, hand.upper_limits
-    # finite joint states outside the limits are not caught by the training reader (it has no
-    # joint limits); they are left out here and named in docs/design.md
-    cases = [
-        c
-        for c in fixed_joint_state_cases(lo, hi, subset_ok=False) + draw_all(joint_state_cases(lo, hi, subset_ok=False))
-        if c.reason != "out_of_range"
-    ]
+    from hiro_bc.episode_reader import JOINT_LIMIT_TOLERANCE_RAD
+
+    def plausible(case: Case) -> bool:
+        """An out-of-limit case within the reader's tolerance: a finger pushed past its stop,
+        which a demonstration can hold (kept for training, so not hostile here)."""
+        if case.reason != "out_of_range":
+            return False
+        q = dict(zip(case.msg.name, case.msg.position, strict=True))
+        excess = [max(q[n] - hi[i], lo[i] - q[n]) for i, n in enumerate(JOINT_NAMES) if n in q]
+        return max(excess) <= JOINT_LIMIT_TOLERANCE_RAD
+
+    drawn = fixed_joint_state_cases(lo, hi, subset_ok=False) + draw_all(joint_state_cases(lo, hi, subset_ok=False))
+    cases = [c for c in drawn if not plausible(c)]
+    assert any(c.reason == "out_of_range" for c in cases)  # finite, beyond the limits: the reader drops them
     pub = matched_publisher(ros_node, JointState, T.JOINT_STATES, Q.STATE_QOS)
     assert rec.start(task="cup").success
     valid = [lo + (0.2 + 0.5 * k / len(cases)) * (hi - lo) for k in range(len(cases))]

@@ -17,7 +17,6 @@ board's bad-frame counters from the firmware's own parser in the MCU's RAM.
 
 from __future__ import annotations
 
-import collections
 import struct
 import time
 from pathlib import Path
@@ -25,12 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from hiro_driver import protocol as proto
-from hiro_driver.board import ReceivedFrame
+from hiro_driver.board import BoardHand
 from hiro_driver.calibration import Calibration
 from hiro_driver.hil.mcu import AVCC_MV, F_CPU, SimulatedMcu, symbol_address
-from hiro_driver.plant import HandPlant, PlantParams
+from hiro_driver.plant import PlantParams
 from hiro_driver.protocol import BoardMode, Fault
-from hiro_driver.sensor_model import PotentiometerModel, SensorParams
+from hiro_driver.sensor_model import SensorParams
 from hiro_msgs_py.joints import NUM_JOINTS
 
 MAX_BACKLOG_S = 0.02
@@ -73,7 +72,7 @@ def unmix(motor: np.ndarray) -> np.ndarray:
     return out
 
 
-class SimulatedBoard:
+class SimulatedBoard(BoardHand):
     def __init__(
         self,
         mounting: Calibration,
@@ -85,15 +84,11 @@ class SimulatedBoard:
         elf: Path | None = None,
         speed: float = 1.0,
     ) -> None:
-        self.plant = HandPlant(plant)
-        self.pots = PotentiometerModel(mounting, sensor, seed)
+        super().__init__(mounting, plant, sensor, seed, history)
         self.mcu = SimulatedMcu(elf, speed)
         self.mcu.lockstep(LOCKSTEP_MS)
         self.parser = McuParser(self.mcu)
         self._out = bytearray()
-        self.history: collections.deque[ReceivedFrame] = collections.deque(maxlen=history)
-        self.rx_counts: collections.Counter[str] = collections.Counter()
-        self.wearer = np.full(NUM_JOINTS, np.nan)
         self.last_advance = now
         self._last_cycle = 0
         self.reset(now, power_cycle=False)
@@ -120,19 +115,11 @@ class SimulatedBoard:
     def receive(self, data: bytes, now: float) -> bytes:
         """Bytes from the host onto the MCU's RX line; its answers come with ``state_frame``."""
         for frame in self._to_board.feed(data):
-            self._record(frame, now)
+            self.record(frame, now)
             self._last_seq = frame.seq
             self._last_rx = time.monotonic()
         self.mcu.uart_write(data)
         return b""
-
-    def _record(self, frame: proto.Frame, now: float) -> None:
-        kind = proto.MsgType(frame.type)
-        self.rx_counts[kind.name] += 1
-        record = ReceivedFrame(now, frame.type)
-        if kind is proto.MsgType.PWM:
-            record.duty = proto.unpack_pwm(frame.payload) / proto.DUTY_SCALE
-        self.history.append(record)
 
     # ------------------------------------------------------------- dynamics
     def joint_duties(self) -> np.ndarray:
@@ -209,9 +196,3 @@ class SimulatedBoard:
 
     def take_fault_frames(self) -> bytes:
         return b""  # the firmware sends its FAULT frames itself, within state_frame's bytes
-
-    def last_pwm(self) -> np.ndarray | None:
-        for rec in reversed(self.history):
-            if rec.duty is not None:
-                return rec.duty
-        return None
