@@ -224,19 +224,9 @@ class Soak:
         wearer = self.start(
             "hiro_sim",
             "wearer",
-            [
-                "--ros-args",
-                "-p",
-                f"tasks:=[{','.join(wearer_plan(self.minutes))}]",
-                "-p",
-                "episodes_per_task:=1",
-                "-p",
-                "seed:=1",
-                "-p",
-                "record:=true",
-                "-p",
-                "service_timeout_s:=30.0",
-            ],
+            launch.ros_args(
+                tasks=wearer_plan(self.minutes), episodes_per_task=1, seed=1, record=True, service_timeout_s=30.0
+            ),
             r"\[wearer\] \d+ episodes",
         )
         t0 = time.monotonic()

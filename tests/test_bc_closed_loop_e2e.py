@@ -99,19 +99,7 @@ def test_demonstrations_train_policy_beats_never_step(start_exe, tmp_path: Path)
     wearer = start_exe(
         "hiro_sim",
         "wearer",
-        [
-            "--ros-args",
-            "-p",
-            "tasks:=[cup]",
-            "-p",
-            f"episodes_per_task:={DEMOS}",
-            "-p",
-            "seed:=1",
-            "-p",
-            "record:=true",
-            "-p",
-            "service_timeout_s:=30.0",
-        ],
+        launch.ros_args(tasks=["cup"], episodes_per_task=DEMOS, seed=1, record=True, service_timeout_s=30.0),
     )
     done = wearer.wait_for_output(r"\[wearer\] done: cup (\d+)/(\d+)", timeout=600.0)
     demo_ok = int(done.group(1))

@@ -38,6 +38,23 @@ def executable_path(package: str, exe: str) -> Path:
     return path
 
 
+def ros_args(**params: object) -> list[str]:
+    """``--ros-args -p name:=value ...`` for ``params`` in their order, values as a ROS
+    parameter's YAML: ``True`` -> ``true``, a list or tuple -> ``[a,b]``, others ``str()``."""
+
+    def text(value: object) -> str:
+        if isinstance(value, bool):
+            return "true" if value else "false"
+        if isinstance(value, (list, tuple)):
+            return "[" + ",".join(text(v) for v in value) + "]"
+        return str(value)
+
+    out = ["--ros-args"]
+    for name, value in params.items():
+        out += ["-p", f"{name}:={text(value)}"]
+    return out
+
+
 @dataclass
 class Process:
     """A started executable whose combined stdout/stderr goes to ``log_path``."""

@@ -78,3 +78,25 @@ def test_stop_process_returns_the_code_of_a_clean_exit() -> None:
     )
     time.sleep(0.5)
     assert stop_process(popen) == 3
+
+
+def test_ros_args_formats_parameters_as_ros_yaml() -> None:
+    from hiro_msgs_py.launch import ros_args
+
+    args = ros_args(tasks=["cup", "faucet"], seed=1, record=True, dry=False, timeout_s=30.0, name="a b")
+    assert args == [
+        "--ros-args",
+        "-p",
+        "tasks:=[cup,faucet]",
+        "-p",
+        "seed:=1",
+        "-p",
+        "record:=true",
+        "-p",
+        "dry:=false",
+        "-p",
+        "timeout_s:=30.0",
+        "-p",
+        "name:=a b",
+    ]
+    assert ros_args() == ["--ros-args"]

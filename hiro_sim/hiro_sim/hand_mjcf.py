@@ -125,44 +125,30 @@ class SimPhysics:
         return self.motor_damping * tendon_coefficients(self.actuators)["pip"] ** 2
 
 
+_CHECKER_MATERIALS: tuple[tuple[str, str, int, tuple[float, ...], tuple[float, ...], int], ...] = (
+    ("floor", "grid", 256, (0.2, 0.3, 0.4), (0.1, 0.2, 0.3), 8),
+    ("foam", "egg_crate", 64, (0.95, 0.87, 0.58), (0.80, 0.70, 0.42), 6),
+    ("wire", "wire", 32, (0.75, 0.75, 0.8), (0.15, 0.15, 0.18), 10),
+)
+"""Materials with a checker texture: material, texture, texture size (px), the two colours,
+repeats across a surface."""
+
+
 def _assets(root: ET.Element) -> None:
     asset = sub(root, "asset")
-    sub(
-        asset,
-        "texture",
-        name="grid",
-        type="2d",
-        builtin="checker",
-        rgb1=(0.2, 0.3, 0.4),
-        rgb2=(0.1, 0.2, 0.3),
-        width="256",
-        height="256",
-    )
-    sub(asset, "material", name="floor", texture="grid", texrepeat=(8, 8), reflectance=0)
-    sub(
-        asset,
-        "texture",
-        name="egg_crate",
-        type="2d",
-        builtin="checker",
-        rgb1=(0.95, 0.87, 0.58),
-        rgb2=(0.80, 0.70, 0.42),
-        width="64",
-        height="64",
-    )
-    sub(asset, "material", name="foam", texture="egg_crate", texrepeat=(6, 6), reflectance=0)
-    sub(
-        asset,
-        "texture",
-        name="wire",
-        type="2d",
-        builtin="checker",
-        rgb1=(0.75, 0.75, 0.8),
-        rgb2=(0.15, 0.15, 0.18),
-        width="32",
-        height="32",
-    )
-    sub(asset, "material", name="wire", texture="wire", texrepeat=(10, 10), reflectance=0)
+    for material, texture, size, rgb1, rgb2, repeat in _CHECKER_MATERIALS:
+        sub(
+            asset,
+            "texture",
+            name=texture,
+            type="2d",
+            builtin="checker",
+            rgb1=rgb1,
+            rgb2=rgb2,
+            width=str(size),
+            height=str(size),
+        )
+        sub(asset, "material", name=material, texture=texture, texrepeat=(repeat, repeat), reflectance=0)
     sub(asset, "material", name="printed", rgba=(0.92, 0.92, 0.9, 1), reflectance=0)
     sub(asset, "material", name="palm", rgba=(0.25, 0.27, 0.3, 1), reflectance=0)
     sub(asset, "material", name="table", rgba=(0.55, 0.42, 0.3, 1), reflectance=0)

@@ -25,17 +25,24 @@ def _strip_ros_args(argv: Sequence[str] | None) -> list[str]:
     return args
 
 
+def _paths(argv: Sequence[str] | None, prog: str, description: str, what: str) -> list[Path]:
+    """The command line of a tool that takes one or more paths (ROS arguments ignored)."""
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser.add_argument("paths", nargs="+", type=Path, help=what)
+    return list(parser.parse_args(_strip_ros_args(argv)).paths)
+
+
 def episodes_main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="episodes",
-        description="List the episodes of session folders or bags: duration, "
+    given = _paths(
+        argv,
+        "episodes",
+        "List the episodes of session folders or bags: duration, "
         "messages and rate per topic, gaps, camera-to-joint-state skew, task, success.",
+        "session folders or episode bags",
     )
-    parser.add_argument("paths", nargs="+", type=Path, help="session folders or episode bags")
-    args = parser.parse_args(_strip_ros_args(argv))
     rows, failures = [], 0
     try:
-        paths = bag_io.episode_paths(args.paths)
+        paths = bag_io.episode_paths(given)
     except BagError as err:
         print(f"episodes: {err}", file=sys.stderr)
         return 1
@@ -52,15 +59,15 @@ def episodes_main(argv: Sequence[str] | None = None) -> int:
 
 
 def recover_main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="recover",
-        description="Make bags left by a killed recorder readable again (the "
+    given = _paths(
+        argv,
+        "recover",
+        "Make bags left by a killed recorder readable again (the "
         "killed file is kept as <name>.killed). A session folder recovers each unfinalised bag.",
+        "episode bags or session folders",
     )
-    parser.add_argument("paths", nargs="+", type=Path, help="episode bags or session folders")
-    args = parser.parse_args(_strip_ros_args(argv))
     failures = done = 0
-    for item in args.paths:
+    for item in given:
         try:
             targets = (
                 [p for p in bag_io.list_episodes(item) if bag_io.needs_recovery(p)]
