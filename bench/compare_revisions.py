@@ -120,6 +120,8 @@ A, B = settled(), settled()
 assert np.array_equal(A.sim.data.qpos, B.sim.data.qpos), "two runners settled differently"
 kernel = S._replay_kernel()
 m, spt, ticks = B.sim.model, B.steps_per_tick, 2000
+replay = mujoco.MjData(m)
+kernel(MJ_STEP_ADDRESS, m._address, replay._address, np.zeros((1, m.nu)), replay.ctrl)  # compile
 own = []
 for _ in range(3 * rounds):
     start = mujoco.MjData(m)
@@ -134,9 +136,6 @@ for _ in range(3 * rounds):
     while done < ticks:
         done += B.run_ticks(min(50, ticks - done))
     t_batched = time.perf_counter() - t0
-    replay = mujoco.MjData(m)
-    mujoco.mj_copyData(replay, m, start)
-    kernel(MJ_STEP_ADDRESS, m._address, replay._address, cmds[:1], replay.ctrl)  # compile
     mujoco.mj_copyData(replay, m, start)
     t0 = time.perf_counter()
     kernel(MJ_STEP_ADDRESS, m._address, replay._address, cmds, replay.ctrl)

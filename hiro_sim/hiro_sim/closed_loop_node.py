@@ -26,8 +26,8 @@ task, seed, label, outcome, steps, missed_frames, mode, ...) and ``policy.log``.
 the run: that episode is recorded as ``aborted`` (not a failure, not in N), the tables of
 the episodes before it are written, exit code 1.  A malformed ``joint_step`` is not counted
 (the simulator refuses it): it is logged (throttled), counted in ``/diagnostics``
-(``joint_steps_ignored``, each second) and the total printed at the end.  Exit code 0 when every episode ran, 1 on
-bad parameters, no simulator, or a simulator that stopped.  The executor spins in a
+(``joint_steps_ignored``, each second) and the total printed at the end.  Exit code 0 when
+every episode ran, 1 on bad parameters, no simulator, or a simulator that stopped.  The executor spins in a
 background thread; the episodes run in the main thread and only wait on futures and the
 clock (``hiro_msgs_py.node_utils.run_node`` with a job).
 """
@@ -212,8 +212,11 @@ class ClosedLoopNode(Node):
 
     def _publish_diagnostics(self) -> None:
         with self._lock:
-            values = {"joint_steps": self._messages, "joint_step_flexions": self._steps}
-            values["joint_steps_ignored"] = self.ignored
+            values = {
+                "joint_steps": self._messages,
+                "joint_step_flexions": self._steps,
+                "joint_steps_ignored": self.ignored,
+            }
         self._diag_pub.publish(
             diagnostic_array(
                 f"{self.get_name()}: closed-loop evaluation",

@@ -1,18 +1,20 @@
 """The session folder's ``session.yaml``: one entry per stopped or discarded episode (pure).
 
 The recorder adds an entry when an episode ends.  ``episodes`` is the file's last key, a block
-list, so an entry is *appended* as one more ``- ...`` item in one write: the cost of ending an
-episode does not grow with the session (parsing and rewriting the whole index each time made a
-long session's recorder slower and larger with every episode: the 30-minute soak, 104
-episodes, saw its RSS grow 6 %).  The file is written whole (through a temporary file and a
-rename: a crash leaves the old or the new version) when it is new, unreadable, or when an
-entry replaces an earlier one of the same index (a discarded episode's index is reused).  A
-missing or unreadable file starts a new one (the bags, not this index, are the record).
+list, so an entry is *appended* as one more ``- ...`` item in one ``write`` call (a killed
+recorder leaves whole items): ending an episode costs the same in a session of any length, and
+the index is never parsed while recording (docs/design.md, "Soak").  The file is written whole,
+through a temporary file and a rename (a crash leaves the old or the new version), when it is
+new, unreadable, or when an entry replaces an earlier one of the same index (a discarded
+episode's index is reused).  A missing or unreadable file starts a new one (the bags, not this
+index, are the record).
 """
 
 from __future__ import annotations
 
+import errno
 import functools
+import os
 from pathlib import Path
 from typing import Any
 
@@ -42,10 +44,16 @@ def record_episode(session_dir: Path, storage: str, entry: dict[str, Any], *, re
     with ``replaces`` an earlier entry of the same index goes and the file is rewritten.
     OSError when the file cannot be written (a full disk): the caller reports it."""
     path = session_dir / SESSION_FILE
-    item = yaml.safe_dump([entry], sort_keys=False)
     if not replaces and _appendable(path):
-        with path.open("a") as f:
-            f.write(item)
+        item = yaml.safe_dump([entry], sort_keys=False).encode()
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND)
+        try:
+            size = os.fstat(fd).st_size
+            if os.write(fd, item) < len(item):  # the disk filled under it: no torn item is left
+                os.ftruncate(fd, size)
+                raise OSError(errno.ENOSPC, "no space left for the session index entry", str(path))
+        finally:
+            os.close(fd)
         return
     try:
         data = yaml.safe_load(path.read_text()) if path.is_file() else None
@@ -53,9 +61,10 @@ def record_episode(session_dir: Path, storage: str, entry: dict[str, Any], *, re
         data = None
     if not isinstance(data, dict) or not isinstance(data.get("episodes"), list):
         data = {"session": session_dir.name, "software_version": software_version(), "storage": storage, "episodes": []}
-    same = [e for e in data["episodes"] if replaces and isinstance(e, dict) and e.get("index") == entry["index"]]
-    kept = [e for e in data.pop("episodes") if not any(e is s for s in same)]
-    data["episodes"] = [*kept, entry]  # the last key: later entries are appended to it
+    episodes = data.pop("episodes")  # re-inserted last: later entries are appended to it
+    if replaces:
+        episodes = [e for e in episodes if not (isinstance(e, dict) and e.get("index") == entry["index"])]
+    data["episodes"] = [*episodes, entry]
     tmp = path.with_suffix(".yaml.tmp")
     tmp.write_text(yaml.safe_dump(data, sort_keys=False))
     tmp.replace(path)

@@ -28,7 +28,7 @@ from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
 from hiro_msgs_py.qos import CAMERA_PUBLISHER_QOS, COMMAND_QOS, to_rclpy
 
 from .cases import Tally, all_joint_step_cases, joint_step
-from .rigs import matched_publisher, start_sim_rig
+from .rigs import DiagWatch, matched_publisher, start_sim_rig
 
 pytestmark = pytest.mark.e2e
 
@@ -63,6 +63,7 @@ def test_hostile_traffic_through_a_lockstep_episode(start_exe: Any, ros_node: An
     out_dir = tmp_path / "eval"
     params = ["mode:=lockstep", "tasks:=[cup]", "episodes_per_task:=1", "seed:=7", f"output_dir:={out_dir}"]
     params += ["baselines:=[never_step]", "service_timeout_s:=30.0"]
+    diag = DiagWatch(ros_node, "closed-loop evaluation").attach()
     evaluation = start_exe("hiro_sim", "closed_loop", ["--ros-args", *[a for p in params for a in ("-p", p)]])
     info_pub = ros_node.node.create_publisher(CameraInfo, topics.CAMERA_INFO, to_rclpy(CAMERA_PUBLISHER_QOS))
     sent = 0
@@ -84,5 +85,7 @@ def test_hostile_traffic_through_a_lockstep_episode(start_exe: Any, ros_node: An
     assert rig.proc.running() and counters is not None and counters.dropped > 0, status.message
     ignored = re.search(r"malformed joint_step messages ignored: (\d+)", evaluation.output())
     assert ignored is not None and int(ignored.group(1)) > 0, evaluation.tail()  # counted as such, not as steps
+    reported = [int(d["joint_steps_ignored"]) for d in diag.history]  # and in its own /diagnostics
+    assert reported and max(reported) > 0, diag.history[-3:]
     print(f"\nclosed_loop: {sent} hostile messages through the episode: {row['outcome']}, {row['note']}")
     TALLY.add("joint_step + camera_info during an episode", sent)
