@@ -26,4 +26,4 @@ sim:
     # position_watchdog_action, pwm_watchdog_action) are the driver's, with the defaults of
     # hiro_driver's installed config/driver.yaml: override them here or with -p as usual.
     frame_id: ""
-    lockstep_timeout_s: 2.0       # lockstep: wall seconds a frame waits for its answer (then missed)
+    lockstep_timeout_s: 10.0      # lockstep: wall seconds a frame waits for its answer (then missed)

@@ -50,7 +50,7 @@ class SimConfig:
     position_watchdog_action: str = _DRIVER.position_watchdog_action
     pwm_watchdog_action: str = _DRIVER.pwm_watchdog_action
     frame_id: str = ""
-    lockstep_timeout_s: float = 2.0
+    lockstep_timeout_s: float = 10.0
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:

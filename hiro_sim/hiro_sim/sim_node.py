@@ -259,7 +259,12 @@ class SimNode(Node):
                 if self._camera_thread is not None:
                     self._publish_frames(wait=True)
                 gate.frame(self._last_frame_stamp)
-                gate.wait(self._inbox, self._resend_frame)
+                if not gate.wait(self._inbox, self._resend_frame) and not self._inbox.closed:
+                    # at most one line per lockstep_timeout_s of wall time
+                    self.get_logger().warning(
+                        f"lockstep: frame {gate.episode.frames} of the episode (t = {self.sim.time:.3f} s "
+                        f"simulated) missed: no answer within {gate.timeout_s:g} s; the episode goes on"
+                    )
         if self._pending_ticks == 0:
             self._inbox.wait(STOP_POLL_S)
 
