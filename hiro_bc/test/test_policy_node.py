@@ -59,17 +59,21 @@ class Harness:
         return {kv.key: kv.value for kv in status.values}
 
 
+def start_policy(start_exe, ros_node, ckpt: Path, *params: str):  # noqa: ANN001, ANN201
+    """The installed policy node on ``ckpt`` with ``-p`` ``params``, and a Harness whose
+    image publisher it has matched: (process, harness)."""
+    args = ["--ros-args", "-p", f"checkpoint:={ckpt}"]
+    for param in params:
+        args += ["-p", param]
+    proc = start_exe("hiro_bc", "policy", args, ready="policy ready", timeout=60)
+    h = Harness(ros_node)
+    assert ros_node.spin_until(lambda: h.pub.get_subscription_count() > 0, 20), "policy did not match the images"
+    return proc, h
+
+
 def test_policy_publishes_steps_from_images(tmp_path: Path, start_exe, ros_node) -> None:
     ckpt = pattern_checkpoint(tmp_path / "pattern.pt")
-    proc = start_exe(
-        "hiro_bc",
-        "policy",
-        ["--ros-args", "-p", f"checkpoint:={ckpt}", "-p", "stale_timeout_s:=0.4", "-p", "diagnostics_period_s:=0.3"],
-        ready="policy ready",
-        timeout=60,
-    )
-    h = Harness(ros_node)
-    assert ros_node.spin_until(lambda: h.pub.get_subscription_count() > 0, 20)
+    proc, h = start_policy(start_exe, ros_node, ckpt, "stale_timeout_s:=0.4", "diagnostics_period_s:=0.3")
     sent = h.stream(3.0)
     assert ros_node.spin_until(lambda: len(h.steps) >= 0.5 * sent, 5), (len(h.steps), sent, proc.output()[-2000:])
     msg = h.steps[-1]
@@ -104,15 +108,7 @@ def test_policy_publishes_steps_from_images(tmp_path: Path, start_exe, ros_node)
 
 def test_threshold_parameter(tmp_path: Path, start_exe, ros_node) -> None:
     ckpt = pattern_checkpoint(tmp_path / "pattern.pt")  # probabilities sigmoid(+-4) = 0.982 / 0.018
-    start_exe(
-        "hiro_bc",
-        "policy",
-        ["--ros-args", "-p", f"checkpoint:={ckpt}", "-p", "threshold:=0.99", "-p", "num_threads:=2"],
-        ready="policy ready",
-        timeout=60,
-    )
-    h = Harness(ros_node)
-    assert ros_node.spin_until(lambda: h.pub.get_subscription_count() > 0, 20)
+    _, h = start_policy(start_exe, ros_node, ckpt, "threshold:=0.99", "num_threads:=2")
     h.stream(1.0)
     assert ros_node.spin_until(lambda: len(h.steps) > 0, 5)
     from hiro_msgs_py.conversions import joint_step_to_array
@@ -122,15 +118,7 @@ def test_threshold_parameter(tmp_path: Path, start_exe, ros_node) -> None:
 
 def test_non_finite_output_stops_publishing(tmp_path: Path, start_exe, ros_node) -> None:
     ckpt = pattern_checkpoint(tmp_path / "overflow.pt", overflow=True)
-    proc = start_exe(
-        "hiro_bc",
-        "policy",
-        ["--ros-args", "-p", f"checkpoint:={ckpt}", "-p", "diagnostics_period_s:=0.3"],
-        ready="policy ready",
-        timeout=60,
-    )
-    h = Harness(ros_node)
-    assert ros_node.spin_until(lambda: h.pub.get_subscription_count() > 0, 20)
+    proc, h = start_policy(start_exe, ros_node, ckpt, "diagnostics_period_s:=0.3")
     sent = h.stream(1.5)
     proc.wait_for_output(r"fault: network output is not finite")
     # a fault report after the images stopped: the node's own count says it published nothing

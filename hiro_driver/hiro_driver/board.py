@@ -3,7 +3,7 @@
 ``Board`` speaks the protocol, drives 15 ``HandPlant`` joints and samples their
 potentiometers.  The MCU emulator (a pty) and the in-process ``BoardTransport`` both run it::
 
-    board = Board(mounting=calibration, now=t0)
+    board = Board(HandSetup(calibration), now=t0)
     replies = board.receive(data, now)      # bytes from the host -> bytes to send back
     board.advance(now)                      # integrate the plants, run the watchdog
     frame = board.state_frame(now)          # one STATE frame
@@ -43,6 +43,19 @@ class ReceivedFrame:
     duty: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class HandSetup:
+    """The hand a board drives: the potentiometers' ``mounting`` (calibration), the joints'
+    ``plant`` and ``sensor`` parameters (None: the defaults), the noise ``seed`` (None: from
+    the OS) and how many received frames the log keeps (``history``)."""
+
+    mounting: Calibration
+    plant: PlantParams | None = None
+    sensor: SensorParams | None = None
+    seed: int | None = None
+    history: int = 8192
+
+
 class BoardHand:
     """What every board the emulator serves has besides its firmware: the 15 ``HandPlant``
     joints and their potentiometers (``wearer``: the TEACH targets, NaN = none), and the
@@ -50,17 +63,10 @@ class BoardHand:
     emulator's control socket reports.  ``Board`` (the model) and
     ``hil.board.SimulatedBoard`` (the real firmware in simavr) both build on it."""
 
-    def __init__(
-        self,
-        mounting: Calibration,
-        plant: PlantParams | None = None,
-        sensor: SensorParams | None = None,
-        seed: int | None = None,
-        history: int = 8192,
-    ) -> None:
-        self.plant = HandPlant(plant)
-        self.pots = PotentiometerModel(mounting, sensor, seed)
-        self.history: collections.deque[ReceivedFrame] = collections.deque(maxlen=history)
+    def __init__(self, hand: HandSetup) -> None:
+        self.plant = HandPlant(hand.plant)
+        self.pots = PotentiometerModel(hand.mounting, hand.sensor, hand.seed)
+        self.history: collections.deque[ReceivedFrame] = collections.deque(maxlen=hand.history)
         self.rx_counts: collections.Counter[str] = collections.Counter()
         self.wearer = np.full(NUM_JOINTS, np.nan)
 
@@ -86,16 +92,8 @@ class BoardHand:
 
 
 class Board(BoardHand):
-    def __init__(
-        self,
-        mounting: Calibration,
-        now: float,
-        plant: PlantParams | None = None,
-        sensor: SensorParams | None = None,
-        seed: int | None = None,
-        history: int = 8192,
-    ) -> None:
-        super().__init__(mounting, plant, sensor, seed, history)
+    def __init__(self, hand: HandSetup, now: float) -> None:
+        super().__init__(hand)
         self.parser = proto.FrameParser()
         self.reset(now)
 

@@ -26,6 +26,7 @@ import yaml
 from hiro_driver.errors import ConfigError
 from hiro_driver.kernels import counts_to_radians, warm_up
 from hiro_msgs_py.joints import JOINT_NAMES, NUM_JOINTS
+from hiro_msgs_py.validation import require_exact_keys
 
 CALIBRATION_VERSION = 1
 POT_RANGE_RAD = math.radians(300.0)
@@ -106,10 +107,7 @@ class Calibration:
             raise ConfigError(f"{where}: expected a 'hiro_calibration: joints:' mapping") from None
         if body.get("version") != CALIBRATION_VERSION:
             raise ConfigError(f"{where}: calibration version {body.get('version')!r}, expected {CALIBRATION_VERSION}")
-        unknown = sorted(set(joints) - set(JOINT_NAMES))
-        missing = [n for n in JOINT_NAMES if n not in joints]
-        if unknown or missing:
-            raise ConfigError(f"{where}: unknown joints {unknown}, missing joints {missing}")
+        require_exact_keys(where, "joints", joints, JOINT_NAMES, ConfigError)
         try:
             cols = {k: [float(joints[n][k]) for n in JOINT_NAMES] for k in ("offset", "scale", "sign")}
         except (KeyError, TypeError, ValueError) as err:

@@ -48,7 +48,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hiro_driver import protocol as proto
-from hiro_driver.board import Board
+from hiro_driver.board import Board, HandSetup
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.realtime import set_thread_priority
 from hiro_driver.sensor_model import SensorParams
@@ -65,25 +65,14 @@ class Emulator:
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
         cal_path = Path(args.calibration) if args.calibration else default_calibration_path()
+        hand = HandSetup(Calibration.load(cal_path), sensor=SensorParams(noise_counts=args.noise), seed=args.seed)
         self.board: Board | SimulatedBoard
         if args.firmware:
             from hiro_driver.hil.board import SimulatedBoard
 
-            self.board = SimulatedBoard(
-                Calibration.load(cal_path),
-                time.monotonic(),
-                sensor=SensorParams(noise_counts=args.noise),
-                seed=args.seed,
-                elf=Path(args.firmware),
-                speed=args.sim_speed,
-            )
+            self.board = SimulatedBoard(hand, time.monotonic(), elf=Path(args.firmware), speed=args.sim_speed)
         else:
-            self.board = Board(
-                Calibration.load(cal_path),
-                time.monotonic(),
-                sensor=SensorParams(noise_counts=args.noise),
-                seed=args.seed,
-            )
+            self.board = Board(hand, time.monotonic())
         self.rng = random.Random(args.seed)
         self.drop_rate = args.drop_rate
         self.corrupt_rate = args.corrupt_rate

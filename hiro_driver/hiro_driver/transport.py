@@ -13,7 +13,7 @@ import threading
 import time
 from typing import Protocol, runtime_checkable
 
-from hiro_driver.board import Board
+from hiro_driver.board import Board, HandSetup
 from hiro_driver.calibration import Calibration
 from hiro_driver.errors import LinkError
 from hiro_driver.plant import PlantParams
@@ -123,7 +123,7 @@ class BoardTransport:
         seed: int | None = 0,
     ) -> None:
         self.name = "board:in-process"
-        self.board = Board(mounting, time.monotonic(), plant, sensor, seed)
+        self.board = Board(HandSetup(mounting, plant, sensor, seed), time.monotonic())
         self.period = 1.0 / state_rate_hz
         self._pending = bytearray()
         self._next_state = time.monotonic()

@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from test_protocol import frames_st, random_frames
 
 from hiro_driver import protocol as proto
-from hiro_driver.board import FIRMWARE_VERSION, Board
+from hiro_driver.board import FIRMWARE_VERSION, Board, HandSetup
 from hiro_driver.calibration import Calibration, default_calibration_path
 from hiro_driver.hil.board import PARSER_STATS_OFFSET
 from hiro_driver.hil.build import ensure_built
@@ -169,7 +169,7 @@ def frames_of(data: bytes) -> list[proto.Frame]:
 
 def test_board_answers_hello_as_the_model_does(lib: ctypes.CDLL) -> None:
     b = CBoard(lib)
-    model = Board(Calibration.load(default_calibration_path()), now=0.0, seed=1)
+    model = Board(HandSetup(Calibration.load(default_calibration_path()), seed=1), now=0.0)
     hello = proto.encode_frame(MsgType.HELLO, 7, proto.Hello(1, 0, 250).pack())
     assert b.rx(hello, 1000) == model.receive(hello, 0.001)
     ack = proto.HelloAck.unpack(frames_of(model.receive(hello, 0.002))[0].payload)

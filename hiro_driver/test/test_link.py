@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hiro_driver import protocol as proto
-from hiro_driver.board import Board
+from hiro_driver.board import Board, HandSetup
 from hiro_driver.calibration import Calibration
 from hiro_driver.controller import Mode
 from hiro_driver.driver_config import DriverConfig
@@ -33,7 +33,7 @@ def wait(pred, timeout: float = 5.0) -> bool:
 
 def test_board_firmware_duties() -> None:
     t = 100.0
-    b = Board(CAL, t, seed=0)
+    b = Board(HandSetup(CAL, seed=0), t)
     assert b.mode is BoardMode.DISARMED and b.faults & Fault.RESET
     pwm = proto.encode_frame(MsgType.PWM, 1, proto.pack_pwm(np.full(N, 0.5)))
     b.receive(pwm, t)  # before HELLO and disarmed: ignored
@@ -58,7 +58,7 @@ def test_board_firmware_duties() -> None:
 
 def test_board_stall_fault_disarms() -> None:
     t = 0.0
-    b = Board(CAL, t)
+    b = Board(HandSetup(CAL), t)
     b.receive(proto.encode_frame(MsgType.HELLO, 1, proto.Hello().pack()), t)
     b.receive(proto.encode_frame(MsgType.SET_MODE, 2, proto.pack_mode(BoardMode.DRIVE)), t)
     b.plant.jammed[3] = True

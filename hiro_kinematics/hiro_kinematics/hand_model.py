@@ -30,6 +30,7 @@ import yaml
 
 from hiro_kinematics.errors import HandModelError
 from hiro_msgs_py.joints import FINGER_JOINT_TYPES, FINGER_NAMES, FINGERS_WITH_DIP
+from hiro_msgs_py.validation import require_exact_keys
 
 PACKAGE = "hiro_kinematics"
 HAND_FILE = "hand.yaml"
@@ -419,10 +420,7 @@ def hand_model_from_dict(data: Mapping[str, Any], source: str = "") -> HandModel
     fingers_raw = _get(data, "fingers", where)
     if not isinstance(fingers_raw, Mapping):
         raise HandModelError(f"{where}: fingers must be a mapping, got {fingers_raw!r}")
-    unknown = sorted(set(fingers_raw) - set(FINGER_NAMES))
-    missing = [f for f in FINGER_NAMES if f not in fingers_raw]
-    if unknown or missing:
-        raise HandModelError(f"{where}: unknown fingers {unknown}, missing fingers {missing}")
+    require_exact_keys(where, "fingers", fingers_raw, FINGER_NAMES, HandModelError)
     try:
         fingers = tuple(_finger_from_dict(f, fingers_raw[f]) for f in FINGER_NAMES)
     except HandModelError as err:

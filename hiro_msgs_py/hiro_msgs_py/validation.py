@@ -24,3 +24,16 @@ def require_positive_fields(obj: object, names: Iterable[str], error: type[Excep
     """``require_positive`` on each attribute ``names`` of ``obj`` (a config dataclass)."""
     for name in names:
         require_positive(name, getattr(obj, name), error)
+
+
+def require_exact_keys(
+    where: str, what: str, given: Iterable[str], expected: Iterable[str], error: type[Exception] = ValueError
+) -> None:
+    """``error`` naming the unknown and the missing ones when the keys ``given`` (of a mapping
+    read from a file: joints, fingers) are not exactly ``expected``; ``what`` names them in
+    the plural ("joints")."""
+    given_set, expected_list = set(given), list(expected)
+    unknown = sorted(given_set - set(expected_list))
+    missing = [k for k in expected_list if k not in given_set]
+    if unknown or missing:
+        raise error(f"{where}: unknown {what} {unknown}, missing {what} {missing}")

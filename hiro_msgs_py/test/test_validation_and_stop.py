@@ -11,7 +11,7 @@ import time
 import pytest
 
 from hiro_msgs_py.launch import stop_process
-from hiro_msgs_py.validation import require_positive, require_positive_fields
+from hiro_msgs_py.validation import require_exact_keys, require_positive, require_positive_fields
 
 
 class MyError(ValueError):
@@ -34,6 +34,14 @@ def test_require_positive_accepts_and_checks_fields() -> None:
     require_positive_fields(Cfg(), ("a",))
     with pytest.raises(ValueError, match="b must be finite and > 0, got -2.0"):
         require_positive_fields(Cfg(), ("a", "b"))
+
+
+def test_require_exact_keys_names_the_unknown_and_the_missing() -> None:
+    require_exact_keys("f.yaml", "joints", ["b", "a"], ["a", "b"], MyError)
+    with pytest.raises(MyError, match=r"^f.yaml: unknown joints \['x', 'y'\], missing joints \['c'\]$"):
+        require_exact_keys("f.yaml", "joints", {"y": 1, "a": 2, "x": 3, "b": 4}, ["a", "b", "c"], MyError)
+    with pytest.raises(MyError, match=r"unknown joints \[\], missing joints \['a', 'b'\]"):
+        require_exact_keys("f.yaml", "joints", [], ("a", "b"), MyError)
 
 
 STUBBORN = """

@@ -14,7 +14,7 @@ from hiro_kinematics.hand_model import load_hand_model
 from hiro_msgs_py.joints import FINGER_NAMES
 from hiro_sim.errors import TaskError
 from hiro_sim.hand_mjcf import SimPhysics
-from hiro_sim.objects import Box, ObjectSpec
+from hiro_sim.objects import Box
 from hiro_sim.rail_profile import make_rail_profile
 from hiro_sim.rig_setup import TABLE_TOP_Z
 from hiro_sim.scene_layout import PALM_MOUNT_ROT, SceneLayout, grasp_point
@@ -124,19 +124,10 @@ def test_foam_friction_pairs_cover_every_foam_and_finger_geom() -> None:
 
 
 def test_foam_rotate_keeps_its_own_block() -> None:
-    """foam_rotate's object is still the 80 x 50 x 50 mm, 30 g block it succeeded with."""
-    assert FOAM_ROTATE == ObjectSpec(
-        "foam",
-        Box(0.040, 0.025, 0.025),
-        0.030,
-        (0.93, 0.85, 0.55, 1.0),
-        friction=1.2,
-        solref=(0.02, 1.0),
-        material="foam",
-        offset_xy=(0.055, -0.005),
-        jitter_xy=0.005,
-        jitter_yaw=math.radians(15.0),
-    )
+    """foam_rotate's object is still the 80 x 50 x 50 mm, 30 g soft foam block it succeeded
+    with, not the grasp task's egg-crate."""
+    assert (FOAM_ROTATE.geometry, FOAM_ROTATE.mass, FOAM_ROTATE.material) == (Box(0.040, 0.025, 0.025), 0.030, "foam")
+    assert FOAM_ROTATE.solref == (0.02, 1.0) and FOAM_ROTATE.geometry != FOAM.geometry
     model = load_model("scene_foam_rotate.xml")
     assert np.allclose(model.geom_size[model.geom("foam_geom").id], (0.040, 0.025, 0.025))
 

@@ -109,14 +109,15 @@ def test_invalid_rotation_and_hinge_thresholds_are_rejected(make) -> None:
         make()
 
 
-@pytest.mark.parametrize(
-    "make",
-    [
-        lambda: LiftDetector(lift_m=0.02, hold_s=0.3),
-        lambda: RotationDetector(hold_s=0.3),
-        lambda: JointAngleDetector(angle_rad=math.radians(20), baseline_after_s=0.2),
-    ],
-)
+EVERY_DETECTOR = [
+    lambda: LiftDetector(lift_m=0.02, hold_s=0.3),
+    lambda: RotationDetector(hold_s=0.3),
+    lambda: JointAngleDetector(angle_rad=math.radians(20), baseline_after_s=0.2),
+]
+"""One detector of each kind, fresh per call (the batched-path tests compare two)."""
+
+
+@pytest.mark.parametrize("make", EVERY_DETECTOR)
 def test_advance_then_status_equals_update_at_every_point(make) -> None:
     """The batched path (advance per observation, one status at the end) says exactly what
     update() said after the same observations, wherever the batch ends."""
@@ -138,14 +139,7 @@ def test_advance_then_status_equals_update_at_every_point(make) -> None:
             assert by_advance.status() == expected
 
 
-@pytest.mark.parametrize(
-    "make",
-    [
-        lambda: LiftDetector(lift_m=0.02, hold_s=0.3),
-        lambda: RotationDetector(hold_s=0.3),
-        lambda: JointAngleDetector(angle_rad=math.radians(20), baseline_after_s=0.2),
-    ],
-)
+@pytest.mark.parametrize("make", EVERY_DETECTOR)
 def test_a_block_of_rows_gives_exactly_what_one_observation_at_a_time_gives(make) -> None:
     """``advance_rows`` on blocks of varying length (how the simulator's batches feed it) ends
     in the same state, field by field with ``==``, as ``advance`` one observation at a time."""

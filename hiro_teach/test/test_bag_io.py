@@ -27,13 +27,16 @@ JS = "sensor_msgs/msg/JointState"
 IMG = "sensor_msgs/msg/Image"
 
 
+def header(t: dict, stamp_ns: int, frame_id: str) -> object:
+    stamp = t["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
+    return t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
+
+
 def js_bytes(i: int, stamp_ns: int) -> bytes:
     store = bag_io.make_typestore()
     t = store.types
     msg = t[JS](
-        header=t["std_msgs/msg/Header"](
-            stamp=t["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id=""
-        ),
+        header=header(t, stamp_ns, ""),
         name=list(JOINT_NAMES),
         position=np.full(15, float(i)),
         velocity=np.zeros(15),
@@ -46,9 +49,7 @@ def img_bytes(i: int, stamp_ns: int) -> bytes:
     store = bag_io.make_typestore()
     t = store.types
     msg = t[IMG](
-        header=t["std_msgs/msg/Header"](
-            stamp=t["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id="cam"
-        ),
+        header=header(t, stamp_ns, "cam"),
         height=160,
         width=320,
         encoding="rgb8",

@@ -91,6 +91,22 @@ uint8_t hiro_encode(uint8_t *out, uint8_t type, uint8_t seq, const uint8_t *payl
 
 void hiro_parser_init(struct hiro_parser *p) { memset(p, 0, sizeof *p); }
 
+/* The first undecided byte is not a frame's start: drop it, so the search goes on at the next. */
+static void skip_byte(struct hiro_parser *p)
+{
+    p->stats.bytes_skipped++;
+    p->start++;
+    p->n--;
+}
+
+/* A corrupt frame starts at the first undecided byte (its error counted by the caller): flag
+   the rejection (the caller raises RX_ERROR) and search on from the next byte. */
+static void reject_frame(struct hiro_parser *p)
+{
+    p->rejected = 1;
+    skip_byte(p);
+}
+
 uint8_t hiro_parser_feed(struct hiro_parser *p, uint8_t byte, hiro_frame_cb on_frame,
                          void *ctx)
 {
@@ -105,9 +121,7 @@ uint8_t hiro_parser_feed(struct hiro_parser *p, uint8_t byte, hiro_frame_cb on_f
     while (p->n) {
         const uint8_t *b = p->buf + p->start;
         if (b[0] != HIRO_START0 || (p->n >= 2 && b[1] != HIRO_START1)) {
-            p->stats.bytes_skipped++;
-            p->start++;
-            p->n--;
+            skip_byte(p);
             continue;
         }
         if (p->n < HIRO_HEADER_LEN) {
@@ -117,10 +131,7 @@ uint8_t hiro_parser_feed(struct hiro_parser *p, uint8_t byte, hiro_frame_cb on_f
         uint8_t len = b[2];
         if (len > HIRO_MAX_PAYLOAD) {
             p->stats.length_errors++;
-            p->rejected = 1;
-            p->stats.bytes_skipped++;
-            p->start++;
-            p->n--;
+            reject_frame(p);
             continue;
         }
         uint8_t total = (uint8_t)(HIRO_OVERHEAD + len);
@@ -136,10 +147,7 @@ uint8_t hiro_parser_feed(struct hiro_parser *p, uint8_t byte, hiro_frame_cb on_f
                 p->stats.crc_errors++;
             else
                 p->stats.length_errors++;
-            p->rejected = 1;
-            p->stats.bytes_skipped++;
-            p->start++;
-            p->n--;
+            reject_frame(p);
             continue;
         }
         struct hiro_frame f = {b[3], b[4], len, b + HIRO_HEADER_LEN};

@@ -24,12 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from hiro_driver import protocol as proto
-from hiro_driver.board import BoardHand
-from hiro_driver.calibration import Calibration
+from hiro_driver.board import BoardHand, HandSetup
 from hiro_driver.hil.mcu import AVCC_MV, F_CPU, SimulatedMcu, symbol_address
-from hiro_driver.plant import PlantParams
 from hiro_driver.protocol import BoardMode, Fault
-from hiro_driver.sensor_model import SensorParams
 from hiro_msgs_py.joints import NUM_JOINTS
 
 MAX_BACKLOG_S = 0.02
@@ -73,18 +70,8 @@ def unmix(motor: np.ndarray) -> np.ndarray:
 
 
 class SimulatedBoard(BoardHand):
-    def __init__(
-        self,
-        mounting: Calibration,
-        now: float,
-        plant: PlantParams | None = None,
-        sensor: SensorParams | None = None,
-        seed: int | None = None,
-        history: int = 8192,
-        elf: Path | None = None,
-        speed: float = 1.0,
-    ) -> None:
-        super().__init__(mounting, plant, sensor, seed, history)
+    def __init__(self, hand: HandSetup, now: float, elf: Path | None = None, speed: float = 1.0) -> None:
+        super().__init__(hand)
         self.mcu = SimulatedMcu(elf, speed)
         self.mcu.lockstep(LOCKSTEP_MS)
         self.parser = McuParser(self.mcu)
