@@ -42,6 +42,10 @@ from hiro_msgs_py.tasks import BC_TASKS
 
 STAGES = ("record", "train", "evaluate", "report")
 MAX_RECORD_ROUNDS = 4
+PAPER_N = 20
+"""Held-out evaluation episodes per task by default (the issue's N >= 20)."""
+QUICK_N = 3
+"""... with ``--quick`` unless ``--episodes-per-task`` is given."""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -51,7 +55,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--tasks", nargs="+", default=list(BC_TASKS), choices=BC_TASKS)
     p.add_argument("--variants", nargs="+", default=["binary", "ternary"], help="action[-arch[-loss]]")
     p.add_argument("--samples-per-task", type=int, default=pp.PAPER_SAMPLES_PER_TASK)
-    p.add_argument("--episodes-per-task", type=int, default=20, help="held-out evaluation episodes N")
+    p.add_argument(
+        "--episodes-per-task",
+        type=int,
+        default=None,
+        help=f"held-out evaluation episodes N (default {PAPER_N}; {QUICK_N} with --quick)",
+    )
     p.add_argument("--seed", type=int, default=pp.EVAL_SEED_BASE, help="first evaluation seed")
     p.add_argument("--demo-episodes", type=int, default=4, help="demonstrations recorded per task and round")
     p.add_argument("--teach-time-mode", default="fast", choices=("realtime", "fast"))
@@ -300,11 +309,17 @@ class PaperTable:
                 self.timed(stage, getattr(self, stage))
 
 
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """The command line, with N resolved (``--episodes-per-task`` given wins over ``--quick``)."""
+    args = parser().parse_args(argv)
+    if args.episodes_per_task is None:
+        args.episodes_per_task = QUICK_N if args.quick else PAPER_N
+    return args
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     isolate("HIRO_PAPER_TABLE_DOMAIN_ID")  # loopback discovery, a domain of its own, for the children
-    args = parser().parse_args(argv)
-    if args.quick and args.episodes_per_task == 20:
-        args.episodes_per_task = 3
+    args = parse_args(argv)
     try:
         table = PaperTable(args)
     except ValueError as err:  # a bad --variants entry

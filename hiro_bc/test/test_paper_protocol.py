@@ -63,3 +63,12 @@ def test_paper_table_refuses_a_bad_variant_with_the_reason(tmp_path: Path, capsy
 
     assert paper_table.main(["--out", str(tmp_path), "--variants", "binary", "sideways"]) == 1
     assert "variant 'sideways'" in capsys.readouterr().err
+
+
+def test_paper_table_n_given_wins_over_quick() -> None:
+    from hiro_bc.paper_table import PAPER_N, QUICK_N, parse_args
+
+    assert parse_args([]).episodes_per_task == PAPER_N == 20
+    assert parse_args(["--quick"]).episodes_per_task == QUICK_N
+    assert parse_args(["--quick", "--episodes-per-task", "20"]).episodes_per_task == 20
+    assert parse_args(["--episodes-per-task", "5"]).episodes_per_task == 5
