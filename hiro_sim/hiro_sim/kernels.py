@@ -67,8 +67,10 @@ __all__ = [
     "ControlBuffers",
     "SensorBuffers",
     "SimBuffers",
+    "Snapshot",
     "call_step",
     "log_snapshot",
+    "read_snapshot",
     "sim_ticks",
 ]
 
@@ -96,6 +98,33 @@ RAIL_WIDTH = 2
 ``TICK_MEASURED``), joint velocities (rad/s) and actuator efforts (N*m, ``qfrc_actuator``) in
 the canonical order; the rail's position and velocity; the task object's pose x y z (m) and
 quat w x y z (to ``SNAP_COLUMNS``): what the simulator's fixed-rate messages say."""
+
+
+class Snapshot(NamedTuple):
+    """One snapshot row read by name (``read_snapshot``): the stamp (ns, simulated), the due
+    mask, the readings, velocities and efforts as float64 bytes (``(15,)``, canonical order),
+    the rail's (position, velocity) and the object's pose x y z w x y z."""
+
+    stamp_ns: int
+    mask: int
+    measured: bytes
+    velocity: bytes
+    effort: bytes
+    rail: tuple[float, float]
+    pose: list[float]
+
+
+def read_snapshot(row: np.ndarray) -> Snapshot:
+    """A ``(SNAP_COLUMNS,)`` row of the snapshot log by name (pure Python, the publish side)."""
+    return Snapshot(
+        int(round(float(row[SNAP_TIME]) * 1e9)),
+        int(row[SNAP_MASK]),
+        row[SNAP_MEASURED : SNAP_MEASURED + NUM_JOINTS].tobytes(),
+        row[SNAP_VELOCITY : SNAP_VELOCITY + NUM_JOINTS].tobytes(),
+        row[SNAP_EFFORT : SNAP_EFFORT + NUM_JOINTS].tobytes(),
+        (float(row[SNAP_RAIL]), float(row[SNAP_RAIL + 1])),
+        row[SNAP_POSE:SNAP_COLUMNS].tolist(),
+    )
 
 
 class SimBuffers(NamedTuple):

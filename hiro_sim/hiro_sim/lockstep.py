@@ -192,6 +192,20 @@ class Lockstep:
         self.rail = RailPlayer(make_rail_profile(task, seed), now)
         runner.sim.set_rail_target(self.rail.first_target())
 
+    def await_answer(
+        self, stamp_ns: int, jobs: JobQueue, resend: Callable[[], None], now: float, warn: Callable[[str], Any]
+    ) -> None:
+        """A frame stamped ``stamp_ns`` was published at ``now`` (simulated s): run ``jobs``
+        until it is answered; a missed frame is reported through ``warn`` (at most one line
+        per ``timeout_s`` of wall time)."""
+        gate = self.gate
+        gate.frame(stamp_ns)
+        if not gate.wait(jobs, resend) and not jobs.closed:
+            warn(
+                f"lockstep: frame {gate.episode.frames} of the episode (t = {now:.3f} s simulated) missed: "
+                f"no answer within {gate.timeout_s:g} s; the episode goes on"
+            )
+
     def answer(self, handler: Callable[[Any], bool | None], msg: Any, stamp_ns: int) -> None:
         """Apply the stamped command ``msg`` through ``handler`` if it answers the awaited
         frame (a JointStep's steps are counted), else drop it.  ``handler`` returns False

@@ -61,16 +61,7 @@ from hiro_sim.camera import CameraThread
 from hiro_sim.camera_info import camera_info
 from hiro_sim.errors import SimError
 from hiro_sim.hand_mjcf import CAMERA_FOVY_DEG
-from hiro_sim.kernels import (
-    SNAP_COLUMNS,
-    SNAP_EFFORT,
-    SNAP_MASK,
-    SNAP_MEASURED,
-    SNAP_POSE,
-    SNAP_RAIL,
-    SNAP_TIME,
-    SNAP_VELOCITY,
-)
+from hiro_sim.kernels import read_snapshot
 from hiro_sim.lockstep import Lockstep, format_status
 from hiro_sim.sim_config import SimConfig
 from hiro_sim.sim_diagnostics import sim_diagnostics
@@ -249,7 +240,8 @@ class SimNode(Node):
         """As ``stepped``, the rail following the episode's profile, and after every camera
         frame a wait for its answer (``FrameGate``)."""
         assert self._lockstep is not None
-        flag, gate, rail = self.runner.interrupt, self._lockstep.gate, self._lockstep.rail
+        flag, lockstep, rail = self.runner.interrupt, self._lockstep, self._lockstep.rail
+        warn = self.get_logger().warning
         while self._pending_ticks > 0 and flag[0] == 0:
             frames = self._frames_captured
             self._pending_ticks -= self._ticks(self._pending_ticks, rail.next_time if rail else math.inf, 1e-9)
@@ -258,13 +250,7 @@ class SimNode(Node):
             if self._frames_captured != frames:
                 if self._camera_thread is not None:
                     self._publish_frames(wait=True)
-                gate.frame(self._last_frame_stamp)
-                if not gate.wait(self._inbox, self._resend_frame) and not self._inbox.closed:
-                    # at most one line per lockstep_timeout_s of wall time
-                    self.get_logger().warning(
-                        f"lockstep: frame {gate.episode.frames} of the episode (t = {self.sim.time:.3f} s "
-                        f"simulated) missed: no answer within {gate.timeout_s:g} s; the episode goes on"
-                    )
+                lockstep.await_answer(self._last_frame_stamp, self._inbox, self._resend_frame, self.sim.time, warn)
         if self._pending_ticks == 0:
             self._inbox.wait(STOP_POLL_S)
 
@@ -309,22 +295,14 @@ class SimNode(Node):
         self._out.put(functools.partial(self._emit_clock, self._stamp()))
 
     def _emit_snapshots(self, rows: np.ndarray) -> None:
-        """Publish the streams each snapshot row says are due (``SNAP_*`` columns)."""
-        for row in rows:
-            stamp, mask = int(round(float(row[SNAP_TIME]) * 1e9)), int(row[SNAP_MASK])
-            if mask & STREAM_BIT_STATE:
-                self._emit_state(
-                    stamp,
-                    row[SNAP_MEASURED : SNAP_MEASURED + NUM_JOINTS].tobytes(),
-                    row[SNAP_VELOCITY : SNAP_VELOCITY + NUM_JOINTS].tobytes(),
-                    row[SNAP_EFFORT : SNAP_EFFORT + NUM_JOINTS].tobytes(),
-                )
-            if mask & STREAM_BIT_AUX:
-                self._emit_aux(
-                    stamp, (float(row[SNAP_RAIL]), float(row[SNAP_RAIL + 1])), row[SNAP_POSE:SNAP_COLUMNS].tolist()
-                )
-            if mask & STREAM_BIT_CLOCK:
-                self._emit_clock(stamp)
+        """Publish the streams each snapshot row says are due (``kernels.read_snapshot``)."""
+        for snap in map(read_snapshot, rows):
+            if snap.mask & STREAM_BIT_STATE:
+                self._emit_state(snap.stamp_ns, snap.measured, snap.velocity, snap.effort)
+            if snap.mask & STREAM_BIT_AUX:
+                self._emit_aux(snap.stamp_ns, snap.rail, snap.pose)
+            if snap.mask & STREAM_BIT_CLOCK:
+                self._emit_clock(snap.stamp_ns)
 
     def _emit_clock(self, stamp: int) -> None:
         msg = self._clock_msg

@@ -233,6 +233,19 @@ def test_batches_log_each_due_stream_like_a_loop_checking_after_every_tick(compi
     assert max(sizes) > 3  # not cut at every 200 Hz publish time
 
 
+def test_a_snapshot_row_read_by_name() -> None:
+    """``read_snapshot`` reads the columns in the order the 56-column layout documents."""
+    from hiro_sim.kernels import read_snapshot
+
+    row = np.arange(56, dtype=np.float64)
+    row[0], row[1] = 1.25, 5.0
+    snap = read_snapshot(row)
+    assert (snap.stamp_ns, snap.mask) == (1_250_000_000, 5)
+    for field, start in ((snap.measured, 2), (snap.velocity, 17), (snap.effort, 32)):
+        assert np.array_equal(np.frombuffer(field), np.arange(start, start + 15))
+    assert snap.rail == (47.0, 48.0) and snap.pose == list(range(49, 56))
+
+
 def test_no_schedule_logs_nothing() -> None:
     runner = HandSimRunner(Simulation("cup", 1), seed=1)
     assert runner.run_ticks(30) == 30 and runner.n_snapshots == 0
