@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -186,6 +186,15 @@ class WearerNode(Node):
             self._fail(str(err))
             return None
 
+    def _accepted(self, what: str, accepted: Callable[[Any], bool] = lambda res: bool(res.success)) -> Any | None:
+        """The pending call's response once it is answered and ``accepted``; None while it
+        is pending, and None after failing the run (``_fail``) when it is refused."""
+        res = self._response(what)
+        if res is None or accepted(res):
+            return res
+        self._fail(f"{what} refused: {res.message}")
+        return None
+
     # ------------------------------------------------------------------ state machine
     def _loop(self) -> None:  # noqa: C901 - one branch per state, kept flat on purpose
         if self.done:
@@ -206,20 +215,14 @@ class WearerNode(Node):
             self._call("select", req)
             self._goto("selecting")
         elif state == "selecting":
-            res = self._response("select_task")
-            if res is not None:
-                if not res.success:
-                    return self._fail(f"select_task refused: {res.message}")
+            if self._accepted("select_task") is not None:
                 self._select_ns = self._now_ns()
                 req = SetMode.Request()
                 req.mode = TEACH
                 self._call("mode", req)
                 self._goto("teaching")
         elif state == "teaching":
-            res = self._response("set_mode")
-            if res is not None:
-                if not res.success or res.mode != TEACH:
-                    return self._fail(f"set_mode TEACH refused: {res.message}")
+            if self._accepted("set_mode TEACH", lambda res: bool(res.success) and res.mode == TEACH) is not None:
                 if cfg.record:
                     req = StartEpisode.Request()
                     req.task, req.operator_name = self.episode.task, cfg.operator_name
@@ -229,10 +232,7 @@ class WearerNode(Node):
                 else:
                     self._goto("wait_pose")
         elif state == "starting":
-            res = self._response("recorder/start_episode")
-            if res is not None:
-                if not res.success:
-                    return self._fail(f"recorder/start_episode refused: {res.message}")
+            if (res := self._accepted("recorder/start_episode")) is not None:
                 print(f"{self._tag()} recording {res.bag_path}", flush=True)
                 self._goto("wait_pose")
         elif state == "wait_pose":
@@ -261,16 +261,12 @@ class WearerNode(Node):
                     self._goto("stopping")
                 else:
                     self._next_episode()
-        elif state == "stopping":
-            res = self._response("recorder/stop_episode")
-            if res is not None:
-                if not res.success:
-                    return self._fail(f"recorder/stop_episode refused: {res.message}")
-                print(
-                    f"{self._tag()} saved {res.bag_path} ({res.message_count} messages, {res.dropped_count} dropped)",
-                    flush=True,
-                )
-                self._next_episode()
+        elif state == "stopping" and (res := self._accepted("recorder/stop_episode")) is not None:
+            print(
+                f"{self._tag()} saved {res.bag_path} ({res.message_count} messages, {res.dropped_count} dropped)",
+                flush=True,
+            )
+            self._next_episode()
 
     def _begin_episode(self) -> None:
         e = self.episode
