@@ -106,6 +106,10 @@ class FkServer(Node):
         self.bad_joint_states = 0
         self.served: Counter[str] = Counter()  # joint_states / fk / ik answered with success
         self.rejected: Counter[str] = Counter()  # "<what>_<error class>" -> count
+        self._service_loggers = {
+            "fk": self.get_logger().get_child("forward_kinematics"),
+            "ik": self.get_logger().get_child("inverse_kinematics"),
+        }
         self._diag_pub = create_publisher(self, DiagnosticArray, topics.DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.create_timer(1.0 / self.config.diagnostics_rate_hz, self._publish_diagnostics)
         self.get_logger().info(
@@ -124,11 +128,7 @@ class FkServer(Node):
             q = joint_positions(request.joint_state)
             poses = forward_kinematics(self.hand, q, check_limits=self.config.check_limits)
         except (HiroError, ValueError) as err:
-            self._count_rejected("fk", err)
-            self.get_logger().warning(f"forward_kinematics refused: {err}", throttle_duration_sec=5.0)
-            response.success = False
-            response.message = str(err)
-            return response
+            return self._refuse("fk", err, response)
         self.served["fk"] += 1
         response.success = True
         response.message = ""
@@ -144,11 +144,7 @@ class FkServer(Node):
             seed = joint_positions(request.seed) if len(request.seed.name) else None
             result = solve_hand_ik(self.hand, targets, seed, self._ik_options)
         except (HiroError, ValueError) as err:
-            self._count_rejected("ik", err)
-            self.get_logger().warning(f"inverse_kinematics refused: {err}", throttle_duration_sec=5.0)
-            response.success = False
-            response.message = str(err)
-            return response
+            return self._refuse("ik", err, response)
         names = list(targets)
         response.joint_state = arrays_to_joint_state(
             result.q, stamp_ns=self.get_clock().now().nanoseconds, frame_id=topics.PALM_FRAME
@@ -192,6 +188,15 @@ class FkServer(Node):
         self.served["joint_states"] += 1
 
     # ----------------------------------------------------------------------- diagnostics
+
+    def _refuse(self, what: str, err: Exception, response: Any) -> Any:
+        """A refused ``what`` ("fk" / "ik") request: counted, logged (throttled per service:
+        each has its own child logger), answered with ``success`` false and the reason."""
+        self._count_rejected(what, err)
+        self._service_loggers[what].warning(f"refused: {err}", throttle_duration_sec=5.0)
+        response.success = False
+        response.message = str(err)
+        return response
 
     def _count_rejected(self, what: str, err: Exception) -> None:
         self.rejected[f"{what}_{type(err).__name__}"] += 1

@@ -10,6 +10,7 @@ joint state / request right after is served.  ``pytest -s`` prints the cases tri
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections import Counter
 from collections.abc import Iterator
@@ -111,17 +112,26 @@ def test_joint_states(server: tuple[Any, DiagWatch], ros_node: Any, hand: Any) -
     assert ros_node.spin_until(lambda: len(poses) == 1, 10.0), "fk_server stopped serving joint_states"
 
 
+def assert_throttled_log(proc: Any, prefix: str, t0: float) -> None:
+    """The refusals of one service since ``t0`` left at least one warning, at most one per 5 s."""
+    proc.wait_for_output(re.escape(prefix))
+    lines = proc.output().count(prefix)
+    assert 1 <= lines <= 1 + (time.monotonic() - t0) / 5.0, f"{lines} warnings {prefix!r}: not throttled"
+
+
 def test_forward_kinematics(server: tuple[Any, DiagWatch], ros_node: Any, hand: Any) -> None:
     from hiro_interfaces.srv import ForwardKinematics
 
-    _, diag = server
+    proc, diag = server
     client = ros_node.node.create_client(ForwardKinematics, topics.FORWARD_KINEMATICS)
     cases = joint_cases(hand)
     before = rejected(diag, "fk")
+    t0 = time.monotonic()
     for case in cases:
         res = ros_node.call(client, ForwardKinematics.Request(joint_state=case.msg))
         assert not res.success and res.message and not res.fingertip_poses, (case.label, res.message)
     wait_counted(diag, "fk", before, cases)
+    assert_throttled_log(proc, "[fk_server.forward_kinematics]: refused:", t0)
     TALLY.add("forward_kinematics", len(cases))
 
     q = mid_pose(hand)
@@ -186,15 +196,17 @@ def ik_cases(hand: Any) -> list[Case]:
 def test_inverse_kinematics(server: tuple[Any, DiagWatch], ros_node: Any, hand: Any) -> None:
     from hiro_interfaces.srv import InverseKinematics
 
-    _, diag = server
+    proc, diag = server
     client = ros_node.node.create_client(InverseKinematics, topics.INVERSE_KINEMATICS)
     cases = ik_cases(hand)
     before = int(diag.last().get("ik_rejected", 0))
+    t0 = time.monotonic()
     for case in cases:
         res = ros_node.call(client, case.msg)
         assert not res.success and res.message and not res.joint_state.name, (case.label, res.message)
     d = diag.wait(lambda d: int(d["ik_rejected"]) >= before + len(cases), what="IK refusals counted")
     diag.ros.spin_for(0.4)
+    assert_throttled_log(proc, "[fk_server.inverse_kinematics]: refused:", t0)
     assert int(diag.last()["ik_rejected"]) == before + len(cases), d
     TALLY.add("inverse_kinematics", len(cases))
 
