@@ -10,6 +10,8 @@ action mode (binary, the paper's; ternary, beyond it), architecture and loss.
 from __future__ import annotations
 
 import csv
+import hashlib
+import importlib.util
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -77,6 +79,33 @@ class Variant:
         if arch not in ("pilotnet", "paper") or loss not in ("bce", "mse"):
             raise ValueError(f"variant {text!r}: arch must be pilotnet|paper, loss bce|mse")
         return cls(parts[0], arch, loss)  # type: ignore[arg-type]
+
+
+def simulator_fingerprint() -> str:
+    """16 hex digits of SHA-256 over the installed ``hiro_sim``'s Python sources and model
+    files (``share/hiro_sim/models``): what a demonstration or an evaluation depends on besides
+    its own parameters (the tasks' objects, placements, synergies and detectors, the scenes).
+    Found by path, without importing ``hiro_sim``; "unknown" when neither is found."""
+    files: list[tuple[str, Path]] = []
+    spec = importlib.util.find_spec("hiro_sim")
+    for root in (spec.submodule_search_locations or []) if spec is not None else []:
+        files += [(f"py/{f.relative_to(root)}", f) for f in sorted(Path(root).rglob("*.py"))]
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+        try:
+            models = Path(get_package_share_directory("hiro_sim")) / "models"
+            files += [(f"models/{f.relative_to(models)}", f) for f in sorted(models.rglob("*.xml"))]
+        except PackageNotFoundError:
+            pass
+    except ImportError:
+        pass
+    if not files:
+        return "unknown"
+    digest = hashlib.sha256()
+    for name, path in files:
+        digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
 
 
 def pick_episodes(frames: Sequence[tuple[str, int]], target: int) -> list[str]:

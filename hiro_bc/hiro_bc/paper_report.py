@@ -68,6 +68,14 @@ def write_report(
         f"{schedule.epochs} epochs x {schedule.steps_per_epoch} steps, batch {schedule.batch_size}, Adam 1e-3"
         + (" (reduced: `--quick`)" if args.quick else " (the paper's schedule)")
         + f", device {args.device}.",
+        *(
+            [
+                f"- Simulator: `{state['simulator']}` (`paper_protocol.simulator_fingerprint`: hiro_sim's sources "
+                "and models, part of every evaluation's cache key)."
+            ]
+            if "simulator" in state
+            else []
+        ),
         "- Cells: success rate [Wilson 95 % interval] (successes/N); `-`: not evaluated.",
         *(
             [f"- Not in this table (not run with these settings): {', '.join(missing)}."]

@@ -42,6 +42,8 @@ from hiro_msgs_py.tasks import BC_TASKS
 
 STAGES = ("record", "train", "evaluate", "report")
 MAX_RECORD_ROUNDS = 4
+SIMULATOR_STAMP = "simulator.txt"
+"""In ``demos/<task>``: the ``simulator_fingerprint`` that recorded its last round."""
 PAPER_N = 20
 """Held-out evaluation episodes per task by default (the issue's N >= 20)."""
 QUICK_N = 3
@@ -79,6 +81,7 @@ class PaperTable:
         self.out: Path = Path(args.out).resolve()
         self.runner = StageRunner(self.out / "logs" / time.strftime("%Y%m%d-%H%M%S"), tag="paper_table")
         self.schedule = pp.QUICK_SCHEDULE if args.quick else pp.PAPER_SCHEDULE
+        self.simulator = pp.simulator_fingerprint()
         self.variants = [pp.Variant.parse(v) for v in args.variants]
         self.state_path = self.out / "state.json"
         self.state: dict[str, Any] = json.loads(self.state_path.read_text()) if self.state_path.is_file() else {}
@@ -135,6 +138,12 @@ class PaperTable:
     def record(self) -> None:
         a = self.args
         for task in a.tasks:
+            stamp = self.task_root(task) / SIMULATOR_STAMP
+            if stamp.is_file() and stamp.read_text() != self.simulator:
+                self.runner.say(
+                    f"WARNING {task}: its demonstrations were recorded by another simulator ({stamp.read_text()}, "
+                    f"this one {self.simulator}); delete {self.task_root(task)} to record them again"
+                )
             for rnd in range(MAX_RECORD_ROUNDS):
                 have = sum(n for _, n in self.successful_frames(task))
                 if have >= a.samples_per_task:
@@ -152,6 +161,7 @@ class PaperTable:
                     time_mode=a.teach_time_mode,
                     timeout=a.step_timeout,
                 )
+                stamp.write_text(self.simulator)
             frames = self.successful_frames(task)
             total = sum(n for _, n in frames)
             self.runner.say(f"{task}: {len(frames)} successful demonstrations, {total} frames")
@@ -229,7 +239,9 @@ class PaperTable:
     def closed_loop(self, label: str, params: list[str]) -> Path:
         a = self.args
         out = self.out / "eval" / label
-        key = json.dumps({"params": params, "n": a.episodes_per_task, "seed": a.seed, "tasks": a.tasks})
+        key = json.dumps(
+            {"params": params, "n": a.episodes_per_task, "seed": a.seed, "tasks": a.tasks, "simulator": self.simulator}
+        )
         stamp = out / "key.json"
         if (out / "success.csv").is_file() and stamp.is_file() and stamp.read_text() == key:
             self.runner.say(f"evaluation {label}: cached {out}")
@@ -267,6 +279,7 @@ class PaperTable:
         a = self.args
         models = self.state.get("models", {})
         evals = self.state.setdefault("evaluations", {})
+        self.state["simulator"] = self.simulator
         for variant in self.variants:
             ckpts = models.get(variant.name, {})
             missing = [t for t in a.tasks if t not in ckpts]

@@ -72,3 +72,20 @@ def test_paper_table_n_given_wins_over_quick() -> None:
     assert parse_args(["--quick"]).episodes_per_task == QUICK_N
     assert parse_args(["--quick", "--episodes-per-task", "20"]).episodes_per_task == 20
     assert parse_args(["--episodes-per-task", "5"]).episodes_per_task == 5
+
+
+def test_simulator_fingerprint_follows_the_installed_simulator(tmp_path: Path, monkeypatch) -> None:
+    """Stable while nothing changes; another model file (a moved object) gives another one."""
+    import shutil
+
+    from ament_index_python.packages import get_package_share_directory
+
+    first = pp.simulator_fingerprint()
+    assert first == pp.simulator_fingerprint() and len(first) == 16 and first != "unknown"
+    share = tmp_path / "share" / "hiro_sim"
+    shutil.copytree(Path(get_package_share_directory("hiro_sim")) / "models", share / "models")
+    monkeypatch.setattr("ament_index_python.packages.get_package_share_directory", lambda _: str(share))
+    assert pp.simulator_fingerprint() == first
+    scene = share / "models" / "hiro_hand" / "scene_foam_rotate.xml"
+    scene.write_text(scene.read_text().replace('<body name="foam" pos="', '<body name="foam" pos="0.001 '))
+    assert pp.simulator_fingerprint() != first
