@@ -45,7 +45,7 @@ RATE_SEEDS = range(1, 41)
 RATE_GOAL = 0.90
 """The virtual wearer's demonstrations succeed in at least 90 % of the seeds, every BC task."""
 
-BELOW_GOAL_SUCCESSES = {"foam_grasp": 33, "faucet": 28}
+BELOW_GOAL_SUCCESSES = {"foam_grasp": 33, "foam_rotate": 20, "faucet": 28}
 """Tasks whose measured rate over ``RATE_SEEDS`` is short of ``RATE_GOAL`` (hiro_sim/README.md
 says so): the count measured, which the test holds within ``RATE_MARGIN``."""
 

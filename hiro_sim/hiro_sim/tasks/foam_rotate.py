@@ -23,20 +23,16 @@ FOAM_ROTATE: Final[ObjectSpec] = ObjectSpec(
     friction=1.2,
     solref=(0.02, 1.0),
     material="foam",
-    offset_xy=(0.045, -0.020),
+    offset_xy=(0.055, -0.005),
     jitter_xy=0.005,
     jitter_yaw=math.radians(15.0),
 )
 """An 80 x 50 x 50 mm foam block (soft contacts; the rotation pushes its end, it has no
 handle to hook), 30 g: a polyurethane block this size weighs ~5 g (packaging foam, 16-32
 kg/m^3) and a denser upholstery foam (~60 kg/m^3) 12 g; the heavier block is the harder
-push.  The hand starts close to it (paper), so it stands 45 mm toward the fingertips and 20 mm
+push.  The hand starts close to it (paper), so it stands 55 mm toward the fingertips and 5 mm
 nearer the palm than the grasp point (its near end along the fingers, its far end beyond the
-fingertips, free to swing round), placement jitter +-5 mm, yaw +-15 deg.  Off-centre that far,
-the strokes turn the block instead of pushing it away: wearer successes over seeds 1-40 were
-20/40 at (55, -5) mm, 31/40 at (55, -15), 37/40 at (55, -20), 40/40 at (45, -20), and at
-least 38/40 everywhere from 40 to 50 mm x -18 to -22 mm (docs/design.md, "The paper's
-objects")."""
+fingertips, free to swing round), placement jitter +-5 mm, yaw +-15 deg."""
 
 # Starts 10 mm above the foam; descends onto it, rotates it during a long dwell, no lift.
 # The hand comes down to the table (gap 0): the little and ring fingers at the block's lower

@@ -42,7 +42,7 @@
         <include file="hiro_hand_body.xml" />
       </frame>
     </body>
-    <body name="foam" pos="0.11117515 0.0265 0.425" euler="0 0 0">
+    <body name="foam" pos="0.12117515 0.0415 0.425" euler="0 0 0">
       <freejoint name="foam_free" />
       <geom name="foam_geom" type="box" size="0.04 0.025 0.025" mass="0.03" friction="1.2 0.01 0.001" solref="0.02 1" class="world" material="foam" />
     </body>
@@ -52,6 +52,6 @@
     <position name="rail_stepper" joint="rail" kp="30000" kv="600" ctrlrange="0 0.45" group="1" />
   </actuator>
   <keyframe>
-    <key name="home" qpos="0.06 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.11117515 0.0265 0.425 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.06" />
+    <key name="home" qpos="0.06 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.12117515 0.0415 0.425 1 0 0 0" ctrl="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0.06" />
   </keyframe>
 </mujoco>
