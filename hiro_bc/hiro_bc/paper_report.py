@@ -118,6 +118,8 @@ def write_report(
     ]
     for name, per_task in state.get("models", {}).items():
         for task, m in per_task.items():
+            if task not in tasks:
+                continue
             ckpt = Path(m["checkpoint"])
             sha = file_sha256(ckpt) if ckpt.is_file() else "missing"
             lines.append(

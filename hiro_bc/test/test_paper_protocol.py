@@ -46,7 +46,12 @@ def test_table_and_report_from_success_csv(tmp_path: Path) -> None:
     state = {
         "wall_s": {"record": 752.0, "train": 120.0},
         "evaluations": {"binary-pilotnet-bce": str(csv), "baselines": str(base)},
-        "models": {},
+        "models": {
+            "binary-pilotnet-bce": {
+                t: {"checkpoint": str(tmp_path / f"{t}.pt"), "frames": 600, "episodes": 2, "dataset_fingerprint": t}
+                for t in ("cup", "faucet")
+            }
+        },
     }
     args = argparse.Namespace(
         tasks=["cup"], quick=True, episodes_per_task=20, seed=1001, samples_per_task=600, device="cpu"
@@ -56,6 +61,7 @@ def test_table_and_report_from_success_csv(tmp_path: Path) -> None:
     assert "| cup | 0.67 | 0.70 [0.48, 0.85] (14/20) | 0.00 [0.00, 0.16] (0/20) |" in text
     assert "**lockstep**" in text and "N = 20" in text and "| record | 752 |" in text
     assert (tmp_path / "bc.png").read_bytes()[:4] == b"\x89PNG"
+    assert "| cup | binary-pilotnet-bce | 600 | 2 |" in text and "| faucet |" not in text  # only the table's tasks
 
 
 def test_paper_table_refuses_a_bad_variant_with_the_reason(tmp_path: Path, capsys) -> None:
