@@ -80,11 +80,14 @@ def test_stop_process_escalates_to_sigkill_and_stops_the_group() -> None:
 
 
 def test_stop_process_returns_the_code_of_a_clean_exit() -> None:
-    popen = subprocess.Popen(
-        [sys.executable, "-c", "import time\ntry:\n time.sleep(60)\nexcept KeyboardInterrupt:\n raise SystemExit(3)"],
-        start_new_session=True,
+    # the child's own SIGINT handler: a shell that starts a job in the background (no job
+    # control) leaves SIGINT ignored, and an ignored SIGINT is inherited
+    script = (
+        "import signal, time\nsignal.signal(signal.SIGINT, signal.default_int_handler)\n"
+        "try:\n print('ready', flush=True)\n time.sleep(60)\nexcept KeyboardInterrupt:\n exit(3)"
     )
-    time.sleep(0.5)
+    popen = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, start_new_session=True)
+    assert popen.stdout is not None and popen.stdout.readline() == "ready\n"  # its handler is in place
     assert stop_process(popen) == 3
 
 
