@@ -100,31 +100,49 @@ the canonical order; the rail's position and velocity; the task object's pose x 
 quat w x y z (to ``SNAP_COLUMNS``): what the simulator's fixed-rate messages say."""
 
 
-class Snapshot(NamedTuple):
-    """One snapshot row read by name (``read_snapshot``): the stamp (ns, simulated), the due
-    mask, the readings, velocities and efforts as float64 bytes (``(15,)``, canonical order),
-    the rail's (position, velocity) and the object's pose x y z w x y z."""
+class Snapshot:
+    """One snapshot row read by name (``read_snapshot``), each field converted only when asked
+    for (the publish thread reads just the streams a row says are due): the stamp (ns,
+    simulated), the due mask, the readings, velocities and efforts as float64 bytes (``(15,)``,
+    canonical order), the rail's (position, velocity) and the object's pose x y z w x y z."""
 
-    stamp_ns: int
-    mask: int
-    measured: bytes
-    velocity: bytes
-    effort: bytes
-    rail: tuple[float, float]
-    pose: list[float]
+    __slots__ = ("row",)
+
+    def __init__(self, row: np.ndarray) -> None:
+        self.row = row
+
+    @property
+    def stamp_ns(self) -> int:
+        return int(round(float(self.row[SNAP_TIME]) * 1e9))
+
+    @property
+    def mask(self) -> int:
+        return int(self.row[SNAP_MASK])
+
+    @property
+    def measured(self) -> bytes:
+        return bytes(self.row[SNAP_MEASURED : SNAP_MEASURED + NUM_JOINTS].tobytes())
+
+    @property
+    def velocity(self) -> bytes:
+        return bytes(self.row[SNAP_VELOCITY : SNAP_VELOCITY + NUM_JOINTS].tobytes())
+
+    @property
+    def effort(self) -> bytes:
+        return bytes(self.row[SNAP_EFFORT : SNAP_EFFORT + NUM_JOINTS].tobytes())
+
+    @property
+    def rail(self) -> tuple[float, float]:
+        return float(self.row[SNAP_RAIL]), float(self.row[SNAP_RAIL + 1])
+
+    @property
+    def pose(self) -> list[float]:
+        return [float(v) for v in self.row[SNAP_POSE:SNAP_COLUMNS]]
 
 
 def read_snapshot(row: np.ndarray) -> Snapshot:
     """A ``(SNAP_COLUMNS,)`` row of the snapshot log by name (pure Python, the publish side)."""
-    return Snapshot(
-        int(round(float(row[SNAP_TIME]) * 1e9)),
-        int(row[SNAP_MASK]),
-        row[SNAP_MEASURED : SNAP_MEASURED + NUM_JOINTS].tobytes(),
-        row[SNAP_VELOCITY : SNAP_VELOCITY + NUM_JOINTS].tobytes(),
-        row[SNAP_EFFORT : SNAP_EFFORT + NUM_JOINTS].tobytes(),
-        (float(row[SNAP_RAIL]), float(row[SNAP_RAIL + 1])),
-        row[SNAP_POSE:SNAP_COLUMNS].tolist(),
-    )
+    return Snapshot(row)
 
 
 class SimBuffers(NamedTuple):

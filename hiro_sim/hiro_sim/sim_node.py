@@ -297,12 +297,13 @@ class SimNode(Node):
     def _emit_snapshots(self, rows: np.ndarray) -> None:
         """Publish the streams each snapshot row says are due (``kernels.read_snapshot``)."""
         for snap in map(read_snapshot, rows):
-            if snap.mask & STREAM_BIT_STATE:
-                self._emit_state(snap.stamp_ns, snap.measured, snap.velocity, snap.effort)
-            if snap.mask & STREAM_BIT_AUX:
-                self._emit_aux(snap.stamp_ns, snap.rail, snap.pose)
-            if snap.mask & STREAM_BIT_CLOCK:
-                self._emit_clock(snap.stamp_ns)
+            stamp, mask = snap.stamp_ns, snap.mask
+            if mask & STREAM_BIT_STATE:
+                self._emit_state(stamp, snap.measured, snap.velocity, snap.effort)
+            if mask & STREAM_BIT_AUX:
+                self._emit_aux(stamp, snap.rail, snap.pose)
+            if mask & STREAM_BIT_CLOCK:
+                self._emit_clock(stamp)
 
     def _emit_clock(self, stamp: int) -> None:
         msg = self._clock_msg
